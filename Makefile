@@ -12,23 +12,31 @@ export OMP_NUM_THREADS ?= 1
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,native]'
 	touch $(STAMP)
 
-run: $(STAMP)
+# The fixed-point cycle compiled by mypyc from its sources (tools/build_native.py); the
+# package runs the sources instead whenever this build does not match them.
+NATIVE_SOURCES := $(addprefix firmware_ref/fixed/,ops.py state_machine.py cycle.py qformats.py native.py) \
+                  firmware_ref/generated/fixed_schedule.py tools/build_native.py
+NATIVE := firmware_ref/fixed/native.json
+$(NATIVE): $(STAMP) $(NATIVE_SOURCES)
+	$(BIN)/python -m tools.build_native
+
+run: $(NATIVE)
 	$(BIN)/ladder run
 
-test: $(STAMP)
+test: $(NATIVE)
 	$(BIN)/python -m pytest -q -m "not vcan"
 
 # Real-SocketCAN tier (tests/vcan) on vcan0: this kernel's if it can have one, else a
 # QEMU VM booted once through virtme-ng (docs/vcan.md). Options: VCAN_ARGS="--cpus 2 -- -k candump".
 .PHONY: test-vcan
-test-vcan: $(STAMP)
+test-vcan: $(NATIVE)
 	$(BIN)/python -m tools.vcan $(VCAN_ARGS)
 
-bench: $(STAMP)
+bench: $(NATIVE)
 	$(BIN)/ladder bench
 
 clean:
-	rm -rf $(VENV) out build *.egg-info
+	rm -rf $(VENV) out build *.egg-info firmware_ref/fixed/*.so $(NATIVE)

@@ -12,6 +12,8 @@ import importlib
 BENCHMARKS: dict[str, tuple[str, str, str]] = {
     "loop": ("tools.simulate", "bench_realtime", "plant + design controller, simulated s per wall s"),
     "ops": ("tools.bench_fixed_ops", "bench_ops", "fixed-point operators, ns per call"),
+    "cycle": ("tools.bench_c_cycle", "bench_c_cycle",
+              "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
     "codec": ("tools.bench_codec", "bench_codec", "raw CAN codec vs cantools, frames/s"),
     "hil": ("tools.bench_hil", "bench_lockstep", "lock-step closed loop over the virtual bus, simulated s per wall s"),
     "trace": ("tools.trace.bench", "bench_trace", "1,000,000-frame candump log: decode vs cantools, memory"),

@@ -3,7 +3,9 @@
 
 The inputs are recorded once from a closed-loop run of the paper scenario (raw sensor
 integers as the plant gives them, 60 s = 6000 cycles) and replayed, without the plant,
-through a fresh state: in Python by ``tools.bench_fixed_cycle.cycles_per_second``, in C
+through a fresh state: in Python by ``tools.bench_fixed_cycle.cycles_per_second`` (the
+build imported, compiled by mypyc after ``make``, and the interpreted sources in a
+subprocess with ``LADDER_INTERPRETED=1``), in C
 by the harness's benchmark mode (``ladder_harness --bench``, built with gcc -O2 and -O3;
 fxp_ops.h forces its operators inline, so plain -O2 inlines them; timed inside the C
 program with clock_gettime around the loop over the recorded stream). Two streams: length
@@ -12,21 +14,24 @@ every cycle: the worst case) and held at their first values (the LengthLoad fram
 100 ms period makes 9 cycles in 10 like this on the bus).
 
 Run ``python -m tools.bench_c_cycle [--repeats N] [--c-repeats M]``; prints medians (C:
-over 5 rounds of M replays, the builds interleaved) and the C -O2 / Python ratio.
+over 5 rounds of M replays, the builds interleaved), the C -O2 / Python ratio and the
+issue's targets (Python 1e5, C 1e7 cycles/s) on the slower stream. Also ``ladder bench cycle``.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import subprocess
+import sys
 import tempfile
 from pathlib import Path
 
 import firmware_ref
-from firmware_ref.fixed import cycle
+from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
-from tools.bench_fixed_cycle import cycles_per_second, recorded_inputs
-from tools.simulate import Scenario
+from tools.bench_fixed_cycle import cycles_per_second, input_streams
 from tools.vectors.controller import SPEC
 from tools.vectors.format import format_row
 from tools.vectors.targets import build_c_harness
@@ -34,6 +39,8 @@ from tools.vectors.targets import build_c_harness
 HARNESS = Path(firmware_ref.__file__).parent / "c" / "ladder_harness.c"
 MAX_C_REPEATS = 64  # ladder_harness.c MAX_BENCH_REPEATS
 C_ROUNDS = 5
+DURATION_S = 60.0  # the recorded paper run: 6000 cycles
+PYTHON_TARGET, C_TARGET = 1e5, 1e7  # issue 3, cycles/s
 #: label -> gcc flags
 C_BUILDS = {"-O2": ("-O2",), "-O3": ("-O3",)}
 
@@ -50,12 +57,21 @@ def c_cycles_per_second(executable: Path, inputs: list[Inputs], repeats: int) ->
     return [float(speed) for speed in speeds]
 
 
+def interpreted_cycles_per_second(repeats: int) -> dict[str, float]:
+    """Median cycles per second per stream of the interpreted sources (LADDER_INTERPRETED=1,
+    in a subprocess: one process imports one build)."""
+    result = subprocess.run([sys.executable, "-m", "tools.bench_fixed_cycle", "--repeats", str(repeats), "--duration",
+                             repr(DURATION_S), "--json"], env={**os.environ, native.ENVIRONMENT_SWITCH: "1"},
+                            capture_output=True, text=True, check=True, timeout=1200)
+    return json.loads(result.stdout.splitlines()[-1])
+
+
 def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, float]]:
-    """Print and return the median cycles per second of Python and of C per build, per
-    stream, with the ratio C -O2 / Python."""
-    varying = recorded_inputs(Scenario(duration_s=60.0))
-    first = varying[0]
-    held = [inputs._replace(length=first.length, load=first.load) for inputs in varying]
+    """Print and return the median cycles per second per stream: Python as imported
+    (compiled after ``make``), the interpreted sources, and C per build, with the ratio
+    C -O2 / Python and the issue's targets."""
+    streams = input_streams(DURATION_S)
+    interpreted = interpreted_cycles_per_second(repeats) if native.IMPLEMENTATION == "compiled" else None
     figures = {}
     with tempfile.TemporaryDirectory(prefix="bench-c-cycle-") as build_dir:
         executables = {}
@@ -63,8 +79,9 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
             folder = Path(build_dir) / str(index)
             folder.mkdir()
             executables[label] = build_c_harness(HARNESS, folder, flags)
-        for label, inputs in (("schedule interpolated every cycle", varying), ("length and load held", held)):
+        for label, inputs in streams.items():
             row = {"python": statistics.median(cycles_per_second(inputs, repeats))}
+            row["python interpreted"] = row["python"] if interpreted is None else interpreted[label]
             speeds: dict[str, list[float]] = {build: [] for build in executables}
             for _ in range(C_ROUNDS):  # builds interleaved: they see the same load from other jobs
                 for build, executable in executables.items():
@@ -73,8 +90,14 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
             row["ratio"] = row["-O2"] / row["python"]
             figures[label] = row
             c_text = ", ".join(f"C {build} {row[build]:,.0f}" for build in C_BUILDS)
-            print(f"{label} ({len(inputs)} cycles): Python {row['python']:,.0f}, {c_text} cycles/s "
+            python_text = (f"Python {native.IMPLEMENTATION} {row['python']:,.0f}" if interpreted is None else
+                           f"Python compiled {row['python']:,.0f} (interpreted {row['python interpreted']:,.0f})")
+            print(f"{label} ({len(inputs)} cycles): {python_text}, {c_text} cycles/s "
                   f"(medians of {repeats} / {C_ROUNDS} x {c_repeats} replays); C -O2 / Python {row['ratio']:,.0f}x")
+    slowest = {key: min(row[key] for row in figures.values()) for key in ("python", "-O2")}
+    print(f"targets on the slower stream: Python ({native.IMPLEMENTATION}) >= {PYTHON_TARGET:,.0f}: "
+          f"{'met' if slowest['python'] >= PYTHON_TARGET else 'NOT met'}; C -O2 >= {C_TARGET:,.0f}: "
+          f"{'met' if slowest['-O2'] >= C_TARGET else 'NOT met'}")
     return figures
 
 

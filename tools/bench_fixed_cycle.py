@@ -7,15 +7,18 @@ every cycle, so the schedule is interpolated every cycle: the worst case) and he
 their first values (the schedule interpolated once: the LengthLoad frame's 100 ms
 period means 9 cycles in 10 like this on the bus).
 
-Run ``python -m tools.bench_fixed_cycle [--repeats N]``; prints the medians.
+Run ``python -m tools.bench_fixed_cycle [--repeats N] [--duration S] [--json]``; prints the
+medians of the imported build (compiled by mypyc after ``make``; ``LADDER_INTERPRETED=1``
+for the interpreted sources).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import time
 
-from firmware_ref.fixed import cycle
+from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
 from tools.simulate import Scenario
 from tools.simulate_fixed import simulate_fixed
@@ -46,21 +49,34 @@ def cycles_per_second(inputs: list[Inputs], repeats: int) -> list[float]:
     return speeds
 
 
-def bench_fixed_cycle(repeats: int = 7) -> dict[str, float]:
-    """Print and return the median cycles per second, schedule every cycle and held."""
-    varying = recorded_inputs()
+def input_streams(duration_s: float) -> dict[str, list[Inputs]]:
+    """The two benchmark streams of a paper run of ``duration_s``: as recorded, and with
+    length and load held at their first values."""
+    varying = recorded_inputs(Scenario(duration_s=duration_s))
     first = varying[0]
     held = [inputs._replace(length=first.length, load=first.load) for inputs in varying]
+    return {"schedule interpolated every cycle": varying, "length and load held": held}
+
+
+def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = False) -> dict[str, float]:
+    """Print (unless ``quiet``) and return the median cycles per second per stream, of the
+    build of firmware_ref.fixed that is imported (native.IMPLEMENTATION)."""
     figures = {}
-    for label, inputs in (("schedule interpolated every cycle", varying), ("length and load held", held)):
+    for label, inputs in input_streams(duration_s).items():
         speeds = cycles_per_second(inputs, repeats)
         figures[label] = statistics.median(speeds)
-        print(f"fixed-point cycle, {label}: {figures[label]:,.0f} cycles/s "
-              f"(median of {repeats} x {len(inputs)} cycles; min {min(speeds):,.0f}, max {max(speeds):,.0f})")
+        if not quiet:
+            print(f"fixed-point cycle ({native.IMPLEMENTATION}), {label}: {figures[label]:,.0f} cycles/s "
+                  f"(median of {repeats} x {len(inputs)} cycles; min {min(speeds):,.0f}, max {max(speeds):,.0f})")
     return figures
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(prog="python -m tools.bench_fixed_cycle", description=__doc__)
     parser.add_argument("--repeats", type=int, default=7, help="replays per figure (default 7)")
-    bench_fixed_cycle(parser.parse_args().repeats)
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated s of the recorded run (default 20)")
+    parser.add_argument("--json", action="store_true", help="print the medians as one JSON object instead")
+    arguments = parser.parse_args()
+    result = bench_fixed_cycle(arguments.repeats, arguments.duration, quiet=arguments.json)
+    if arguments.json:
+        print(json.dumps(result))

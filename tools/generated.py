@@ -1,7 +1,8 @@
 """Generated, committed files (coefficient tables, C headers): write atomically or check.
 
 Each generator renders its file as deterministic text; ``generate`` writes it through a
-temporary file and a rename, ``check`` compares it with the committed one.
+temporary file and a rename (a file that already holds the text is left untouched),
+``check`` compares it with the committed one.
 """
 from __future__ import annotations
 
@@ -13,16 +14,33 @@ from tools.errors import UserError
 def write_or_check(output: Path, text: str, action: str, regenerate: str, encoding: str = "utf-8") -> int:
     """``action`` "generate": write ``text`` to ``output`` (0); "check": 0 if the file
     equals ``text``, else 1 with a message naming ``regenerate``, the command to run."""
+    current = read_committed(output, action, regenerate, encoding)
     if action == "check":
-        try:
-            current = output.read_text(encoding=encoding)
-        except (OSError, UnicodeDecodeError) as error:
-            raise UserError(f"{output}: cannot read it ({error}); run `{regenerate}`") from None
         if current != text:
             print(f"{output}: stale; run `{regenerate}`")
             return 1
         print(f"{output}: up to date")
-        return 0
+    elif current == text:
+        print(f"{output}: unchanged")
+    else:
+        write(output, text, encoding)
+        print(f"wrote {output}")
+    return 0
+
+
+def read_committed(output: Path, action: str, regenerate: str, encoding: str = "utf-8") -> str | None:
+    """The text of ``output``. If it cannot be read: UserError naming ``regenerate`` for
+    ``action`` "check", None for "generate" (which writes it)."""
+    try:
+        return output.read_text(encoding=encoding)
+    except (OSError, UnicodeDecodeError) as error:
+        if action == "check":
+            raise UserError(f"{output}: cannot read it ({error}); run `{regenerate}`") from None
+        return None
+
+
+def write(output: Path, text: str, encoding: str = "utf-8") -> None:
+    """Write ``text`` to ``output`` atomically (a temporary file, then a rename)."""
     temporary = output.with_name(output.name + ".tmp")
     try:
         temporary.write_text(text, encoding=encoding)
@@ -30,5 +48,3 @@ def write_or_check(output: Path, text: str, action: str, regenerate: str, encodi
     except OSError as error:
         temporary.unlink(missing_ok=True)
         raise UserError(f"{output}: cannot write it ({error.strerror}); check the path") from None
-    print(f"wrote {output}")
-    return 0

@@ -3,18 +3,25 @@
 `ladder tables generate` evaluates the beam model (plant_emulator) at every
 breakpoint of the gain schedule, runs the pure design functions of
 firmware_ref.design on the modal numbers and writes
-firmware_ref/generated/design_schedule.py (deterministic text, committed).
-`ladder tables check` regenerates in memory and fails (exit 1) if the committed
-file differs. With the default output, the fixed-point tables
+firmware_ref/generated/design_schedule.py (deterministic text, committed). The floats
+of a regeneration differ between machines in their last digits (LAPACK), so the
+design file is compared numerically (:func:`compare`): same names, shapes, axes and
+header, floats within RELATIVE_TOLERANCE. Within it, `generate` keeps the committed
+file and `check` passes (exit 0); beyond it `generate` writes the file and `check`
+fails (exit 1). With the default output, the fixed-point tables
 (firmware_ref/generated/fixed_schedule.py, tools/fixed_tables.py) and the C twin's
 header (firmware_ref/c/ladder_tables.h, tools/fixed_tables_c.py) follow in the same
-call, each quantized from the design tables just rendered. Every number in the tables is *derived* from the plant parameter file.
+call, quantized from the design file as `generate` leaves it (the committed one when
+kept), and are compared exactly: their integers never depend on the machine. Every
+number in the tables is *derived* from the plant parameter file.
 """
 from __future__ import annotations
 
 import argparse
+import ast
 import math
 import types
+from collections.abc import Iterator
 from pathlib import Path
 
 from firmware_ref.design import schedule as design
@@ -24,10 +31,20 @@ from plant_emulator.beam import modal_set
 from plant_emulator.config import ConfigError
 from plant_emulator.params import DEFAULT_PARAMS_PATH, PlantParams, load_params
 from tools.errors import UserError
-from tools.generated import write_or_check
+from tools.generated import read_committed, write, write_or_check
 
 OUTPUT_PATH = Path(__file__).resolve().parent.parent / "firmware_ref" / "generated" / "design_schedule.py"
-_DIGITS = 12  # significant digits written: platform-independent text
+_DIGITS = 12  # significant digits written
+_REGENERATE = "ladder tables generate"
+#: design floats of a regeneration that match the committed file (derived): the values
+#: move between machines by up to 4e-8 (the committed k3 came from a bounded optimizer,
+#: now a closed form; LAPACK eigenvalues; a flipped 12th digit); 1e-6 of a coefficient
+#: is far below the model's accuracy, and a real model change moves them far more
+RELATIVE_TOLERANCE = 1e-6
+#: floor of the magnitude a difference is relative to (derived): entries that are zero
+#: in exact arithmetic hold rounding noise of 1e-16 (paper m01, m11); the smallest real
+#: value is 3e-7 (bd2)
+MAGNITUDE_FLOOR = 1e-8
 
 
 def schedule_axes(params: PlantParams) -> tuple[design.Axis, design.Axis, design.Axis]:
@@ -126,6 +143,89 @@ def _axis(axis: design.Axis) -> str:
     return f"({axis.origin_raw}, {axis.shift}, {axis.count})"
 
 
+def relative_difference(a: float, b: float) -> float:
+    """|a - b| over the larger magnitude, floored at MAGNITUDE_FLOOR; inf if either is not finite."""
+    if not (math.isfinite(a) and math.isfinite(b)):
+        return math.inf
+    return abs(a - b) / max(abs(a), abs(b), MAGNITUDE_FLOOR)
+
+
+def compare(committed: types.ModuleType, fresh: types.ModuleType) -> tuple[float, str]:
+    """(largest relative difference of the floats, where) between two design table
+    modules; inf where the names, a shape, an axis, another non-float value or the
+    header (provenance) differ."""
+    tables = [{name: value for name, value in vars(module).items() if name.isupper() or name == "__doc__"}
+              for module in (committed, fresh)]
+    if tables[0].keys() != tables[1].keys():
+        return math.inf, "the names " + ", ".join(sorted(tables[0].keys() ^ tables[1].keys()))
+    return max((item for name, value in tables[1].items() for item in _differences(tables[0][name], value, name)),
+               key=lambda item: item[0])
+
+
+def _differences(committed: object, fresh: object, where: str) -> Iterator[tuple[float, str]]:
+    """(relative difference, where) of every float in ``fresh``; inf where the structure
+    or a non-float value differs."""
+    if isinstance(committed, float) and isinstance(fresh, float):
+        yield relative_difference(committed, fresh), where
+    elif isinstance(committed, tuple) and isinstance(fresh, tuple) and len(committed) == len(fresh):
+        for index, (old, new) in enumerate(zip(committed, fresh)):
+            yield from _differences(old, new, f"{where}[{index}]")
+    elif isinstance(committed, dict) and isinstance(fresh, dict) and committed.keys() == fresh.keys():
+        for key, new in fresh.items():
+            yield from _differences(committed[key], new, f"{where}[{key!r}]")
+    elif type(committed) is not type(fresh) or committed != fresh:
+        yield math.inf, where
+
+
+def load(source: str, name: str) -> types.ModuleType:
+    """A generated table module built from its text (a docstring, then assignments of
+    literals); SyntaxError, ValueError or TypeError if the text is not one."""
+    tree = ast.parse(source)
+    module = types.ModuleType(name, ast.get_docstring(tree, clean=False))
+    for statement in tree.body[module.__doc__ is not None:]:
+        if isinstance(statement, ast.Assign) and len(statement.targets) == 1:
+            target, value = statement.targets[0], statement.value
+        elif isinstance(statement, ast.AnnAssign) and statement.value is not None:
+            target, value = statement.target, statement.value
+        else:
+            raise ValueError(f"line {statement.lineno} is not an assignment")
+        if not isinstance(target, ast.Name):
+            raise ValueError(f"line {statement.lineno} does not assign a name")
+        setattr(module, target.id, ast.literal_eval(value))
+    return module
+
+
+def _design_file(output: Path, text: str, action: str) -> tuple[int, str]:
+    """Check or generate the design file ``output`` against the regenerated ``text``
+    (module doc): (exit code, the design text the file holds after `generate`)."""
+    committed = read_committed(output, action, _REGENERATE)
+    relative, detail = _difference(committed, text)
+    if committed is not None and relative <= RELATIVE_TOLERANCE:
+        print(f"{output}: up to date ({detail})" if action == "check"
+              else f"{output}: kept, the regenerated values match it ({detail})")
+        return 0, committed
+    if action == "check":
+        print(f"{output}: stale ({detail}); run `{_REGENERATE}`")
+        return 1, text
+    write(output, text)
+    print(f"wrote {output} ({detail})")
+    return 0, text
+
+
+def _difference(committed: str | None, text: str) -> tuple[float, str]:
+    """(largest relative difference, a description of it) of the regenerated design text
+    ``text`` against the committed one."""
+    if committed is None:
+        return math.inf, "no readable file"
+    try:
+        relative, where = compare(load(committed, "committed"), load(text, "regenerated"))
+    except (SyntaxError, ValueError, TypeError) as error:
+        return math.inf, f"not a table module: {error}"
+    if relative == math.inf:
+        return relative, f"{where} differs"
+    return relative, f"largest relative difference {relative:.1e} at {where}, tolerance {RELATIVE_TOLERANCE:.0e}"
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("action", choices=("generate", "check"),
                         help="generate: write the tables; check: fail if the committed tables are stale")
@@ -139,23 +239,15 @@ def main(args: argparse.Namespace) -> int:
         params = load_params(args.params)
     except ConfigError as error:
         raise UserError(str(error)) from None
-    label = (args.params or DEFAULT_PARAMS_PATH).name
-    design_text = render(params, label)
-    results = [write_or_check(args.output, design_text, args.action, "ladder tables generate")]
+    result, design_text = _design_file(args.output, render(params, (args.params or DEFAULT_PARAMS_PATH).name),
+                                       args.action)
+    results = [result]
     if args.output == OUTPUT_PATH:  # the committed tables: the fixed-point ones and the C header follow them
         from tools import fixed_tables, fixed_tables_c
 
-        fixed_text = fixed_tables.render(_module("design_schedule", design_text),
-                                         fixed_tables.DEFAULT_SOURCE if args.params is None else label)
-        results.append(write_or_check(fixed_tables.OUTPUT_PATH, fixed_text, args.action, "ladder tables generate"))
+        fixed_text = fixed_tables.render(load(design_text, "design_schedule"), fixed_tables.DEFAULT_SOURCE)
+        results.append(write_or_check(fixed_tables.OUTPUT_PATH, fixed_text, args.action, _REGENERATE))
         results.append(write_or_check(fixed_tables_c.OUTPUT_PATH,
-                                      fixed_tables_c.render(_module("fixed_schedule", fixed_text)), args.action,
-                                      "ladder tables generate", encoding="ascii"))
+                                      fixed_tables_c.render(load(fixed_text, "fixed_schedule")), args.action,
+                                      _REGENERATE, encoding="ascii"))
     return max(results)
-
-
-def _module(name: str, source: str) -> types.ModuleType:
-    """A generated table module built in memory from its source text."""
-    module = types.ModuleType(name)
-    exec(compile(source, f"<generated {name}>", "exec"), module.__dict__)
-    return module

@@ -15,9 +15,15 @@ Feedback on the z3 error only, in deflection units (rad/s)::
 Error dynamics ``s (s^3 + s^2/tau + (w0^2 + k3) s + w0^2/tau)``: the cubic is stable
 for every k3 > 0; its complex pair's damping ratio rises with k3 to a maximum and
 falls again. :func:`design_k3` picks the smallest k3 that reaches the target ratio,
-or the k3 of the best ratio where the target cannot be reached.
+or the k3 of the best ratio where the target cannot be reached. That maximum is in
+closed form: with the real root -a, ``zeta^2 = a (1/tau - a)^2 tau / (4 w0^2)`` is
+largest at ``a = 1/(3 tau)``: ``zeta_max = 1 / (3 sqrt(3) tau w0)`` at
+``k3 = 2 w0^2 + 2 / (9 tau^2)`` (no optimizer on a flat maximum, so the tables do not
+depend on the machine's LAPACK there).
 """
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import scipy.optimize
@@ -50,14 +56,9 @@ def error_cubic_damping(k3: float, omega0: float, tau_s: float) -> float:
 
 def design_k3(omega0: float, tau_s: float, target_damping: float = K3_TARGET_DAMPING) -> float:
     """k3 (1/s^2): smallest gain whose error cubic reaches ``target_damping``, capped
-    at the gain of the best achievable damping ratio."""
-    upper = 4.0 * (omega0 * omega0 + 1.0 / tau_s**2)
-    best = scipy.optimize.minimize_scalar(
-        lambda k3: -error_cubic_damping(k3, omega0, tau_s), bounds=(0.0, upper), method="bounded",
-        options={"xatol": 1e-9 * upper},
-    )
-    k3_best = float(best.x)
-    if error_cubic_damping(k3_best, omega0, tau_s) <= target_damping:
+    at the gain of the best achievable damping ratio (closed form, module doc)."""
+    k3_best = 2.0 * omega0 * omega0 + 2.0 / (9.0 * tau_s * tau_s)
+    if 1.0 / (3.0 * math.sqrt(3.0) * tau_s * omega0) <= target_damping:
         return k3_best
     return float(scipy.optimize.brentq(
         lambda k3: error_cubic_damping(k3, omega0, tau_s) - target_damping, 0.0, k3_best, xtol=1e-12,

@@ -26,7 +26,7 @@ Order of one cycle (mirrors firmware_ref/design/controller.py; docs/fixed_point.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Final, NamedTuple
 
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.ops import (INT32_MAX, INT32_MIN, SatCounter, add_sat, clamp, div_trunc, dot2_requant,
@@ -41,8 +41,11 @@ __all__ = ["LAW_OFF", "LAW_FEEDFORWARD", "LAW_FULL", "OBSERVER_MIMO", "OBSERVER_
            "Outputs", "initial_state", "make_inputs", "step", "state_values", "schedule_coefficients"]
 
 #: control laws (DBC Status_Mode) and observer variants (fixed_schedule.OBSERVERS)
-LAW_OFF, LAW_FEEDFORWARD, LAW_FULL = 0, 1, 2
-OBSERVER_MIMO, OBSERVER_PAPER = 0, 1
+LAW_OFF: Final = 0
+LAW_FEEDFORWARD: Final = 1
+LAW_FULL: Final = 2
+OBSERVER_MIMO: Final = 0
+OBSERVER_PAPER: Final = 1
 
 
 def _require(condition: bool, problem: str) -> None:
@@ -58,82 +61,134 @@ _require(tables.COEFFICIENTS == NODE_COEFFICIENTS
 
 # --- constants: generated coefficients, and shift counts from the Q-format table ------------
 # (module constants: read faster per cycle than the attributes of the modules they come from)
-ACTIVE, RESTART_ESTIMATORS, STALE_CAP = sm.ACTIVE, sm.RESTART_ESTIMATORS, sm.STALE_CAP
-fault_causes, advance = sm.fault_causes, sm.advance
-LENGTH_ORIGIN, LENGTH_SHIFT, LENGTH_POINTS = tables.LENGTH_AXIS
-LOAD_ORIGIN, LOAD_SHIFT, LOAD_POINTS = tables.LOAD_AXIS
-ANGLE_ORIGIN, ANGLE_SHIFT, ANGLE_POINTS = tables.ANGLE_AXIS
-LENGTH_LAST = LENGTH_ORIGIN + ((LENGTH_POINTS - 1) << LENGTH_SHIFT)
-LOAD_LAST = LOAD_ORIGIN + ((LOAD_POINTS - 1) << LOAD_SHIFT)
-ANGLE_ORIGIN_Q8, ANGLE_SHIFT_Q8 = ANGLE_ORIGIN << ANGLE_Q, ANGLE_SHIFT + ANGLE_Q
-NODES, KA, CRUISE = tables.NODES, tables.KA, tables.CRUISE
+ACTIVE: Final = sm.ACTIVE
+RESTART_ESTIMATORS: Final = sm.RESTART_ESTIMATORS
+STALE_CAP: Final = sm.STALE_CAP
+LENGTH_ORIGIN: Final = tables.LENGTH_AXIS[0]
+LENGTH_SHIFT: Final = tables.LENGTH_AXIS[1]
+LENGTH_POINTS: Final = tables.LENGTH_AXIS[2]
+LOAD_ORIGIN: Final = tables.LOAD_AXIS[0]
+LOAD_SHIFT: Final = tables.LOAD_AXIS[1]
+LOAD_POINTS: Final = tables.LOAD_AXIS[2]
+ANGLE_ORIGIN: Final = tables.ANGLE_AXIS[0]
+ANGLE_SHIFT: Final = tables.ANGLE_AXIS[1]
+ANGLE_POINTS: Final = tables.ANGLE_AXIS[2]
+LENGTH_LAST: Final = LENGTH_ORIGIN + ((LENGTH_POINTS - 1) << LENGTH_SHIFT)
+LOAD_LAST: Final = LOAD_ORIGIN + ((LOAD_POINTS - 1) << LOAD_SHIFT)
+ANGLE_ORIGIN_Q8: Final = ANGLE_ORIGIN << ANGLE_Q
+ANGLE_SHIFT_Q8: Final = ANGLE_SHIFT + ANGLE_Q
+NODES: Final = tables.NODES
+KA: Final = tables.KA
+CRUISE: Final = tables.CRUISE
 _require(len(KA) == len(CRUISE) == ANGLE_POINTS,  # interp_table takes the axis length from the table
          "firmware_ref/generated/fixed_schedule.py: KA and CRUISE must have one entry per ANGLE_AXIS point")
-N_NODE, N_COEF = len(NODE_COEFFICIENTS), len(COEFFICIENTS)
-I_K3, I_INV_L_EFF, I_FB_GAIN = NODE_COEFFICIENTS.index("k3"), NODE_COEFFICIENTS.index("inv_l_eff"), N_NODE
+N_NODE: Final = len(NODE_COEFFICIENTS)
+N_COEF: Final = len(COEFFICIENTS)
+I_K3: Final = NODE_COEFFICIENTS.index("k3")
+I_INV_L_EFF: Final = NODE_COEFFICIENTS.index("inv_l_eff")
+I_FB_GAIN: Final = N_NODE
 
-ANGLE_ONE, GYRO_ONE = 1 << ANGLE_Q, 1 << RATE_Q                  # raw mdeg -> Q8, raw mdeg/s -> Q15
-GAIN_PHI, GAIN_DPHI, GAIN_Q = tables.GAIN_PHI, tables.GAIN_DPHI, fraction("gain_phi")
-GAIN_ONE = 1 << GAIN_Q
-DPHI_SHIFT = fraction("gain_dphi") + ANGLE_Q - RATE_Q            # gain x angle error -> rate
-DPHI_ONE = 1 << DPHI_SHIFT
-CRUISE_SHIFT = fraction("cruise")
+ANGLE_ONE: Final = 1 << ANGLE_Q
+GYRO_ONE: Final = 1 << RATE_Q  # raw mdeg -> Q8, raw mdeg/s -> Q15
+GAIN_PHI: Final = tables.GAIN_PHI
+GAIN_DPHI: Final = tables.GAIN_DPHI
+GAIN_Q: Final = fraction("gain_phi")
+GAIN_ONE: Final = 1 << GAIN_Q
+DPHI_SHIFT: Final = fraction("gain_dphi") + ANGLE_Q - RATE_Q  # gain x angle error -> rate
+DPHI_ONE: Final = 1 << DPHI_SHIFT
+CRUISE_SHIFT: Final = fraction("cruise")
 
 # trajectory generator (firmware_ref/design/trajectory.py): windows N1, N2, N3 cycles
-N1, N2, N3 = tables.WINDOWS
-AT_REST_CYCLES = N1 + N2 + N3 + 1      # idle commands until the reference is exactly at rest
-RING_MASK = RING_SIZE - 1
-LEVER_FULL, LEVER_FULL_NEG = tables.LEVER_FULL, -tables.LEVER_FULL
-VEL_SCALE, ACC_SCALE, JERK_SCALE, SNAP_SCALE = tables.VEL_SCALE, tables.ACC_SCALE, tables.JERK_SCALE, tables.SNAP_SCALE
-Z2_SHIFT = fraction("vel_scale") - RATE_Q
-Z3_SHIFT = fraction("acc_scale") - ACCEL_Q
-Z3_MID_SHIFT = Z3_SHIFT + 2                                      # (4 A + 4 J + D) / 4
-Z4_SHIFT = fraction("jerk_scale") - ACCEL_Q
-NU_SHIFT = fraction("snap_scale") - ACCEL_Q
-POS_DIVISOR, STEPS_PER_ANGLE, STEPS_SHIFT = tables.POS_DIVISOR, tables.STEPS_PER_ANGLE, fraction("steps_per_angle")
-WINDOW_LO, WINDOW_HI = tables.ANGLE_WINDOW
+N1: Final = tables.WINDOWS[0]
+N2: Final = tables.WINDOWS[1]
+N3: Final = tables.WINDOWS[2]
+AT_REST_CYCLES: Final = N1 + N2 + N3 + 1  # idle commands until the reference is exactly at rest
+RING_MASK: Final = RING_SIZE - 1
+LEVER_FULL: Final = tables.LEVER_FULL
+LEVER_FULL_NEG: Final = -tables.LEVER_FULL
+VEL_SCALE: Final = tables.VEL_SCALE
+ACC_SCALE: Final = tables.ACC_SCALE
+JERK_SCALE: Final = tables.JERK_SCALE
+SNAP_SCALE: Final = tables.SNAP_SCALE
+Z2_SHIFT: Final = fraction("vel_scale") - RATE_Q
+Z3_SHIFT: Final = fraction("acc_scale") - ACCEL_Q
+Z3_MID_SHIFT: Final = Z3_SHIFT + 2  # (4 A + 4 J + D) / 4
+Z4_SHIFT: Final = fraction("jerk_scale") - ACCEL_Q
+NU_SHIFT: Final = fraction("snap_scale") - ACCEL_Q
+POS_DIVISOR: Final = tables.POS_DIVISOR
+STEPS_PER_ANGLE: Final = tables.STEPS_PER_ANGLE
+STEPS_SHIFT: Final = fraction("steps_per_angle")
+WINDOW_LO: Final = tables.ANGLE_WINDOW[0]
+WINDOW_HI: Final = tables.ANGLE_WINDOW[1]
 
 # feedforward (one MAC chain over the reference counts) and the k_A lookup angle
-FF_VEL, FF_ACC, FF_JERK, FF_SNAP, FF_JERK_SNAP = tables.FF_VEL, tables.FF_ACC, tables.FF_JERK, tables.FF_SNAP, \
-    tables.FF_JERK_SNAP
-FF_MID_JERK_SHIFT = fraction("ff_jerk_snap") - ACCEL_Q
-FF_SHIFT = fraction("ff_vel") - RATE_Q
-HALF_TS, PHI_REF_SHIFT = tables.HALF_TS, fraction("inv_w0_sq") + ACCEL_Q - ANGLE_Q
-KA_Q = fraction("ka")
-RATE_TO_COMMAND = 1 << (COMMAND_Q + KA_Q - RATE_Q)               # rate / k_A -> Q28 command
-RATE_TO_VALVE = 1 << (VALVE_Q + KA_Q - RATE_Q)                   # rate / k_A -> Q15 valve
-COMMAND_TO_VALVE = COMMAND_Q - VALVE_Q
+FF_VEL: Final = tables.FF_VEL
+FF_ACC: Final = tables.FF_ACC
+FF_JERK: Final = tables.FF_JERK
+FF_SNAP: Final = tables.FF_SNAP
+FF_JERK_SNAP: Final = tables.FF_JERK_SNAP
+FF_MID_JERK_SHIFT: Final = fraction("ff_jerk_snap") - ACCEL_Q
+FF_SHIFT: Final = fraction("ff_vel") - RATE_Q
+HALF_TS: Final = tables.HALF_TS
+PHI_REF_SHIFT: Final = fraction("inv_w0_sq") + ACCEL_Q - ANGLE_Q
+KA_Q: Final = fraction("ka")
+RATE_TO_COMMAND: Final = 1 << (COMMAND_Q + KA_Q - RATE_Q)  # rate / k_A -> Q28 command
+RATE_TO_VALVE: Final = 1 << (VALVE_Q + KA_Q - RATE_Q)  # rate / k_A -> Q15 valve
+COMMAND_TO_VALVE: Final = COMMAND_Q - VALVE_Q
 
 # feedback
-V0_REF_SHIFT = fraction("kappa0") + ACCEL_Q - DEFLECTION_Q
-FB_SHIFT = fraction("fb_gain") + DEFLECTION_Q - RATE_Q
-TAU_MDEG = tables.TAU_MDEG
-K3_L_SHIFT = fraction("k3") + fraction("inv_l_eff") - fraction("k3_inv_l_eff")
-FB_GAIN_SHIFT = fraction("k3_inv_l_eff") + fraction("tau_mdeg") - fraction("fb_gain")
+V0_REF_SHIFT: Final = fraction("kappa0") + ACCEL_Q - DEFLECTION_Q
+FB_SHIFT: Final = fraction("fb_gain") + DEFLECTION_Q - RATE_Q
+TAU_MDEG: Final = tables.TAU_MDEG
+K3_L_SHIFT: Final = fraction("k3") + fraction("inv_l_eff") - fraction("k3_inv_l_eff")
+FB_GAIN_SHIFT: Final = fraction("k3_inv_l_eff") + fraction("tau_mdeg") - fraction("fb_gain")
 
 # output stage
-MAX_RATE, MAX_RATE_NEG, LIMIT_NUMERATOR = tables.MAX_RATE, -tables.MAX_RATE, tables.LIMIT_NUMERATOR
-VALVE_MAX, VALVE_MIN = (1 << VALVE_Q) - 1, 1 - (1 << VALVE_Q)     # |u| <= 1 - 2^-15
-OFF_RATE_PER_STEP, OFF_RAMP, OFF_RAMP_NEG = tables.OFF_RATE_PER_STEP, tables.OFF_RAMP, -tables.OFF_RAMP
-SLEW_ACTIVE, STOP_RAMP = sm.SLEW_ACTIVE, sm.STOP_RAMP
-SLEW_ACTIVE_NEG, STOP_RAMP_NEG = -SLEW_ACTIVE, -STOP_RAMP
+MAX_RATE: Final = tables.MAX_RATE
+MAX_RATE_NEG: Final = -tables.MAX_RATE
+LIMIT_NUMERATOR: Final = tables.LIMIT_NUMERATOR
+VALVE_MAX: Final = (1 << VALVE_Q) - 1
+VALVE_MIN: Final = 1 - (1 << VALVE_Q)  # |u| <= 1 - 2^-15
+OFF_RATE_PER_STEP: Final = tables.OFF_RATE_PER_STEP
+OFF_RAMP: Final = tables.OFF_RAMP
+OFF_RAMP_NEG: Final = -tables.OFF_RAMP
+SLEW_ACTIVE: Final = sm.SLEW_ACTIVE
+STOP_RAMP: Final = sm.STOP_RAMP
+SLEW_ACTIVE_NEG: Final = -SLEW_ACTIVE
+STOP_RAMP_NEG: Final = -STOP_RAMP
 
 # estimators' time update
-RATE_COMMAND_SHIFT = KA_Q + VALVE_Q - RATE_Q
-ACCEL_PER_RATE, ACCEL_SHIFT = tables.ACCEL_PER_RATE, fraction("accel_per_rate") + RATE_Q - ACCEL_Q
-ONE_MINUS_DECAY, DECAY_Q = tables.ONE_MINUS_DECAY, fraction("one_minus_decay")
-DECAY_ONE = 1 << DECAY_Q
-COUPLING, TS_MINUS_COUPLING = tables.COUPLING, tables.TS_MINUS_COUPLING
-PHI_STEP_SHIFT = fraction("coupling") + RATE_Q - ANGLE_Q
+RATE_COMMAND_SHIFT: Final = KA_Q + VALVE_Q - RATE_Q
+ACCEL_PER_RATE: Final = tables.ACCEL_PER_RATE
+ACCEL_SHIFT: Final = fraction("accel_per_rate") + RATE_Q - ACCEL_Q
+ONE_MINUS_DECAY: Final = tables.ONE_MINUS_DECAY
+DECAY_Q: Final = fraction("one_minus_decay")
+DECAY_ONE: Final = 1 << DECAY_Q
+COUPLING: Final = tables.COUPLING
+TS_MINUS_COUPLING: Final = tables.TS_MINUS_COUPLING
+PHI_STEP_SHIFT: Final = fraction("coupling") + RATE_Q - ANGLE_Q
 
 # observer: residual chains and correction rows (x * 2^q + m0 r1 + m1 r2), prediction rows
-SD_SHIFT = fraction("strain_to_deflection") - DEFLECTION_Q
-C_SIGMA_Q, C_PSI_Q = fraction("c_sigma"), fraction("c_psi")
-C_SIGMA_ONE, C_PSI_ONE = 1 << C_SIGMA_Q, 1 << C_PSI_Q
-GYRO_RATE_SHIFT = fraction("gyro_to_rate") + RATE_Q - DEFLECTION_Q
-M0_Q, M1_Q, M2_Q, M3_Q, M4_Q = (fraction(f"m{row}0") for row in range(5))
-M0_ONE, M1_ONE, M2_ONE, M3_ONE, M4_ONE = (1 << q for q in (M0_Q, M1_Q, M2_Q, M3_Q, M4_Q))
-AD0_Q, AD1_Q, AD2_Q, AD3_Q = fraction("ad00"), fraction("ad10"), fraction("ad22"), fraction("ad32")
+SD_SHIFT: Final = fraction("strain_to_deflection") - DEFLECTION_Q
+C_SIGMA_Q: Final = fraction("c_sigma")
+C_PSI_Q: Final = fraction("c_psi")
+C_SIGMA_ONE: Final = 1 << C_SIGMA_Q
+C_PSI_ONE: Final = 1 << C_PSI_Q
+GYRO_RATE_SHIFT: Final = fraction("gyro_to_rate") + RATE_Q - DEFLECTION_Q
+M0_Q: Final = fraction("m00")
+M1_Q: Final = fraction("m10")
+M2_Q: Final = fraction("m20")
+M3_Q: Final = fraction("m30")
+M4_Q: Final = fraction("m40")
+M0_ONE: Final = 1 << M0_Q
+M1_ONE: Final = 1 << M1_Q
+M2_ONE: Final = 1 << M2_Q
+M3_ONE: Final = 1 << M3_Q
+M4_ONE: Final = 1 << M4_Q
+AD0_Q: Final = fraction("ad00")
+AD1_Q: Final = fraction("ad10")
+AD2_Q: Final = fraction("ad22")
+AD3_Q: Final = fraction("ad32")
 
 _require(all(fraction(f"m{row}0") == fraction(f"m{row}1") for row in range(5))
          and all(fraction(a) == fraction(b) == fraction(c) + ACCEL_Q - DEFLECTION_Q
@@ -273,9 +328,9 @@ def initial_state(law: int = LAW_FULL, observer: int = OBSERVER_MIMO) -> State:
     return State(law=law, observer=observer)
 
 
-def make_inputs(lever: int, deadman: int, angle: int, strain: int, gyro: int, length: int, load: int,
-                lever_fresh: int = 1, angle_fresh: int = 1, strain_fresh: int = 1, gyro_fresh: int = 1,
-                length_load_fresh: int = 1) -> Inputs:
+def make_inputs(lever: object, deadman: object, angle: object, strain: object, gyro: object, length: object,
+                load: object, lever_fresh: object = 1, angle_fresh: object = 1, strain_fresh: object = 1,
+                gyro_fresh: object = 1, length_load_fresh: object = 1) -> Inputs:
     """Inputs from raw bus integers (docs/architecture.md); flags 0/1 (bools accepted).
 
     Any integer type is taken (numpy's too). Raises ValueError naming the input when a
@@ -284,10 +339,10 @@ def make_inputs(lever: int, deadman: int, angle: int, strain: int, gyro: int, le
     """
     given = (lever, deadman, angle, strain, gyro, length, load,
              lever_fresh, angle_fresh, strain_fresh, gyro_fresh, length_load_fresh)
-    values = []
+    values: list[int] = []
     for entry, value in zip(INPUTS, given):
         low, high = entry.word_range
-        raw = value.__index__() if hasattr(value, "__index__") else None
+        raw = getattr(value, "__index__")() if hasattr(value, "__index__") else None
         if raw is None or not low <= raw <= high:
             raise ValueError(f"fixed-point input {entry.name} = {value!r} is not a raw {entry.type_name} "
                              f"integer ({low}..{high}, {entry.unit}): pass the bus value unscaled")
@@ -310,7 +365,7 @@ def state_values(state: State) -> tuple[int, ...]:
     return tuple(values)
 
 
-_COEF_INDEX = {f"sched_{entry.name}": index for index, entry in enumerate(COEFFICIENTS)}
+_COEF_INDEX: Final = {f"sched_{entry.name}": index for index, entry in enumerate(COEFFICIENTS)}
 
 
 def schedule_coefficients(st: SatCounter, length: int, load: int, observer: int) -> list[int]:
@@ -504,8 +559,8 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
     s.offset = offset
 
     # 8. state machine
-    causes = fault_causes(st, s)
-    advance(s, causes)
+    causes = sm.fault_causes(st, s)
+    sm.advance(s, causes)
     s.prev_angle, s.prev_length, s.prev_load = angle, length, load
     return s, Outputs(
         valve, s.mode, s.fault_code, causes, s.schedule_clamped, 1 if st.saturations != saturations_before else 0,

@@ -23,7 +23,8 @@ arithmetic wraps instead of overflowing, and has no ``bit_length``, which the fa
 use); an argument documented int32 lies in int32, an int64 one in int64. Every op's result is in
 range, so a cycle written only in these ops meets them by construction; raw inputs and
 coefficient tables are range-checked where they enter. Static parameters (word lengths,
-shift counts) are checked at no cost and a wrong one raises ``ValueError``.
+shift counts) are checked by two comparisons on the fast path and a wrong one raises
+``ValueError``.
 
 Fused operators (``mac2``, ``mac3``, ``requant``, ``dot2_requant``, ``dot3_requant``,
 ``interp2``, ``interp_table``; the idea of ITU's L_mac and mac_r) are each defined as an
@@ -37,25 +38,20 @@ inside its word (the normal case); a result outside the word, a bad parameter or
 overflow takes the slow path, which is the defining expression itself (``sat`` counts
 or raises, a fused op runs its composition). The fast test is ``x.bit_length() < bits``,
 i.e. |x| < 2**(bits - 1), cheaper in CPython than two comparisons with a word's ends
-(the word's minimum itself takes the slow path, which returns it).
+(the word's minimum itself takes the slow path, which returns it). The module is written
+so that mypyc compiles it to native integer operations (``Final`` constants, no dict
+lookups; ``tools/build_native.py``): the compiled build computes the same integers.
 """
 from __future__ import annotations
 
-INT32_MIN = -(1 << 31)
-INT32_MAX = (1 << 31) - 1
-INT64_MIN = -(1 << 63)
-INT64_MAX = (1 << 63) - 1
-COUNTER_MAX = (1 << 32) - 1  # counters stop here, like the C twin's uint32_t
+from typing import Final
 
-# Lookup tables instead of per-call shifts: faster, and a missing key is a bad parameter.
-_SIGNED_WORD = {bits: (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) for bits in range(1, 33)}  # (min, max)
-_WORD_BITS = {bits: bits for bits in range(1, 33)}
-_UNSIGNED_MAX = {bits: (1 << bits) - 1 for bits in range(1, 33)}
-_SHIFT_64 = {n: n for n in range(64)}
-_HALF_LSB = {n: (1 << n) >> 1 for n in range(64)}
-_FRAC_ONE = {n: 1 << n for n in range(31)}
-_FRAC_MASK = {n: (1 << n) - 1 for n in range(31)}
-_INTERP_HALF_LSB = {n: (1 << n) >> 1 for n in range(31)}
+INT32_MIN: Final = -(1 << 31)
+INT32_MAX: Final = (1 << 31) - 1
+INT64_MIN: Final = -(1 << 63)
+INT64_MAX: Final = (1 << 63) - 1
+COUNTER_MAX: Final = (1 << 32) - 1  # counters stop here, like the C twin's uint32_t
+
 
 
 class SatCounter:
@@ -90,27 +86,25 @@ def _count_saturation(st: SatCounter) -> None:
 
 def sat(st: SatCounter, x: int, bits: int) -> int:
     """``x`` (int64) saturated to a signed word of ``bits`` bits (1..32)."""
-    try:
-        if x.bit_length() < _WORD_BITS[bits]:
-            return x
-        lo, hi = _SIGNED_WORD[bits]
-    except KeyError:
-        raise _bad_parameter("signed word length", bits, "1..32 bits") from None
+    if not 0 < bits <= 32:
+        raise _bad_parameter("signed word length", bits, "1..32 bits")
+    if x.bit_length() < bits:
+        return x
+    hi = (1 << (bits - 1)) - 1
     if x > hi:
         _count_saturation(st)
         return hi
-    if x < lo:
+    if x < -hi - 1:
         _count_saturation(st)
-        return lo
+        return -hi - 1
     return x
 
 
 def sat_unsigned(st: SatCounter, x: int, bits: int) -> int:
     """``x`` (int64) saturated to an unsigned word of ``bits`` bits (1..32)."""
-    try:
-        hi = _UNSIGNED_MAX[bits]
-    except KeyError:
-        raise _bad_parameter("unsigned word length", bits, "1..32 bits") from None
+    if not 0 < bits <= 32:
+        raise _bad_parameter("unsigned word length", bits, "1..32 bits")
+    hi = (1 << bits) - 1
     if x > hi:
         _count_saturation(st)
         return hi
@@ -122,26 +116,23 @@ def sat_unsigned(st: SatCounter, x: int, bits: int) -> int:
 
 def shr_floor(x: int, n: int) -> int:
     """floor(x / 2**n) for int64 ``x``, ``n`` in 0..63 (arithmetic right shift)."""
-    try:
-        return x >> _SHIFT_64[n]
-    except KeyError:
-        raise _bad_parameter("shift count", n, "0..63") from None
+    if 0 <= n < 64:
+        return x >> n
+    raise _bad_parameter("shift count", n, "0..63")
 
 
 def shr_round(x: int, n: int) -> int:
     """floor(x / 2**n + 1/2) for int64 ``x``, ``n`` in 0..63: nearest, ties toward +inf."""
-    try:
-        return (x + _HALF_LSB[n]) >> n
-    except KeyError:
-        raise _bad_parameter("shift count", n, "0..63") from None
+    if 0 <= n < 64:
+        return (x + ((1 << n) >> 1)) >> n
+    raise _bad_parameter("shift count", n, "0..63")
 
 
 def shl_sat(st: SatCounter, x: int, n: int, bits: int) -> int:
     """x * 2**n for int64 ``x``, ``n`` in 0..63, saturated to a signed ``bits``-bit word."""
-    try:
-        return sat(st, x << _SHIFT_64[n], bits)
-    except KeyError:
-        raise _bad_parameter("shift count", n, "0..63") from None
+    if 0 <= n < 64:
+        return sat(st, x << n, bits)
+    raise _bad_parameter("shift count", n, "0..63")
 
 
 def mul_requant(st: SatCounter, a: int, b: int, n: int, bits: int) -> int:
@@ -149,12 +140,10 @@ def mul_requant(st: SatCounter, a: int, b: int, n: int, bits: int) -> int:
 
     Q formats: Q fa times Q fb with ``n`` = fa + fb - fr gives Q fr.
     """
-    try:
-        result = (a * b + _HALF_LSB[n]) >> n
-        if result.bit_length() < _WORD_BITS[bits]:
+    if 0 <= n < 64 and 0 < bits <= 32:
+        result = (a * b + ((1 << n) >> 1)) >> n
+        if result.bit_length() < bits:
             return result
-    except KeyError:
-        pass
     return sat(st, shr_round(a * b, n), bits)  # saturates, or raises for a bad parameter
 
 
@@ -173,22 +162,16 @@ def mac(acc: int, a: int, b: int) -> int:
 def add_sat(st: SatCounter, a: int, b: int, bits: int) -> int:
     """a + b (int32 each) saturated to a signed ``bits``-bit word."""
     result = a + b
-    try:
-        if result.bit_length() < _WORD_BITS[bits]:
-            return result
-    except KeyError:
-        pass
+    if 0 < bits <= 32 and result.bit_length() < bits:
+        return result
     return sat(st, result, bits)
 
 
 def sub_sat(st: SatCounter, a: int, b: int, bits: int) -> int:
     """a - b (int32 each) saturated to a signed ``bits``-bit word."""
     result = a - b
-    try:
-        if result.bit_length() < _WORD_BITS[bits]:
-            return result
-    except KeyError:
-        pass
+    if 0 < bits <= 32 and result.bit_length() < bits:
+        return result
     return sat(st, result, bits)
 
 
@@ -213,11 +196,8 @@ def div_trunc(st: SatCounter, num: int, den: int, bits: int) -> int:
     quotient = num // den  # floor: one above it toward zero when negative and inexact
     if quotient < 0 and quotient * den != num:
         quotient += 1
-    try:
-        if quotient.bit_length() < _WORD_BITS[bits]:
-            return quotient
-    except KeyError:
-        pass
+    if 0 < bits <= 32 and quotient.bit_length() < bits:
+        return quotient
     return sat(st, quotient, bits)
 
 
@@ -240,11 +220,9 @@ def interp(y0: int, y1: int, frac: int, frac_bits: int) -> int:
     ``y0``, ``y1`` int32; ``frac`` in 0..2**frac_bits (unsigned Q frac_bits, 1.0 gives
     y1); ``frac_bits`` in 0..30. The result lies between y0 and y1: never saturates.
     """
-    try:
-        half = _INTERP_HALF_LSB[frac_bits]
-    except KeyError:
-        raise _bad_parameter("fraction length", frac_bits, "0..30 bits") from None
-    return y0 + (((y1 - y0) * frac + half) >> frac_bits)  # shr_round, inlined for speed
+    if 0 <= frac_bits <= 30:
+        return y0 + (((y1 - y0) * frac + ((1 << frac_bits) >> 1)) >> frac_bits)  # shr_round, inlined for speed
+    raise _bad_parameter("fraction length", frac_bits, "0..30 bits")
 
 
 def locate_breakpoint(x: int, shift: int, n_points: int) -> tuple[int, int]:
@@ -255,10 +233,9 @@ def locate_breakpoint(x: int, shift: int, n_points: int) -> tuple[int, int]:
     (n_points - 2, 2**shift), so that interp returns the last table entry.
     ``shift`` in 0..30, ``n_points`` >= 2.
     """
-    try:
-        one = _FRAC_ONE[shift]
-    except KeyError:
-        raise _bad_parameter("breakpoint shift", shift, "0..30") from None
+    if not 0 <= shift <= 30:
+        raise _bad_parameter("breakpoint shift", shift, "0..30")
+    one = 1 << shift
     if n_points < 2:
         raise _bad_parameter("table size", n_points, "2 or more points")
     if x <= 0:
@@ -295,12 +272,10 @@ def mac3(acc: int, a0: int, b0: int, a1: int, b1: int, a2: int, b2: int) -> int:
 def requant(st: SatCounter, x: int, n: int, bits: int) -> int:
     """``sat(st, shr_round(x, n), bits)``: int64 ``x`` rounded (ties toward +inf) from Q f
     to Q f-n, ``n`` in 0..63, saturated to a signed ``bits``-bit word (counted)."""
-    try:
-        result = (x + _HALF_LSB[n]) >> n
-        if result.bit_length() < _WORD_BITS[bits]:
+    if 0 <= n < 64 and 0 < bits <= 32:
+        result = (x + ((1 << n) >> 1)) >> n
+        if result.bit_length() < bits:
             return result
-    except KeyError:
-        pass
     return sat(st, shr_round(x, n), bits)  # saturates, or raises for a bad parameter
 
 
@@ -309,13 +284,10 @@ def dot2_requant(st: SatCounter, a0: int, b0: int, a1: int, b1: int, n: int, bit
     int64, rounded by ``n`` bits, saturated to a signed ``bits``-bit word (one MAC chain,
     one rounding: a row of a 2x2 matrix times a vector)."""
     acc = a0 * b0 + a1 * b1  # the first partial sum, one int32 product, is always in int64
-    if acc.bit_length() < 64:
-        try:
-            result = (acc + _HALF_LSB[n]) >> n
-            if result.bit_length() < _WORD_BITS[bits]:
-                return result
-        except KeyError:
-            pass
+    if acc.bit_length() < 64 and 0 <= n < 64 and 0 < bits <= 32:
+        result = (acc + ((1 << n) >> 1)) >> n
+        if result.bit_length() < bits:
+            return result
     return requant(st, mac2(0, a0, b0, a1, b1), n, bits)  # saturates or raises
 
 
@@ -324,13 +296,10 @@ def dot3_requant(st: SatCounter, a0: int, b0: int, a1: int, b1: int, a2: int, b2
     summed in int64, rounded by ``n`` bits, saturated to a signed ``bits``-bit word."""
     second = a0 * b0 + a1 * b1  # the first partial sum, one int32 product, is always in int64
     acc = second + a2 * b2
-    if second.bit_length() < 64 and acc.bit_length() < 64:
-        try:
-            result = (acc + _HALF_LSB[n]) >> n
-            if result.bit_length() < _WORD_BITS[bits]:
-                return result
-        except KeyError:
-            pass
+    if second.bit_length() < 64 and acc.bit_length() < 64 and 0 <= n < 64 and 0 < bits <= 32:
+        result = (acc + ((1 << n) >> 1)) >> n
+        if result.bit_length() < bits:
+            return result
     return requant(st, mac3(0, a0, b0, a1, b1, a2, b2), n, bits)  # saturates or raises
 
 
@@ -339,10 +308,9 @@ def interp2(y00: int, y01: int, y10: int, y11: int, frac_i: int, bits_i: int, fr
     interp(y10, y11, frac_j, bits_j), frac_i, bits_i)``: ``y_ij`` int32 at the corners
     (i along the outer axis, j along the inner one), fractions as for ``interp``
     (0..2**bits, ``bits`` 0..30). Each of the three steps rounds; never saturates."""
-    try:
-        half_i, half_j = _INTERP_HALF_LSB[bits_i], _INTERP_HALF_LSB[bits_j]
-    except KeyError:
+    if not (0 <= bits_i <= 30 and 0 <= bits_j <= 30):
         return interp(interp(y00, y01, frac_j, bits_j), interp(y10, y11, frac_j, bits_j), frac_i, bits_i)  # raises
+    half_i, half_j = (1 << bits_i) >> 1, (1 << bits_j) >> 1
     low = y00 + (((y01 - y00) * frac_j + half_j) >> bits_j)
     return low + ((((y10 + (((y11 - y10) * frac_j + half_j) >> bits_j)) - low) * frac_i + half_i) >> bits_i)
 
@@ -355,13 +323,13 @@ def interp_table(st: SatCounter, table: tuple[int, ...], x: int, origin: int, sh
     offset = x - origin
     n_points = len(table)
     last = n_points - 1
-    if offset.bit_length() < 32 and last > 0 and shift in _FRAC_MASK:  # sub_sat does not saturate
+    if offset.bit_length() < 32 and last > 0 and 0 <= shift <= 30:  # sub_sat does not saturate
         if offset <= 0:
             return table[0]
         index = offset >> shift
         if index >= last:
             return table[last]
         low = table[index]
-        return low + (((table[index + 1] - low) * (offset & _FRAC_MASK[shift]) + _INTERP_HALF_LSB[shift]) >> shift)
+        return low + (((table[index + 1] - low) * (offset & ((1 << shift) - 1)) + ((1 << shift) >> 1)) >> shift)
     index, frac = locate_breakpoint(sub_sat(st, x, origin, 32), shift, n_points)  # saturates or raises
     return interp(table[index], table[index + 1], frac, shift)

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from types import MappingProxyType
+from typing import Any
 
 INPUT, OUTPUT, SIGNAL, STATE, COEFFICIENT, CONSTANT = (
     "input", "output", "signal", "state", "coefficient", "constant")
@@ -245,7 +246,7 @@ CONSTANTS = (
 )
 
 # --- states: the flat record cycle.State --------------------------------------------------------
-def _kept(table: tuple[QFormat, ...], source: str, **changes: str) -> QFormat:
+def _kept(table: tuple[QFormat, ...], source: str, **changes: Any) -> QFormat:
     """The entry ``source`` of ``table`` as a state (a latched input, a kept output)."""
     return replace(next(entry for entry in table if entry.name == source), group=STATE, **changes)
 

@@ -20,7 +20,7 @@ moving more than ``*_JUMP`` in one cycle. All thresholds are *derived* (our choi
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Final
 
 from firmware_ref.fixed.ops import SatCounter, sub_sat
 from firmware_ref.fixed.qformats import QFORMATS
@@ -28,46 +28,60 @@ from firmware_ref.fixed.qformats import QFORMATS
 if TYPE_CHECKING:
     from firmware_ref.fixed.cycle import State
 
-INIT, STANDBY, ACTIVE, FAULT = 0, 1, 2, 3
-MODE_NAMES = ("INIT", "STANDBY", "ACTIVE", "FAULT")
+INIT: Final = 0
+STANDBY: Final = 1
+ACTIVE: Final = 2
+FAULT: Final = 3
+MODE_NAMES: Final = ("INIT", "STANDBY", "ACTIVE", "FAULT")
 
 #: fault bits (``causes`` of a cycle, ``fault_code`` latched in FAULT); stale bits in
 #: the order of the DBC's Status_*Timeout signals
-FAULT_BITS = {
+FAULT_BITS: Final = {
     "lever_stale": 1 << 0, "angle_stale": 1 << 1, "strain_stale": 1 << 2, "gyro_stale": 1 << 3,
     "length_load_stale": 1 << 4,
     "lever_range": 1 << 5, "angle_range": 1 << 6, "strain_range": 1 << 7, "gyro_range": 1 << 8,
     "length_range": 1 << 9, "load_range": 1 << 10,
     "angle_jump": 1 << 11, "length_jump": 1 << 12, "load_jump": 1 << 13,
 }
-LEVER_STALE, ANGLE_STALE, STRAIN_STALE, GYRO_STALE, LENGTH_LOAD_STALE = (
-    FAULT_BITS[f"{name}_stale"] for name in ("lever", "angle", "strain", "gyro", "length_load"))
-LEVER_RANGE, ANGLE_RANGE, STRAIN_RANGE, GYRO_RANGE, LENGTH_RANGE, LOAD_RANGE = (
-    FAULT_BITS[f"{name}_range"] for name in ("lever", "angle", "strain", "gyro", "length", "load"))
-ANGLE_JUMP, LENGTH_JUMP, LOAD_JUMP = (FAULT_BITS[f"{name}_jump"] for name in ("angle", "length", "load"))
+LEVER_STALE: Final = FAULT_BITS["lever_stale"]
+ANGLE_STALE: Final = FAULT_BITS["angle_stale"]
+STRAIN_STALE: Final = FAULT_BITS["strain_stale"]
+GYRO_STALE: Final = FAULT_BITS["gyro_stale"]
+LENGTH_LOAD_STALE: Final = FAULT_BITS["length_load_stale"]
+LEVER_RANGE: Final = FAULT_BITS["lever_range"]
+ANGLE_RANGE: Final = FAULT_BITS["angle_range"]
+STRAIN_RANGE: Final = FAULT_BITS["strain_range"]
+GYRO_RANGE: Final = FAULT_BITS["gyro_range"]
+LENGTH_RANGE: Final = FAULT_BITS["length_range"]
+LOAD_RANGE: Final = FAULT_BITS["load_range"]
+ANGLE_JUMP: Final = FAULT_BITS["angle_jump"]
+LENGTH_JUMP: Final = FAULT_BITS["length_jump"]
+LOAD_JUMP: Final = FAULT_BITS["load_jump"]
 
 #: a frame's fresh flag may be false this many cycles in a row before it is a fault (derived)
-STALE_LIMIT_CYCLES = 3
+STALE_LIMIT_CYCLES: Final = 3
 #: consecutive cause-free cycles: INIT -> STANDBY, and FAULT -> STANDBY (derived)
-INIT_CYCLES = 10
-RECOVERY_CYCLES = 100
+INIT_CYCLES: Final = 10
+RECOVERY_CYCLES: Final = 100
 #: largest plausible change of a latched value in one cycle (derived): 50 deg/s, 25 m/s,
 #: 400 kg (more than the rated payload stepping in at once)
-ANGLE_JUMP_MDEG = 500
-LENGTH_JUMP_MM = 250
-LOAD_JUMP_RAW = 4000
+ANGLE_JUMP_MDEG: Final = 500
+LENGTH_JUMP_MM: Final = 250
+LOAD_JUMP_RAW: Final = 4000
 #: valve slew per cycle (Q15, derived): ACTIVE 0.25 (never reached by the design law,
 #: guards against a jump), ramp to 0 in STANDBY, INIT and FAULT 0.02 (full valve in 0.5 s)
-SLEW_ACTIVE = 8192
-STOP_RAMP = 655
+SLEW_ACTIVE: Final = 8192
+STOP_RAMP: Final = 655
 
 #: ``State.pending`` bits, set here, acted on at the start of the next cycle
-RESTART_ESTIMATORS = 1  # actuator model, observer and reference back to their start
-RESET_REFERENCE = 2     # reference back to rest at the current angle
+RESTART_ESTIMATORS: Final = 1  # actuator model, observer and reference back to their start
+RESET_REFERENCE: Final = 2  # reference back to rest at the current angle
 
-STALE_CAP = STALE_LIMIT_CYCLES + 1
-_VALID_CAP = RECOVERY_CYCLES if RECOVERY_CYCLES > INIT_CYCLES else INIT_CYCLES
-_ANGLE_JUMP_MIN, _LENGTH_JUMP_MIN, _LOAD_JUMP_MIN = -ANGLE_JUMP_MDEG, -LENGTH_JUMP_MM, -LOAD_JUMP_RAW
+STALE_CAP: Final = STALE_LIMIT_CYCLES + 1
+_VALID_CAP: Final = RECOVERY_CYCLES if RECOVERY_CYCLES > INIT_CYCLES else INIT_CYCLES
+_ANGLE_JUMP_MIN: Final = -ANGLE_JUMP_MDEG
+_LENGTH_JUMP_MIN: Final = -LENGTH_JUMP_MM
+_LOAD_JUMP_MIN: Final = -LOAD_JUMP_RAW
 # plausible ranges (qformats.INPUTS), as scalars: compared faster than tuple items
 (_LEVER_MIN, _LEVER_MAX), (_ANGLE_MIN, _ANGLE_MAX), (_STRAIN_MIN, _STRAIN_MAX), (_GYRO_MIN, _GYRO_MAX), \
     (_LENGTH_MIN, _LENGTH_MAX), (_LOAD_MIN, _LOAD_MAX) = (

@@ -45,22 +45,117 @@ def error_matrix(values: list[float]) -> np.ndarray:
     return ad @ (np.eye(5) - gain @ out)
 
 
-def test_committed_tables_are_what_the_generator_writes_now():
-    text = tables.render(PARAMS, DEFAULT_PARAMS_PATH.name)
-    assert tables.OUTPUT_PATH.read_text(encoding="utf-8") == text
-    assert tables.render(PARAMS, DEFAULT_PARAMS_PATH.name) == text  # deterministic
+@pytest.fixture(scope="module")
+def rendered() -> str:
+    """The design tables regenerated on this machine (default parameters)."""
+    return tables.render(PARAMS, DEFAULT_PARAMS_PATH.name)
 
 
-def test_check_action_reports_a_stale_file_and_generate_writes_it(tmp_path, capsys):
+def run(action: str, *options: str) -> int:
     parser = argparse.ArgumentParser()
     tables.add_arguments(parser)
+    return tables.main(parser.parse_args([action, *options]))
+
+
+def perturbed(text: str, factor: float) -> str:
+    """Design tables ``text`` with the first node's k3 times ``factor``."""
+    lines = text.splitlines(keepends=True)
+    row = lines.index("NODES_SHARED = (\n") + 1
+    k3 = lines[row].strip(" (),\n").split(", ")[SHARED_COEFFICIENTS.index("k3")]
+    lines[row] = lines[row].replace(k3, repr(float(k3) * factor), 1)
+    return "".join(lines)
+
+
+def test_the_committed_tables_pass_the_check_on_this_machine(rendered, capsys):
+    committed = tables.load(tables.OUTPUT_PATH.read_text(encoding="utf-8"), "committed")
+    relative, where = tables.compare(committed, tables.load(rendered, "regenerated"))
+    print(f"largest relative difference to a regeneration: {relative:.1e} at {where}")
+    assert relative <= tables.RELATIVE_TOLERANCE
+    assert run("check") == 0
+    printed = capsys.readouterr().out
+    assert printed.count(": up to date") == 3 and "largest relative difference" in printed
+
+
+@pytest.mark.parametrize(("factor", "stale"), [(1 + 1e-3, True), (1 - 2e-6, True), (1 + 5e-7, False)])
+def test_check_fails_and_generate_writes_only_beyond_the_tolerance(tmp_path, monkeypatch, capsys, rendered,
+                                                                   factor, stale):
+    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
+    output = tmp_path / "design_schedule.py"
+    text = perturbed(tables.OUTPUT_PATH.read_text(encoding="utf-8"), factor)
+    output.write_text(text, encoding="utf-8")
+    assert run("check", "--output", str(output)) == int(stale)
+    assert run("generate", "--output", str(output)) == 0
+    assert output.read_text(encoding="utf-8") == (rendered if stale else text)
+    assert run("check", "--output", str(output)) == 0
+    printed = capsys.readouterr().out
+    assert ("stale" in printed, "wrote" in printed, "kept" in printed) == (stale, stale, not stale)
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_a_file_that_is_not_a_table_module_is_stale_and_generate_replaces_it(tmp_path, monkeypatch, capsys, rendered):
+    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
     output = tmp_path / "design_schedule.py"
     output.write_text("stale\n")
-    assert tables.main(parser.parse_args(["check", "--output", str(output)])) == 1
-    assert tables.main(parser.parse_args(["generate", "--output", str(output)])) == 0
-    assert tables.main(parser.parse_args(["check", "--output", str(output)])) == 0
-    assert "stale" in capsys.readouterr().out
-    assert not list(tmp_path.glob("*.tmp"))
+    assert run("check", "--output", str(output)) == 1
+    assert "stale (not a table module" in capsys.readouterr().out
+    assert run("generate", "--output", str(output)) == 0
+    assert output.read_text(encoding="utf-8") == rendered
+
+
+def test_another_parameter_file_makes_the_design_tables_stale(tmp_path):
+    params = tmp_path / DEFAULT_PARAMS_PATH.name  # same name, so the header matches: the numbers differ
+    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("cage_mass_kg = 200.0", "cage_mass_kg = 200.5"))
+    output = tmp_path / "design_schedule.py"
+    output.write_bytes(tables.OUTPUT_PATH.read_bytes())
+    assert run("check", "--params", str(params), "--output", str(output)) == 1
+
+
+def test_names_shapes_axes_and_the_header_must_match_exactly():
+    text = tables.OUTPUT_PATH.read_text(encoding="utf-8")
+    first_row = text[text.index("NODES_SHARED = (\n") + len("NODES_SHARED = (\n"):].split("\n", 1)[0] + "\n"
+    for old, new, where in (
+        ("LENGTH_AXIS = (12000, 11, 22)", "LENGTH_AXIS = (12000, 11, 21)", "LENGTH_AXIS[2]"),
+        ("of dlk55cs.toml", "of other.toml", "__doc__"),
+        ("TS_S = 0.01\n", "TS_S = 0.01\nEXTRA = 0.0\n", "the names EXTRA"),
+        (first_row, "", "NODES_SHARED"),
+        ("'mimo': (", "'MIMO': (", "NODES_VARIANT"),
+    ):
+        assert old in text, old
+        relative, found = tables.compare(tables.load(text.replace(old, new, 1), "changed"), tables.load(text, "same"))
+        assert (relative, found) == (math.inf, where)
+
+
+def test_relative_difference_has_a_magnitude_floor_for_values_near_zero():
+    tolerance = tables.RELATIVE_TOLERANCE
+    assert tables.relative_difference(300.0, 300.0 * (1 + 0.5 * tolerance)) < tolerance
+    assert tables.relative_difference(3e-7, 3e-7 * (1 + 2 * tolerance)) > tolerance  # bd2: no floor effect
+    assert tables.relative_difference(0.0, -1e-16) < tolerance  # rounding noise of an exact zero
+    assert tables.relative_difference(0.0, 1e-12) > tolerance
+    assert tables.relative_difference(1.0, math.nan) == math.inf
+
+
+def test_generate_keeps_the_design_file_within_the_tolerance_and_the_integer_tables_follow_it(
+        tmp_path, monkeypatch, capsys, rendered):
+    from tools import fixed_tables, fixed_tables_c
+
+    committed = {module: module.OUTPUT_PATH.read_bytes() for module in (tables, fixed_tables, fixed_tables_c)}
+    copies = {module: tmp_path / module.OUTPUT_PATH.name for module in committed}
+    for module, copy in copies.items():
+        copy.write_bytes(committed[module])
+        monkeypatch.setattr(module, "OUTPUT_PATH", copy)
+    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
+    assert run("generate") == 0
+    printed = capsys.readouterr().out
+    assert "design_schedule.py: kept" in printed and printed.count(": unchanged") == 2
+    assert all(copy.read_bytes() == committed[module] for module, copy in copies.items())
+    copies[tables].write_text(perturbed(rendered, 1.01), encoding="utf-8")
+    assert run("check") == 1
+    assert run("generate") == 0
+    fixed_text = fixed_tables.render(tables.load(rendered, "design"), fixed_tables.DEFAULT_SOURCE)
+    assert copies[tables].read_text(encoding="utf-8") == rendered
+    assert copies[fixed_tables].read_text(encoding="utf-8") == fixed_text
+    assert copies[fixed_tables_c].read_text(encoding="ascii") == fixed_tables_c.render(tables.load(fixed_text, "t"))
+    assert run("check") == 0
 
 
 def test_a_bad_parameter_file_is_a_user_error_naming_the_file(tmp_path):

@@ -14,14 +14,14 @@ import textwrap
 
 import pytest
 
-from firmware_ref.fixed import cycle, ops, state_machine
+from firmware_ref.fixed import cycle, native, ops, state_machine
 
 #: the functions that run every cycle (or on its restarts), in their module
 CYCLE_FUNCTIONS = {
     cycle: ("step", "schedule_coefficients", "_restart_estimators", "_reset_reference", "_anchor"),
     state_machine: ("fault_causes", "advance"),
 }
-OPS = {name for name, value in vars(ops).items() if inspect.isfunction(value) and not name.startswith("_")}
+OPS = {name for name, value in vars(ops).items() if inspect.isroutine(value) and not name.startswith("_")}
 ARITHMETIC = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow, ast.LShift, ast.RShift,
               ast.MatMult)
 ALLOWED_MODULES = {"__future__", "dataclasses", "typing", "firmware_ref.fixed", "firmware_ref.fixed.cycle",
@@ -73,8 +73,13 @@ def function_problems(function: ast.FunctionDef, local_functions: set[str]) -> l
     return problems
 
 
+def source_of(module) -> str:
+    """The module's Python source (also when the compiled build is the one imported)."""
+    return native.source_path(module.__name__.rpartition(".")[2]).read_text()
+
+
 def problems_of(module) -> list[str]:
-    tree = ast.parse(inspect.getsource(module))
+    tree = ast.parse(source_of(module))
     local_functions = {node.name for node in tree.body if isinstance(node, ast.FunctionDef)}
     local_functions |= set(CYCLE_FUNCTIONS[state_machine]) if module is cycle else set()
     found = module_problems(tree)

@@ -2,6 +2,7 @@
 saturation counter, the schedule clamp, and the reference against the design's."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -66,7 +67,7 @@ def test_initial_state_refuses_unknown_configurations(law: int, observer: int, m
 def test_state_values_follow_the_q_format_table_and_fit_their_words() -> None:
     cached = {f"sched_{entry.name}" for entry in COEFFICIENTS}
     table = {entry.name for entry in STATES} - cached - {"saturations", "div_by_zero"}
-    assert table == set(cycle.State.__slots__) - {"coef", "counter"}
+    assert table == {field.name for field in dataclasses.fields(cycle.State)} - {"coef", "counter"}
     state = active_state(lever=700)
     values = state_values(state)
     assert len(values) == sum(entry.count for entry in STATES)

@@ -325,7 +325,7 @@ OP_CALLS = st.one_of(
 def test_every_op_is_exercised() -> None:
     covered = {name for name, _ in edge_calls()}
     public = {name for name, value in vars(ops).items()
-              if inspect.isfunction(value) and not name.startswith("_")}
+              if inspect.isroutine(value) and not name.startswith("_")}
     assert covered == set(OP_NAMES) == public
 
 

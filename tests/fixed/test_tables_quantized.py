@@ -1,6 +1,6 @@
 """The quantized coefficient tables (tools/fixed_tables.py -> firmware_ref/generated/fixed_schedule.py).
 
-Regeneration is byte-identical; rounding is nearest with ties toward +inf, computed
+Regeneration from the committed design file is byte-identical; rounding is nearest with ties toward +inf, computed
 exactly; the tables hold integers only; the quantized, interpolated observer is stable
 with margin on a dense grid of length and load (off-node points and beyond the grid
 included) and matches the float design schedule there; the Q-format table in
@@ -22,16 +22,19 @@ from firmware_ref.fixed.cycle import OBSERVER_MIMO, OBSERVER_PAPER, schedule_coe
 from firmware_ref.fixed.ops import SatCounter
 from firmware_ref.fixed.qformats import COEFFICIENTS, NODE_COEFFICIENTS, QFORMATS
 from firmware_ref.generated import design_schedule, fixed_schedule
-from tools import fixed_tables
+from tools import fixed_tables, tables
 from tools.errors import UserError
 
 DOC = Path(__file__).resolve().parents[2] / "docs" / "fixed_point.md"
 NAMES = [entry.name for entry in COEFFICIENTS]
 
 
-def test_regenerating_gives_the_committed_text() -> None:
-    text = fixed_tables.render(fixed_tables.design_module(None), fixed_tables.DEFAULT_SOURCE)
-    assert text == fixed_tables.OUTPUT_PATH.read_text(encoding="utf-8")
+def test_the_committed_tables_are_exactly_the_quantization_of_the_committed_design_file() -> None:
+    """Imported or read as text (as `ladder tables` does), never regenerated floats."""
+    committed = fixed_tables.OUTPUT_PATH.read_text(encoding="utf-8")
+    assert fixed_tables.render(fixed_tables.design_module(None), fixed_tables.DEFAULT_SOURCE) == committed
+    design_text = tables.OUTPUT_PATH.read_text(encoding="utf-8")
+    assert fixed_tables.render(tables.load(design_text, "design"), fixed_tables.DEFAULT_SOURCE) == committed
 
 
 def test_generate_then_check_and_a_stale_file_fails_the_check(tmp_path: Path) -> None:
