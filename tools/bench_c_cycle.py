@@ -8,14 +8,14 @@ build imported, compiled by mypyc after ``make``, and the interpreted sources in
 subprocess with ``LADDER_INTERPRETED=1``), in C
 by the harness's benchmark mode (``ladder_harness --bench``, built with gcc -O2 and -O3;
 fxp_ops.h forces its operators inline, so plain -O2 inlines them; timed inside the C
-program with clock_gettime around the loop over the recorded stream). Two streams: length
-and load as recorded (noise changes them every cycle, so the schedule is interpolated
-every cycle: the worst case) and held at their first values (the LengthLoad frame's
-100 ms period makes 9 cycles in 10 like this on the bus).
+program with clock_gettime around the loop over the recorded stream). The three streams
+of ``tools.bench_fixed_cycle.input_streams``: length and load as recorded (noise changes
+them every cycle, so the schedule is interpolated every cycle: the worst case), new every
+10th cycle (as latched from the bus, where LengthLoad comes every 100 ms) and held.
 
 Run ``python -m tools.bench_c_cycle [--repeats N] [--c-repeats M]``; prints medians (C:
 over 5 rounds of M replays, the builds interleaved), the C -O2 / Python ratio and the
-issue's targets (Python 1e5, C 1e7 cycles/s) on the slower stream. Also ``ladder bench cycle``.
+issue's targets (Python 1e5, C 1e7 cycles/s) on the bus stream. Also ``ladder bench cycle``.
 """
 from __future__ import annotations
 
@@ -31,7 +31,7 @@ from pathlib import Path
 import firmware_ref
 from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
-from tools.bench_fixed_cycle import cycles_per_second, input_streams
+from tools.bench_fixed_cycle import BUS_STREAM, cycles_per_second, input_streams
 from tools.vectors.controller import SPEC
 from tools.vectors.format import format_row
 from tools.vectors.targets import build_c_harness
@@ -94,10 +94,10 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
                            f"Python compiled {row['python']:,.0f} (interpreted {row['python interpreted']:,.0f})")
             print(f"{label} ({len(inputs)} cycles): {python_text}, {c_text} cycles/s "
                   f"(medians of {repeats} / {C_ROUNDS} x {c_repeats} replays); C -O2 / Python {row['ratio']:,.0f}x")
-    slowest = {key: min(row[key] for row in figures.values()) for key in ("python", "-O2")}
-    print(f"targets on the slower stream: Python ({native.IMPLEMENTATION}) >= {PYTHON_TARGET:,.0f}: "
-          f"{'met' if slowest['python'] >= PYTHON_TARGET else 'NOT met'}; C -O2 >= {C_TARGET:,.0f}: "
-          f"{'met' if slowest['-O2'] >= C_TARGET else 'NOT met'}")
+    bus = figures[BUS_STREAM]
+    print(f"targets, on the bus stream: Python ({native.IMPLEMENTATION}) >= {PYTHON_TARGET:,.0f}: "
+          f"{'met' if bus['python'] >= PYTHON_TARGET else 'NOT met'}; C -O2 >= {C_TARGET:,.0f}: "
+          f"{'met' if bus['-O2'] >= C_TARGET else 'NOT met'}")
     return figures
 
 

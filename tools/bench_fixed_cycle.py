@@ -2,10 +2,10 @@
 
 The inputs are recorded once from a closed-loop run of the paper scenario (raw sensor
 integers as the plant gives them), then replayed through a fresh state, timed without
-the plant. Two figures: length and load as recorded (the sensor noise changes them
-every cycle, so the schedule is interpolated every cycle: the worst case) and held at
-their first values (the schedule interpolated once: the LengthLoad frame's 100 ms
-period means 9 cycles in 10 like this on the bus).
+the plant. Three figures: length and load as recorded (the sensor noise changes them
+every cycle, so the schedule is interpolated every cycle: the worst case), new every
+10th cycle (as the ECU latches them from the LengthLoad frame, 100 ms period: the bus
+case) and held at their first values (the schedule interpolated once).
 
 Run ``python -m tools.bench_fixed_cycle [--repeats N] [--duration S] [--json]``; prints the
 medians of the imported build (compiled by mypyc after ``make``; ``LADDER_INTERPRETED=1``
@@ -49,13 +49,21 @@ def cycles_per_second(inputs: list[Inputs], repeats: int) -> list[float]:
     return speeds
 
 
+#: the stream the targets are judged on: length and load as the ECU latches them from the bus
+BUS_STREAM = "length and load new every 10th cycle (LengthLoad's 100 ms on the bus)"
+
+
 def input_streams(duration_s: float) -> dict[str, list[Inputs]]:
-    """The two benchmark streams of a paper run of ``duration_s``: as recorded, and with
-    length and load held at their first values."""
+    """The benchmark streams of a paper run of ``duration_s``: as recorded (the no-bus
+    simulation's noise changes length and load every cycle: the worst case), as on the bus
+    (each value held for the 10 cycles of the LengthLoad frame's period), and held at
+    their first values."""
     varying = recorded_inputs(Scenario(duration_s=duration_s))
     first = varying[0]
+    on_bus = [inputs._replace(length=varying[k - k % 10].length, load=varying[k - k % 10].load)
+              for k, inputs in enumerate(varying)]
     held = [inputs._replace(length=first.length, load=first.load) for inputs in varying]
-    return {"schedule interpolated every cycle": varying, "length and load held": held}
+    return {"schedule interpolated every cycle": varying, BUS_STREAM: on_bus, "length and load held": held}
 
 
 def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = False) -> dict[str, float]:

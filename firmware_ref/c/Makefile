@@ -1,7 +1,8 @@
 # The C twin of the fixed-point cycle and its vector harness (docs/c_twin.md).
 #
-#   make -C firmware_ref/c              harness linked from ladder_cycle.o (-O2) and a sanitized one
-#   make -C firmware_ref/c verify VECTORS=DIR     both harnesses against vector case folders
+#   make -C firmware_ref/c              harness linked from ladder_cycle.o (-O2), a sanitized one and a
+#                                       portable one (-DFXP_PORTABLE: fxp_ops.h without compiler builtins)
+#   make -C firmware_ref/c verify VECTORS=DIR     the three harnesses against vector case folders
 #   make -C firmware_ref/c clean
 #
 # Builds go to BUILD (default: build/c at the repository root, removed by `make clean` there).
@@ -14,7 +15,7 @@ HEADERS = fxp_ops.h ladder_cycle.h ladder_tables.h
 
 .PHONY: all verify clean
 
-all: $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized
+all: $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized $(BUILD)/ladder_harness_portable
 
 $(BUILD)/ladder_cycle.o: ladder_cycle.c $(HEADERS)
 	mkdir -p $(BUILD)
@@ -29,10 +30,16 @@ $(BUILD)/ladder_harness_sanitized: ladder_harness.c ladder_cycle.c $(HEADERS)
 	mkdir -p $(BUILD)
 	$(CC) $(STRICT) $(SANITIZE) ladder_harness.c -o $@
 
+$(BUILD)/ladder_harness_portable: ladder_harness.c ladder_cycle.c $(HEADERS)
+	mkdir -p $(BUILD)
+	$(CC) $(STRICT) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
+
 verify: all
 	@test -n "$(VECTORS)" || { echo "usage: make verify VECTORS=DIR (case folders from ladder vectors generate)"; exit 2; }
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_sanitized
+	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_portable
 
 clean:
-	rm -f $(BUILD)/ladder_cycle.o $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized
+	rm -f $(BUILD)/ladder_cycle.o $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized \
+		$(BUILD)/ladder_harness_portable

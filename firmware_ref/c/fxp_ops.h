@@ -28,7 +28,12 @@
  * they are defined by, so they give the same integers and counts by construction.
  *
  * Every operator function is FXP_INLINE: static inline, and forced inline under gcc
- * and clang, so that a plain -O2 build inlines them even into a large caller.
+ * and clang, so that a plain -O2 build inlines them even into a large caller. Their
+ * exceptional paths (a saturation, an overflow, a division by zero or by -1) are marked
+ * FXP_UNLIKELY, so that gcc and clang lay them out of the straight-line code. fxp_mac and
+ * fxp_sat on a 32-bit word test with __builtin_add_overflow where the compiler has it (an
+ * add or a sign extension, then one branch), with comparisons elsewhere or when
+ * FXP_PORTABLE is defined before this header: the same results either way.
  */
 #ifndef FXP_OPS_H
 #define FXP_OPS_H
@@ -37,8 +42,21 @@
 
 #ifdef __GNUC__
 #define FXP_INLINE static inline __attribute__((always_inline))
+#define FXP_UNLIKELY(condition) __builtin_expect(!!(condition), 0)
 #else
 #define FXP_INLINE static inline
+#define FXP_UNLIKELY(condition) (condition)
+#endif
+
+/* overflow tests of fxp_mac and fxp_sat: __builtin_add_overflow (gcc >= 5, clang), unless FXP_PORTABLE */
+#ifndef FXP_PORTABLE
+#if defined(__has_builtin)
+#if __has_builtin(__builtin_add_overflow)
+#define FXP_ADD_OVERFLOW_BUILTIN
+#endif
+#elif defined(__GNUC__) && __GNUC__ >= 5
+#define FXP_ADD_OVERFLOW_BUILTIN
+#endif
 #endif
 
 /* Saturation and error counts; each count stops at UINT32_MAX. Python: SatCounter. */
@@ -61,11 +79,23 @@ FXP_INLINE void fxp_count_(uint32_t *count)
     }
 }
 
+/* x fits int32_t (with the builtin: one sign extension and one comparison). */
+FXP_INLINE int fxp_fits_int32_(int64_t x)
+{
+#ifdef FXP_ADD_OVERFLOW_BUILTIN
+    int32_t narrow;
+    return !__builtin_add_overflow(x, 0, &narrow);
+#else
+    return x >= INT32_MIN && x <= INT32_MAX;
+#endif
+}
+
 /* x saturated to a signed word of `bits` bits (1..32). */
 FXP_INLINE int32_t fxp_sat(fxp_counter_t *st, int64_t x, int bits)
 {
     const uint64_t half_range = UINT64_C(1) << (bits - 1); /* 2^(bits-1) */
-    if ((uint64_t)x + half_range < 2u * half_range) {     /* -2^(bits-1) <= x < 2^(bits-1), wrapping */
+    /* -2^(bits-1) <= x < 2^(bits-1): one wrapping unsigned comparison, or the int32_t test */
+    if (!FXP_UNLIKELY(bits == 32 ? !fxp_fits_int32_(x) : (uint64_t)x + half_range >= 2u * half_range)) {
         return (int32_t)x;
     }
     fxp_count_(&st->saturations);
@@ -76,11 +106,11 @@ FXP_INLINE int32_t fxp_sat(fxp_counter_t *st, int64_t x, int bits)
 FXP_INLINE uint32_t fxp_sat_unsigned(fxp_counter_t *st, int64_t x, int bits)
 {
     const int64_t hi = (int64_t)((UINT64_C(1) << bits) - 1u);
-    if (x > hi) {
+    if (FXP_UNLIKELY(x > hi)) {
         fxp_count_(&st->saturations);
         return (uint32_t)hi;
     }
-    if (x < 0) {
+    if (FXP_UNLIKELY(x < 0)) {
         fxp_count_(&st->saturations);
         return 0u;
     }
@@ -111,10 +141,10 @@ FXP_INLINE int64_t fxp_shr_round(int64_t x, int n)
 FXP_INLINE int32_t fxp_shl_sat(fxp_counter_t *st, int64_t x, int n, int bits)
 {
     const int64_t half_range = (int64_t)(UINT64_C(1) << (bits - 1)); /* 2^(bits-1) */
-    if (x > (half_range - 1) >> n) {
+    if (FXP_UNLIKELY(x > (half_range - 1) >> n)) {
         return fxp_sat(st, INT64_MAX, bits);
     }
-    if (x < -(half_range >> n)) {
+    if (FXP_UNLIKELY(x < -(half_range >> n))) {
         return fxp_sat(st, INT64_MIN, bits);
     }
     return (int32_t)(x >= 0 ? x << n : -((-x) << n)); /* fits: no negative shifted */
@@ -125,23 +155,29 @@ FXP_INLINE int32_t fxp_shl_sat(fxp_counter_t *st, int64_t x, int n, int bits)
 FXP_INLINE int32_t fxp_mul_requant(fxp_counter_t *st, int32_t a, int32_t b, int n,
                                       int bits)
 {
-    return fxp_sat(st, fxp_shr_round((int64_t)a * b, n), bits);
+    /* shr_round(x, n) = shr_floor(x + 2^(n-1), n) for n <= 62: |a b| <= 2^62, so the sum fits */
+    const int64_t product = (int64_t)a * b;
+    return fxp_sat(st, n <= 62 ? fxp_shr_floor(product + (int64_t)((UINT64_C(1) << n) >> 1), n)
+                               : fxp_shr_round(product, n), bits);
 }
 
-/* acc + a * b in int64; an overflow is checked before adding, counted in
- * acc_overflow, and gives INT64_MAX or INT64_MIN. */
+/* acc + a * b in int64; an overflow (tested, never formed) is counted in acc_overflow
+ * and gives INT64_MAX (product > 0) or INT64_MIN (product < 0). */
 FXP_INLINE int64_t fxp_mac(fxp_counter_t *st, int64_t acc, int32_t a, int32_t b)
 {
     const int64_t product = (int64_t)a * b;
-    if (product > 0 && acc > INT64_MAX - product) {
-        fxp_count_(&st->acc_overflow);
-        return INT64_MAX;
+#ifdef FXP_ADD_OVERFLOW_BUILTIN
+    int64_t sum;
+    if (!FXP_UNLIKELY(__builtin_add_overflow(acc, product, &sum))) {
+        return sum;
     }
-    if (product < 0 && acc < INT64_MIN - product) {
-        fxp_count_(&st->acc_overflow);
-        return INT64_MIN;
+#else
+    if (!FXP_UNLIKELY(product > 0 ? acc > INT64_MAX - product : acc < INT64_MIN - product)) {
+        return acc + product;
     }
-    return acc + product;
+#endif
+    fxp_count_(&st->acc_overflow);
+    return product > 0 ? INT64_MAX : INT64_MIN;
 }
 
 /* a + b saturated to a signed `bits`-bit word. */
@@ -172,11 +208,11 @@ FXP_INLINE int32_t fxp_abs_sat(fxp_counter_t *st, int32_t a, int bits)
  * den == 0: counts div_by_zero, then saturates +inf / -inf (counted) or gives 0. */
 FXP_INLINE int32_t fxp_div_trunc(fxp_counter_t *st, int64_t num, int64_t den, int bits)
 {
-    if (den == 0) {
+    if (FXP_UNLIKELY(den == 0)) {
         fxp_count_(&st->div_by_zero);
         return fxp_sat(st, num > 0 ? INT64_MAX : num < 0 ? INT64_MIN : 0, bits);
     }
-    if (den == -1) { /* INT64_MIN / -1 overflows int64 */
+    if (FXP_UNLIKELY(den == -1)) { /* INT64_MIN / -1 overflows int64 */
         return fxp_sat(st, num == INT64_MIN ? INT64_MAX : -num, bits);
     }
     return fxp_sat(st, num / den, bits);
@@ -188,13 +224,20 @@ FXP_INLINE int64_t fxp_clamp(int64_t x, int64_t lo, int64_t hi)
     return x < lo ? lo : x > hi ? hi : x;
 }
 
+/* fxp_interp in int64, for fxp_interp2: its int32 results are operands of the next
+ * one without a narrowing and widening between (y0, y1 in int32). */
+FXP_INLINE int64_t fxp_interp_(int64_t y0, int64_t y1, int32_t frac, int frac_bits)
+{
+    /* shr_round(x, n) = shr_floor(x + 2^(n-1), n) here: |x| <= 2^32 * 2^30, so the sum fits */
+    const int64_t half = (int64_t)((UINT64_C(1) << frac_bits) >> 1);
+    return y0 + fxp_shr_floor((y1 - y0) * frac + half, frac_bits);
+}
+
 /* y0 + shr_round((y1 - y0) * frac, frac_bits) in int64; frac 0..2^frac_bits (unsigned
  * Q frac_bits), frac_bits 0..30. Lies between y0 and y1: never saturates. */
 FXP_INLINE int32_t fxp_interp(int32_t y0, int32_t y1, int32_t frac, int frac_bits)
 {
-    /* shr_round(x, n) = shr_floor(x + 2^(n-1), n) here: |x| <= 2^32 * 2^30, so the sum fits */
-    const int64_t half = (int64_t)((UINT64_C(1) << frac_bits) >> 1);
-    return (int32_t)(y0 + fxp_shr_floor(((int64_t)y1 - y0) * frac + half, frac_bits));
+    return (int32_t)fxp_interp_(y0, y1, frac, frac_bits);
 }
 
 /* Position of x on breakpoints 0, 2^shift, 2 * 2^shift, ... (n_points of them):
@@ -257,7 +300,8 @@ FXP_INLINE int64_t fxp_mac3(fxp_counter_t *st, int64_t acc, int32_t a0, int32_t 
 FXP_INLINE int32_t fxp_interp2(int32_t y00, int32_t y01, int32_t y10, int32_t y11, int32_t frac_i, int bits_i,
                                int32_t frac_j, int bits_j)
 {
-    return fxp_interp(fxp_interp(y00, y01, frac_j, bits_j), fxp_interp(y10, y11, frac_j, bits_j), frac_i, bits_i);
+    return (int32_t)fxp_interp_(fxp_interp_(y00, y01, frac_j, bits_j), fxp_interp_(y10, y11, frac_j, bits_j),
+                                frac_i, bits_i);
 }
 
 /* Table lookup: fxp_interp(table[i], table[i + 1], frac, shift) at {i, frac} =

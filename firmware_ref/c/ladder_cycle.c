@@ -335,9 +335,8 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     int32_t committed;
     int at_rest, mode, law;
     uint16_t causes;
-    int32_t inv_w0_sq, kappa0, strain_to_deflection, gyro_to_rate, ad00, ad01, ad10, ad11, ad22, ad23;
-    int32_t ad32, ad33, bd0, bd1, bd2, bd3, c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31;
-    int32_t m40, m41, fb_gain;
+    int32_t strain_to_deflection, gyro_to_rate, c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41;
+    int32_t ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3;
 
     /* 1. latch inputs */
     if (inputs->lever_fresh) {
@@ -390,35 +389,8 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         s->sched_length = length;
         s->sched_load = load;
     }
-    inv_w0_sq = s->coef[LADDER_COEF_INV_W0_SQ];
-    kappa0 = s->coef[LADDER_COEF_KAPPA0];
-    strain_to_deflection = s->coef[LADDER_COEF_STRAIN_TO_DEFLECTION];
-    gyro_to_rate = s->coef[LADDER_COEF_GYRO_TO_RATE];
-    ad00 = s->coef[LADDER_COEF_AD00];
-    ad01 = s->coef[LADDER_COEF_AD01];
-    ad10 = s->coef[LADDER_COEF_AD10];
-    ad11 = s->coef[LADDER_COEF_AD11];
-    ad22 = s->coef[LADDER_COEF_AD22];
-    ad23 = s->coef[LADDER_COEF_AD23];
-    ad32 = s->coef[LADDER_COEF_AD32];
-    ad33 = s->coef[LADDER_COEF_AD33];
-    bd0 = s->coef[LADDER_COEF_BD0];
-    bd1 = s->coef[LADDER_COEF_BD1];
-    bd2 = s->coef[LADDER_COEF_BD2];
-    bd3 = s->coef[LADDER_COEF_BD3];
-    c_sigma = s->coef[LADDER_COEF_C_SIGMA];
-    c_psi = s->coef[LADDER_COEF_C_PSI];
-    m00 = s->coef[LADDER_COEF_M00];
-    m01 = s->coef[LADDER_COEF_M01];
-    m10 = s->coef[LADDER_COEF_M10];
-    m11 = s->coef[LADDER_COEF_M11];
-    m20 = s->coef[LADDER_COEF_M20];
-    m21 = s->coef[LADDER_COEF_M21];
-    m30 = s->coef[LADDER_COEF_M30];
-    m31 = s->coef[LADDER_COEF_M31];
-    m40 = s->coef[LADDER_COEF_M40];
-    m41 = s->coef[LADDER_COEF_M41];
-    fb_gain = s->coef[LADDER_COEF_FB_GAIN];
+    /* cycle.py unpacks s.coef here; C reads each coefficient in the step that uses it (4b, 5, 6,
+     * 7b): the same values (s->coef is not written after this point), fewer registers spilled */
     angle_q8 = (int32_t)fxp_mac(st, 0, angle, ANGLE_ONE); /* |angle| < 2^19: fits int32 */
     if (s->pending) {
         if (s->pending & RESTART_ESTIMATORS) {
@@ -498,6 +470,20 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->ref_angle = z1_ref;
 
     /* 4b. observer correction (current estimator): residuals of both sensors, x += M r */
+    strain_to_deflection = s->coef[LADDER_COEF_STRAIN_TO_DEFLECTION];
+    c_sigma = s->coef[LADDER_COEF_C_SIGMA];
+    gyro_to_rate = s->coef[LADDER_COEF_GYRO_TO_RATE];
+    c_psi = s->coef[LADDER_COEF_C_PSI];
+    m00 = s->coef[LADDER_COEF_M00];
+    m01 = s->coef[LADDER_COEF_M01];
+    m10 = s->coef[LADDER_COEF_M10];
+    m11 = s->coef[LADDER_COEF_M11];
+    m20 = s->coef[LADDER_COEF_M20];
+    m21 = s->coef[LADDER_COEF_M21];
+    m30 = s->coef[LADDER_COEF_M30];
+    m31 = s->coef[LADDER_COEF_M31];
+    m40 = s->coef[LADDER_COEF_M40];
+    m41 = s->coef[LADDER_COEF_M41];
     v0 = s->v0;
     dv0 = s->dv0;
     v1 = s->v1;
@@ -532,6 +518,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         s->u_off = u_off;
         valve_target = (int32_t)fxp_clamp(u_off, VALVE_MIN, VALVE_MAX);
     } else {
+        const int32_t inv_w0_sq = s->coef[LADDER_COEF_INV_W0_SQ];
         int32_t ff_mid_jerk, ff_rate, z3_mid, phi_ref, ka_reference;
         ff_mid_jerk = fxp_dot2_requant(st, jerk, JERK_SCALE, snap_count, FF_JERK_SNAP, FF_MID_JERK_SHIFT, 32);
         ff_rate = fxp_requant(st, fxp_mac2(st, fxp_mac3(st, 0, vel, FF_VEL, accel, FF_ACC, jerk, FF_JERK),
@@ -543,6 +530,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         ka_reference = fxp_interp_table(st, KA, ANGLE_POINTS, phi_ref, ANGLE_ORIGIN_Q8, ANGLE_SHIFT_Q8);
         u_ff = fxp_div_trunc(st, fxp_mac(st, 0, ff_rate, RATE_TO_COMMAND), ka_reference, 32);
         if (law == LADDER_LAW_FULL) {
+            const int32_t kappa0 = s->coef[LADDER_COEF_KAPPA0], fb_gain = s->coef[LADDER_COEF_FB_GAIN];
             const int32_t v0_ref = fxp_mul_requant(st, kappa0, z3_ref, V0_REF_SHIFT, 32);
             const int32_t fb_rate = fxp_mul_requant(st, fb_gain, fxp_sub_sat(st, v0, v0_ref, 32), FB_SHIFT, 32);
             u_fb = fxp_div_trunc(st, fxp_mac(st, 0, fb_rate, RATE_TO_COMMAND), ka_reference, 32);
@@ -582,6 +570,18 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->dphi_m = fxp_dot2_requant(st, dphi_m, DECAY_ONE, ONE_MINUS_DECAY, rate_error, DECAY_Q, 32);
     s->phi_m = fxp_add_sat(st, phi_m, fxp_dot2_requant(st, COUPLING, dphi_m, TS_MINUS_COUPLING, rate_command,
                                                        PHI_STEP_SHIFT, 32), 32);
+    ad00 = s->coef[LADDER_COEF_AD00];
+    ad01 = s->coef[LADDER_COEF_AD01];
+    ad10 = s->coef[LADDER_COEF_AD10];
+    ad11 = s->coef[LADDER_COEF_AD11];
+    ad22 = s->coef[LADDER_COEF_AD22];
+    ad23 = s->coef[LADDER_COEF_AD23];
+    ad32 = s->coef[LADDER_COEF_AD32];
+    ad33 = s->coef[LADDER_COEF_AD33];
+    bd0 = s->coef[LADDER_COEF_BD0];
+    bd1 = s->coef[LADDER_COEF_BD1];
+    bd2 = s->coef[LADDER_COEF_BD2];
+    bd3 = s->coef[LADDER_COEF_BD3];
     s->v0 = fxp_dot3_requant(st, ad00, v0, ad01, dv0, bd0, accel_input, AD0_Q, 32);
     s->dv0 = fxp_dot3_requant(st, ad10, v0, ad11, dv0, bd1, accel_input, AD1_Q, 32);
     s->v1 = fxp_dot3_requant(st, ad22, v1, ad23, dv1, bd2, accel_input, AD2_Q, 32);

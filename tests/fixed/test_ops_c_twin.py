@@ -28,6 +28,7 @@ STRICT_C99 = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconvers
 BUILDS = {
     "O2": ["-O2"],
     "sanitized": ["-O1", "-g", "-fsanitize=undefined,address", "-fno-sanitize-recover=all"],
+    "portable": ["-O2", "-DFXP_PORTABLE"],  # plain C99 comparisons instead of the overflow builtins
 }
 OP_NAMES = ["sat", "sat_unsigned", "shr_floor", "shr_round", "shl_sat", "mul_requant",
             "mac", "add_sat", "sub_sat", "neg_sat", "abs_sat", "div_trunc", "clamp",
