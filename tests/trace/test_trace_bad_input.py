@@ -47,6 +47,37 @@ def test_truncated_last_line(tmp_path: Path) -> None:
     assert "the file ends in the middle of this line: truncated?" in error.user_message
 
 
+def test_whole_last_line_without_newline(tmp_path: Path) -> None:
+    error = refused(tmp_path, "cut.log", GOOD + "(1.020000) vcan0 110#C4")
+    assert error.line == 3
+    assert "the file ends in the middle of this line: truncated? '(1.020000) vcan0 110#C4' has no newline" in (
+        error.user_message)
+
+
+def python_can_text(tmp_path: Path, suffix: str) -> list[str]:
+    """The lines of a python-can trace of 20 frames in ``suffix``'s format."""
+    messages = [can.Message(timestamp=1.0 + k / 100, arbitration_id=0x110, is_extended_id=False,
+                            data=b"\xc4\x13\xf4\x01") for k in range(20)]
+    return write_with_python_can(tmp_path / f"whole{suffix}", messages).read_text().splitlines(keepends=True)
+
+
+@pytest.mark.parametrize("suffix", [".asc", ".trc", ".csv"])
+def test_python_can_text_cut_in_a_line(tmp_path: Path, suffix: str) -> None:
+    lines = python_can_text(tmp_path, suffix)
+    last = len(lines) - (2 if suffix == ".asc" else 1)  # the last frame line (ASC: before End TriggerBlock)
+    error = refused(tmp_path, f"cut{suffix}", "".join(lines[:last]) + lines[last][:20])
+    assert error.line == last + 1 and "the file ends in the middle of this line: truncated?" in error.user_message
+
+
+def test_asc_without_end_of_its_trigger_block(tmp_path: Path) -> None:
+    lines = python_can_text(tmp_path, ".asc")
+    assert lines[-1] == "End TriggerBlock\n"
+    error = refused(tmp_path, "cut.asc", "".join(lines[:-1]))
+    assert "the file ends without the `End TriggerBlock` of the trigger block begun on line 4" in error.user_message
+    (tmp_path / "whole.asc").write_text("".join(lines).rstrip("\n"))  # a closing line without newline is whole
+    assert analyse_trace(tmp_path / "whole.asc").bus.frames == 20
+
+
 def test_binary_garbage(tmp_path: Path) -> None:
     error = refused(tmp_path, "noise.log", GOOD.encode() + b"(1.03) vcan0 110#\x00\xff\x13\n")
     assert error.line == 3 and "binary or non-text bytes" in error.user_message
@@ -77,11 +108,12 @@ def test_damaged_asc_frame_line(tmp_path: Path) -> None:
     assert error.line == 6 and "python-can's ASC reader cannot read this line" in error.user_message
 
 
-def test_trc_line_python_can_skips(tmp_path: Path) -> None:
+def test_trc_line_python_can_skips(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     header = ";$FILEVERSION=2.1\n;$STARTTIME=25569.0\n;$COLUMNS=N,O,T,B,I,d,R,L,D\n"
     good = "      1         0.000 DT  1     0110 Rx -  4    C4 13 F4 01\n"
     error = refused(tmp_path, "bad.trc", header + good + "      2        10.000 DT\n" + good)
-    assert error.line == 5 and "skipped this frame line" in error.user_message
+    assert error.line == 5 and "python-can's TRC reader cannot read this line (TRCReader: Failed to parse" in error.user_message
+    assert not caplog.records  # python-can's warning is the error, not also a log line on stderr
 
 
 def test_damaged_csv_line(tmp_path: Path) -> None:
@@ -96,6 +128,19 @@ def test_truncated_blf(tmp_path: Path) -> None:
         for k in range(50)])
     error = refused(tmp_path, "cut.blf", blf.read_bytes()[:150])
     assert "BLF file is damaged or truncated" in error.user_message
+
+
+def test_blf_cut_between_objects(tmp_path: Path) -> None:
+    path = tmp_path / "whole.blf"
+    with can.BLFWriter(str(path), max_container_size=512) as writer:
+        for k in range(400):
+            writer.on_message_received(can.Message(timestamp=1.0 + k / 100, arbitration_id=0x110,
+                                                   is_extended_id=False, data=b"\xc4\x13\xf4\x01"))
+    whole = path.read_bytes()
+    assert analyse_trace(path).bus.frames == 400
+    error = refused(tmp_path, "cut.blf", whole[: len(whole) * 2 // 3])
+    assert f"BLF file is truncated: its header says {len(whole):,} bytes, it holds {len(whole) * 2 // 3:,}" in (
+        error.user_message)
 
 
 @pytest.mark.parametrize(("content", "reason"), [

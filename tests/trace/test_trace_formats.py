@@ -134,7 +134,7 @@ def test_fast_reader_equals_python_can_on_hand_written_variants(tmp_path: Path) 
         b"(3.000001)  vcan0\t 20000080#0000000000000000\n"
         b"(3.000002) vcan0 123##1001122334455667788\n"
         b"(1700000000.12345678) can10 1#11 \n"
-        b"(4.0) vcan0 124#cdEF")
+        b"(4.0) vcan0 124#cdEF\n")
     channels = ChannelNames()
     assert_same_frames(*fast_read(path), python_can_block(path, channels), channels.names)
 

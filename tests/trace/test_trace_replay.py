@@ -11,6 +11,7 @@ from can_io.codec import Codec
 from can_io.nodes.plant import FrameFault
 from test_trace_control_support import hil_trace, read_candump, reencoded, write_frames
 from tools import cli
+from tools.trace.errors import TraceError
 from tools.trace.replay import replay_trace
 
 VALVE, STATUS, DIAG_OBSERVER, GYRO = 0x0A0, 0x200, 0x400, 0x100
@@ -79,16 +80,51 @@ def test_a_damaged_frame_and_a_diagnostic_value_diverge(tmp_path: Path, codec: C
     assert next(d for d in result.first_differences if d.signal == "Status_Crc").recorded is None
 
 
-def test_observer_variant_must_match(capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_observer_variant_is_taken_from_the_status(capsys: pytest.CaptureFixture[str]) -> None:
     trace = hil_trace("replay_paper_observer", observer="paper", duration_s=1.5)
+    assert cli.main(["trace", "replay", str(trace), "--quiet"]) == 0
+    assert "law full, observer paper (from EcuStatus)" in capsys.readouterr().out
+    assert cli.main(["trace", "replay", str(trace), "--observer", "paper", "--mode", "full", "--quiet"]) == 0
+    capsys.readouterr()
+    assert cli.main(["trace", "replay", str(trace), "--observer", "mimo", "--quiet"]) == 2
+    error = capsys.readouterr().err
+    assert "--observer mimo, but the ECU's EcuStatus frames say Status_Observer 1 (paper)" in error
+
+
+def test_a_trace_of_the_design_controller_diverges_with_a_hint(capsys: pytest.CaptureFixture[str]) -> None:
+    trace = hil_trace("replay_design", controller="design", duration_s=1.5)
     assert cli.main(["trace", "replay", str(trace), "--quiet"]) == 1
-    assert "hint: " in capsys.readouterr().out
-    assert cli.main(["trace", "replay", str(trace), "--observer", "paper", "--quiet"]) == 0
+    assert "hint: most cycles from there on diverge, as with another controller" in capsys.readouterr().out
 
 
 def test_the_uncontrolled_law_is_taken_from_the_status() -> None:
-    result = replay_trace(hil_trace("replay_off", mode="off", duration_s=1.5))
+    trace = hil_trace("replay_off", mode="off", duration_s=1.5)
+    result = replay_trace(trace)
     assert result.passed and result.law == "off"
+    with pytest.raises(TraceError, match=r"--mode full, but the ECU's EcuStatus frames say Status_Mode 0 \(off\)"):
+        replay_trace(trace, mode="full")
+
+
+@pytest.mark.parametrize("signal, value", [("Status_Observer", 1), ("Status_Mode", 1)])
+def test_a_law_or_observer_changing_mid_trace_is_refused(signal: str, value: int, tmp_path: Path,
+                                                         codec: Codec) -> None:
+    frames = read_candump(faulty_run())
+    start = cycle_frame(frames, codec, STATUS, 200)
+    frames[start:] = [(t, fid, reencoded(codec, fid, data, **{signal: value}) if fid == STATUS else data)
+                      for t, fid, data in frames[start:]]
+    with pytest.raises(TraceError, match=rf"{signal} changes from \d \(\w+\) to {value} in the EcuStatus of ECU "
+                                         r"cycle 200 \(t = "):
+        replay_trace(write_frames(tmp_path / "joined.log", frames))
+
+
+def test_a_damaged_status_frame_is_a_divergence_not_a_change_of_observer(tmp_path: Path, codec: Codec) -> None:
+    frames = read_candump(faulty_run())
+    index = cycle_frame(frames, codec, STATUS, 70)
+    t_us, frame_id, data = frames[index]
+    frames[index] = (t_us, frame_id, data[:2] + bytes([data[2] ^ 0x80]) + data[3:])  # Status_Observer, CRC kept
+    result = replay_trace(write_frames(tmp_path / "damaged.log", frames))
+    assert (result.observer, result.first_cycle, result.divergent_cycles) == ("mimo", 70, 1)
+    assert {d.signal for d in result.first_differences} == {"Status_Observer", "Status_Crc"}
 
 
 @pytest.mark.parametrize("cut, expected", [

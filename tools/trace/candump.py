@@ -65,10 +65,12 @@ def read_candump(file: BinaryIO, path: str, channels: ChannelNames,
         line += text.count(b"\n", 0, cut)
         if block is not None:
             yield block
-    if rest:
-        block = parse_candump(rest, path, channels, line)
-        if block is not None:
-            yield block
+    partial = rest.rstrip(b"\r")
+    if partial.strip():  # candump ends every line with a newline: a last line without one was cut off
+        parse_candump(partial, path, channels, line)  # a garbled one: say what is wrong with it
+        raise TraceError(f"the file ends in the middle of this line: truncated? {_shown(partial)!r} has no "
+                         "newline, which `candump -L` writes after every frame; remove the cut-off line (or end it "
+                         "with a newline if it is whole)", path, line)
 
 
 def parse_candump(text: bytes, path: str, channels: ChannelNames, first_line: int = 1) -> FrameBlock | None:
@@ -299,8 +301,7 @@ def _scalar_if_constant(values: int | np.ndarray) -> int | np.ndarray:
 
 def explain_line(raw: bytes, unterminated: bool = False) -> str:
     """Why ``raw`` (one line, without newline) is not a candump -L frame line, and what to do."""
-    text = raw.decode("utf-8", "replace")
-    shown = text if len(text) <= 120 else text[:117] + "..."
+    text, shown = raw.decode("utf-8", "replace"), _shown(raw)
     ending = " (the file ends in the middle of this line: truncated?)" if unterminated else ""
     if any((ord(c) < 32 and c not in "\t\r\v\f") or c == "\ufffd" for c in text):
         return f"line holds binary or non-text bytes{ending}: {shown!r}; {FORMAT_HINT}; is the file damaged?"
@@ -309,6 +310,12 @@ def explain_line(raw: bytes, unterminated: bool = False) -> str:
         return (f"this line is in {other} format, not candump -L: {shown!r}; the file mixes formats: "
                 "split it into one file per format (or convert it)")
     return f"{_line_fault(text)}{ending}: {shown!r}; {FORMAT_HINT}; fix or remove the line"
+
+
+def _shown(raw: bytes) -> str:
+    """A line as quoted in messages: decoded, at most 120 characters."""
+    text = raw.decode("utf-8", "replace")
+    return text if len(text) <= 120 else text[:117] + "..."
 
 
 def _line_fault(text: str) -> str:

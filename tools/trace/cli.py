@@ -19,6 +19,7 @@ from pathlib import Path
 
 from can_io.bus import add_bus_arguments, open_bus_from_args
 from can_io.codec import load_codec
+from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from tools.trace.control import SWAY_SOURCES
 from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files, write_atomically
@@ -72,12 +73,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "replay", help="replay the ECU's recorded inputs through the fixed-point reference, compare bit for bit",
         description="For every ECU cycle of the trace, rebuild the inputs the ECU latched (the input frames "
                     "named by ValveCommand's latched alive counters, the freshness of EcuStatus), run the "
-                    "fixed-point firmware cycle and compare the ValveCommand, EcuStatus and EcuDiag* frames "
-                    "signal by signal. Exit 0: every frame equal; 1: divergence (the first divergent cycle is "
-                    "shown); 2: bad input.")
+                    "fixed-point firmware cycle with the control law and observer variant the EcuStatus frames "
+                    "name, and compare the ValveCommand, EcuStatus and EcuDiag* frames signal by signal. Exit 0: "
+                    "every frame equal; 1: divergence (the first divergent cycle is shown); 2: bad input.")
     replay.add_argument("trace", metavar="TRACE", help="trace of an ECU run from power-up")
-    replay.add_argument("--observer", choices=OBSERVER_VARIANTS, default="mimo",
-                        help="the ECU's observer variant (no frame carries it; default mimo)")
+    replay.add_argument("--mode", choices=MODES,
+                        help="the control law the ECU must have run (default: Status_Mode of the trace; another "
+                             "value than the trace's is refused)")
+    replay.add_argument("--observer", choices=OBSERVER_VARIANTS,
+                        help="the observer variant the ECU must have run (default: Status_Observer of the trace; "
+                             "another value than the trace's is refused)")
     replay.add_argument("--json", metavar="OUT", help="also write the outcome as JSON to OUT ('-': JSON only)")
     _add_trace_options(replay)
     replay.set_defaults(_trace_main=_replay)
@@ -162,7 +167,8 @@ def _replay(args: argparse.Namespace) -> int:
 
     progress = _progress(args, Path(args.trace).name)
     try:
-        result = replay_trace(args.trace, args.dbc, channel=args.channel, observer=args.observer, progress=progress)
+        result = replay_trace(args.trace, args.dbc, channel=args.channel, mode=args.mode, observer=args.observer,
+                              progress=progress)
     finally:
         if progress is not None:
             progress.close()

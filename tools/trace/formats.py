@@ -6,13 +6,16 @@ Formats: candump ``-L`` logs (``.log``, read by the fast reader of
 any of them gzip-compressed (``.log.gz``). The format is taken from the content when
 the content says it (so a ``.log`` that holds ASC is read as ASC), else from the
 extension. Text files read through python-can are watched line by line: a line of
-another format, or a frame line the reader could not turn into a frame, is refused
-with the line number.
+another format, a frame line the reader could not turn into a frame, a warning of the
+reader (it could not read a line or object) and a truncated end (a last line without
+its newline; an ASC trigger block without its ``End TriggerBlock``; a BLF shorter than
+its header says) are refused with the line number or byte position.
 """
 from __future__ import annotations
 
 import gzip
 import io
+import logging
 import os
 import re
 import struct
@@ -34,6 +37,7 @@ EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".trc": "trc", ".
 READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "trc": can.TRCReader, "csv": can.CSVReader}
 BLOCK_MESSAGES = 8192
 SNIFF_BYTES = 8192
+_ASC_BLOCK = re.compile(r"(begin|end)\s+triggerblock\b", re.IGNORECASE)
 SUPPORTED = "candump -L .log, Vector .asc and .blf, PEAK .trc, python-can .csv (each also .gz)"
 
 #: Lines that must each give one frame, per python-can text format.
@@ -104,7 +108,12 @@ class TraceReader:
             if self.format == "candump":
                 yield from read_candump(self._stream, self.path, self.channels)
             elif self.format == "blf":
-                yield from self._python_can_blocks(READERS["blf"](self._stream), None)
+                counted = _CountedReads(self._stream)
+                reader = READERS["blf"](counted)
+                yield from self._python_can_blocks(reader, None)
+                if reader.file_size > counted.bytes:  # the writer puts the size in the header when it closes
+                    raise TraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, it holds "
+                                     f"{counted.bytes:,}; copy or export it again", self.path)
             else:
                 text = io.TextIOWrapper(self._stream, encoding="utf-8", newline=None)
                 lines = _WatchedLines(text, self.format, self.path)
@@ -116,39 +125,73 @@ class TraceReader:
                            lines: _WatchedLines | None) -> Iterator[FrameBlock]:
         batch: list[can.Message] = []
         iterator = iter(reader)
-        while True:
-            try:
-                message = next(iterator)
-            except StopIteration:
-                break
-            except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError) as error:
-                raise self._reader_error(error, lines) from None
-            if lines is not None:
-                lines.frame_read()
-            batch.append(message)
-            if len(batch) == BLOCK_MESSAGES:
-                yield block_from_messages(batch, self.channels)
-                batch = []
+        warnings: list[tuple[str, int | None]] = []
+        logger = logging.getLogger(type(reader).__module__)
+
+        def hold_back(record: logging.LogRecord) -> bool:
+            """Keep the reader's warnings (with where it was) off stderr, to refuse the file with them."""
+            if record.levelno < logging.WARNING:
+                return True
+            warnings.append((record.getMessage(), lines.number if lines is not None else None))
+            return False
+
+        logger.addFilter(hold_back)
+        try:
+            while True:
+                try:
+                    message = next(iterator, None)
+                except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError) as error:
+                    detail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+                    raise self._reader_error(detail, lines.number if lines is not None else None) from None
+                if warnings:
+                    raise self._reader_error(*warnings[0])
+                if message is None:
+                    break
+                if lines is not None:
+                    lines.frame_read()
+                batch.append(message)
+                if len(batch) == BLOCK_MESSAGES:
+                    yield block_from_messages(batch, self.channels)
+                    batch = []
+        finally:
+            logger.removeFilter(hold_back)
         if lines is not None:
             lines.finish()
         if batch:
             yield block_from_messages(batch, self.channels)
 
-    def _reader_error(self, error: Exception, lines: _WatchedLines | None) -> TraceError:
+    def _reader_error(self, detail: str, line: int | None) -> TraceError:
+        """python-can could not read the file: at ``line`` of a text format, else near the byte read last."""
         name = self.format.upper()
-        detail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
-        if lines is None:
+        if line is None:
             return TraceError(f"{name} file is damaged or truncated near byte {self.position()} (python-can: {detail})",
                               self.path)
         return TraceError(f"python-can's {name} reader cannot read this line ({detail}); fix or remove it",
-                          self.path, lines.number)
+                          self.path, line)
+
+
+class _CountedReads:
+    """A binary stream for python-can's BLF reader that counts the bytes read (``bytes``)."""
+
+    def __init__(self, stream: BinaryIO) -> None:
+        self._stream, self.bytes = stream, 0
+
+    def read(self, size: int = -1) -> bytes:
+        data = self._stream.read(size)
+        self.bytes += len(data)
+        return data
+
+    def close(self) -> None:
+        """python-can closes its file when done; the reader closes ours."""
 
 
 class _WatchedLines:
     """The lines of a text trace for a python-can reader, counted and checked.
 
-    Refuses a line that belongs to another format (a mixed file), and a frame line
-    (see ``_FRAME_LINE``) that the reader skipped without giving a frame.
+    Refuses a line that belongs to another format (a mixed file), a frame line (see
+    ``_FRAME_LINE``) that the reader skipped without giving a frame, and a truncated
+    end: a last line without its newline, an ASC ``Begin Triggerblock`` without its
+    ``End TriggerBlock``.
     """
 
     def __init__(self, text: io.TextIOWrapper, trace_format: str, path: str) -> None:
@@ -156,6 +199,7 @@ class _WatchedLines:
         self._is_frame_line = _FRAME_LINE[trace_format]
         self.number = 0
         self._pending: list[int] = []
+        self._open_block: int | None = None  # line of an ASC Begin Triggerblock not yet ended
 
     def __iter__(self) -> _WatchedLines:
         return self
@@ -168,6 +212,13 @@ class _WatchedLines:
                              self._path, self.number + 1) from None
         self.number += 1
         stripped = line.strip()
+        block = _ASC_BLOCK.match(stripped) if self._format == "asc" else None
+        if block is not None:
+            self._open_block = self.number if block.group(1).lower() == "begin" else None
+        elif stripped and not line.endswith("\n"):
+            raise TraceError(f"the file ends in the middle of this line: truncated? {stripped[:120]!r} has no newline, "
+                             f"which the {self._format.upper()} writer puts after every line; remove the cut-off line "
+                             "(or end it with a newline if it is whole)", self._path, self.number)
         if stripped:
             found = line_format(stripped)
             if found is not None and found != self._format:
@@ -190,6 +241,10 @@ class _WatchedLines:
     def finish(self) -> None:
         if self._pending:
             self._refuse(self._pending[0])
+        if self._open_block is not None:
+            raise TraceError(f"the file ends without the `End TriggerBlock` of the trigger block begun on line "
+                             f"{self._open_block}: truncated? an ASC writer closes every block; copy or export the "
+                             "trace again (or add the line if the trace is whole)", self._path, self.number)
 
     def _refuse(self, number: int) -> None:
         raise TraceError(f"python-can's {self._format.upper()} reader skipped this frame line without reading it; "

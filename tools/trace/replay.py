@@ -18,17 +18,18 @@ For every ECU cycle k of the trace (``ladder trace replay``):
    on the bus; the cycle does not use it).
 3. **reference**: the ECU node itself (``can_io.nodes.ecu.EcuNode`` around
    ``can_io.nodes.controller.FixedCycle``, the bit-exact ``firmware_ref.fixed.cycle``)
-   runs the cycle on that snapshot and encodes its frames; control law from cycle 0's
-   Status_Mode, observer variant from the caller (no frame carries it).
+   runs the cycle on that snapshot and encodes its frames; control law and observer
+   variant from the EcuStatus frames (Status_Mode, Status_Observer; one value in every
+   frame with a good CRC, else bad input), a caller's choice only checked against them.
 4. **compare**: every signal, the alive counter and the CRC of the recorded
    ValveCommand, EcuStatus and EcuDiag* frames against the reference's. A recorded ECU
    frame that fails its CRC is still read (its counters and flags) and counts as
    divergent; the reference never takes anything from the recorded outputs, so one
    wrong value diverges in its own cycle only.
 
-What the frames cannot tell and replay takes from the caller or assumes: the observer
-variant (``--observer``), and that the trace saw every frame the ECU received (a
-logger that drops input frames makes the latched frame unrecoverable: bad input).
+What the frames cannot tell and replay assumes: that the trace saw every frame the ECU
+received (a logger that drops input frames makes the latched frame unrecoverable: bad
+input), and that the ECU runs this reference's firmware and tables.
 """
 from __future__ import annotations
 
@@ -41,10 +42,10 @@ import numpy as np
 from can_io.codec import Codec, load_codec
 from can_io.e2e import COUNTER_MODULUS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Snapshot
-from can_io.nodes.controller import MODE_CODES, FixedCycle
+from can_io.nodes.controller import MODE_CODES, OBSERVER_CODES, FixedCycle
 from can_io.nodes.ecu import DIAGNOSTIC_MESSAGES, INPUT_TAGS, TS_US, EcuNode
 from can_io.nodes.frames import Frame
-from firmware_ref.design.controller import ControllerConfig
+from firmware_ref.design.controller import ControllerConfig, Mode
 from firmware_ref.design.observer import ObserverVariant
 from tools.trace.analyse import Progress, decode_trace
 from tools.trace.decode import DecodedMessage
@@ -52,7 +53,6 @@ from tools.trace.errors import TraceError
 
 REPLAY_SCHEMA = "ladder.trace.replay/1"
 ECU_MESSAGES = ("ValveCommand", "EcuStatus", *DIAGNOSTIC_MESSAGES)
-_LAWS = {code: name for name, code in MODE_CODES.items()}
 
 
 @dataclass(frozen=True)
@@ -164,6 +164,33 @@ def _cycle_rows(valve: DecodedMessage, status: DecodedMessage, path: str) -> tup
     return np.arange(len(cycles)), status_rows
 
 
+def _run_setting(status: DecodedMessage, status_rows: np.ndarray, signal: str, codes: Mapping[str, int],
+                 chosen: str | None, option: str, path: str) -> str:
+    """The name (a key of ``codes``) that ``signal`` gives in every cycle's EcuStatus frame with a
+    good CRC; ``chosen`` (the caller's ``option``) must be the same. TraceError when the frames
+    change it mid-trace, name no value of ``codes`` or disagree with ``chosen``."""
+    names = {code: name for name, code in codes.items()}
+    cycles = np.flatnonzero(status.crc_ok[status_rows])
+    if not cycles.size:
+        raise TraceError("no EcuStatus frame with a good CRC: replay takes the control law and the observer "
+                         "variant from them", path)
+    values = status.raw[signal][status_rows[cycles]]
+    first = int(values[0])
+    if first not in names:
+        raise TraceError(f"EcuStatus of ECU cycle {cycles[0]} has {signal} {first}, not a value of the DBC "
+                         f"({', '.join(f'{code} {name}' for code, name in names.items())})", path)
+    changed = np.flatnonzero(values != first)
+    if changed.size:
+        k = int(cycles[changed[0]])
+        raise TraceError(f"{signal} changes from {first} ({names[first]}) to {values[changed[0]]} in the EcuStatus "
+                         f"of ECU cycle {k} (t = {status.timestamp[status_rows[k]]:.6f} s): one firmware run keeps "
+                         "one value; is the trace two runs joined? Replay each run on its own", path)
+    if chosen is not None and chosen != names[first]:
+        raise TraceError(f"{option} {chosen}, but the ECU's EcuStatus frames say {signal} {first} ({names[first]}): "
+                         f"the recorded ECU ran {names[first]}; leave {option} out to replay it as recorded", path)
+    return names[first]
+
+
 def _diagnostic_rows(columns: DecodedMessage, valve_times: np.ndarray, count: int) -> np.ndarray:
     """Row of each cycle's diagnostic frame (-1: none), by alive counter next to the latest ValveCommand."""
     latest = np.maximum(np.searchsorted(valve_times, columns.timestamp, side="right") - 1, 0)
@@ -176,9 +203,10 @@ def _diagnostic_rows(columns: DecodedMessage, valve_times: np.ndarray, count: in
 
 
 def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
-                 channel: str | None = None, observer: ObserverVariant = "mimo",
+                 channel: str | None = None, mode: Mode | None = None, observer: ObserverVariant | None = None,
                  progress: Progress | None = None) -> ReplayResult:
-    """Replay ``path`` through the fixed-point reference (see the module doc)."""
+    """Replay ``path`` through the fixed-point reference (see the module doc). ``mode`` (control
+    law) and ``observer``: None takes them from the EcuStatus frames, a value must agree with them."""
     name = str(path)
     codec = load_codec(dbc)
     columns = decode_trace(path, dbc, channel=channel, progress=progress)
@@ -188,17 +216,15 @@ def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
                          "(dbc/ladder.dbc)", name)
     valve, status = _frames(columns, "ValveCommand", name), _frames(columns, "EcuStatus", name)
     cycles, status_rows = _cycle_rows(valve, status, name)
-    law = _LAWS.get(int(status.raw["Status_Mode"][status_rows[0]]))
-    if law is None:
-        raise TraceError(f"EcuStatus of cycle 0 has Status_Mode {status.raw['Status_Mode'][status_rows[0]]}, "
-                         f"not a control law of the DBC ({', '.join(f'{c} {n}' for c, n in _LAWS.items())})", name)
+    law = _run_setting(status, status_rows, "Status_Mode", MODE_CODES, mode, "--mode", name)
+    variant = _run_setting(status, status_rows, "Status_Observer", OBSERVER_CODES, observer, "--observer", name)
     recorded_rows = {"ValveCommand": cycles, "EcuStatus": status_rows}
     for message in DIAGNOSTIC_MESSAGES:
         found = columns.get(message)
         recorded_rows[message] = (np.full(len(cycles), -1, np.int64) if found is None or not len(found.timestamp)
                                   else _diagnostic_rows(found, valve.timestamp, len(cycles)))
     inputs = {message: _Accepted.of(columns[message], codec[message].cycle_time_us) for message in INPUT_TAGS}
-    ecu = EcuNode(codec, FixedCycle(codec, ControllerConfig(law, observer)))
+    ecu = EcuNode(codec, FixedCycle(codec, ControllerConfig(law, variant)))  # type: ignore[arg-type]
     latches = _RecordedInputs()
     ecu.inputs = latches  # the node's own cycle and frame encoding, on the recorded latches
     compared = dict.fromkeys(ECU_MESSAGES, 0)
@@ -211,7 +237,7 @@ def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
             if first_cycle is None:
                 first_cycle, first_differences = k, tuple(differences)
     return ReplayResult(
-        path=name, cycles=len(cycles), law=law, observer=observer, compared=compared, divergent_cycles=divergent,
+        path=name, cycles=len(cycles), law=law, observer=variant, compared=compared, divergent_cycles=divergent,
         first_cycle=first_cycle,
         first_time_s=None if first_cycle is None else float(valve.timestamp[first_cycle]),
         first_differences=first_differences,
@@ -276,7 +302,7 @@ def replay_text(result: ReplayResult) -> str:
     """The outcome as text, ending with a newline."""
     compared = ", ".join(f"{name} {count:,}" for name, count in result.compared.items())
     lines = [f"replay   {result.path}: {result.cycles:,} ECU cycles through the fixed-point reference "
-             f"(firmware_ref.fixed.cycle), law {result.law} (from Status_Mode), observer {result.observer}",
+             f"(firmware_ref.fixed.cycle), law {result.law}, observer {result.observer} (from EcuStatus)",
              f"compared {compared} frames: every signal, alive counter and CRC"]
     if result.passed:
         lines.append("PASS: every recorded ECU frame equals the reference's, bit for bit")
@@ -293,9 +319,9 @@ def replay_text(result: ReplayResult) -> str:
                          f"reference {difference.reference}")
     lines.append(f"{result.divergent_cycles:,} of {result.cycles:,} cycles diverge")
     if 2 * result.divergent_cycles >= result.cycles - result.first_cycle:
-        lines.append("hint: most cycles from there on diverge, as with another controller or observer: the trace "
-                     "does not say which observer variant the ECU ran (--observer), and only the fixed-point cycle "
-                     "replays bit for bit (not `ladder hil --controller design`)")
+        lines.append("hint: most cycles from there on diverge, as with another controller: only the fixed-point "
+                     "cycle replays bit for bit (not `ladder hil --controller design`), with the tables of this "
+                     "reference (firmware_ref/generated)")
     return "\n".join(lines) + "\n"
 
 
