@@ -8,6 +8,12 @@ the start lateness of every activation (median, p99, max), the activations that
 started a whole period late or more, and the ECU cycles that overran (finished
 after the next deadline).
 
+Each loop asks for the real-time scheduling class SCHED_FIFO (``priority``, default
+:data:`DEFAULT_PRIORITY`, as cyclictest's ``-p``; 0 leaves the scheduler alone) for its
+thread, where the OS permits it (Linux, root or CAP_SYS_NICE): other processes then
+cannot delay a wake-up. The loops block in ``recv`` between deadlines, so they never
+hold a core. The report says which class the loop ran in.
+
 ``run_ecu_realtime`` and ``run_plant_realtime`` each drive one node on one bus; run
 them in two threads of one process (``run_hil_realtime``) or in two processes.
 """
@@ -17,6 +23,7 @@ import contextlib
 import gc
 import heapq
 import math
+import os
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -33,6 +40,8 @@ NS_PER_US = 1000
 DRAIN_LIMIT = 64
 #: a plant activation this late missed a whole cycle of the fastest sensors (5 ms)
 PLANT_LATE_US = 5_000
+#: SCHED_FIFO priority of the loops (1..99; 0: the default scheduler)
+DEFAULT_PRIORITY = 10
 
 
 @dataclass(frozen=True)
@@ -55,6 +64,7 @@ class JitterReport:
     overruns: int | None
     exec_median_us: float
     exec_max_us: float
+    scheduling: str = "SCHED_OTHER"
 
     def lines(self) -> list[str]:
         overruns = "" if self.overruns is None else f", {self.overruns} overruns"
@@ -62,7 +72,7 @@ class JitterReport:
             f"{self.node}: {self.activations} activations, start lateness median {self.median_us:.0f} us, "
             f"p99 {self.p99_us:.0f} us, max {self.max_us:.0f} us; {self.late} started "
             f"{self.period_us / 1000:g} ms late or more{overruns}; execution median {self.exec_median_us:.0f} us, "
-            f"max {self.exec_max_us:.0f} us"
+            f"max {self.exec_max_us:.0f} us; {self.scheduling}"
         ]
 
 
@@ -75,15 +85,34 @@ def percentile(values: Sequence[float], fraction: float) -> float:
 
 
 def make_report(node: str, period_us: int, lateness_ns: Sequence[int], execution_ns: Sequence[int],
-                overruns: int | None) -> JitterReport:
+                overruns: int | None, scheduling: str = "SCHED_OTHER") -> JitterReport:
     lateness = [value / NS_PER_US for value in lateness_ns]
     execution = [value / NS_PER_US for value in execution_ns]
     return JitterReport(
         node=node, period_us=period_us, activations=len(lateness),
         median_us=percentile(lateness, 0.5), p99_us=percentile(lateness, 0.99), max_us=max(lateness, default=0.0),
         late=sum(1 for value in lateness if value >= period_us), overruns=overruns,
-        exec_median_us=percentile(execution, 0.5), exec_max_us=max(execution, default=0.0),
+        exec_median_us=percentile(execution, 0.5), exec_max_us=max(execution, default=0.0), scheduling=scheduling,
     )
+
+
+@contextlib.contextmanager
+def realtime_scheduling(priority: int) -> Iterator[str]:
+    """The calling thread under SCHED_FIFO ``priority`` where permitted, its previous
+    policy restored on exit; yields what it got, for the report."""
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        yield "SCHED_OTHER"
+        return
+    previous = os.sched_getscheduler(0), os.sched_getparam(0)
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError as error:
+        yield f"SCHED_OTHER (SCHED_FIFO {priority} not permitted: {error.strerror})"
+        return
+    try:
+        yield f"SCHED_FIFO {priority}"
+    finally:
+        os.sched_setscheduler(0, *previous)
 
 
 _gc_lock = threading.Lock()
@@ -145,15 +174,15 @@ def _receive_until(bus: can.BusABC, clock: _Clock, deadline_us: int, own_ids: fr
 
 
 def run_ecu_realtime(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | None = None,
-                     stop: threading.Event | None = None) -> JitterReport:
+                     stop: threading.Event | None = None, priority: int = DEFAULT_PRIORITY) -> JitterReport:
     """Run ECU cycles at ``start + k * 10 ms`` for ``duration_s`` on ``bus``; a cycle
     latches when it starts and sends its frames as soon as they are computed."""
-    with frozen_gc():
-        return _ecu_loop(ecu, bus, duration_s, start_ns, stop)
+    with frozen_gc(), realtime_scheduling(priority) as scheduling:
+        return _ecu_loop(ecu, bus, duration_s, start_ns, stop, scheduling)
 
 
 def _ecu_loop(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | None,
-              stop: threading.Event | None) -> JitterReport:
+              stop: threading.Event | None, scheduling: str) -> JitterReport:
     clock = _Clock(start_ns)
     cycles = max(1, math.floor(duration_s * 1e6 / TS_US + 0.5))
     lateness: list[int] = []
@@ -173,20 +202,20 @@ def _ecu_loop(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | 
         execution.append(end_ns - begin_ns)
         if end_ns - clock.start_ns > (deadline_us + TS_US) * NS_PER_US:
             overruns += 1
-    return make_report("ecu", TS_US, lateness, execution, overruns)
+    return make_report("ecu", TS_US, lateness, execution, overruns, scheduling)
 
 
 def run_plant_realtime(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: int | None = None,
-                       stop: threading.Event | None = None) -> JitterReport:
+                       stop: threading.Event | None = None, priority: int = DEFAULT_PRIORITY) -> JitterReport:
     """Run the plant node's activations at their times for ``duration_s`` on ``bus``:
     sensor frames sent at their (jittered) transmission times, valve commands applied
     when read. A late activation samples at the time it runs."""
-    with frozen_gc():
-        return _plant_loop(plant, bus, duration_s, start_ns, stop)
+    with frozen_gc(), realtime_scheduling(priority) as scheduling:
+        return _plant_loop(plant, bus, duration_s, start_ns, stop, scheduling)
 
 
 def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: int | None,
-                stop: threading.Event | None) -> JitterReport:
+                stop: threading.Event | None, scheduling: str) -> JitterReport:
     clock = _Clock(start_ns)
     end_us = math.floor(duration_s * 1e6 + 0.5)
     pending: list[tuple[int, int, Frame]] = []  # (t_tx, order, frame)
@@ -210,7 +239,7 @@ def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: 
                 heapq.heappush(pending, (t_tx, order, frame))
                 order += 1
             execution.append(time.monotonic_ns() - begin_ns)
-    return make_report("plant", PLANT_LATE_US, lateness, execution, None)
+    return make_report("plant", PLANT_LATE_US, lateness, execution, None, scheduling)
 
 
 @dataclass(frozen=True)
@@ -222,7 +251,7 @@ class RealtimeResult:
 
 
 def run_hil_realtime(plant: PlantNode, ecu: EcuNode, buses: tuple[can.BusABC, can.BusABC],
-                     duration_s: float) -> RealtimeResult:
+                     duration_s: float, priority: int = DEFAULT_PRIORITY) -> RealtimeResult:
     """Plant (this thread) and ECU (a second thread) on the wall clock, each on its own
     bus handle of the same channel, from a common start time."""
     start_ns = time.monotonic_ns() + 50_000_000  # both loops are waiting when time starts
@@ -232,7 +261,7 @@ def run_hil_realtime(plant: PlantNode, ecu: EcuNode, buses: tuple[can.BusABC, ca
 
     def ecu_loop() -> None:
         try:
-            reports["ecu"] = run_ecu_realtime(ecu, buses[1], duration_s, start_ns, stop)
+            reports["ecu"] = run_ecu_realtime(ecu, buses[1], duration_s, start_ns, stop, priority)
         except BaseException as error:  # noqa: BLE001 - re-raised in the calling thread
             failure.append(error)
             stop.set()
@@ -240,7 +269,7 @@ def run_hil_realtime(plant: PlantNode, ecu: EcuNode, buses: tuple[can.BusABC, ca
     thread = threading.Thread(target=ecu_loop, name="ecu-realtime", daemon=True)
     thread.start()
     try:
-        plant_report = run_plant_realtime(plant, buses[0], duration_s, start_ns, stop)
+        plant_report = run_plant_realtime(plant, buses[0], duration_s, start_ns, stop, priority)
     except BaseException:
         stop.set()
         raise

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import gc
+import os
 import time
 
 import pytest
@@ -11,7 +12,7 @@ from can_io.mailbox import Snapshot
 from can_io.nodes.controller import CycleOutputs, default_cycle
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node
-from can_io.nodes.realtime import percentile, run_ecu_realtime, run_hil_realtime
+from can_io.nodes.realtime import percentile, realtime_scheduling, run_ecu_realtime, run_hil_realtime
 
 CODEC = load_codec()
 
@@ -83,3 +84,19 @@ def test_the_garbage_collector_leaves_the_loop_alone(bus_pair) -> None:
 
     run_ecu_realtime(EcuNode(CODEC, Watch()), bus_pair("virtual")[0], duration_s=0.05)
     assert min(seen) > 1000 and gc.get_freeze_count() == 0  # frozen during the run only
+
+
+def test_the_loop_asks_for_sched_fifo_reports_what_it_got_and_restores_the_policy(bus_pair) -> None:
+    before = (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority)
+    with realtime_scheduling(7) as scheduling:
+        inside = os.sched_getscheduler(0)
+    assert (os.sched_getscheduler(0), os.sched_getparam(0).sched_priority) == before
+    if scheduling == "SCHED_FIFO 7":
+        assert inside == os.SCHED_FIFO
+    else:  # an unprivileged run: refused, said so, left alone
+        assert "not permitted" in scheduling and inside == before[0]
+    with realtime_scheduling(0) as scheduling:
+        assert scheduling == "SCHED_OTHER" and os.sched_getscheduler(0) == before[0]
+    report = run_ecu_realtime(EcuNode(CODEC, default_cycle(CODEC)), bus_pair("virtual")[0], duration_s=0.05,
+                              priority=0)
+    assert report.scheduling == "SCHED_OTHER" and report.lines()[0].endswith("; SCHED_OTHER")

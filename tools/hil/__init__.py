@@ -61,7 +61,7 @@ def _one_process_lockstep(args: argparse.Namespace, scenario: HilScenario) -> li
 def _one_process_realtime(args: argparse.Namespace, scenario: HilScenario) -> list[str]:
     plant, ecu = make_plant_node(scenario), make_ecu_node(scenario)
     with common.opened_buses(args, 2) as buses, common.bus_tap(args.trace, args) as writer:
-        result = run_hil_realtime(plant, ecu, (buses[0], buses[1]), scenario.end_us() / 1e6)
+        result = run_hil_realtime(plant, ecu, (buses[0], buses[1]), scenario.end_us() / 1e6, args.rt_priority)
     return (common.jitter_lines(result.ecu, result.plant) + common.ecu_lines(ecu)
             + common.plant_lines(plant.trajectory(), plant.valve_closures) + common.trace_line(writer))
 
@@ -125,14 +125,14 @@ def _two_processes(args: argparse.Namespace, scenario: HilScenario) -> list[str]
     argv = [sys.executable, "-m", "tools.cli", "ecu", *common.bus_argv(args), "--controller", scenario.controller,
             "--mode", scenario.mode, "--observer", scenario.observer, "--connect-timeout", str(args.connect_timeout)]
     if args.realtime:
-        argv += ["--realtime", "--duration", repr(duration_s)]
+        argv += ["--realtime", "--duration", repr(duration_s), "--rt-priority", str(args.rt_priority)]
     child = _Child(argv)
     try:
         child.wait_ready(CHILD_READY_TIMEOUT_S)
         if args.realtime:
             plant = make_plant_node(scenario)
             with common.opened_buses(args, 1) as (bus,), common.bus_tap(args.trace, args) as writer:
-                report = run_plant_realtime(plant, bus, duration_s)
+                report = run_plant_realtime(plant, bus, duration_s, priority=args.rt_priority)
             lines = common.jitter_lines(report) + common.plant_lines(plant.trajectory(), plant.valve_closures)
         else:
             with common.opened_buses(args, 1) as (bus,), common.lockstep_trace(args.trace) as (writer, on_delivery):

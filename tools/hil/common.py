@@ -19,7 +19,7 @@ from can_io.nodes.frames import STUFFING_CHOICES, BitTiming, Frame
 from can_io.nodes.hil import CONTROLLER_KINDS, HilResult, HilScenario
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, describe_stats
 from can_io.nodes.plant import DEFAULT_TIMING, TxTiming
-from can_io.nodes.realtime import JitterReport
+from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
 from can_io.nodes.sync import DEFAULT_CONNECT_TIMEOUT_S
 from can_io.nodes.trace import WRITERS, TraceWriter, check_trace_path
 from firmware_ref.design.controller import MODES
@@ -77,6 +77,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("run")
     group.add_argument("--realtime", action="store_true",
                        help="run on the wall clock (default: lock-step on a simulated clock, reproducible to the bit)")
+    group.add_argument("--rt-priority", type=int, default=DEFAULT_PRIORITY, choices=range(0, 100), metavar="N",
+                       help="with --realtime: SCHED_FIFO priority of the loops where the OS permits it (1..99, "
+                            f"as cyclictest -p; 0: the default scheduler; default {DEFAULT_PRIORITY})")
     group.add_argument("--trace", type=Path, metavar="FILE",
                        help=f"write the bus trace ({', '.join(WRITERS)}: candump, Vector ASC, Vector BLF)")
     group.add_argument("--connect-timeout", type=float, default=DEFAULT_CONNECT_TIMEOUT_S, metavar="S",

@@ -30,7 +30,7 @@ def main(args: argparse.Namespace) -> int:
         print(f"ladder ecu: ready on {interface} ({type(ecu.controller).__name__})", flush=True)
         if args.realtime:
             with common.bus_tap(args.trace, args) as writer:
-                report = run_ecu_realtime(ecu, bus, args.duration)
+                report = run_ecu_realtime(ecu, bus, args.duration, priority=args.rt_priority)
             lines = common.jitter_lines(report)
         else:
             with common.lockstep_trace(args.trace) as (writer, on_frame):

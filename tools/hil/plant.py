@@ -33,7 +33,7 @@ def main(args: argparse.Namespace) -> int:
         if args.realtime:
             plant = make_plant_node(scenario)
             with common.bus_tap(args.trace, args) as writer:
-                report = run_plant_realtime(plant, bus, end_us / 1e6)
+                report = run_plant_realtime(plant, bus, end_us / 1e6, priority=args.rt_priority)
             lines = common.jitter_lines(report) + common.plant_lines(plant.trajectory(), plant.valve_closures)
         else:
             with common.lockstep_trace(args.trace) as (writer, on_delivery):
