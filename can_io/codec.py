@@ -206,8 +206,8 @@ def _codec_source(fields: Sequence[_Field], counter: _Field, e2e: E2EConfig) -> 
         raw = f"(({word} >> {field.shift}) & {field.mask})"
         return f"(({raw} ^ {field.sign_bit}) - {field.sign_bit})" if field.sign_bit else raw
 
-    def write(field: _Field, name: str) -> str:
-        return f"(({name} & {field.mask}) << {field.shift})"
+    def write(field: _Field, name: str) -> str:  # after the range check only a negative value needs the mask
+        return f"(({name} & {field.mask}) << {field.shift})" if field.sign_bit else f"({name} << {field.shift})"
 
     def packed(big_endian: bool) -> str:
         parts = [write(f, n) for f, n in zip(fields, names) if f.big_endian == big_endian]

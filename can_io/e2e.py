@@ -69,6 +69,10 @@ class E2EStatus(enum.Flag):
         return not self & (E2EStatus.DLC | E2EStatus.CRC | E2EStatus.REPEATED)
 
 
+_IN_SEQUENCE = (E2EStatus.OK, 1)  # module constants: an Enum member look-up costs ~0.1 us a frame
+_REPEATED, _SKIPPED = E2EStatus.REPEATED, E2EStatus.SKIPPED
+
+
 @dataclass(frozen=True)
 class E2EConfig:
     """E2E layout of one message: 16-bit Data ID, frame length (DLC, bytes), CRC byte index."""
@@ -112,8 +116,8 @@ def check_counter(previous: int | None, received: int) -> tuple[E2EStatus, int]:
     frame (``previous`` None) is accepted with jump 1.
     """
     if previous is None:
-        return E2EStatus.OK, 1
+        return _IN_SEQUENCE
     jump = (received - previous) % COUNTER_MODULUS
     if jump == 1:
-        return E2EStatus.OK, 1
-    return (E2EStatus.REPEATED if jump == 0 else E2EStatus.SKIPPED), jump
+        return _IN_SEQUENCE
+    return (_REPEATED if jump == 0 else _SKIPPED), jump

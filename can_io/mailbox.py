@@ -15,6 +15,7 @@ from can_io.codec import Codec, MessageCodec
 from can_io.e2e import E2EStatus, check_counter
 
 DEFAULT_TIMEOUT_CYCLES = 3
+_OK, _DLC, _REPEATED = E2EStatus.OK, E2EStatus.DLC, E2EStatus.REPEATED  # an Enum member look-up costs ~0.1 us
 
 
 @dataclass
@@ -58,17 +59,17 @@ class Mailbox:
                 f"({self.received_us} us); feed frames in time order"
             )
         status, counter, values = self.codec.decode(data)
-        if status is E2EStatus.DLC:
-            self.errors.dlc += 1
-            return status
-        if status is E2EStatus.CRC:
-            self.errors.crc += 1
+        if status is not _OK:
+            if status is _DLC:
+                self.errors.dlc += 1
+            else:
+                self.errors.crc += 1
             return status
         status, jump = check_counter(self.counter, counter)
-        if status is E2EStatus.REPEATED:
-            self.errors.counter_repeat += 1
-            return status
-        if status is E2EStatus.SKIPPED:
+        if status is not _OK:
+            if status is _REPEATED:
+                self.errors.counter_repeat += 1
+                return status
             self.errors.counter_skip += 1
             self.errors.frames_lost += jump - 1
         self.values, self.counter, self.received_us = values, counter, t_us
@@ -157,13 +158,15 @@ class Mailboxes:
     def latch(self, now_us: int) -> Snapshot:
         """Snapshot of all inputs at ``now_us`` for one ECU cycle."""
         values: dict[str, int] = {}
-        for box in self.boxes.values():
-            if box.values is not None:
+        fresh: dict[str, bool] = {}
+        counters: dict[str, int | None] = {}
+        ages: dict[str, int | None] = {}
+        for name, box in self.boxes.items():  # one pass: the ECU latches every 10 ms
+            age = ages[name] = box.age_us(now_us)
+            if age is None:
+                fresh[name] = False
+            else:
                 values.update(zip(box.codec.signal_names, box.values))
-        return Snapshot(
-            t_us=now_us,
-            values=values,
-            fresh={name: box.is_fresh(now_us) for name, box in self.boxes.items()},
-            counters={name: box.counter for name, box in self.boxes.items()},
-            ages_us={name: box.age_us(now_us) for name, box in self.boxes.items()},
-        )
+                fresh[name] = age <= box.timeout_us
+            counters[name] = box.counter
+        return Snapshot(now_us, values, fresh, counters, ages)

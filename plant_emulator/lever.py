@@ -23,7 +23,7 @@ import bisect
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from plant_emulator.config import ConfigError, Field
 from plant_emulator.sensors import to_raw
@@ -35,8 +35,7 @@ CRUISE_RATE_DEG_S = 2.6
 OVERTONE_RICH_HZ = 1.53
 
 
-@dataclass(frozen=True)
-class LeverState:
+class LeverState(NamedTuple):
     """Lever position (-1..1, quantized), deadman pressed, and the raw position (int16, 0.001/LSB)."""
 
     position: float
@@ -84,7 +83,7 @@ class LeverProfile:
             fraction = (t_us - here.t_us) / (after.t_us - here.t_us)
             position, deadman = here.position + fraction * (after.position - here.position), here.deadman
         raw = to_raw(position, LEVER_POSITION_STEP, "lever")
-        return LeverState(position=raw * LEVER_POSITION_STEP, deadman=deadman, raw_position=raw)
+        return LeverState(raw * LEVER_POSITION_STEP, deadman, raw)
 
 
 def _us(t_s: float) -> int:

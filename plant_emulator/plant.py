@@ -9,8 +9,10 @@ being the tip deflections of the bending modes (positive towards increasing phi_
 
 Over each sub-step r and F_tip are held and the linear part is integrated exactly
 (zero-order hold through the matrix exponential, cached per sub-step length and modal
-set). The nonlinear parts are evaluated at sub-step boundaries: k_A(phi), the rate clip,
-the end stops (angle clamped, rate zeroed, the modes take the matching impulse
+set, applied by :func:`zoh_step` in plain float arithmetic: the state is a list of
+Python floats, as numpy's per-call overhead exceeds the arithmetic of 6-8 states). The
+nonlinear parts are evaluated at sub-step boundaries: k_A(phi), the rate clip, the end
+stops (angle clamped, rate zeroed, the modes take the matching impulse
 dv_i += -kappa_i w_i^2 dphi_A, each arrival counted), the ladder length during
 telescoping, and the tip force (at the sub-step's midpoint). Sub-steps end at most every
 ``max_substep_us`` and at every disturbance event, so runs are reproducible to the bit.
@@ -21,8 +23,11 @@ deflection-free equilibrium.
 """
 from __future__ import annotations
 
+import functools
 import heapq
 import math
+import operator
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -36,6 +41,9 @@ from plant_emulator.sensors import SensorState
 GRAVITY_M_S2 = 9.80665
 DEFAULT_MAX_SUBSTEP_US = 10_000
 DEFAULT_LENGTH_QUANTUM_M = 0.05
+DISCRETIZATION_CACHE_SIZE = 512
+#: x(t + dt) from (x, r, F_tip): the ZOH step of one sub-step length and modal set
+ZohStep = Callable[[Sequence[float], float, float], list[float]]
 
 
 @dataclass(frozen=True)
@@ -113,15 +121,14 @@ class Plant:
         self._tau = actuator.tau_s
         self._rate_max = actuator.max_rate_rad_s
         self._stop_low, self._stop_high = math.radians(actuator.end_stop_min_deg), math.radians(actuator.end_stop_max_deg)
+        self._lever_arm_m = actuator.cylinder_lever_arm_m
         reference = math.radians(actuator.reference_angle_deg)
         self._cylinder_speed = actuator.gain_rad_s(reference) * actuator.cylinder_lever_arm_m(reference)
         self._max_substep_us = max_substep_us
         self._length_quantum_m = length_quantum_m
 
         self._t_us = 0
-        self._state = np.zeros(2 + 2 * self.n_modes)
-        self._state[0] = math.radians(angle_deg)
-        self._augmented = np.zeros(len(self._state) + 2)
+        self._state: list[float] = [math.radians(angle_deg)] + [0.0] * (1 + 2 * self.n_modes)
         self._command = 0.0
         self._at_stop = 0  # -1 resting on the lower stop, +1 on the upper, 0 free
         self.end_stop_hits = 0
@@ -132,7 +139,7 @@ class Plant:
         self._boundaries: list[int] = []
         self._tip_forces: list[TipForce] = []
         self._event_order = 0
-        self._discretizations: dict[tuple, np.ndarray] = {}
+        self._discretizations: dict[tuple, ZohStep] = {}
         self._modal_length_m = self._length_m
         self._modal_key: tuple[float, float] | None = None
         self._update_modes()
@@ -176,20 +183,21 @@ class Plant:
         if not isinstance(dt_us, int) or dt_us < 0:
             raise ValueError(f"advance(dt_us={dt_us!r}): dt_us must be an integer number of microseconds >= 0")
         end_us = self._t_us + dt_us
+        boundaries = self._boundaries
         while self._t_us < end_us:
-            if self._boundaries and self._boundaries[0] <= self._t_us:
+            if boundaries and boundaries[0] <= self._t_us:
                 self._reach_boundary()
             step_end = min(end_us, self._t_us + self._max_substep_us)
-            if self._boundaries:
-                step_end = min(step_end, self._boundaries[0])
+            if boundaries:
+                step_end = min(step_end, boundaries[0])
             self._substep(step_end - self._t_us)
-        if self._boundaries and self._boundaries[0] <= self._t_us:
+        if boundaries and boundaries[0] <= self._t_us:
             self._reach_boundary()  # events due now show in the read-outs at once
 
     def _substep(self, dt_us: int) -> None:
         state = self._state
-        phi = state[0]
-        rate = self._cylinder_speed / self.params.actuator.cylinder_lever_arm_m(phi) * self._command
+        phi, command = state[0], self._command
+        rate = self._cylinder_speed / self._lever_arm_m(phi) * command if command else 0.0
         rate = min(self._rate_max, max(-self._rate_max, rate))
         if self._at_stop and rate * self._at_stop >= 0.0:
             rate = 0.0  # pushing into the stop: the flow goes over the relief valve
@@ -201,11 +209,8 @@ class Plant:
         force = self._payload_force_n(phi)
         if self._tip_forces:
             force += sum(tip.force_n(mid_us) for tip in self._tip_forces)
-        augmented = self._augmented
-        augmented[:-2] = state
-        augmented[-2] = rate
-        augmented[-1] = force
-        self._state = state = self._discretization(dt_us) @ augmented
+        step = self._discretizations.get((dt_us, self._modal_key)) or self._discretization(dt_us)
+        self._state = state = step(state, rate, force)
         self._t_us += dt_us
         if self._at_stop:
             state[0] = self._stop_high if self._at_stop > 0 else self._stop_low
@@ -213,9 +218,10 @@ class Plant:
         elif not self._stop_low <= state[0] <= self._stop_high:
             self._hit_stop(state)
 
-    def _hit_stop(self, state: np.ndarray) -> None:
-        n = self.n_modes
-        state[2 + n:] -= self._modal_impulse * state[1]
+    def _hit_stop(self, state: list[float]) -> None:
+        first, dphi = 2 + self.n_modes, state[1]
+        for i, impulse in enumerate(self._modal_impulse):
+            state[first + i] -= impulse * dphi
         self._at_stop = 1 if state[0] > self._stop_high else -1
         state[0] = self._stop_high if self._at_stop > 0 else self._stop_low
         state[1] = 0.0
@@ -263,16 +269,17 @@ class Plant:
             return
         self._modal_key = key
         self.modes: ModalSet = modal_set(self.params.beam, self._modal_length_m, self.tip_mass_kg, self.n_modes)
-        self._modal_impulse = self.modes.kappa * self.modes.omega**2
+        #: per mode, as floats for the read-outs: kappa_i w_i^2 (end-stop impulse), sigma_i, psi_i
+        self._modal_impulse = tuple((self.modes.kappa * self.modes.omega**2).tolist())
+        self._sigma, self._psi = tuple(self.modes.sigma.tolist()), tuple(self.modes.psi.tolist())
 
-    def _discretization(self, dt_us: int) -> np.ndarray:
-        key = (dt_us, self._modal_key)
-        matrix = self._discretizations.get(key)
-        if matrix is None:
-            if len(self._discretizations) > 512:
-                self._discretizations.clear()
-            matrix = self._discretizations[key] = zoh_discretization(self.continuous_matrices(), dt_us * 1e-6)
-        return matrix
+    def _discretization(self, dt_us: int) -> ZohStep:
+        """The ZOH step over ``dt_us`` for the current modal set, computed and cached."""
+        if len(self._discretizations) >= DISCRETIZATION_CACHE_SIZE:
+            self._discretizations.clear()
+        step = zoh_step(zoh_discretization(self.continuous_matrices(), dt_us * 1e-6))
+        self._discretizations[(dt_us, self._modal_key)] = step
+        return step
 
     def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A, B) of dx/dt = A x + B [r, F_tip] for the current modal set."""
@@ -300,42 +307,42 @@ class Plant:
     @property
     def phi(self) -> float:
         """Raising angle phi_A (rad)."""
-        return float(self._state[0])
+        return self._state[0]
 
     @property
     def dphi(self) -> float:
         """Raising rate dphi_A (rad/s)."""
-        return float(self._state[1])
+        return self._state[1]
 
     @property
     def v_modes(self) -> np.ndarray:
         """Tip deflection of each mode (m), a copy."""
-        return self._state[2:2 + self.n_modes].copy()
+        return np.array(self._state[2:2 + self.n_modes])
 
     @property
     def dv_modes(self) -> np.ndarray:
         """Tip deflection rate of each mode (m/s), a copy."""
-        return self._state[2 + self.n_modes:].copy()
+        return np.array(self._state[2 + self.n_modes:])
 
     @property
     def tip_deflection(self) -> float:
         """Total tip deflection v = sum v_i (m)."""
-        return float(self._state[2:2 + self.n_modes].sum())
+        return sum(self._state[2:2 + self.n_modes])
 
     @property
     def base_moment_Nm(self) -> float:
         """Base bending moment sum sigma_i v_i (N m) relative to the tared state."""
-        return float(self.modes.sigma @ self._state[2:2 + self.n_modes])
+        return sum(map(operator.mul, self._sigma, self._state[2:2 + self.n_modes]))
 
     @property
     def tip_pitch_rate_rad_s(self) -> float:
         """Absolute pitch rate of the tip, dphi_A + sum psi_i dv_i (rad/s)."""
-        return float(self._state[1] + self.modes.psi @ self._state[2 + self.n_modes:])
+        return self._state[1] + sum(map(operator.mul, self._psi, self._state[2 + self.n_modes:]))
 
     @property
     def state(self) -> np.ndarray:
         """[phi, dphi, v_0.., dv_0..], a copy."""
-        return self._state.copy()
+        return np.array(self._state)
 
     @property
     def command(self) -> float:
@@ -373,3 +380,30 @@ def zoh_discretization(matrices: tuple[np.ndarray, np.ndarray], dt_s: float) -> 
     augmented[:states, :states] = a
     augmented[:states, states:] = b
     return scipy.linalg.expm(augmented * dt_s)[:states]
+
+
+def zoh_step(matrix: np.ndarray) -> ZohStep:
+    """The step x -> Ad x + Bd [r, F_tip] of ``matrix`` = [Ad | Bd] as a function of
+    (state, rate, force) that returns the new state as a list: the compiled function of
+    the matrix's pattern of nonzero entries (:func:`_compiled_step`) bound to its entries."""
+    rows = matrix.tolist()
+    pattern = tuple(tuple(entry != 0.0 for entry in row) for row in rows)
+    return functools.partial(_compiled_step(pattern), tuple(entry for row in rows for entry in row if entry != 0.0))
+
+
+@functools.lru_cache(maxsize=64)
+def _compiled_step(pattern: tuple[tuple[bool, ...], ...]) -> Callable[..., list[float]]:
+    """``step(entries, state, rate, force)`` for the nonzero ``entries`` (row by row) of a
+    matrix with this pattern, as plain float arithmetic (exact zeros left out). Compiled
+    once per pattern: every sub-step length and modal set of a plant shares it."""
+    states = len(pattern)
+    names = [*(f"x{i}" for i in range(states)), "rate", "force"]
+    count = sum(map(sum, pattern))
+    entries = iter(range(count))
+    sums = [" + ".join(f"c{next(entries)} * {name}" for present, name in zip(row, names) if present) or "0.0"
+            for row in pattern]
+    source = (f"def step(c, x, rate, force):\n    {''.join(f'c{i}, ' for i in range(count))}= c\n"
+              f"    {''.join(f'{name}, ' for name in names[:states])}= x\n    return [{', '.join(sums)}]\n")
+    namespace: dict[str, Callable[..., list[float]]] = {}
+    exec(compile(source, "<plant_emulator.plant zoh_step>", "exec"), namespace)
+    return namespace["step"]

@@ -16,7 +16,7 @@ The strain gauge reads zero in the tared state the plant starts from.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
@@ -40,10 +40,14 @@ _NOISE_BLOCK = 1024
 _CHANNELS = ("angle", "strain", "gyro", "gyro_walk", "length", "load")
 
 
+def quantize(value: float, step: float, low: int, high: int) -> int:
+    """``value / step`` rounded half up, saturated to ``low..high``."""
+    return min(high, max(low, math.floor(value / step + 0.5)))
+
+
 def to_raw(value: float, step: float, signal: str) -> int:
     """Quantize ``value`` to the raw integer of ``signal`` (round half up, then saturate)."""
-    low, high = RAW_RANGES[signal]
-    return min(high, max(low, math.floor(value / step + 0.5)))
+    return quantize(value, step, *RAW_RANGES[signal])
 
 
 class SensorReadings(NamedTuple):
@@ -78,6 +82,17 @@ class SensorState:
         self._row = 0
         self.gyro_bias_rad_s = math.radians(params.noise.gyro_bias_deg_s) * float(self._generator.standard_normal())
         self._last_sample_us: int | None = None
+        self._drift_density = math.radians(params.noise.gyro_drift_deg_s_per_sqrt_s)  # rad/s per sqrt(s)
+        noise, sensors = params.noise, params.sensors
+        #: per channel of CHANNELS: how it reads (:class:`_Channel`)
+        self.channels: Mapping[str, _Channel] = {
+            "angle": _Channel(_angle_deg, 0, noise.angle_deg, sensors.angle_step_deg, *RAW_RANGES["angle"]),
+            "strain": _Channel(_strain_microstrain, 1, noise.strain_microstrain, sensors.strain_step_microstrain,
+                               *RAW_RANGES["strain"]),
+            "gyro": _Channel(_gyro_deg_s, 2, noise.gyro_deg_s, sensors.gyro_step_deg_s, *RAW_RANGES["gyro"]),
+            "length": _Channel(_length_m, 4, noise.length_m, sensors.length_step_m, *RAW_RANGES["length"]),
+            "load": _Channel(_load_kg, 5, noise.load_kg, sensors.load_step_kg, *RAW_RANGES["load"]),
+        }
 
     def next_normals(self) -> tuple[float, ...]:
         """One standard normal per channel (angle, strain, gyro, gyro_walk, length, load)."""
@@ -92,8 +107,7 @@ class SensorState:
         """Advance the gyro bias random walk to ``t_us``; return the bias (rad/s)."""
         if self._last_sample_us is not None:
             elapsed_s = (t_us - self._last_sample_us) * 1e-6
-            density = math.radians(self.params.noise.gyro_drift_deg_s_per_sqrt_s)
-            self.gyro_bias_rad_s += density * math.sqrt(elapsed_s) * normal
+            self.gyro_bias_rad_s += self._drift_density * math.sqrt(elapsed_s) * normal
         self._last_sample_us = t_us
         return self.gyro_bias_rad_s
 
@@ -102,33 +116,37 @@ class SensorState:
 CHANNELS: tuple[str, ...] = ("angle", "strain", "gyro", "length", "load")
 
 
-def _angle(plant: Plant, normals: tuple[float, ...], bias: float) -> int:
-    return to_raw(math.degrees(plant.phi) + plant.params.noise.angle_deg * normals[0],
-                  plant.params.sensors.angle_step_deg, "angle")
+class _Channel(NamedTuple):
+    """One channel: ``truth(plant, gyro bias)`` in the channel's unit (deg, microstrain,
+    deg/s, m, kg), the index of its normal in ``next_normals()``, the noise standard
+    deviation and the raw step in that unit, and the raw range."""
+
+    truth: Callable[[Plant, float], float]
+    normal: int
+    noise: float
+    step: float
+    low: int
+    high: int
 
 
-def _strain(plant: Plant, normals: tuple[float, ...], bias: float) -> int:
-    sensors = plant.params.sensors
-    return to_raw(sensors.strain_per_moment_microstrain_per_Nm * plant.base_moment_Nm
-                  + plant.params.noise.strain_microstrain * normals[1], sensors.strain_step_microstrain, "strain")
+def _angle_deg(plant: Plant, bias: float) -> float:
+    return math.degrees(plant.phi)
 
 
-def _gyro(plant: Plant, normals: tuple[float, ...], bias: float) -> int:
-    return to_raw(math.degrees(plant.tip_pitch_rate_rad_s + bias) + plant.params.noise.gyro_deg_s * normals[2],
-                  plant.params.sensors.gyro_step_deg_s, "gyro")
+def _strain_microstrain(plant: Plant, bias: float) -> float:
+    return plant.params.sensors.strain_per_moment_microstrain_per_Nm * plant.base_moment_Nm
 
 
-def _length(plant: Plant, normals: tuple[float, ...], bias: float) -> int:
-    return to_raw(plant.length_m + plant.params.noise.length_m * normals[4], plant.params.sensors.length_step_m,
-                  "length")
+def _gyro_deg_s(plant: Plant, bias: float) -> float:
+    return math.degrees(plant.tip_pitch_rate_rad_s + bias)
 
 
-def _load(plant: Plant, normals: tuple[float, ...], bias: float) -> int:
-    return to_raw(plant.payload_kg + plant.params.noise.load_kg * normals[5], plant.params.sensors.load_step_kg,
-                  "load")
+def _length_m(plant: Plant, bias: float) -> float:
+    return plant.length_m
 
 
-_READERS = {"angle": _angle, "strain": _strain, "gyro": _gyro, "length": _length, "load": _load}
+def _load_kg(plant: Plant, bias: float) -> float:
+    return plant.payload_kg
 
 
 def sample_raw(plant: Plant, channels: tuple[str, ...]) -> list[int]:
@@ -142,17 +160,17 @@ def sample_raw(plant: Plant, channels: tuple[str, ...]) -> list[int]:
     state = plant.sensor_state
     normals = state.next_normals()
     bias = state.drift(plant.t_us, normals[3])
-    return [_READERS[channel](plant, normals, bias) for channel in channels]
+    readings = []
+    for name in channels:
+        truth, normal, noise, step, low, high = state.channels[name]
+        readings.append(quantize(truth(plant, bias) + noise * normals[normal], step, low, high))
+    return readings
 
 
 def sample(plant: Plant) -> SensorReadings:
     """Sample all sensors of ``plant`` at its current time (advances its noise streams)."""
-    state, sensors = plant.sensor_state, plant.params.sensors
-    normals = state.next_normals()
-    bias = state.drift(plant.t_us, normals[3])
-    raw = {"angle": _angle(plant, normals, bias), "strain": _strain(plant, normals, bias),
-           "gyro": _gyro(plant, normals, bias), "length": _length(plant, normals, bias),
-           "load": _load(plant, normals, bias)}
+    sensors = plant.params.sensors
+    raw = dict(zip(CHANNELS, sample_raw(plant, CHANNELS)))
     return SensorReadings(
         t_us=plant.t_us,
         angle_rad=math.radians(raw["angle"] * sensors.angle_step_deg),

@@ -7,10 +7,14 @@
   cycle and with the design controller. The four setups take turns in every repeat,
   so their medians share the machine's load and compare as ratios; from them the cost
   of the virtual bus per frame and the fixed-point cycle's share of the run;
+- breakdown (``--breakdown``): where the in-memory run's time goes, per simulated s:
+  each part replaced by a replay of what it did in one recorded run (the fixed-point
+  cycle by its outputs, a node by its frames) or run alone on the calls it received,
+  in CPU time (``time.thread_time``: less disturbed by other jobs than the wall clock);
 - real time: `ladder hil --realtime -i udp_multicast` (ECU and plant in two processes,
   10 ms ECU cycle) for ``--duration`` s (default 60), with both jitter reports.
 
-Options: ``--duration S``, ``--repeats N``, ``--skip-realtime``, ``--skip-lockstep``.
+Options: ``--duration S``, ``--repeats N``, ``--breakdown``, ``--skip-realtime``, ``--skip-lockstep``.
 """
 from __future__ import annotations
 
@@ -22,11 +26,15 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import argparse  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
+from collections.abc import Callable, Sequence  # noqa: E402
 
 from can_io.bus import open_bus  # noqa: E402
 from can_io.codec import load_codec  # noqa: E402
-from can_io.nodes.controller import FixedCycle  # noqa: E402
-from can_io.nodes.hil import HilResult, HilScenario, run_hil  # noqa: E402
+from can_io.mailbox import Snapshot  # noqa: E402
+from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle  # noqa: E402
+from can_io.nodes.frames import BitTiming, Frame  # noqa: E402
+from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil  # noqa: E402
+from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep  # noqa: E402
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
@@ -91,6 +99,120 @@ def _fixed_cycle_us(scenario: HilScenario) -> float:
     return (time.perf_counter() - start) / len(history) * 1e6
 
 
+class _Recorded:
+    """A node that records what it hands over and every call it gets (activate / receive)."""
+
+    def __init__(self, node: Node) -> None:
+        self.node = node
+        self.handed: list[tuple[int, Frame]] = []
+        self.calls: list[tuple] = []  # (t_us,): activate; (frame id, data, t_us): receive
+        self.next_activation = node.next_activation
+
+    def activate(self, t_us: int) -> Sequence[tuple[int, Frame]]:
+        self.calls.append((t_us,))
+        out = self.node.activate(t_us)
+        self.handed += out
+        return out
+
+    def receive(self, frame_id: int, data: bytes, t_us: int) -> object:
+        self.calls.append((frame_id, data, t_us))
+        return self.node.receive(frame_id, data, t_us)
+
+
+class _RecordedCycle:
+    """A controller cycle that records its outputs."""
+
+    def __init__(self, cycle: ControllerCycle) -> None:
+        self.cycle = cycle
+        self.outputs: list[CycleOutputs] = []
+
+    def step(self, snapshot: Snapshot) -> CycleOutputs:
+        self.outputs.append(self.cycle.step(snapshot))
+        return self.outputs[-1]
+
+
+class _ReplayedCycle:
+    """A controller cycle that returns recorded outputs in order."""
+
+    def __init__(self, outputs: Sequence[CycleOutputs]) -> None:
+        self._outputs = iter(outputs)
+
+    def step(self, snapshot: Snapshot) -> CycleOutputs:
+        return next(self._outputs)
+
+
+def _drive(node: Node, calls: Sequence[tuple]) -> None:
+    """Make the recorded calls of a node on a fresh one."""
+    for call in calls:
+        if len(call) == 1:
+            node.activate(call[0])
+            node.next_activation()
+        else:
+            node.receive(*call)
+
+
+def bench_breakdown(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> dict[str, float]:
+    """Print and return where the lock-step run's time goes (CPU ms per simulated s, best of
+    ``repeats``), the fixed-point cycle, the paper run: the whole run in memory; the cycle
+    (the run minus the run with the cycle replaced by its outputs); the plant node and the
+    ECU node (cycle replayed), each driven alone by the calls it got; the bus model (the
+    scheduler on both nodes' recorded frames) with and without exact stuffing; the rest
+    (what the parts leave, the calls between them); and python-can's virtual bus (the run
+    over it minus the run in memory)."""
+    scenario = HilScenario(controller="fixed", duration_s=duration_s)
+    codec, end_us = load_codec(), scenario.end_us()
+    plant, ecu = _Recorded(make_plant_node(scenario, codec)), make_ecu_node(scenario, codec)
+    ecu.controller = cycle = _RecordedCycle(ecu.controller)
+    ecu_node = _Recorded(EcuAtCycles(ecu))
+    run_lockstep([plant, ecu_node], end_us)
+
+    def ecu_replayed() -> EcuAtCycles:
+        node = make_ecu_node(scenario, codec)
+        node.controller = _ReplayedCycle(cycle.outputs)
+        return EcuAtCycles(node)
+
+    def over_virtual() -> None:
+        with open_bus("virtual", f"bench-breakdown-{os.getpid()}") as plant_side, \
+                open_bus("virtual", f"bench-breakdown-{os.getpid()}") as ecu_side:
+            transport = BusTransport((plant_side, ecu_side), [0, 1])
+            run_lockstep([make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end_us,
+                         transport=transport)
+
+    parts: dict[str, Callable[[], object]] = {
+        "whole run in memory": lambda: run_lockstep(
+            [make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end_us),
+        "cycle replayed": lambda: run_lockstep([make_plant_node(scenario, codec), ecu_replayed()], end_us),
+        "plant node": lambda: _drive(make_plant_node(scenario, codec), plant.calls),
+        "ECU node": lambda: _drive(ecu_replayed(), ecu_node.calls),
+        "bus model": lambda: run_lockstep([ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end_us),
+        "bus model, no stuffing": lambda: run_lockstep(
+            [ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end_us, BitTiming(stuffing="none")),
+        "whole run over virtual": over_virtual,
+    }
+    best = dict.fromkeys(parts, float("inf"))
+    for _ in range(repeats):
+        for name, run in parts.items():
+            start = time.thread_time()
+            run()
+            best[name] = min(best[name], (time.thread_time() - start) * 1e9 / end_us)
+    whole, unstuffed = best["whole run in memory"], best["bus model, no stuffing"]
+    parts = {
+        "fixed-point cycle (compiled or not) and adapter": whole - best["cycle replayed"],
+        "plant node: plant, sensors, lever, codec, valve mailbox": best["plant node"],
+        "ECU node: mailboxes, latch, frames (cycle replayed)": best["ECU node"],
+        "bus model: scheduler": unstuffed,
+        "bus model: exact stuffing (CRC-15, stuff bits)": best["bus model"] - unstuffed,
+    }
+    figures = {"whole run in memory": whole, **parts,
+               "rest: what the parts alone do not show (calls between them, caches)": whole - sum(parts.values()),
+               "python-can virtual bus (BusTransport, send, copy, receive)": best["whole run over virtual"] - whole}
+    print(f"where the time goes, fixed-point cycle, paper run ({duration_s:g} s simulated), CPU ms per simulated s, "
+          f"best of {repeats}:")
+    for name, value in figures.items():
+        print(f"  {name:<70} {value:6.2f}")
+    return figures
+
+
 def bench_realtime(duration_s: float = 60.0) -> int:
     """Run the real-time acceptance run over udp_multicast (two processes) and print its reports."""
     from tools import cli
@@ -106,11 +228,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(prog="python -m tools.bench_hil", description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0, metavar="S", help="real-time run length (default 60)")
     parser.add_argument("--repeats", type=int, default=5, metavar="N", help="lock-step repeats (default 5)")
+    parser.add_argument("--breakdown", action="store_true", help="also where the lock-step run's time goes")
     parser.add_argument("--skip-realtime", action="store_true", help="lock-step figures only")
     parser.add_argument("--skip-lockstep", action="store_true", help="real-time run only")
     args = parser.parse_args()
     if not args.skip_lockstep:
         bench_lockstep(args.repeats)
+        if args.breakdown:
+            bench_breakdown(args.repeats)
     if not args.skip_realtime:
         return bench_realtime(args.duration)
     return 0

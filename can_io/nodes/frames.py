@@ -49,6 +49,10 @@ class FrameMessage(can.Message):
     __slots__ = ()
 
     def __deepcopy__(self, memo: dict[int, object] | None) -> can.Message:
+        if memo is not None and id(memo) not in memo:
+            # copy.deepcopy keeps the original alive in memo[id(memo)], a list it creates on a
+            # KeyError: a fresh memo every send made that one exception a tenth of the bus's cost
+            memo[id(memo)] = []
         copy = _new_message(can.Message)
         copy.timestamp, copy.arbitration_id, copy.channel = self.timestamp, self.arbitration_id, self.channel
         copy.is_extended_id, copy.is_remote_frame = self.is_extended_id, self.is_remote_frame
@@ -165,29 +169,50 @@ def _stuff_tables(width: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
     return tuple(counts), tuple(states)
 
 
+def _stuff_steps(width: int) -> tuple[int, ...]:
+    """Stuff steps of ``width`` bits: ``stuff bits << 16 | new state << 8``, indexed
+    ``state << width | value``. A frame sums at most 10 steps; their state bits (at most
+    15 << 8 each) never carry into bit 16, so the sum's bits 16 and up count the stuff bits."""
+    return tuple(count << 16 | state << 8 for count, state in zip(*_stuff_tables(width)))
+
+
+def _crc_by_position(crc: Sequence[int]) -> tuple[tuple[tuple[int, ...], ...], ...]:
+    """Per data length n, the CRC-15 part of each data byte: ``[n][i][byte]`` is the
+    register after byte ``byte`` at position i of n bytes, all other bits 0, from
+    register 0. The CRC is linear with initial value 0, so a frame's register is the XOR
+    of its header's part (the header's register after n zero bytes) and these parts."""
+    after = [tuple(crc)]  # after[j][byte]: the byte followed by j zero bytes
+    for _ in range(7):
+        after.append(tuple(((r << 8) & 0x7FFF) ^ crc[r >> 7] for r in after[-1]))
+    return tuple(tuple(after[n - 1 - i] for i in range(n)) for n in range(9))
+
+
 class _Tables(NamedTuple):
-    """CRC-15 register after 8 more bits (``crc[(r >> 7) ^ byte]``), and the stuff tables
-    for 1, 7 and 8 bits."""
+    """CRC-15 register after 8 more bits (``crc[(r >> 7) ^ byte]``), the CRC parts of the
+    data bytes by position (:func:`_crc_by_position`), the stuff tables of one bit
+    (:func:`_stuff_tables`) and the stuff steps of 7 and 8 bits (:func:`_stuff_steps`)."""
 
     crc: Sequence[int]
+    crc_at: Sequence[Sequence[Sequence[int]]]
     count1: Sequence[int]
     state1: Sequence[int]
-    count7: Sequence[int]
-    state7: Sequence[int]
-    count8: Sequence[int]
-    state8: Sequence[int]
+    step7: Sequence[int]
+    step8: Sequence[int]
 
 
-_TABLES = _Tables(tuple(crc15_bits([0] * 8, byte << 7) for byte in range(256)),
-                  *_stuff_tables(1), *_stuff_tables(7), *_stuff_tables(8))
-_ARRAY_TABLES = _Tables(*(np.array(table, np.int64) for table in _TABLES))
+_CRC_TABLE = tuple(crc15_bits([0] * 8, byte << 7) for byte in range(256))
+_TABLES = _Tables(_CRC_TABLE, _crc_by_position(_CRC_TABLE), *_stuff_tables(1), _stuff_steps(7), _stuff_steps(8))
+_ARRAY_TABLES = _Tables(*(np.array(table, np.int64) for table in _TABLES[:1]),
+                        tuple(tuple(np.array(table, np.int64) for table in tables) for tables in _TABLES.crc_at),
+                        *(np.array(table, np.int64) for table in _TABLES[2:]))
 
 # The functions below run on ints (one frame, tuple tables) and on numpy arrays (frames of
 # one ID format and data length, array tables) alike.
 
 
-def _header_state(header: Sequence[_Count], tables: _Tables) -> tuple[_Count, _Count, _Count]:
-    """(CRC register, stuff state, stuff bits) after the header bits SOF .. DLC."""
+def _data_start(header: Sequence[_Count], data_bytes: int, tables: _Tables) -> tuple[_Count, _Count, _Count]:
+    """State after the header bits SOF .. DLC for ``data_bytes`` data bytes: (the header's
+    CRC part, i.e. its register after ``data_bytes`` zero bytes; stuff state << 8; stuff bits)."""
     crc, state, count = 0, 1, 0  # after SOF (dominant): CRC register 0, last bit 0, run 1
     count1, state1 = tables.count1, tables.state1
     for bit in header[1:]:
@@ -195,31 +220,42 @@ def _header_state(header: Sequence[_Count], tables: _Tables) -> tuple[_Count, _C
         index = (state << 1) | bit
         count = count + count1[index]
         state = state1[index]
-    return crc, state, count
+    for _ in range(data_bytes):
+        crc = ((crc << 8) & 0x7FFF) ^ tables.crc[crc >> 7]
+    return crc, state << 8, count
 
 
-def _stuff_bits(header_state: tuple[_Count, _Count, _Count], data: Iterable[_Count], tables: _Tables) -> _Count:
-    """Stuff bits of a frame from its header's state: the data bytes, then the 15 CRC bits."""
-    crc, state, count = header_state
-    crc_table, _, _, count7, state7, count8, state8 = tables
-    for byte in data:
-        crc = ((crc << 8) & 0x7FFF) ^ crc_table[((crc >> 7) ^ byte) & 0xFF]
-        index = (state << 8) | byte
-        count = count + count8[index]
-        state = state8[index]
-    index = (state << 7) | (crc >> 8)
-    return count + count7[index] + count8[(state7[index] << 8) | (crc & 0xFF)]
+def _stuff_bits(start: tuple[_Count, _Count, _Count], data: Sequence[_Count], tables: _Tables) -> _Count:
+    """Stuff bits of a frame from :func:`_data_start`: the data bytes, then the 15 CRC bits."""
+    crc, step, count = start
+    step8 = tables.step8
+    steps = 0
+    for part, byte in zip(tables.crc_at[len(data)], data):
+        crc = crc ^ part[byte]
+        step = step8[(step & 0xF00) | byte]
+        steps += step
+    step = tables.step7[((step & 0xF00) >> 1) | (crc >> 8)]
+    steps += step + step8[(step & 0xF00) | (crc & 0xFF)]
+    return count + (steps >> 16)
 
 
 @functools.lru_cache(maxsize=4096)
-def _data_frame_header_state(frame_id: int, extended: bool, dlc: int) -> tuple[int, int, int]:
-    return _header_state(header_bits(frame_id, extended, dlc), _TABLES)
+def _data_frame_start(frame_id: int, extended: bool, dlc: int) -> tuple[int, int, int]:
+    """:func:`_data_start` of a data frame, with the frame's unstuffed length added to the
+    stuff bits: the frame's exact length is then ``_stuff_bits`` of its data."""
+    crc, step, count = _data_start(header_bits(frame_id, extended, dlc), dlc, _TABLES)
+    return crc, step, unstuffed_bits(extended, dlc) + count
+
+
+def _exact_bits(frame: Frame) -> int:
+    """Exact length of ``frame`` on the wire (bits, intermission included)."""
+    frame_id, data, extended = frame
+    return _stuff_bits(_data_frame_start(frame_id, extended, len(data)), data, _TABLES)
 
 
 def exact_stuff_bits(frame: Frame) -> int:
     """Stuff bits of ``frame`` (equals ``stuff_bit_count(frame_bits(...))``)."""
-    frame_id, data, extended = frame
-    return _stuff_bits(_data_frame_header_state(frame_id, extended, len(data)), data, _TABLES)
+    return _exact_bits(frame) - unstuffed_bits(frame.extended, len(frame.data))
 
 
 def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndarray, dlc: np.ndarray,
@@ -236,9 +272,10 @@ def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndar
         chosen = extended == is_extended
         for size in np.unique(data_bytes[chosen]).tolist():
             rows = np.flatnonzero(chosen & (data_bytes == size))
-            header = _header_state(header_bits(frame_id[rows], is_extended, dlc[rows], remote[rows]), _ARRAY_TABLES)
+            header = header_bits(frame_id[rows], is_extended, dlc[rows], remote[rows])
+            start = _data_start(header, size, _ARRAY_TABLES)
             payload = np.asarray(data[rows, :size], np.int64).T
-            lengths[rows] = unstuffed_bits(is_extended, size) + _stuff_bits(header, payload, _ARRAY_TABLES)
+            lengths[rows] = unstuffed_bits(is_extended, size) + _stuff_bits(start, payload, _ARRAY_TABLES)
     return lengths
 
 
@@ -259,7 +296,7 @@ class BitTiming:
     def frame_bits(self, frame: Frame) -> int:
         """Bits ``frame`` occupies the bus, interframe space and stuff bits included."""
         if self.stuffing == "exact":
-            return unstuffed_bits(frame.extended, len(frame.data)) + exact_stuff_bits(frame)
+            return _exact_bits(frame)
         if self.stuffing == "worst":
             return worst_case_bits(frame.extended, len(frame.data))
         return unstuffed_bits(frame.extended, len(frame.data))

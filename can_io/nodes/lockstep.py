@@ -212,9 +212,9 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
     order = 0
     next_progress = 1_000_000 if progress is not None else NEVER
     durations: dict[Frame, int] = {}  # frames repeat (a sensor at rest; ECU frames every 16 cycles)
-    push, pop = heapq.heappush, heapq.heappop
+    push, pop, replace = heapq.heappush, heapq.heappop, heapq.heapreplace
     by_id: dict[int, list[int]] = {}  # frame id -> [frames, worst latency]
-    frames = busy_us = 0
+    busy_us = 0
     while True:
         t = activations[0][0]
         if handed and handed[0][0] < t:
@@ -234,7 +234,6 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
                 receive(frame_id, data, t)
             if on_delivery is not None:
                 on_delivery(t, frame)
-            frames += 1
             counts = by_id.get(frame_id)
             if counts is None:
                 counts = by_id[frame_id] = [0, -1]
@@ -242,7 +241,7 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
             if t - flight_tx > counts[1]:
                 counts[1] = t - flight_tx
         while activations[0][0] == t:
-            index = pop(activations)[1]
+            index = activations[0][1]
             node = nodes[index]
             for t_tx, frame in node.activate(t):
                 if t_tx == t:
@@ -255,7 +254,7 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
             following = node.next_activation()
             if following <= t:
                 raise ValueError(f"node {index} asks to run again at {following} us after running at {t} us")
-            push(activations, (following, index))
+            replace(activations, (following, index))
         while handed and handed[0][0] <= t:
             t_tx, position, sender, frame = pop(handed)
             push(contending, (_priority(frame), position, t_tx, sender, frame))
@@ -268,9 +267,10 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
                 length = durations[flight_frame] = timing.duration_us(flight_frame)
             flight_end = t + length
             busy_us += length
-    stats.frames, stats.busy_us = frames, busy_us
+    stats.busy_us = busy_us
     for frame_id, (count, latency) in by_id.items():
         stats.count_by_id[frame_id], stats.max_latency_us[frame_id] = count, latency
+        stats.frames += count
     return stats
 
 

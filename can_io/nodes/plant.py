@@ -203,10 +203,10 @@ class PlantNode:
         events, all_sources = self._events, self._sources
         due = []  # a source more than a cycle late is due more than once (real-time catch-up)
         while events[0][0] <= t_us:
-            index = heapq.heappop(events)[1]
+            index = events[0][1]
             source = all_sources[index]
             source.next_us += source.cycle_us
-            heapq.heappush(events, (source.next_us, index))
+            heapq.heapreplace(events, (source.next_us, index))
             due.append(index)
         if not due:
             return []

@@ -234,7 +234,8 @@ def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: 
         if plant.next_activation() <= due_us:
             begin_ns = time.monotonic_ns()
             lateness.append(begin_ns - clock.start_ns - due_us * NS_PER_US)
-            now_us = max(due_us, plant.plant.t_us, (begin_ns - clock.start_ns) // NS_PER_US)
+            # a late activation samples when it runs, but never past the run's end
+            now_us = min(max(due_us, plant.plant.t_us, (begin_ns - clock.start_ns) // NS_PER_US), end_us - 1)
             for t_tx, frame in plant.activate(now_us):
                 heapq.heappush(pending, (t_tx, order, frame))
                 order += 1
