@@ -15,9 +15,11 @@ unbounded ints): ``tests/fixed`` runs the vectors through both. Build files go t
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import sys
+import types
 import warnings
 from pathlib import Path
 
@@ -26,16 +28,13 @@ PACKAGE = ROOT / "firmware_ref" / "fixed"
 BUILD_DIR = ROOT / "build" / "mypyc"
 
 
-def _native():
-    sys.path.insert(0, str(ROOT))  # the manifest's names and hashes, without importing the package
-    try:
-        import importlib.util
-        spec = importlib.util.spec_from_file_location("_ladder_native", PACKAGE / "native.py")
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        return module
-    finally:
-        sys.path.pop(0)
+def _native() -> types.ModuleType:
+    """firmware_ref/fixed/native.py (the module names, the manifest's hashes), loaded
+    without importing the package, which would import the modules being rebuilt."""
+    spec = importlib.util.spec_from_file_location("_ladder_native", PACKAGE / "native.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
 
 
 def build() -> int:
