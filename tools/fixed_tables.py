@@ -76,9 +76,7 @@ def design_module(params_path: Path | None) -> types.ModuleType:
         params = load_params(params_path)
     except ConfigError as error:
         raise UserError(str(error)) from None
-    module = types.ModuleType(f"design_schedule_from_{params_path.stem}")
-    exec(compile(tables.render(params, params_path.name), str(params_path), "exec"), module.__dict__)
-    return module
+    return tables.load(tables.render(params, params_path.name), f"design_schedule_from_{params_path.stem}")
 
 
 def constants(design: types.ModuleType) -> dict[str, float | tuple[float, ...]]:
