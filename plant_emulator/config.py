@@ -61,8 +61,8 @@ class Field:
                 return f"must have at least {_fmt(low)} items"
             return f"must have at most {_fmt(high)} items" if high is not None else "must be a list"
         if self.min is not None and self.max is not None:
-            low = "(" if self.exclusive_min else "["
-            return f"must be in {low}{_fmt(self.min)}, {_fmt(self.max)}]"
+            bracket = "(" if self.exclusive_min else "["
+            return f"must be in {bracket}{_fmt(self.min)}, {_fmt(self.max)}]"
         if self.min is not None:
             return f"must be {'>' if self.exclusive_min else '>='} {_fmt(self.min)}"
         if self.max is not None:

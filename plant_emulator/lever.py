@@ -52,6 +52,25 @@ class LeverPoint:
     deadman: bool
 
 
+def _lever_state(position: float, deadman: bool) -> LeverState:
+    """The state at ``position`` (-1..1), quantized to the raw step."""
+    raw = to_raw(position, LEVER_POSITION_STEP, "lever")
+    return LeverState(raw * LEVER_POSITION_STEP, deadman, raw)
+
+
+class _Ramp(NamedTuple):
+    """A segment whose position changes: from ``position`` at ``start_us`` by ``rise`` over ``span_us``."""
+
+    start_us: int
+    span_us: int
+    position: float
+    rise: float
+    deadman: bool
+
+    def at(self, t_us: int) -> LeverState:
+        return _lever_state(self.position + (t_us - self.start_us) / self.span_us * self.rise, self.deadman)
+
+
 class LeverProfile:
     """Piecewise-linear lever script; ``at(t_us)`` gives the lever state at a time (us)."""
 
@@ -71,19 +90,19 @@ class LeverProfile:
         self.start_angle_deg = start_angle_deg
         self.description = description
         self._times = [point.t_us for point in self.points]
+        #: per interval of ``_times`` (before the first breakpoint, between two, after the
+        #: last): the state where the position holds (start + fraction * 0 quantizes like the
+        #: start), else the ramp
+        self._intervals: list[LeverState | _Ramp] = [_lever_state(self.points[0].position, self.points[0].deadman)]
+        for here, after in zip(self.points, self.points[1:]):
+            rise = after.position - here.position
+            self._intervals.append(_Ramp(here.t_us, after.t_us - here.t_us, here.position, rise, here.deadman) if rise
+                                   else _lever_state(here.position, here.deadman))
+        self._intervals.append(_lever_state(self.points[-1].position, self.points[-1].deadman))
 
     def at(self, t_us: int) -> LeverState:
-        index = bisect.bisect_right(self._times, t_us) - 1
-        if index < 0:
-            position, deadman = self.points[0].position, self.points[0].deadman
-        elif index == len(self.points) - 1:
-            position, deadman = self.points[-1].position, self.points[-1].deadman
-        else:
-            here, after = self.points[index], self.points[index + 1]
-            fraction = (t_us - here.t_us) / (after.t_us - here.t_us)
-            position, deadman = here.position + fraction * (after.position - here.position), here.deadman
-        raw = to_raw(position, LEVER_POSITION_STEP, "lever")
-        return LeverState(raw * LEVER_POSITION_STEP, deadman, raw)
+        interval = self._intervals[bisect.bisect_right(self._times, t_us)]
+        return interval if isinstance(interval, LeverState) else interval.at(t_us)
 
 
 def _us(t_s: float) -> int:
@@ -186,16 +205,16 @@ def lever_profile_from_config(values: Mapping[str, Any], source: str, prefix: st
     """
     name, segments = values.get(f"{prefix}.profile"), values.get(f"{prefix}.segments")
     duration_s, start_angle = values.get(f"{prefix}.duration_s"), values.get(f"{prefix}.start_angle_deg")
-    if (name is None) == (segments is None):
-        raise ConfigError(f"{source}: give exactly one of {prefix}.profile (one of {', '.join(NAMED_PROFILES)}) "
-                          f"or {prefix}.segments (breakpoints t_s, position, deadman)")
-    if name is not None:
+    if name is not None and segments is None:
         profile = named_profile(name)
         if duration_s is None and start_angle is None:
             return profile
         return LeverProfile(profile.name, profile.points,
                             profile.duration_us if duration_s is None else _us(duration_s),
                             profile.start_angle_deg if start_angle is None else start_angle, profile.description)
+    if segments is None or name is not None:
+        raise ConfigError(f"{source}: give exactly one of {prefix}.profile (one of {', '.join(NAMED_PROFILES)}) "
+                          f"or {prefix}.segments (breakpoints t_s, position, deadman)")
     for index in range(1, len(segments)):
         if segments[index]["t_s"] < segments[index - 1]["t_s"]:
             raise ConfigError(f"{source}: {prefix}.segments[{index}].t_s = {segments[index]['t_s']:g} is earlier "

@@ -82,10 +82,10 @@ class ActuatorParams:
 
     def cylinder_lever_arm_m(self, phi_rad: float) -> float:
         """ds/dphi (m/rad): cylinder extension per radian of raising angle at phi."""
-        eye = self.cylinder_rod_eye_m
-        dx = eye * math.cos(phi_rad) - self.cylinder_anchor_x_m
-        dy = eye * math.sin(phi_rad) - self.cylinder_anchor_y_m
-        return eye * (dy * math.cos(phi_rad) - dx * math.sin(phi_rad)) / math.hypot(dx, dy)
+        eye, cos_phi, sin_phi = self.cylinder_rod_eye_m, math.cos(phi_rad), math.sin(phi_rad)
+        dx = eye * cos_phi - self.cylinder_anchor_x_m
+        dy = eye * sin_phi - self.cylinder_anchor_y_m
+        return eye * (dy * cos_phi - dx * sin_phi) / math.hypot(dx, dy)
 
     def gain_rad_s(self, phi_rad: float) -> float:
         """k_A(phi) (rad/s per unit command): constant cylinder speed over the lever arm."""
@@ -131,9 +131,9 @@ class PlantParams:
     provenance: Mapping[str, str] = dataclasses.field(compare=False, repr=False)
 
 
-_POSITIVE = {"min": 0.0, "exclusive_min": True, "required": True}
-_NON_NEGATIVE = {"min": 0.0, "required": True}
-_RATIO = {"min": 0.0, "max": 1.0, "exclusive_min": True, "required": True}
+_POSITIVE: dict[str, Any] = {"min": 0.0, "exclusive_min": True, "required": True}
+_NON_NEGATIVE: dict[str, Any] = {"min": 0.0, "required": True}
+_RATIO: dict[str, Any] = {"min": 0.0, "max": 1.0, "exclusive_min": True, "required": True}
 
 VALUE_SCHEMA: dict[str, Field] = {
     "beam.section_count": Field(int, min=1, max=12, required=True),

@@ -8,11 +8,11 @@ being the tip deflections of the bending modes (positive towards increasing phi_
     ddv_i  = -2 D_i w_i dv_i - w_i^2 v_i + kappa_i w_i^2 ddphi + g_i F_tip
 
 Over each sub-step r and F_tip are held and the linear part is integrated exactly
-(zero-order hold through the matrix exponential, cached per sub-step length and modal
-set, applied by :func:`zoh_step` in plain float arithmetic: the state is a list of
-Python floats, as numpy's per-call overhead exceeds the arithmetic of 6-8 states). The
-nonlinear parts are evaluated at sub-step boundaries: k_A(phi), the rate clip, the end
-stops (angle clamped, rate zeroed, the modes take the matching impulse
+(zero-order hold through the matrix exponential, cached per sub-step length and matrices
+for all plants, applied by :func:`zoh_step` in plain float arithmetic: the state is a
+list of Python floats, as numpy's per-call overhead exceeds the arithmetic of 6-8
+states). The nonlinear parts are evaluated at sub-step boundaries: k_A(phi), the rate
+clip, the end stops (angle clamped, rate zeroed, the modes take the matching impulse
 dv_i += -kappa_i w_i^2 dphi_A, each arrival counted), the ladder length during
 telescoping, and the tip force (at the sub-step's midpoint). Sub-steps end at most every
 ``max_substep_us`` and at every disturbance event, so runs are reproducible to the bit.
@@ -44,6 +44,9 @@ DEFAULT_LENGTH_QUANTUM_M = 0.05
 DISCRETIZATION_CACHE_SIZE = 512
 #: x(t + dt) from (x, r, F_tip): the ZOH step of one sub-step length and modal set
 ZohStep = Callable[[Sequence[float], float, float], list[float]]
+#: ZOH steps of all plants by (A, B, sub-step length in us), at most DISCRETIZATION_CACHE_SIZE:
+#: a plant built again (the same run repeated, uncontrolled then controlled) finds its steps
+_SHARED_STEPS: dict[tuple[bytes, bytes, int], ZohStep] = {}
 
 
 @dataclass(frozen=True)
@@ -134,14 +137,15 @@ class Plant:
         self.end_stop_hits = 0
         self._length_m = float(length_m)
         self._payload_kg = self._tare_payload_kg = float(payload_kg)
+        self._payload_weight_n = 0.0  # -(payload - initial payload) g (N), the tip force over cos(phi_A)
         self._ramp: tuple[int, int, float, float] | None = None  # start_us, end_us, from_m, to_m
-        self._pending: list[tuple[int, int, Disturbance]] = []  # (time_us, order, event)
+        self._pending: list[tuple[int, int, LoadStep | Telescope]] = []  # (time_us, order, event)
         self._boundaries: list[int] = []
         self._tip_forces: list[TipForce] = []
         self._event_order = 0
-        self._discretizations: dict[tuple, ZohStep] = {}
+        self._steps: dict[int, ZohStep] = {}  # sub-step length (us) -> ZOH step, of the current modal set
         self._modal_length_m = self._length_m
-        self._modal_key: tuple[float, float] | None = None
+        self._modal_key: tuple[float, ...] = ()  # (length rounded to 1e-9 m, payload kg); () before the first
         self._update_modes()
         self.sensor_state = SensorState(params, seed)
 
@@ -179,44 +183,53 @@ class Plant:
 
     # -- time ---------------------------------------------------------------------------
     def advance(self, dt_us: int) -> None:
-        """Integrate ``dt_us`` microseconds (an int >= 0) with the held command."""
+        """Integrate ``dt_us`` microseconds (an int >= 0) with the held command.
+
+        Sub-steps end at most every ``max_substep_us`` and at every boundary; over each the
+        commanded rate (k_A, flow limit, stop) and the tip force are held and the ZOH step
+        applied, all in this one method: a lock-step run advances 300 times a simulated second,
+        mostly by a single sub-step.
+        """
         if not isinstance(dt_us, int) or dt_us < 0:
             raise ValueError(f"advance(dt_us={dt_us!r}): dt_us must be an integer number of microseconds >= 0")
-        end_us = self._t_us + dt_us
-        boundaries = self._boundaries
-        while self._t_us < end_us:
-            if boundaries and boundaries[0] <= self._t_us:
+        t_us, boundaries, command = self._t_us, self._boundaries, self._command
+        end_us, rate_max, stop_low, stop_high = t_us + dt_us, self._rate_max, self._stop_low, self._stop_high
+        while t_us < end_us:
+            if boundaries and boundaries[0] <= t_us:
                 self._reach_boundary()
-            step_end = min(end_us, self._t_us + self._max_substep_us)
-            if boundaries:
-                step_end = min(step_end, boundaries[0])
-            self._substep(step_end - self._t_us)
-        if boundaries and boundaries[0] <= self._t_us:
+            step_us = end_us - t_us if end_us - t_us < self._max_substep_us else self._max_substep_us
+            if boundaries and boundaries[0] - t_us < step_us:
+                step_us = boundaries[0] - t_us
+            state, at_stop = self._state, self._at_stop
+            phi = state[0]
+            if command:
+                rate = self._cylinder_speed / self._lever_arm_m(phi) * command
+                rate = rate if rate > -rate_max else -rate_max  # min(rate_max, max(-rate_max, rate))
+                rate = rate if rate < rate_max else rate_max
+            else:
+                rate = 0.0
+            if at_stop and rate * at_stop >= 0.0:
+                rate = 0.0  # pushing into the stop: the flow goes over the relief valve
+            else:
+                self._at_stop = at_stop = 0
+            weight = self._payload_weight_n
+            force = weight * math.cos(phi) if weight else 0.0
+            if self._ramp is not None or self._tip_forces:
+                mid_us = t_us + 0.5 * step_us
+                if self._ramp is not None:
+                    self._follow_ramp(self._ramp, mid_us)
+                if self._tip_forces:
+                    force += sum(tip.force_n(mid_us) for tip in self._tip_forces)
+            step = self._steps.get(step_us) or self._discretization(step_us)
+            self._state = state = step(state, rate, force)
+            self._t_us = t_us = t_us + step_us
+            if at_stop:
+                state[0] = stop_high if at_stop > 0 else stop_low
+                state[1] = 0.0
+            elif not stop_low <= state[0] <= stop_high:
+                self._hit_stop(state)
+        if boundaries and boundaries[0] <= t_us:
             self._reach_boundary()  # events due now show in the read-outs at once
-
-    def _substep(self, dt_us: int) -> None:
-        state = self._state
-        phi, command = state[0], self._command
-        rate = self._cylinder_speed / self._lever_arm_m(phi) * command if command else 0.0
-        rate = min(self._rate_max, max(-self._rate_max, rate))
-        if self._at_stop and rate * self._at_stop >= 0.0:
-            rate = 0.0  # pushing into the stop: the flow goes over the relief valve
-        else:
-            self._at_stop = 0
-        mid_us = self._t_us + 0.5 * dt_us
-        if self._ramp is not None:
-            self._follow_ramp(mid_us)
-        force = self._payload_force_n(phi)
-        if self._tip_forces:
-            force += sum(tip.force_n(mid_us) for tip in self._tip_forces)
-        step = self._discretizations.get((dt_us, self._modal_key)) or self._discretization(dt_us)
-        self._state = state = step(state, rate, force)
-        self._t_us += dt_us
-        if self._at_stop:
-            state[0] = self._stop_high if self._at_stop > 0 else self._stop_low
-            state[1] = 0.0
-        elif not self._stop_low <= state[0] <= self._stop_high:
-            self._hit_stop(state)
 
     def _hit_stop(self, state: list[float]) -> None:
         first, dphi = 2 + self.n_modes, state[1]
@@ -239,6 +252,7 @@ class Plant:
             _, _, event = heapq.heappop(self._pending)
             if isinstance(event, LoadStep):
                 self._payload_kg = float(event.payload_kg)
+                self._payload_weight_n = -(self._payload_kg - self._tare_payload_kg) * GRAVITY_M_S2
                 self._update_modes()
             else:
                 rate_m_per_us = event.rate_m_s * 1e-6
@@ -251,16 +265,12 @@ class Plant:
             self._update_modes()
         self._tip_forces = [tip for tip in self._tip_forces if tip.start_us + tip.duration_us > self._t_us]
 
-    def _follow_ramp(self, t_us: float) -> None:
-        """Length at ``t_us`` inside the ramp; the modal set follows on a quantized length."""
-        start_us, end_us, origin, target = self._ramp
+    def _follow_ramp(self, ramp: tuple[int, int, float, float], t_us: float) -> None:
+        """Length at ``t_us`` inside ``ramp``; the modal set follows on a quantized length."""
+        start_us, end_us, origin, target = ramp
         self._length_m = origin + (target - origin) * (t_us - start_us) / (end_us - start_us)
         self._modal_length_m = round(self._length_m / self._length_quantum_m) * self._length_quantum_m
         self._update_modes()
-
-    def _payload_force_n(self, phi: float) -> float:
-        added = self._payload_kg - self._tare_payload_kg
-        return -added * GRAVITY_M_S2 * math.cos(phi) if added else 0.0
 
     # -- model matrices -----------------------------------------------------------------
     def _update_modes(self) -> None:
@@ -268,17 +278,25 @@ class Plant:
         if self._modal_key == key:
             return
         self._modal_key = key
+        self._steps = {}
         self.modes: ModalSet = modal_set(self.params.beam, self._modal_length_m, self.tip_mass_kg, self.n_modes)
         #: per mode, as floats for the read-outs: kappa_i w_i^2 (end-stop impulse), sigma_i, psi_i
         self._modal_impulse = tuple((self.modes.kappa * self.modes.omega**2).tolist())
         self._sigma, self._psi = tuple(self.modes.sigma.tolist()), tuple(self.modes.psi.tolist())
 
     def _discretization(self, dt_us: int) -> ZohStep:
-        """The ZOH step over ``dt_us`` for the current modal set, computed and cached."""
-        if len(self._discretizations) >= DISCRETIZATION_CACHE_SIZE:
-            self._discretizations.clear()
-        step = zoh_step(zoh_discretization(self.continuous_matrices(), dt_us * 1e-6))
-        self._discretizations[(dt_us, self._modal_key)] = step
+        """The ZOH step over ``dt_us`` for the current modal set, from the shared cache or
+        computed (a function of the matrices alone, so every plant may share it)."""
+        a, b = self.continuous_matrices()
+        key = (a.tobytes(), b.tobytes(), dt_us)
+        step = _SHARED_STEPS.get(key)
+        if step is None:
+            if len(_SHARED_STEPS) >= DISCRETIZATION_CACHE_SIZE:
+                _SHARED_STEPS.clear()
+            step = _SHARED_STEPS[key] = zoh_step(zoh_discretization((a, b), dt_us * 1e-6))
+        if len(self._steps) >= DISCRETIZATION_CACHE_SIZE:
+            self._steps.clear()
+        self._steps[dt_us] = step
         return step
 
     def continuous_matrices(self) -> tuple[np.ndarray, np.ndarray]:

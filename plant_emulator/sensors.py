@@ -42,7 +42,8 @@ _CHANNELS = ("angle", "strain", "gyro", "gyro_walk", "length", "load")
 
 def quantize(value: float, step: float, low: int, high: int) -> int:
     """``value / step`` rounded half up, saturated to ``low..high``."""
-    return min(high, max(low, math.floor(value / step + 0.5)))
+    raw = math.floor(value / step + 0.5)
+    return low if raw < low else high if raw > high else raw
 
 
 def to_raw(value: float, step: float, signal: str) -> int:
@@ -78,7 +79,7 @@ class SensorState:
     def __init__(self, params: PlantParams, seed: int) -> None:
         self.params = params
         self._generator = np.random.default_rng(seed)
-        self._block: list[tuple[float, ...]] = []
+        self._block: list[list[float]] = []
         self._row = 0
         self.gyro_bias_rad_s = math.radians(params.noise.gyro_bias_deg_s) * float(self._generator.standard_normal())
         self._last_sample_us: int | None = None
@@ -93,12 +94,20 @@ class SensorState:
             "length": _Channel(_length_m, 4, noise.length_m, sensors.length_step_m, *RAW_RANGES["length"]),
             "load": _Channel(_load_kg, 5, noise.load_kg, sensors.load_step_kg, *RAW_RANGES["load"]),
         }
+        self._plans: dict[tuple[str, ...], tuple[_Channel, ...]] = {}
 
-    def next_normals(self) -> tuple[float, ...]:
+    def plan(self, channels: tuple[str, ...]) -> tuple[_Channel, ...]:
+        """The :class:`_Channel` of each of ``channels`` (names of CHANNELS), cached; KeyError if unknown."""
+        plan = self._plans.get(channels)
+        if plan is None:
+            plan = self._plans[channels] = tuple(self.channels[name] for name in channels)
+        return plan
+
+    def next_normals(self) -> list[float]:
         """One standard normal per channel (angle, strain, gyro, gyro_walk, length, load)."""
         if self._row == len(self._block):
             # Python floats: arithmetic on numpy scalars would cost more than the draw
-            self._block = [tuple(row) for row in self._generator.standard_normal((_NOISE_BLOCK, len(_CHANNELS))).tolist()]
+            self._block = self._generator.standard_normal((_NOISE_BLOCK, len(_CHANNELS))).tolist()
             self._row = 0
         self._row += 1
         return self._block[self._row - 1]
@@ -160,11 +169,8 @@ def sample_raw(plant: Plant, channels: tuple[str, ...]) -> list[int]:
     state = plant.sensor_state
     normals = state.next_normals()
     bias = state.drift(plant.t_us, normals[3])
-    readings = []
-    for name in channels:
-        truth, normal, noise, step, low, high = state.channels[name]
-        readings.append(quantize(truth(plant, bias) + noise * normals[normal], step, low, high))
-    return readings
+    return [quantize(truth(plant, bias) + noise * normals[normal], step, low, high)
+            for truth, normal, noise, step, low, high in state.plan(channels)]
 
 
 def sample(plant: Plant) -> SensorReadings:

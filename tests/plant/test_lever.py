@@ -1,11 +1,16 @@
 """Lever profiles: interpolation, deadman, named profiles and loading from a scenario file."""
 from __future__ import annotations
 
+import bisect
+
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from plant_emulator.config import ConfigError, Field, load_toml, prefixed
-from plant_emulator.lever import (CRUISE_RATE_DEG_S, LEVER_SCHEMA, NAMED_PROFILES, LeverPoint, LeverProfile,
-                                  lever_profile_from_config, named_profile)
+from plant_emulator.lever import (CRUISE_RATE_DEG_S, LEVER_POSITION_STEP, LEVER_SCHEMA, NAMED_PROFILES, LeverPoint,
+                                  LeverProfile, lever_profile_from_config, named_profile)
+from plant_emulator.sensors import to_raw
 
 
 def lever_integral_s(profile: LeverProfile, step_us: int = 1_000) -> float:
@@ -22,6 +27,42 @@ def test_position_is_linear_between_breakpoints_and_steps_at_repeated_times():
     state = profile.at(2_000_000)
     assert state.position == -0.5 and not state.deadman and state.raw_position == -500
     assert profile.at(9_000_000).position == -0.5
+
+
+def interpolated(profile: LeverProfile, t_us: float) -> tuple[str, bool, int]:
+    """The breakpoints interpolated directly (position as float.hex, deadman, raw)."""
+    points = profile.points
+    index = bisect.bisect_right([point.t_us for point in points], t_us) - 1
+    if index < 0 or index == len(points) - 1:
+        position, deadman = points[max(index, 0)].position, points[max(index, 0)].deadman
+    else:
+        here, after = points[index], points[index + 1]
+        fraction = (t_us - here.t_us) / (after.t_us - here.t_us)
+        position, deadman = here.position + fraction * (after.position - here.position), here.deadman
+    raw = to_raw(position, LEVER_POSITION_STEP, "lever")
+    return (raw * LEVER_POSITION_STEP).hex(), deadman, raw
+
+
+#: (gap to the breakpoint before in us, position, deadman): levels, steps, ramps, and
+#: positions and times that make interpolated positions fall on half raw steps (ties)
+breakpoints = st.lists(st.tuples(st.sampled_from([0, 1, 3, 1_000, 3_000, 123_456]),
+                                 st.one_of(st.sampled_from([0.0, -0.0, 1.0, -1.0, 0.5, 0.005, 0.0075, -0.003]),
+                                           st.floats(-1.0, 1.0)),
+                                 st.booleans()), min_size=1, max_size=10)
+
+
+@given(breakpoints, st.lists(st.one_of(st.integers(-10_000, 2_000_000), st.floats(-1e4, 2e6)), max_size=20))
+def test_at_equals_the_breakpoints_interpolated_to_the_bit(gaps_positions_deadman, times):
+    points, t_us = [], 0
+    for gap, position, deadman in gaps_positions_deadman:
+        t_us += gap
+        points.append(LeverPoint(t_us, position, deadman))
+    profile = LeverProfile("t", points)
+    tenths = [here.t_us + (after.t_us - here.t_us) * k // 10
+              for here, after in zip(points, points[1:]) for k in range(10)]
+    for t in [point.t_us + offset for point in points for offset in (-1, 0, 1)] + tenths + times:
+        state = profile.at(t)
+        assert (state.position.hex(), state.deadman, state.raw_position) == interpolated(profile, t)
 
 
 def test_position_is_quantized_to_the_raw_step():

@@ -9,6 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
+import plant_emulator.plant as plant_module
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import named_profile
 from plant_emulator.params import load_params
@@ -190,16 +191,20 @@ def test_three_modes_run_and_the_third_is_stable():
     assert abs(plant.v_modes[2]) < 1e-6
 
 
-def test_dynamics_are_deterministic_to_the_bit():
-    def run():
-        plant = Plant(PARAMS, 47.3, 150.0, 50.0, seed=3)
+def test_dynamics_are_deterministic_to_the_bit(monkeypatch):
+    def run(params=PARAMS):
+        plant = Plant(params, 47.3, 150.0, 50.0, seed=3)
         plant.apply_disturbance(TipForce(start_us=300_000, duration_us=700_000, peak_n=-250.0, shape="one_minus_cosine"))
         for k in range(300):
             plant.set_command(math.sin(0.05 * k))
-            plant.advance(1_000)
-            plant.advance(9_000)
+            plant.advance(1_000 + k % 3)
+            plant.advance(9_000 - k % 3)
         return plant.state
-    np.testing.assert_array_equal(run(), run())
+    monkeypatch.setattr(plant_module, "_SHARED_STEPS", {})
+    cold = run()  # computes every discretization; the runs after it find them in the shared cache
+    stiffer = run(load_params(overrides={"beam.stiffness_scale": 1.1}))
+    np.testing.assert_array_equal(run(), cold)
+    assert not np.array_equal(stiffer, cold)  # its own matrices, its own discretizations
 
 
 @pytest.mark.parametrize("make, message", [

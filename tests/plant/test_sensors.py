@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 import plant_emulator.sensors as sensors_module
 from plant_emulator.params import load_params
 from plant_emulator.plant import Plant, TipForce
-from plant_emulator.sensors import RAW_RANGES, sample, to_raw
+from plant_emulator.sensors import RAW_RANGES, sample, sample_raw, to_raw
 
 QUIET = load_params(overrides={f"noise.{key}": 0.0 for key in
                                ("angle_deg", "strain_microstrain", "gyro_deg_s", "gyro_bias_deg_s",
@@ -99,6 +99,11 @@ def test_same_seed_gives_identical_readings_and_different_seeds_differ():
     np.testing.assert_array_equal(first, again)
     assert np.count_nonzero(first[:, 1] != other[:, 1]) > 250  # strain noise differs
     assert np.count_nonzero(first[:, 2] != other[:, 2]) > 250  # gyro noise differs
+
+
+def test_sample_raw_refuses_an_unknown_channel():
+    with pytest.raises(KeyError, match="wind"):
+        sample_raw(swaying_plant(QUIET), ("angle", "wind"))
 
 
 def test_noise_block_size_does_not_change_the_readings(monkeypatch):
