@@ -15,12 +15,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,native]'
 	touch $(STAMP)
 
-# The fixed-point cycle compiled by mypyc from its sources (tools/build_native.py); the
-# package runs the sources instead whenever this build does not match them.
-NATIVE_SOURCES := $(addprefix firmware_ref/fixed/,ops.py state_machine.py cycle.py qformats.py native.py) \
-                  firmware_ref/generated/fixed_schedule.py tools/build_native.py
-NATIVE := firmware_ref/fixed/native.json
-$(NATIVE): $(STAMP) $(NATIVE_SOURCES)
+# The fixed-point cycle and can_io's lock-step hot path compiled by mypyc from their sources
+# (tools/build_native.py, one manifest per package); a package runs its sources instead
+# whenever its build does not match them. The build's inputs come from the group declarations.
+NATIVE_SOURCES := $(shell $(PYTHON) -m tools.build_native --sources)
+NATIVE := firmware_ref/fixed/native.json can_io/native.json
+$(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
 	$(BIN)/python -m tools.build_native
 
 run: $(NATIVE)
@@ -39,4 +39,5 @@ bench: $(NATIVE)
 	$(BIN)/ladder bench
 
 clean:
-	rm -rf $(VENV) out build *.egg-info firmware_ref/fixed/*.so $(NATIVE)
+	$(PYTHON) -m tools.build_native --clean
+	rm -rf $(VENV) out build *.egg-info

@@ -10,6 +10,9 @@ Interfaces that work on machines without kernel CAN: ``virtual`` (one process),
 under load, and a sender receives its own frames). ``socketcan`` needs a kernel
 with AF_CAN and a ``vcan0`` (see :data:`VCAN_SETUP`); every other python-can
 interface works by name.
+
+:class:`FrameMessage` is the ``can.Message`` the nodes' frames are sent as (here, not in
+the mypyc-compiled ``can_io.nodes.frames``: a compiled class cannot subclass ``can.Message``).
 """
 from __future__ import annotations
 
@@ -28,6 +31,29 @@ VCAN_SETUP = "sudo modprobe vcan; sudo ip link add dev vcan0 type vcan; sudo ip 
 
 #: python-can's option names (``can.cli.add_bus_arguments``) that map to bus keywords
 _BUS_OPTIONS = ("interface", "channel", "bitrate", "fd", "data_bitrate", "timing")
+
+_new_message = object.__new__
+
+
+class FrameMessage(can.Message):
+    """A ``can.Message`` whose copy is cheap: python-can's virtual bus deep-copies every
+    message for every receiver, and the generic deep copy costs more than the rest of a
+    send. The copy is a plain ``can.Message`` with its own ``bytearray`` of the data."""
+
+    __slots__ = ()
+
+    def __deepcopy__(self, memo: dict[int, object] | None) -> can.Message:
+        if memo is not None and id(memo) not in memo:
+            # copy.deepcopy keeps the original alive in memo[id(memo)], a list it creates on a
+            # KeyError: a fresh memo every send made that one exception a tenth of the bus's cost
+            memo[id(memo)] = []
+        copy = _new_message(can.Message)
+        copy.timestamp, copy.arbitration_id, copy.channel = self.timestamp, self.arbitration_id, self.channel
+        copy.is_extended_id, copy.is_remote_frame = self.is_extended_id, self.is_remote_frame
+        copy.is_error_frame, copy.is_fd, copy.is_rx = self.is_error_frame, self.is_fd, self.is_rx
+        copy.bitrate_switch, copy.error_state_indicator = self.bitrate_switch, self.error_state_indicator
+        copy.dlc, copy.data = self.dlc, bytearray(self.data)
+        return copy
 
 
 def bus_config(

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Final
 
-CRC8_POLYNOMIAL = 0x1D
-CRC8_INITIAL = 0xFF
-CRC8_FINAL_XOR = 0xFF
-COUNTER_MODULUS = 16
+CRC8_POLYNOMIAL: Final = 0x1D
+CRC8_INITIAL: Final = 0xFF
+CRC8_FINAL_XOR: Final = 0xFF
+COUNTER_MODULUS: Final = 16
 
 
 def _crc8_table(polynomial: int) -> tuple[int, ...]:
@@ -35,7 +36,7 @@ def _crc8_table(polynomial: int) -> tuple[int, ...]:
     return tuple(table)
 
 
-CRC8_TABLE = _crc8_table(CRC8_POLYNOMIAL)
+CRC8_TABLE: Final = _crc8_table(CRC8_POLYNOMIAL)
 
 
 def crc8_update(register: int, data: bytes) -> int:
@@ -69,8 +70,9 @@ class E2EStatus(enum.Flag):
         return not self & (E2EStatus.DLC | E2EStatus.CRC | E2EStatus.REPEATED)
 
 
-_IN_SEQUENCE = (E2EStatus.OK, 1)  # module constants: an Enum member look-up costs ~0.1 us a frame
-_REPEATED, _SKIPPED = E2EStatus.REPEATED, E2EStatus.SKIPPED
+_IN_SEQUENCE: Final = (E2EStatus.OK, 1)  # module constants: an Enum member look-up costs ~0.1 us a frame
+_REPEATED: Final = E2EStatus.REPEATED
+_SKIPPED: Final = E2EStatus.SKIPPED
 
 
 @dataclass(frozen=True)

@@ -30,3 +30,11 @@ class BusOpenError(CanIoError, OSError):
     """A CAN bus that cannot be opened (interface missing, driver error, no such channel)."""
 
     exit_code = 3
+
+
+class LockstepError(CanIoError):
+    """A lock-step run that cannot go on (a frame lost on the bus, no partner answering);
+    raised by ``can_io.nodes.lockstep`` and ``sync`` (a class attribute of a class compiled
+    by mypyc would not override ``exit_code``)."""
+
+    exit_code = 3

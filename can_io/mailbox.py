@@ -8,14 +8,17 @@ caller's clock (simulated or monotonic); frames must be received in time order.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
+from typing import Final
 
-from can_io.codec import Codec, MessageCodec
+from can_io.codec import Codec, Decoded, MessageCodec
 from can_io.e2e import E2EStatus, check_counter
 
-DEFAULT_TIMEOUT_CYCLES = 3
-_OK, _DLC, _REPEATED = E2EStatus.OK, E2EStatus.DLC, E2EStatus.REPEATED  # an Enum member look-up costs ~0.1 us
+DEFAULT_TIMEOUT_CYCLES: Final = 3
+_OK: Final = E2EStatus.OK  # an Enum member look-up costs ~0.1 us
+_DLC: Final = E2EStatus.DLC
+_REPEATED: Final = E2EStatus.REPEATED
 
 
 @dataclass
@@ -42,6 +45,8 @@ class Mailbox:
 
     def __init__(self, codec: MessageCodec, timeout_us: int | None = None) -> None:
         self.codec = codec
+        self.signal_names: tuple[str, ...] = codec.signal_names
+        self._decode: Callable[[bytes], Decoded] = codec.decode
         self.timeout_us: int = DEFAULT_TIMEOUT_CYCLES * codec.cycle_time_us if timeout_us is None else timeout_us
         if self.timeout_us <= 0:
             raise ValueError(f"{codec.name}: timeout {self.timeout_us} us must be positive")
@@ -53,13 +58,14 @@ class Mailbox:
 
     def receive(self, data: bytes, t_us: int) -> E2EStatus:
         """Check one payload received at ``t_us``; store its values if accepted."""
-        if self.received_us is not None and t_us < self.received_us:
+        last_us = self.received_us
+        if last_us is not None and t_us < last_us:
             raise ValueError(
                 f"{self.codec.name}: frame at t={t_us} us is older than the last one "
-                f"({self.received_us} us); feed frames in time order"
+                f"({last_us} us); feed frames in time order"
             )
-        status, counter, values = self.codec.decode(data)
-        if status is not _OK:
+        status, counter, values = self._decode(data)
+        if status is not _OK or counter is None:  # a wrong length has no counter
             if status is _DLC:
                 self.errors.dlc += 1
             else:
@@ -78,20 +84,22 @@ class Mailbox:
 
     def age_us(self, now_us: int) -> int | None:
         """Age of the stored frame at ``now_us`` (None before the first valid frame)."""
-        if self.received_us is None:
-            return None
-        age = now_us - self.received_us
+        received_us = self.received_us
+        return None if received_us is None else self._age(now_us, received_us)
+
+    def _age(self, now_us: int, received_us: int) -> int:
+        age = now_us - received_us
         if age < 0:
             raise ValueError(
                 f"{self.codec.name}: latch at t={now_us} us is before the last reception "
-                f"({self.received_us} us); latch after receiving"
+                f"({received_us} us); latch after receiving"
             )
         return age
 
     def is_fresh(self, now_us: int) -> bool:
         """True when a valid frame is stored and at most ``timeout_us`` old."""
-        age = self.age_us(now_us)
-        return age is not None and age <= self.timeout_us
+        received_us = self.received_us
+        return received_us is not None and self._age(now_us, received_us) <= self.timeout_us
 
 
 @dataclass(frozen=True)
@@ -133,6 +141,7 @@ class Mailboxes:
             name: Mailbox(codec[name], timeout_cycles * codec[name].cycle_time_us) for name in names
         }
         self._by_id = {box.codec.frame_id: box for box in self.boxes.values()}
+        self._known_ids = frozenset(codec.by_id)
         self.unknown_id = 0
         self.ignored = 0
 
@@ -149,7 +158,7 @@ class Mailboxes:
         box = self._by_id.get(frame_id)
         if box is not None:
             return box.receive(data, t_us)
-        if frame_id in self.codec.by_id:
+        if frame_id in self._known_ids:
             self.ignored += 1
         else:
             self.unknown_id += 1
@@ -162,11 +171,13 @@ class Mailboxes:
         counters: dict[str, int | None] = {}
         ages: dict[str, int | None] = {}
         for name, box in self.boxes.items():  # one pass: the ECU latches every 10 ms
-            age = ages[name] = box.age_us(now_us)
-            if age is None:
+            stored, received_us = box.values, box.received_us
+            if stored is None or received_us is None:
+                ages[name] = None
                 fresh[name] = False
             else:
-                values.update(zip(box.codec.signal_names, box.values))
+                age = ages[name] = box._age(now_us, received_us)
+                values.update(zip(box.signal_names, stored))
                 fresh[name] = age <= box.timeout_us
             counters[name] = box.counter
         return Snapshot(now_us, values, fresh, counters, ages)

@@ -2,6 +2,7 @@
 
 ``python -m tools.bench_hil`` (or ``ladder bench hil``, lock-step only) prints
 
+- the builds that ran (mypyc-compiled or interpreted: ``can_io``, ``firmware_ref.fixed``);
 - lock-step: simulated s per wall s of the paper's run (20 s), both nodes in one
   process, in memory and over python-can's virtual bus, with the fixed-point firmware
   cycle and with the design controller. The four setups take turns in every repeat,
@@ -35,6 +36,7 @@ from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle  #
 from can_io.nodes.frames import BitTiming, Frame  # noqa: E402
 from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil  # noqa: E402
 from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep  # noqa: E402
+from firmware_ref.native import describe_builds  # noqa: E402
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
@@ -59,6 +61,7 @@ def bench_lockstep(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> di
                 frames = result.bus.frames
         cycle_us.append(_fixed_cycle_us(scenarios["fixed"]))
     speeds = {label: statistics.median(values) for label, values in figures.items()}
+    print(f"builds: {describe_builds()}")
     print(f"lock-step, paper run ({duration_s:g} s simulated, {frames / duration_s:.0f} frames a simulated s, "
           f"{scenarios['fixed'].bit_timing.bitrate // 1000} kbit/s bus model); median of {repeats}, setups in turn:")
     for label, values in figures.items():

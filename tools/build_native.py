@@ -1,45 +1,64 @@
-"""Compile the fixed-point cycle with mypyc: the same Python source, as a C extension.
+"""Compile the hot modules with mypyc: the same Python sources, as C extensions.
 
 ``python -m tools.build_native`` (``make`` runs it before ``run``, ``test`` and
-``bench``) compiles ``firmware_ref.fixed.ops``, ``state_machine`` and ``cycle`` in
-place: the extension modules land beside their sources, with one shared library
-``firmware_ref/fixed/native__mypyc*.so``, and a manifest of the SHA-256 of the sources
-they were built from (``firmware_ref/fixed/native.json``). ``firmware_ref.fixed``
-imports the compiled modules only while the manifest matches the sources; otherwise, or
-with ``LADDER_INTERPRETED=1``, the interpreted sources run (docs/fixed_point.md).
+``bench``) compiles each group of ``GROUP_FILES`` (``firmware_ref.fixed``: the
+fixed-point cycle; ``can_io``: the lock-step hot path) in place: the extension modules
+land beside their sources, with one shared library per group
+(``<package>/native__mypyc*.so``), and a manifest of the SHA-256 of the sources they
+were built from (``<package>/native.json``), written once that group's build
+succeeded. Each group is its own mypyc build: code compiled in one calls the other's
+modules through Python, so either may run interpreted. The package imports its
+compiled modules only while the manifest matches the sources; otherwise, or with
+``LADDER_INTERPRETED=1``, the sources run (firmware_ref/native.py, docs/fixed_point.md).
 
 The compiled modules compute exactly what the interpreted ones do (mypyc keeps Python's
-unbounded ints): ``tests/fixed`` runs the vectors through both. Build files go to
-``build/mypyc``. ``--clean`` removes the compiled modules and the manifest.
+unbounded ints): tests/fixed and tests/can check both builds. Build files go to
+``build/mypyc``. ``--clean`` removes every group's build; ``--sources`` prints the
+files a build depends on (the Makefile's prerequisites).
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
-import json
 import os
 import sys
-import types
+import time
 import warnings
 from pathlib import Path
 
+from firmware_ref.native import CompiledGroup
+
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGE = ROOT / "firmware_ref" / "fixed"
 BUILD_DIR = ROOT / "build" / "mypyc"
+#: the modules declaring the groups, relative to ROOT
+GROUP_FILES = ("firmware_ref/fixed/native.py", "can_io/native.py")
+#: type errors count only in the compiled modules: what they import runs interpreted
+MYPY_OPTIONS = ("--follow-imports=silent",)
+PARALLEL_JOBS = "2"
 
 
-def _native() -> types.ModuleType:
-    """firmware_ref/fixed/native.py (the module names, the manifest's hashes), loaded
-    without importing the package, which would import the modules being rebuilt."""
-    spec = importlib.util.spec_from_file_location("_ladder_native", PACKAGE / "native.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def groups() -> list[CompiledGroup]:
+    """Each of GROUP_FILES' ``GROUP``, loaded without importing its package (which would
+    select a build, or import the modules being rebuilt)."""
+    loaded = []
+    for name in GROUP_FILES:
+        spec = importlib.util.spec_from_file_location(f"_ladder_native_{len(loaded)}", ROOT / name)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        loaded.append(module.GROUP)
+    return loaded
+
+
+def build_inputs() -> list[str]:
+    """Every file a build depends on, relative to ROOT: hashed sources, declarations, tools."""
+    names = [name for group in groups() for name in group.hashed_sources]
+    names += [*GROUP_FILES, "firmware_ref/native.py", "tools/build_native.py"]
+    return list(dict.fromkeys(names))
 
 
 def build() -> int:
-    """Compile the modules of firmware_ref.fixed.native.COMPILED_MODULES in place; 0 on success."""
-    native = _native()
+    """Compile every group in place; 0 when all built, 1 when a group's mypyc check failed
+    (the others are still built)."""
     try:
         from mypyc.build import mypycify
         from setuptools import setup
@@ -47,36 +66,49 @@ def build() -> int:
         print(f"build_native: {error.name} is not installed: install the project with "
               "`pip install -e '.[test,native]'` (or run `make`)", file=sys.stderr)
         return 3
-    manifest = PACKAGE / native.MANIFEST_NAME
-    manifest.unlink(missing_ok=True)  # no manifest while the modules are half built
-    sources = [str((PACKAGE / f"{name}.py").relative_to(ROOT)) for name in native.COMPILED_MODULES]
+    start = time.perf_counter()
     os.chdir(ROOT)
-    warnings.filterwarnings("ignore", message="Support for `\\[tool.setuptools\\]`")  # setup() reads pyproject.toml
-    extensions = mypycify(sources, opt_level="3", group_name="firmware_ref.fixed.native",
-                          target_dir=str(BUILD_DIR))
-    setup(name="ladder-native", ext_modules=extensions, script_name="build_native",
-          script_args=["-q", "build_ext", "--inplace", "--build-temp", str(BUILD_DIR / "temp"),
-                       "--build-lib", str(BUILD_DIR / "lib")])
-    temporary = manifest.with_name(manifest.name + ".tmp")
-    temporary.write_text(json.dumps(native.source_hashes(PACKAGE), indent=1, sort_keys=True) + "\n")
-    temporary.replace(manifest)
-    print(f"compiled {', '.join(native.COMPILED_MODULES)} (firmware_ref/fixed) with mypyc")
-    return 0
+    extensions, built, failed = [], [], []
+    for group in groups():
+        group.remove_build()  # no manifest while half built, no module left from an older list
+        sources = [str(group.source_path(module).relative_to(ROOT)) for module in group.modules]
+        try:
+            extensions += mypycify([*MYPY_OPTIONS, *sources], opt_level="3", group_name=group.library,
+                                   target_dir=str(BUILD_DIR))
+        except SystemExit:  # mypyc printed the errors
+            print(f"build_native: {group.package} not compiled (errors above); its sources run", file=sys.stderr)
+            failed.append(group.package)
+            continue
+        built.append(group)
+    if extensions:
+        warnings.filterwarnings("ignore", message="Support for `\\[tool.setuptools\\]`")  # setup() reads pyproject.toml
+        setup(name="ladder-native", ext_modules=extensions, script_name="build_native",
+              script_args=["-q", "build_ext", "--inplace", "--parallel", PARALLEL_JOBS,
+                           "--build-temp", str(BUILD_DIR / "temp"), "--build-lib", str(BUILD_DIR / "lib")])
+    for group in built:
+        group.write_manifest()
+        print(f"compiled {', '.join(group.modules)} ({group.package}) with mypyc")
+    print(f"build_native: {time.perf_counter() - start:.1f} s")
+    return 1 if failed else 0
 
 
 def clean() -> int:
-    """Remove the compiled modules and the manifest."""
-    native = _native()
-    (PACKAGE / native.MANIFEST_NAME).unlink(missing_ok=True)
-    for path in PACKAGE.glob("*.so"):
-        path.unlink()
+    """Remove every group's compiled modules and manifest."""
+    for group in groups():
+        group.remove_build()
     return 0
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(prog="python -m tools.build_native", description=__doc__.splitlines()[0])
-    parser.add_argument("--clean", action="store_true", help="remove the compiled modules instead")
-    return clean() if parser.parse_args().clean else build()
+    action = parser.add_mutually_exclusive_group()
+    action.add_argument("--clean", action="store_true", help="remove the compiled modules instead")
+    action.add_argument("--sources", action="store_true", help="print the files a build depends on, one a line")
+    arguments = parser.parse_args()
+    if arguments.sources:
+        print("\n".join(build_inputs()))
+        return 0
+    return clean() if arguments.clean else build()
 
 
 if __name__ == "__main__":

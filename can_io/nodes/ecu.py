@@ -21,12 +21,13 @@ from __future__ import annotations
 import operator
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from can_io.codec import Codec, MessageCodec
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
 from can_io.nodes.controller import INPUT_MESSAGES, STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
-from can_io.nodes.frames import Frame
+from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
 
 NODE = "ECU"
@@ -45,6 +46,12 @@ VALVE_FIELDS = ("Valve_Command", "Valve_EcuCycle", *(f"Valve_Latched{tag}Counter
 STATUS_FIELDS = ("Status_Mode", "Status_State", "Status_Observer",
                  *(f"Status_{tag}Timeout" for tag in INPUT_TAGS.values()), "Status_ScheduleClamped",
                  "Status_Saturated", "Status_SaturationCount", *FAULT_SIGNALS, "Status_EcuCycle")
+
+
+class Latched(Protocol):
+    """Where a cycle's snapshot comes from (:class:`~can_io.mailbox.Mailboxes`)."""
+
+    def latch(self, now_us: int) -> Snapshot: ...
 
 
 @dataclass(frozen=True)
@@ -77,9 +84,11 @@ class EcuNode:
                  keep_history: bool = False) -> None:
         self.codec = codec
         self.controller = controller
-        self.inputs = Mailboxes.for_node(codec, NODE, timeout_cycles)
-        if set(self.inputs.boxes) != set(INPUT_MESSAGES):
-            raise ValueError(f"the DBC routes {sorted(self.inputs.boxes)} to the {NODE}; the ECU node handles "
+        self._mailboxes = Mailboxes.for_node(codec, NODE, timeout_cycles)
+        #: what each cycle latches: the mailboxes (trace replay puts recorded latches here)
+        self.inputs: Latched = self._mailboxes
+        if set(self._mailboxes.boxes) != set(INPUT_MESSAGES):
+            raise ValueError(f"the DBC routes {sorted(self._mailboxes.boxes)} to the {NODE}; the ECU node handles "
                              f"exactly {sorted(INPUT_MESSAGES)}")
         self.tx_ids = frozenset(message.frame_id for message in codec if NODE in message.senders)
         self.cycle = 0
@@ -101,14 +110,15 @@ class EcuNode:
 
     def receive(self, frame_id: int, data: bytes, t_us: int) -> E2EStatus | None:
         """One received frame at ``t_us`` (us); its E2E verdict, None when it is not an input."""
-        return self.inputs.receive(frame_id, data, t_us)
+        return self._mailboxes.receive(frame_id, data, t_us)
 
     def run_cycle(self, t_us: int) -> list[Frame]:
         """Cycle k at ``t_us``: latch, step, and the frames to send (in priority order)."""
         k = self.cycle
         snapshot = self.inputs.latch(t_us)
         out = self.controller.step(snapshot)
-        command = out.valve_command
+        fields: tuple[object, ...] = out  # a firmware bug can return anything: checked before use
+        command = fields[0]  # valve_command
         low, high = VALVE_RAW_RANGE
         if not (isinstance(command, int) and low <= command <= high):
             raise ValueError(f"controller cycle {k}: valve command {command!r} is not a Q15 integer")
@@ -123,16 +133,16 @@ class EcuNode:
         fault = out.fault_code
         faults = [1 if fault & bit else 0 for bit in self._fault_bits] if fault else self._no_faults
         frames = [
-            Frame(valve_id, valve_encode(valve_order(
+            base_frame(valve_id, valve_encode(valve_order(
                 (command, k & valve_cycle, *[counters[name] or 0 for name in inputs])), alive)),
-            Frame(status_id, status_encode(status_order((
+            base_frame(status_id, status_encode(status_order((
                 out.mode, self._state_codes[out.state], out.observer, *[0 if fresh[name] else 1 for name in inputs],
                 1 if out.schedule_clamped else 0, 1 if out.saturated else 0,
                 out.saturation_count & self._saturation_count_mask, *faults, k & status_cycle)), alive)),
         ]
         get = out.diagnostics.get
         for frame_id, encode, signals in self._diagnostics:  # each value saturated to its signal's bits
-            frames.append(Frame(frame_id, encode(
+            frames.append(base_frame(frame_id, encode(
                 [value if low <= (value := get(name, 0)) <= high else (low if value < low else high)
                  for name, low, high in signals], alive)))
         return frames
@@ -141,10 +151,10 @@ class EcuNode:
         """Received frames by verdict, summed over the inputs: accepted, dlc, crc,
         counter_repeat, counter_skip, frames_lost; and unknown_id, ignored."""
         totals = dict.fromkeys(("accepted", "dlc", "crc", "counter_repeat", "counter_skip", "frames_lost"), 0)
-        for box in self.inputs.boxes.values():
+        for box in self._mailboxes.boxes.values():
             totals["accepted"] += box.accepted
             for kind in ("dlc", "crc", "counter_repeat", "counter_skip", "frames_lost"):
                 totals[kind] += getattr(box.errors, kind)
-        totals["unknown_id"] = self.inputs.unknown_id
-        totals["ignored"] = self.inputs.ignored
+        totals["unknown_id"] = self._mailboxes.unknown_id
+        totals["ignored"] = self._mailboxes.ignored
         return totals

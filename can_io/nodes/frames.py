@@ -2,7 +2,7 @@
 
 A :class:`Frame` is identifier + payload (classical CAN, data frames). The nodes and
 the lock-step scheduler pass frames around in memory; the bus transports turn them
-into ``can.Message`` only at the bus boundary.
+into ``can.Message`` (:class:`can_io.bus.FrameMessage`) only at the bus boundary.
 
 Frame lengths on the wire (ISO 11898-1, classical frames). In transmission order a
 frame is SOF (0), identifier (11 bits; extended: 11 bits, SRR 1, IDE 1, 18 bits), RTR,
@@ -24,42 +24,22 @@ from __future__ import annotations
 import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Literal, NamedTuple, TypeVar
+from typing import Any, Final, Literal, NamedTuple, TypeAlias
 
 import can
 import numpy as np
 
+from can_io.bus import FrameMessage
+
 #: bits after the CRC that are never stuffed: CRC delimiter, ACK slot and delimiter, EOF (7), IFS (3)
-UNSTUFFED_TAIL_BITS = 13
-CRC15_POLYNOMIAL = 0x4599  # x^15 + x^14 + x^10 + x^8 + x^7 + x^4 + x^3 + 1
-CRC15_BITS = 15
-STUFF_RUN = 5
+UNSTUFFED_TAIL_BITS: Final = 13
+CRC15_POLYNOMIAL: Final = 0x4599  # x^15 + x^14 + x^10 + x^8 + x^7 + x^4 + x^3 + 1
+CRC15_BITS: Final = 15
+STUFF_RUN: Final = 5
 Stuffing = Literal["exact", "worst", "none"]
 STUFFING_CHOICES: tuple[Stuffing, ...] = ("exact", "worst", "none")
 
-_new_message = object.__new__
-_Count = TypeVar("_Count", int, np.ndarray)
-
-
-class FrameMessage(can.Message):
-    """A ``can.Message`` whose copy is cheap: python-can's virtual bus deep-copies every
-    message for every receiver, and the generic deep copy costs more than the rest of a
-    send. The copy is a plain ``can.Message`` with its own ``bytearray`` of the data."""
-
-    __slots__ = ()
-
-    def __deepcopy__(self, memo: dict[int, object] | None) -> can.Message:
-        if memo is not None and id(memo) not in memo:
-            # copy.deepcopy keeps the original alive in memo[id(memo)], a list it creates on a
-            # KeyError: a fresh memo every send made that one exception a tenth of the bus's cost
-            memo[id(memo)] = []
-        copy = _new_message(can.Message)
-        copy.timestamp, copy.arbitration_id, copy.channel = self.timestamp, self.arbitration_id, self.channel
-        copy.is_extended_id, copy.is_remote_frame = self.is_extended_id, self.is_remote_frame
-        copy.is_error_frame, copy.is_fd, copy.is_rx = self.is_error_frame, self.is_fd, self.is_rx
-        copy.bitrate_switch, copy.error_state_indicator = self.bitrate_switch, self.error_state_indicator
-        copy.dlc, copy.data = self.dlc, bytearray(self.data)
-        return copy
+_Count: TypeAlias = Any  # an int, or a numpy array of one value per frame
 
 
 class Frame(NamedTuple):
@@ -79,25 +59,34 @@ class Frame(NamedTuple):
         return cls(message.arbitration_id, bytes(message.data), message.is_extended_id)
 
 
+_new_tuple = tuple.__new__
+
+
+def base_frame(frame_id: int, data: bytes) -> Frame:
+    """``Frame(frame_id, data)``, without the NamedTuple's ``__new__`` (a Python function: a
+    third of a microsecond, even called from compiled code)."""
+    return _new_tuple(Frame, (frame_id, data, False))
+
+
 # -- lengths without stuffing, and the worst case (ints or numpy arrays) -------------------------
-def stuffed_region_bits(extended: _Count | bool, data_bytes: _Count) -> _Count:
+def stuffed_region_bits(extended: _Count, data_bytes: _Count) -> _Count:
     """Bits from SOF to the end of the CRC: 34 + 8 n (extended 54 + 8 n)."""
     return 34 + 20 * extended + 8 * data_bytes
 
 
-def unstuffed_bits(extended: _Count | bool, data_bytes: _Count) -> _Count:
+def unstuffed_bits(extended: _Count, data_bytes: _Count) -> _Count:
     """Frame length without stuff bits, intermission included: 47 + 8 n (extended 67 + 8 n)."""
     return stuffed_region_bits(extended, data_bytes) + UNSTUFFED_TAIL_BITS
 
 
-def worst_case_bits(extended: _Count | bool, data_bytes: _Count) -> _Count:
+def worst_case_bits(extended: _Count, data_bytes: _Count) -> _Count:
     """Frame length with the most stuff bits any content can cause."""
     region = stuffed_region_bits(extended, data_bytes)
     return region + UNSTUFFED_TAIL_BITS + (region - 1) // 4
 
 
 # -- bit-by-bit references (ints, or numpy arrays of frames of one ID format) --------------------
-def header_bits(frame_id: _Count, extended: bool, dlc: _Count, remote: _Count | bool = False) -> list[_Count]:
+def header_bits(frame_id: _Count, extended: bool, dlc: _Count, remote: _Count = False) -> list[_Count]:
     """Bits from SOF to the DLC (inclusive), in transmission order (dominant = 0); for
     arrays of frames (all base or all extended), one array per bit."""
     def field(value: _Count, width: int) -> list[_Count]:
@@ -114,8 +103,9 @@ def _crc15_step(register: _Count, bit: _Count) -> _Count:
     return ((register << 1) & 0x7FFF) ^ ((bit ^ (register >> 14)) * CRC15_POLYNOMIAL)
 
 
-def crc15_bits(bits: Iterable[int], register: int = 0) -> int:
-    """CAN CRC-15 (polynomial 0x4599) of a bit sequence, from ``register`` (0 for CAN)."""
+def crc15_bits(bits: Iterable[_Count], register: int = 0) -> int:
+    """CAN CRC-15 (polynomial 0x4599) of a sequence of bits (ints or numpy integers), from
+    ``register`` (0 for CAN)."""
     for bit in bits:
         register = _crc15_step(register, int(bit))
     return register
@@ -192,19 +182,22 @@ class _Tables(NamedTuple):
     data bytes by position (:func:`_crc_by_position`), the stuff tables of one bit
     (:func:`_stuff_tables`) and the stuff steps of 7 and 8 bits (:func:`_stuff_steps`)."""
 
-    crc: Sequence[int]
-    crc_at: Sequence[Sequence[Sequence[int]]]
-    count1: Sequence[int]
-    state1: Sequence[int]
-    step7: Sequence[int]
-    step8: Sequence[int]
+    crc: Any
+    crc_at: Sequence[Sequence[Any]]
+    count1: Any
+    state1: Any
+    step7: Any
+    step8: Any
 
 
 _CRC_TABLE = tuple(crc15_bits([0] * 8, byte << 7) for byte in range(256))
-_TABLES = _Tables(_CRC_TABLE, _crc_by_position(_CRC_TABLE), *_stuff_tables(1), _stuff_steps(7), _stuff_steps(8))
-_ARRAY_TABLES = _Tables(*(np.array(table, np.int64) for table in _TABLES[:1]),
+_CRC_AT: Final = _crc_by_position(_CRC_TABLE)
+_STEP7: Final = _stuff_steps(7)
+_STEP8: Final = _stuff_steps(8)
+_TABLES = _Tables(_CRC_TABLE, _CRC_AT, *_stuff_tables(1), _STEP7, _STEP8)
+_ARRAY_TABLES = _Tables(np.array(_TABLES.crc, np.int64),
                         tuple(tuple(np.array(table, np.int64) for table in tables) for tables in _TABLES.crc_at),
-                        *(np.array(table, np.int64) for table in _TABLES[2:]))
+                        *[np.array(table, np.int64) for table in _TABLES[2:]])
 
 # The functions below run on ints (one frame, tuple tables) and on numpy arrays (frames of
 # one ID format and data length, array tables) alike.
@@ -213,7 +206,9 @@ _ARRAY_TABLES = _Tables(*(np.array(table, np.int64) for table in _TABLES[:1]),
 def _data_start(header: Sequence[_Count], data_bytes: int, tables: _Tables) -> tuple[_Count, _Count, _Count]:
     """State after the header bits SOF .. DLC for ``data_bytes`` data bytes: (the header's
     CRC part, i.e. its register after ``data_bytes`` zero bytes; stuff state << 8; stuff bits)."""
-    crc, state, count = 0, 1, 0  # after SOF (dominant): CRC register 0, last bit 0, run 1
+    crc: _Count = 0  # after SOF (dominant): CRC register 0, last bit 0, run 1
+    state: _Count = 1
+    count: _Count = 0
     count1, state1 = tables.count1, tables.state1
     for bit in header[1:]:
         crc = _crc15_step(crc, bit)
@@ -225,11 +220,12 @@ def _data_start(header: Sequence[_Count], data_bytes: int, tables: _Tables) -> t
     return crc, state << 8, count
 
 
-def _stuff_bits(start: tuple[_Count, _Count, _Count], data: Sequence[_Count], tables: _Tables) -> _Count:
-    """Stuff bits of a frame from :func:`_data_start`: the data bytes, then the 15 CRC bits."""
+def _stuff_bits(start: tuple[_Count, _Count, _Count], data: _Count, tables: _Tables) -> _Count:
+    """Stuff bits of frames from :func:`_data_start`: the data bytes (bytes, or an array of
+    byte columns), then the 15 CRC bits (the numpy path; one frame: :func:`_exact_bits`)."""
     crc, step, count = start
     step8 = tables.step8
-    steps = 0
+    steps: _Count = 0
     for part, byte in zip(tables.crc_at[len(data)], data):
         crc = crc ^ part[byte]
         step = step8[(step & 0xF00) | byte]
@@ -242,15 +238,28 @@ def _stuff_bits(start: tuple[_Count, _Count, _Count], data: Sequence[_Count], ta
 @functools.lru_cache(maxsize=4096)
 def _data_frame_start(frame_id: int, extended: bool, dlc: int) -> tuple[int, int, int]:
     """:func:`_data_start` of a data frame, with the frame's unstuffed length added to the
-    stuff bits: the frame's exact length is then ``_stuff_bits`` of its data."""
+    stuff bits: the frame's exact length is then ``_stuff_bits`` of its data (:func:`_exact_bits`)."""
     crc, step, count = _data_start(header_bits(frame_id, extended, dlc), dlc, _TABLES)
     return crc, step, unstuffed_bits(extended, dlc) + count
 
 
 def _exact_bits(frame: Frame) -> int:
-    """Exact length of ``frame`` on the wire (bits, intermission included)."""
+    """Exact length of ``frame`` on the wire (bits, intermission included): :func:`_stuff_bits`
+    for one frame, on int-typed tables (the bus model's per-frame path: compiled, it is C
+    arithmetic; the generic function serves the numpy path)."""
     frame_id, data, extended = frame
-    return _stuff_bits(_data_frame_start(frame_id, extended, len(data)), data, _TABLES)
+    size = len(data)
+    crc, step, count = _data_frame_start(frame_id, extended, size)
+    parts = _CRC_AT[size]
+    steps = 0
+    for i in range(size):
+        byte = data[i]
+        crc ^= parts[i][byte]
+        step = _STEP8[(step & 0xF00) | byte]
+        steps += step
+    step = _STEP7[((step & 0xF00) >> 1) | (crc >> 8)]
+    steps += step + _STEP8[(step & 0xF00) | (crc & 0xFF)]
+    return count + (steps >> 16)
 
 
 def exact_stuff_bits(frame: Frame) -> int:

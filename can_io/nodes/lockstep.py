@@ -26,26 +26,20 @@ import heapq
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Final, Protocol
 
 import can
 
-from can_io.errors import CanIoError
+from can_io.bus import FrameMessage
+from can_io.errors import LockstepError
 from can_io.nodes.ecu import TS_US, EcuNode
-from can_io.nodes.frames import BitTiming, Frame, FrameMessage
+from can_io.nodes.frames import BitTiming, Frame
 
 #: "no further activation"
-NEVER = 1 << 62
+NEVER: Final = 1 << 62
 #: default time from the ECU's latch until its frames are handed to the CAN controller (derived)
-DEFAULT_ECU_OUTPUT_DELAY_US = 500
-DEFAULT_RECEIVE_TIMEOUT_S = 5.0
-DURATION_CACHE_SIZE = 1 << 14
-
-
-class LockstepError(CanIoError):
-    """A lock-step run that cannot go on (a frame lost on the bus, no partner answering)."""
-
-    exit_code = 3
+DEFAULT_ECU_OUTPUT_DELAY_US: Final = 500
+DEFAULT_RECEIVE_TIMEOUT_S: Final = 5.0
 
 
 class Node(Protocol):
@@ -84,12 +78,14 @@ class BusTransport:
         self.skipped = 0
         outgoing = [FrameMessage(arbitration_id=0, data=b"") for _ in buses]
         #: per node: (send of its side, recv of the other side, the message its side sends)
+        self._routes: list[tuple[Callable[[can.Message], None], Callable[[float], can.Message | None], FrameMessage]]
         self._routes = [(self.buses[side].send, self.buses[1 - side].recv, outgoing[side]) for side in self.sides]
 
     def carry(self, sender: int, frame: Frame) -> Frame:
         send, recv, message = self._routes[sender]
         frame_id, data, extended = frame
-        message.arbitration_id, message.data, message.dlc, message.is_extended_id = frame_id, data, len(data), extended
+        message.arbitration_id, message.dlc, message.is_extended_id = frame_id, len(data), extended
+        message.data = data  # type: ignore[assignment]  # bytes: the copy send makes has its own bytearray
         send(message)
         received = recv(0.0)  # in-process buses have delivered it already
         if (received is not None and received.arbitration_id == frame_id and received.data == data
@@ -202,7 +198,6 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
     if not (isinstance(end_us, int) and end_us > 0):
         raise ValueError(f"end time {end_us!r} us must be a positive integer")
     carry = None if transport is None else transport.carry
-    stats = BusStats(end_us=end_us)
     receivers = [[node.receive for other, node in enumerate(nodes) if other != sender] for sender in range(len(nodes))]
     activations = [(node.next_activation(), index) for index, node in enumerate(nodes)]
     heapq.heapify(activations)
@@ -211,7 +206,6 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
     flight_end, flight_tx, flight_sender, flight_frame = NEVER, 0, 0, Frame(0, b"")  # the frame on the bus
     order = 0
     next_progress = 1_000_000 if progress is not None else NEVER
-    durations: dict[Frame, int] = {}  # frames repeat (a sensor at rest; ECU frames every 16 cycles)
     push, pop, replace = heapq.heappush, heapq.heappop, heapq.heapreplace
     by_id: dict[int, list[int]] = {}  # frame id -> [frames, worst latency]
     busy_us = 0
@@ -223,7 +217,7 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
             t = flight_end
         if t >= end_us:
             break
-        if t >= next_progress:
+        if progress is not None and t >= next_progress:
             progress(t)
             next_progress = (t // 1_000_000 + 1) * 1_000_000
         if flight_end == t:
@@ -260,14 +254,10 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
             push(contending, (_priority(frame), position, t_tx, sender, frame))
         if flight_end == NEVER and contending:
             _, _, flight_tx, flight_sender, flight_frame = pop(contending)
-            length = durations.get(flight_frame)
-            if length is None:
-                if len(durations) >= DURATION_CACHE_SIZE:
-                    durations.clear()
-                length = durations[flight_frame] = timing.duration_us(flight_frame)
+            length = timing.duration_us(flight_frame)
             flight_end = t + length
             busy_us += length
-    stats.busy_us = busy_us
+    stats = BusStats(end_us=end_us, busy_us=busy_us)
     for frame_id, (count, latency) in by_id.items():
         stats.count_by_id[frame_id], stats.max_latency_us[frame_id] = count, latency
         stats.frames += count

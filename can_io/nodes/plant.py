@@ -29,7 +29,7 @@ import random
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Literal
+from typing import Final, Literal
 
 import numpy as np
 
@@ -37,7 +37,7 @@ from can_io.codec import Codec
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes
 from can_io.nodes.controller import VALVE_FULL_RAW
-from can_io.nodes.frames import Frame
+from can_io.nodes.frames import Frame, base_frame
 from plant_emulator.lever import LeverProfile
 from plant_emulator.plant import Plant
 from plant_emulator.sensors import sample_raw
@@ -55,7 +55,7 @@ FaultKind = Literal["crc", "dlc", "repeat", "skip", "silent"]
 FAULT_KINDS: tuple[FaultKind, ...] = ("crc", "dlc", "repeat", "skip", "silent")
 DEFAULT_RECORD_EVERY_US = 10_000
 #: mailbox verdicts whose values are used (E2EStatus.accepted, without its flag arithmetic)
-_ACCEPTED = (E2EStatus.OK, E2EStatus.SKIPPED)
+_ACCEPTED: Final = (E2EStatus.OK, E2EStatus.SKIPPED)
 
 
 @dataclass(frozen=True)
@@ -240,7 +240,7 @@ class PlantNode:
         counter = source.counter
         if not source.faults:
             source.counter = (counter + 1) % COUNTER_MODULUS
-            return Frame(source.frame_id, source.encode(values, counter))
+            return base_frame(source.frame_id, source.encode(values, counter))
         fault = next((f.kind for f in source.faults if f.active(t_us)), None)
         if fault == "silent":
             return None
@@ -253,7 +253,7 @@ class PlantNode:
             data = bytes((data[0] ^ 0x5A,)) + data[1:]
         elif fault == "dlc":
             data = data[:-1]
-        return Frame(source.frame_id, data)
+        return base_frame(source.frame_id, data)
 
     # -- reception ----------------------------------------------------------------------
     def receive(self, frame_id: int, data: bytes, t_us: int) -> None:
@@ -262,8 +262,9 @@ class PlantNode:
             self.valve.receive(frame_id, data, t_us)  # counted as ignored / unknown
             return
         self._advance_to(t_us)
-        if self._valve_box.receive(data, t_us) in _ACCEPTED:
-            self.plant.set_command(self._valve_box.values[self._command_index] / VALVE_FULL_RAW)
+        box = self._valve_box
+        if box.receive(data, t_us) in _ACCEPTED and box.values is not None:
+            self.plant.set_command(box.values[self._command_index] / VALVE_FULL_RAW)
 
     def _advance_to(self, t_us: int) -> None:
         dt = t_us - self.plant.t_us

@@ -39,10 +39,11 @@ from dataclasses import dataclass
 import can
 
 from can_io.codec import Codec
+from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, LockstepError, _check_delay
+from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
 
 SYNC_ID = 0x7E0
 REPLY_ID = 0x7E1

@@ -8,10 +8,8 @@ docs/fixed_point.md.
 ``ops``, ``state_machine`` and ``cycle`` also exist compiled by mypyc from the same
 sources (``python -m tools.build_native``, run by ``make``); on import the package
 picks the compiled build when it matches the sources, else the sources
-(``native.py``; ``LADDER_INTERPRETED=1`` forces the sources). Same integers, either way.
+(``native.py``, ``firmware_ref/native.py``; ``LADDER_INTERPRETED=1`` forces the sources). Same integers, either way.
 """
-from pathlib import Path as _Path
-
 from firmware_ref.fixed import native as _native
 
-_native.select(_Path(__file__).resolve().parent)
+_native.GROUP.select()

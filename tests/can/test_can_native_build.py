@@ -1,0 +1,97 @@
+"""can_io's mypyc build (can_io/native.py; the mechanism: tests/fixed/test_native_build.py).
+
+LADDER_INTERPRETED=1 imports both groups from their sources, and a lock-step HIL run
+with the fixed-point controller, in memory and over a python-can virtual bus, gives the
+same trajectory and bus figures to the bit in the imported build (compiled after
+`make`) and in an interpreted subprocess.
+
+Run as a script, this file prints the builds and the run's digests as JSON.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from can_io import native
+from can_io.bus import open_bus
+from can_io.nodes.hil import HilResult, HilScenario, run_hil
+from firmware_ref import native as generic
+from firmware_ref.fixed import native as fixed_native
+
+REPO = Path(__file__).resolve().parents[2]
+SCENARIO = HilScenario(controller="fixed", duration_s=2.0)
+GROUPS = (fixed_native.GROUP, native.GROUP)
+
+
+def run_python(arguments: list[str], interpreted: bool) -> subprocess.CompletedProcess:
+    environment = {**os.environ, generic.ENVIRONMENT_SWITCH: "1" if interpreted else "0"}
+    return subprocess.run([sys.executable, *arguments], cwd=REPO, env=environment, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_the_switch_imports_both_groups_from_their_sources() -> None:
+    modules = [f"{group.package}.{module}" for group in GROUPS for module in group.modules]
+    result = run_python(["-c", "import importlib, json, can_io, firmware_ref.fixed\n"
+                               "from firmware_ref.native import describe_builds\n"
+                               f"files = [importlib.import_module(name).__file__ for name in {modules!r}]\n"
+                               "print(json.dumps([can_io.native.IMPLEMENTATION,\n"
+                               "                  firmware_ref.fixed.native.IMPLEMENTATION, describe_builds(), files]))"],
+                        interpreted=True)
+    assert result.returncode == 0, result.stderr
+    can_io_build, fixed_build, description, files = json.loads(result.stdout)
+    assert can_io_build == fixed_build == "interpreted"
+    assert description == "can_io interpreted (LADDER_INTERPRETED is set), " \
+                          "firmware_ref.fixed interpreted (LADDER_INTERPRETED is set)"
+    assert files == [str(group.source_path(module)) for group in GROUPS for module in group.modules]
+
+
+def digest(result: HilResult) -> str:
+    """SHA-256 of the trajectory's arrays (dtype and bytes) and the bus figures."""
+    hasher = hashlib.sha256()
+    trajectory = result.trajectory
+    for name in ("t_us", "phi", "dphi", "v", "command", "lever", "deadman"):
+        array = getattr(trajectory, name)
+        hasher.update(f"{name} {array.dtype.str} {array.shape}".encode())
+        hasher.update(array.tobytes())
+    stats = result.bus
+    hasher.update(repr((stats.frames, stats.busy_us, stats.end_us, sorted(stats.count_by_id.items()),
+                        sorted(stats.max_latency_us.items()))).encode())
+    return hasher.hexdigest()
+
+
+def run_digests() -> dict[str, object]:
+    """Which builds ran, the run's length, and its digest in memory and over a virtual bus pair."""
+    figures: dict[str, object] = {"builds": generic.describe_builds()}
+    in_memory = run_hil(SCENARIO)
+    figures["cycles"] = len(in_memory.trajectory)
+    figures["memory"] = digest(in_memory)
+    channel = f"native-build-{os.getpid()}"
+    buses = open_bus("virtual", channel), open_bus("virtual", channel)
+    try:
+        figures["virtual"] = digest(run_hil(SCENARIO, buses))
+    finally:
+        for bus in buses:
+            bus.shutdown()
+    return figures
+
+
+def test_compiled_and_interpreted_builds_run_the_same_hil_trajectory_to_the_bit() -> None:
+    if all(group.implementation == "interpreted" for group in GROUPS):
+        pytest.skip("nothing compiled here to compare: run `make` or `python -m tools.build_native`")
+    imported = run_digests()
+    result = run_python([__file__], interpreted=True)
+    assert result.returncode == 0, result.stderr
+    interpreted = json.loads(result.stdout)
+    assert "compiled" in imported.pop("builds") and "compiled" not in interpreted.pop("builds")
+    assert imported["cycles"] == 200 and imported["memory"] == imported["virtual"]
+    assert interpreted == imported
+
+
+if __name__ == "__main__":
+    print(json.dumps(run_digests()))
