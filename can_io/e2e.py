@@ -101,7 +101,7 @@ class E2EConfig:
 
     def crc(self, data: bytes) -> int:
         """CRC of a ``length``-byte payload (the CRC byte's own content is ignored)."""
-        return crc8_update(self.start_register, bytes(data[i] for i in self.protected_bytes)) ^ CRC8_FINAL_XOR
+        return crc8_update(self.start_register, bytes([data[i] for i in self.protected_bytes])) ^ CRC8_FINAL_XOR
 
     def check(self, data: bytes) -> E2EStatus:
         """Stateless checks of a received payload: ``DLC`` (wrong length), ``CRC`` or ``OK``."""

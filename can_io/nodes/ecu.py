@@ -42,9 +42,9 @@ DIAGNOSTIC_MESSAGES = ("EcuDiagObserver", "EcuDiagReference", "EcuDiagControl")
 FAULT_SIGNALS: Mapping[str, int] = {
     "Status_Fault" + "".join(part.title() for part in name.split("_")): bit for name, bit in FAULT_BITS.items()}
 #: ValveCommand and EcuStatus signals in the order run_cycle computes them
-VALVE_FIELDS = ("Valve_Command", "Valve_EcuCycle", *(f"Valve_Latched{tag}Counter" for tag in INPUT_TAGS.values()))
+VALVE_FIELDS = ("Valve_Command", "Valve_EcuCycle", *[f"Valve_Latched{tag}Counter" for tag in INPUT_TAGS.values()])
 STATUS_FIELDS = ("Status_Mode", "Status_State", "Status_Observer",
-                 *(f"Status_{tag}Timeout" for tag in INPUT_TAGS.values()), "Status_ScheduleClamped",
+                 *[f"Status_{tag}Timeout" for tag in INPUT_TAGS.values()], "Status_ScheduleClamped",
                  "Status_Saturated", "Status_SaturationCount", *FAULT_SIGNALS, "Status_EcuCycle")
 
 
@@ -69,7 +69,7 @@ def _in_dbc_order(message: MessageCodec, fields: Sequence[str]) -> operator.item
     if set(message.signal_names) != set(fields):
         raise ValueError(f"the DBC's {message.name} has the signals {sorted(message.signal_names)}; the ECU node "
                          f"sends {sorted(fields)}: update dbc/ladder.dbc or can_io/nodes/ecu.py")
-    return operator.itemgetter(*(fields.index(name) for name in message.signal_names))
+    return operator.itemgetter(*[fields.index(name) for name in message.signal_names])
 
 
 class EcuNode:
@@ -106,7 +106,7 @@ class EcuNode:
         #: per diagnostic message: (frame id, encoder, [(signal, low, high)])
         self._diagnostics = [
             (message.frame_id, message.encode, [(name, *message.raw_ranges[name]) for name in message.signal_names])
-            for message in (codec[name] for name in DIAGNOSTIC_MESSAGES)]
+            for message in [codec[name] for name in DIAGNOSTIC_MESSAGES]]
 
     def receive(self, frame_id: int, data: bytes, t_us: int) -> E2EStatus | None:
         """One received frame at ``t_us`` (us); its E2E verdict, None when it is not an input."""

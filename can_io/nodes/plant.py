@@ -230,7 +230,7 @@ class PlantNode:
     def _plan(self, due: tuple[int, ...]) -> tuple[tuple[str, ...], list[tuple[_Source, tuple[int, ...] | None]]]:
         """The channels the sources ``due`` need, and where each finds its values."""
         sources = [self._sources[index] for index in due]
-        channels = tuple(dict.fromkeys(channel for source in sources for channel in source.channels or ()))
+        channels = tuple(dict.fromkeys([channel for source in sources for channel in source.channels or ()]))
         plan = channels, [(source, None if source.channels is None else tuple(map(channels.index, source.channels)))
                           for source in sources]
         self._plans[due] = plan

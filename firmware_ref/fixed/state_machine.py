@@ -84,9 +84,9 @@ _LENGTH_JUMP_MIN: Final = -LENGTH_JUMP_MM
 _LOAD_JUMP_MIN: Final = -LOAD_JUMP_RAW
 # plausible ranges (qformats.INPUTS), as scalars: compared faster than tuple items
 (_LEVER_MIN, _LEVER_MAX), (_ANGLE_MIN, _ANGLE_MAX), (_STRAIN_MIN, _STRAIN_MAX), (_GYRO_MIN, _GYRO_MAX), \
-    (_LENGTH_MIN, _LENGTH_MAX), (_LOAD_MIN, _LOAD_MAX) = (
+    (_LENGTH_MIN, _LENGTH_MAX), (_LOAD_MIN, _LOAD_MAX) = [
         (QFORMATS[name].minimum, QFORMATS[name].maximum)
-        for name in ("lever", "angle", "strain", "gyro", "length", "load"))
+        for name in ("lever", "angle", "strain", "gyro", "length", "load")]
 
 
 def fault_causes(st: SatCounter, s: State) -> int:
