@@ -13,6 +13,11 @@ byte-aligned signal named ``*_Crc`` and one 4-bit unsigned signal named
 ``*_AliveCounter``, plus the message attributes ``E2EDataID`` and
 ``GenMsgCycleTime``. Encoding fills both; decoding checks length and CRC (the
 counter's sequence is checked by :mod:`can_io.mailbox`, which keeps the state).
+
+The one exception: messages sent by the DBC node :data:`SIMULATION_NODE` (the lock-step
+protocol of the HIL runs, ``can_io.nodes.sync``) are declared so that no tool reports
+them as unknown, carry no E2E and are never data: the codec lists them apart, in
+``Codec.simulation``.
 """
 from __future__ import annotations
 
@@ -32,6 +37,8 @@ from can_io.errors import DbcError, EncodeError
 CRC_SUFFIX = "_Crc"
 COUNTER_SUFFIX = "_AliveCounter"
 COUNTER_BITS = 4
+#: the DBC node of the simulation-only messages (docs/hil.md), never on a vehicle bus
+SIMULATION_NODE = "HILSIM"
 
 
 class Decoded(NamedTuple):
@@ -260,11 +267,20 @@ def _one_signal(message: Message, suffix: str, where: str) -> Signal:
 
 
 class Codec:
-    """Raw codecs of all messages of a database, by name (``codec["HandLever"]``) and id."""
+    """Raw codecs of all messages of a database, by name (``codec["HandLever"]``) and id.
+
+    ``messages`` / ``by_id`` / iteration: the E2E-protected messages; ``simulation``: name ->
+    frame id of the messages sent by :data:`SIMULATION_NODE` (no E2E, never data);
+    ``known_ids``: the ids of both.
+    """
 
     def __init__(self, database: Database, source: str = "DBC") -> None:
-        self.messages: tuple[MessageCodec, ...] = tuple(MessageCodec(m, source) for m in database.messages)
+        simulated = [m for m in database.messages if list(m.senders) == [SIMULATION_NODE]]
+        self.simulation: dict[str, int] = {m.name: m.frame_id for m in simulated}
+        self.messages: tuple[MessageCodec, ...] = tuple(
+            MessageCodec(m, source) for m in database.messages if m.name not in self.simulation)
         self.by_id: dict[int, MessageCodec] = {m.frame_id: m for m in self.messages}
+        self.known_ids: frozenset[int] = frozenset(self.by_id) | frozenset(self.simulation.values())
         self._by_name = {m.name: m for m in self.messages}
         self.baudrate: int | None = database.buses[0].baudrate if database.buses else None
 

@@ -141,7 +141,7 @@ class Mailboxes:
             name: Mailbox(codec[name], timeout_cycles * codec[name].cycle_time_us) for name in names
         }
         self._by_id = {box.codec.frame_id: box for box in self.boxes.values()}
-        self._known_ids = frozenset(codec.by_id)
+        self._known_ids = codec.known_ids
         self.unknown_id = 0
         self.ignored = 0
 

@@ -3,9 +3,12 @@
 The plant process runs the scheduler (``can_io.nodes.lockstep``) with the bus model
 and a :class:`RemoteEcu` standing for the ECU; the ECU process runs
 :func:`serve_lockstep_ecu`. Both are on one python-can bus (udp_multicast between
-processes, socketcan, ...). Two identifiers outside the DBC carry the protocol:
+processes, socketcan, ...). Two identifiers carry the protocol, declared in the DBC as
+the messages of the simulation-only node ``HILSIM`` (no E2E, never ECU data; ids chosen
+outside the ranges OBD-II/ISO 15765-4 and CANopen reserve, below the diagnostic 0x7xx
+block, and after every data frame in priority):
 
-``0x7E0 HilSync`` (plant -> ECU), 8 bytes: byte 0 kind, byte 1 count, bytes 2-7 the
+``0x6C0 HilSync`` (plant -> ECU), 8 bytes: byte 0 kind, byte 1 count, bytes 2-7 the
 simulated time t_us (uint48, little-endian):
 
 - ``START``: the run begins (answers the ECU's HELLO);
@@ -14,7 +17,7 @@ simulated time t_us (uint48, little-endian):
   the previous CYCLE, modulo 256 (the ECU checks that none was lost);
 - ``END t``: the run is over.
 
-``0x7E1 HilReply`` (ECU -> plant), 8 bytes: byte 0 kind, byte 1 the number of frames
+``0x6C1 HilReply`` (ECU -> plant), 8 bytes: byte 0 kind, byte 1 the number of frames
 the ECU sent in this cycle, byte 2 1 = every frame of the plant arrived, 0 = some were
 lost, bytes 3-6 the cycle counter k (uint32):
 
@@ -38,15 +41,17 @@ from dataclasses import dataclass
 
 import can
 
-from can_io.codec import Codec
+from can_io.codec import SIMULATION_NODE, Codec
 from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
 
-SYNC_ID = 0x7E0
-REPLY_ID = 0x7E1
+SYNC_ID = 0x6C0
+REPLY_ID = 0x6C1
+#: the DBC's declaration of the protocol: message name -> id
+PROTOCOL_MESSAGES = {"HilSync": SYNC_ID, "HilReply": REPLY_ID}
 HELLO_INTERVAL_S = 0.2
 DEFAULT_CONNECT_TIMEOUT_S = 30.0
 MAX_STANDARD_ID = 0x7FF
@@ -73,11 +78,13 @@ def reply_frame(kind: Reply, k: int = 0, sent: int = 0, complete: bool = True) -
 
 
 def check_protocol_ids(codec: Codec) -> None:
-    """The DBC must leave the protocol's identifiers free."""
-    for frame_id in (SYNC_ID, REPLY_ID):
-        if frame_id in codec.by_id:
-            raise LockstepError(f"the DBC uses 0x{frame_id:X} ({codec.by_id[frame_id].name}), which the "
-                                "two-process lock-step protocol needs; move that message")
+    """The DBC must declare the protocol's messages as simulation-only (``HILSIM``) at their ids."""
+    for name, frame_id in PROTOCOL_MESSAGES.items():
+        declared = codec.simulation.get(name)
+        if declared != frame_id:
+            where = "does not declare it" if declared is None else f"declares it at 0x{declared:X}"
+            raise LockstepError(f"the two-process lock-step protocol sends {name} as 0x{frame_id:X}; the DBC {where}: "
+                                f"declare {name} (sender {SIMULATION_NODE}) at 0x{frame_id:X} as dbc/ladder.dbc does")
 
 
 def _send(bus: can.BusABC, frame: Frame) -> None:

@@ -10,6 +10,7 @@ from pathlib import Path
 import cantools
 import pytest
 
+from can_io.codec import SIMULATION_NODE
 from can_io.dbc import DBC_DIR, DEFAULT_DBC, load_database, resolve_dbc_path
 from can_io.errors import DbcError
 from can_io.nodes.ecu import FAULT_SIGNALS
@@ -47,7 +48,8 @@ def test_cantools_dump_shows_every_message(database: cantools.database.can.Datab
     )
     for message in database.messages:
         assert f"Name:           {message.name}" in dump.stdout
-        assert f"Cycle time:     {message.cycle_time} ms" in dump.stdout
+        cycle = "-" if message.cycle_time is None else message.cycle_time
+        assert f"Cycle time:     {cycle} ms" in dump.stdout
 
 
 def test_bus_is_can_at_500_kbit(database: cantools.database.can.Database) -> None:
@@ -55,11 +57,18 @@ def test_bus_is_can_at_500_kbit(database: cantools.database.can.Database) -> Non
     assert [bus.baudrate for bus in database.buses] == [500_000]
 
 
+def application_messages(database: cantools.database.can.Database) -> list[cantools.database.can.Message]:
+    """Every message but the simulation-only ones (node HILSIM, tests/hil/test_sync_protocol.py)."""
+    return [message for message in database.messages if message.senders != [SIMULATION_NODE]]
+
+
 def test_every_message_has_cycle_time_counter_crc_and_its_own_data_id(
     database: cantools.database.can.Database,
 ) -> None:
     data_ids = set()
-    for message in database.messages:
+    messages = application_messages(database)
+    assert len(messages) == len(database.messages) - 2
+    for message in messages:
         assert not message.is_extended_frame and message.frame_id < 0x800
         assert message.cycle_time and message.cycle_time > 0, message.name
         assert message.senders and message.receivers, message.name
@@ -69,7 +78,7 @@ def test_every_message_has_cycle_time_counter_crc_and_its_own_data_id(
         assert len(crc) == 1 and (crc[0].start, crc[0].length) == (0, 8), names
         assert len(counter) == 1 and (counter[0].start, counter[0].length) == (8, 4), names
         data_ids.add(message.dbc.attributes["E2EDataID"].value)
-    assert len(data_ids) == len(database.messages)
+    assert len(data_ids) == len(messages)
 
 
 def test_valve_command_has_the_highest_priority(database: cantools.database.can.Database) -> None:

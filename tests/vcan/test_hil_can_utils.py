@@ -164,7 +164,7 @@ def test_cantools_decode_names_every_frame_of_candumps_log(live_run: LiveRun) ->
 #: the replayed log: a start frame at 0 s (canplayer takes its time base there and may
 #: send it late), markers every 10 ms from MARKER_S (sent on canplayer's schedule, like
 #: every later frame), the plant frames from LEAD_S on; the id is neither a DBC one nor the
-#: lock-step protocol's 0x7E0/0x7E1
+#: lock-step protocol's 0x6C0/0x6C1
 MARKER_ID = 0x7FE
 START = Frame(MARKER_ID, b"start")
 MARKERS = tuple(Frame(MARKER_ID, b"mark" + bytes([index])) for index in range(20))
