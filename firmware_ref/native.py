@@ -87,11 +87,10 @@ class CompiledGroup:
         """SHA-256 (hex) of each of :attr:`hashed_sources`."""
         return {name: hashlib.sha256((self.root / name).read_bytes()).hexdigest() for name in self.hashed_sources}
 
-    def write_manifest(self) -> None:
-        """Record the current sources' hashes (after a successful build), atomically."""
-        temporary = self.manifest.with_name(MANIFEST_NAME + ".tmp")
-        temporary.write_text(json.dumps(self.source_hashes(), indent=1, sort_keys=True) + "\n")
-        temporary.replace(self.manifest)
+    def manifest_text(self) -> str:
+        """The manifest of the current sources' hashes, as the builder writes it to
+        :attr:`manifest` after a successful build (tools/build_native.py)."""
+        return json.dumps(self.source_hashes(), indent=1, sort_keys=True) + "\n"
 
     def remove_build(self) -> None:
         """Delete the manifest, then every extension file under the package directory."""

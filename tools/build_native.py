@@ -85,8 +85,11 @@ def build() -> int:
         setup(name="ladder-native", ext_modules=extensions, script_name="build_native",
               script_args=["-q", "build_ext", "--inplace", "--parallel", PARALLEL_JOBS,
                            "--build-temp", str(BUILD_DIR / "temp"), "--build-lib", str(BUILD_DIR / "lib")])
+    # imported here: importing can_io selects its build, which must not see a half-removed one
+    from can_io.files import write_file
+
     for group in built:
-        group.write_manifest()
+        write_file(group.manifest, group.manifest_text())
         print(f"compiled {', '.join(group.modules)} ({group.package}) with mypyc")
     print(f"build_native: {time.perf_counter() - start:.1f} s")
     return 1 if failed else 0

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from can_io.files import write_file
 from tools.errors import UserError
 
 
@@ -40,11 +41,5 @@ def read_committed(output: Path, action: str, regenerate: str, encoding: str = "
 
 
 def write(output: Path, text: str, encoding: str = "utf-8") -> None:
-    """Write ``text`` to ``output`` atomically (a temporary file, then a rename)."""
-    temporary = output.with_name(output.name + ".tmp")
-    try:
-        temporary.write_text(text, encoding=encoding)
-        temporary.replace(output)
-    except OSError as error:
-        temporary.unlink(missing_ok=True)
-        raise UserError(f"{output}: cannot write it ({error.strerror}); check the path") from None
+    """Write ``text`` to ``output`` atomically (``can_io.files.write_file``)."""
+    write_file(output, text.encode(encoding))

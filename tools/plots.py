@@ -6,8 +6,6 @@ renamed, so an interrupted run leaves no half-written PNG.
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,6 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (the backend must be chosen first)
 import numpy as np  # noqa: E402
 
+from can_io.files import staged_path  # noqa: E402
 from tools.experiments import SpectrumFigures  # noqa: E402
 from tools.simulate import RunResult  # noqa: E402
 
@@ -24,17 +23,13 @@ _DEG = 180.0 / math.pi
 
 
 def save_figure(figure: plt.Figure, path: Path) -> Path:
-    """Write ``figure`` to ``path`` (PNG) atomically and close it."""
+    """Write ``figure`` to ``path`` (PNG) atomically (``can_io.files.staged_path``) and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=path.stem, suffix=".png.tmp", dir=path.parent)
-    os.close(handle)
     try:
-        figure.savefig(temporary, format="png", dpi=110)
-        os.replace(temporary, path)
+        with staged_path(path) as temporary:
+            figure.savefig(temporary, format="png", dpi=110)
     finally:
         plt.close(figure)
-        if os.path.exists(temporary):
-            os.unlink(temporary)
     return path
 
 

@@ -24,6 +24,7 @@ import types
 from collections.abc import Iterator
 from pathlib import Path
 
+from can_io.files import check_output_location
 from firmware_ref.design import schedule as design
 from firmware_ref.design.observer import OBSERVER_VARIANTS, actuator_model_gains
 from firmware_ref.design.trajectory import TS_S
@@ -235,6 +236,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.action == "generate":
+        check_output_location(args.output, "--output")
     try:
         params = load_params(args.params)
     except ConfigError as error:

@@ -2,9 +2,11 @@
 
 ``.log`` (candump/can-utils, readable by ``cantools decode`` and ``canplayer``),
 ``.asc`` (Vector ASCII) and ``.blf`` (Vector binary). Frames are streamed into a
-hidden temporary file next to the target, which replaces the target only when the
-trace is closed after a complete run: an interrupted or failed run leaves no
-half-written trace (and an older trace of the same name untouched).
+hidden temporary file next to the target (``can_io.files.StagedFile``), which replaces
+the target when the trace is closed: after a complete run, and after a run stopped by
+SIGINT/SIGTERM (``KeyboardInterrupt``), whose trace holds every whole frame up to the
+stop. A run that fails leaves no half-written trace (and an older trace of the same
+name untouched).
 """
 from __future__ import annotations
 
@@ -15,6 +17,7 @@ from types import TracebackType
 import can
 
 from can_io.errors import CanIoError
+from can_io.files import OutputError, StagedFile, check_output_location
 from can_io.nodes.frames import Frame
 
 WRITERS: dict[str, type[can.io.generic.MessageWriter]] = {
@@ -27,11 +30,16 @@ class TraceError(CanIoError):
 
 
 def check_trace_path(path: str | os.PathLike[str]) -> type[can.io.generic.MessageWriter]:
-    """The writer class for ``path``; TraceError for an unknown suffix or a missing folder."""
+    """The writer class for ``path``; TraceError for an unknown suffix, a missing folder or
+    a location that cannot be written (``can_io.files.check_output_location``)."""
     path = Path(path)
     writer_class = WRITERS.get(path.suffix.lower())
     if writer_class is None:
         raise TraceError(f"trace {path}: unknown format {path.suffix!r}; name the file with one of {', '.join(WRITERS)}")
+    try:
+        check_output_location(path, "trace")
+    except OutputError as error:
+        raise TraceError(str(error)) from None
     if not path.parent.is_dir():
         raise TraceError(f"trace {path}: folder {path.parent} does not exist; create it or choose another path")
     return writer_class
@@ -40,17 +48,23 @@ def check_trace_path(path: str | os.PathLike[str]) -> type[can.io.generic.Messag
 class TraceWriter(can.Listener):
     """Atomic trace file: ``record(t_s, frame)`` (or, as a python-can listener,
     ``on_message_received``), then ``close()``; ``abort()`` (or leaving a ``with``
-    block by an exception) discards it. ``frames`` counts what was written."""
+    block by an exception) discards it, except a ``KeyboardInterrupt`` (SIGINT, SIGTERM
+    as ``tools.interrupt`` raises it), which closes it: the frames so far are kept.
+    ``frames`` counts what was written."""
 
     def __init__(self, path: str | os.PathLike[str], channel: str = "can0") -> None:
         self.path = Path(path)
         writer_class = check_trace_path(self.path)
         folder = self.path.parent
         self.channel = channel
-        self._temporary = folder / f".{self.path.name}.{os.getpid()}.partial"
         try:
-            self._writer = writer_class(self._temporary)
+            self._staged = StagedFile(self.path)
+        except OutputError as error:
+            raise TraceError(f"trace {error}") from None
+        try:
+            self._writer = writer_class(self._staged.path)
         except OSError as error:
+            self._staged.discard()
             raise TraceError(f"trace {self.path}: cannot write in {folder} ({error.strerror}); "
                              "choose a writable folder") from None
         self.frames = 0
@@ -70,21 +84,24 @@ class TraceWriter(can.Listener):
         if self._open:
             self._open = False
             self._writer.stop()
-            os.replace(self._temporary, self.path)
+            try:
+                self._staged.commit()
+            except OutputError as error:
+                raise TraceError(f"trace {error}") from None
 
     def abort(self) -> None:
         """Discard the trace."""
         if self._open:
             self._open = False
             self._writer.stop()
-            self._temporary.unlink(missing_ok=True)
+            self._staged.discard()
 
     def __enter__(self) -> TraceWriter:
         return self
 
     def __exit__(self, kind: type[BaseException] | None, error: BaseException | None,
                  traceback: TracebackType | None) -> None:
-        if kind is None:
+        if kind is None or issubclass(kind, KeyboardInterrupt):
             self.close()
         else:
             self.abort()

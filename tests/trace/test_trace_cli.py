@@ -83,7 +83,7 @@ def test_unwritable_out_folder(tmp_path: Path, trace: Path, capsys: pytest.Captu
     blocker = tmp_path / "a_file"
     blocker.write_text("")
     assert cli.main(["trace", "report", str(trace), "--out", str(blocker), "--quiet"]) == 2
-    assert "exists and is not a folder" in capsys.readouterr().err
+    assert f"--out {blocker}: is a file" in capsys.readouterr().err
     assert cli.main(["trace", "report", str(trace), "--json", str(blocker / "x.json"), "--quiet"]) == 2
     assert "cannot write" in capsys.readouterr().err
     assert [p.name for p in tmp_path.iterdir()] == ["a_file"]

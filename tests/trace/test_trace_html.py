@@ -7,9 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from tools.errors import UserError
+from can_io.files import OutputError, write_files
 from tools.trace.html import Section, render_html
-from tools.trace.outputs import write_atomically
 
 PNG = b"\x89PNG\r\n\x1a\n" + bytes(range(256))
 
@@ -28,8 +27,8 @@ def test_outputs_are_written_all_or_nothing(tmp_path: Path) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("")
     first, second = tmp_path / "a" / "page.html", blocker / "x.png"  # the second cannot be created
-    with pytest.raises(UserError, match="cannot write .*; choose a writable path"):
-        write_atomically({first: "<html>", second: PNG})
+    with pytest.raises(OutputError, match="cannot write .*; choose a writable path"):
+        write_files({first: "<html>", second: PNG})
     assert not first.exists() and list((tmp_path / "a").iterdir()) == []
-    write_atomically({first: "<html>é", tmp_path / "b.png": PNG})
+    write_files({first: "<html>é", tmp_path / "b.png": PNG})
     assert first.read_text(encoding="utf-8") == "<html>é" and (tmp_path / "b.png").read_bytes() == PNG

@@ -19,10 +19,11 @@ from pathlib import Path
 
 from can_io.bus import add_bus_arguments, open_bus_from_args
 from can_io.codec import load_codec
+from can_io.files import write_files
 from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from tools.trace.control import SWAY_SOURCES
-from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files, write_atomically
+from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files
 
 PROGRESS_AFTER_S = 1.0
 PROGRESS_EVERY_S = 0.5
@@ -135,7 +136,7 @@ def _report(args: argparse.Namespace) -> int:
         if progress is not None:
             progress.close()
     json_path = Path(args.json) if args.json and args.json != "-" else None
-    write_atomically(trace_report_files(output, args.trace, out, json_path, Path(args.html) if args.html else None))
+    write_files(trace_report_files(output, args.trace, out, json_path, Path(args.html) if args.html else None))
     sys.stdout.write(json.dumps(output.document, indent=2) + "\n" if args.json == "-" else output.text)
     return 0
 
@@ -156,8 +157,8 @@ def _compare(args: argparse.Namespace) -> int:
             progress.close()
     output = compare_output(comparison, figures=out is not None or args.html is not None)
     json_path = Path(args.json) if args.json and args.json != "-" else None
-    write_atomically(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out, json_path,
-                                  Path(args.html) if args.html else None))
+    write_files(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out, json_path,
+                             Path(args.html) if args.html else None))
     sys.stdout.write(json.dumps(output.document, indent=2) + "\n" if args.json == "-" else output.text)
     return 0
 
@@ -174,7 +175,7 @@ def _replay(args: argparse.Namespace) -> int:
             progress.close()
     encoded = json.dumps(replay_json(result), indent=2) + "\n"
     if args.json and args.json != "-":
-        write_atomically({Path(args.json): encoded})
+        write_files({Path(args.json): encoded})
     sys.stdout.write(encoded if args.json == "-" else replay_text(result))
     return 0 if result.passed else 1
 

@@ -1,5 +1,6 @@
-"""Files of the trace commands, written all at once: every output goes to a temporary
-file beside its target first and is renamed only when all are complete.
+"""Files of the trace commands, written all at once (``can_io.files.write_files``): every
+output goes to a temporary file beside its target first and is renamed only when all
+are complete.
 
 :func:`trace_report` builds a report (bus statistics, optionally the control section
 and its figures); :func:`report_files` lays it out as files; :func:`write_trace_report`
@@ -9,50 +10,20 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from tools.errors import UserError
+from can_io.files import check_output_location, write_files
 from tools.trace.analyse import Progress, analyse_trace, decode_trace
 from tools.trace.control import SwaySource, control_report
 from tools.trace.errors import TraceError
 from tools.trace.report import control_json, control_text, report_json, report_text
 
 
-def write_atomically(outputs: Mapping[Path, str | bytes]) -> None:
-    """Write every file (text as UTF-8) to a temporary beside it first, then rename them
-    all: none is left half-written. UserError naming the file when one cannot be written."""
-    temporaries: list[tuple[str, Path]] = []
-    try:
-        for path, content in outputs.items():
-            path.parent.mkdir(parents=True, exist_ok=True)
-            handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            temporaries.append((temporary, path))
-            os.chmod(temporary, 0o666 & ~_umask())
-            with os.fdopen(handle, "wb") as file:
-                file.write(content.encode("utf-8") if isinstance(content, str) else content)
-        for temporary, path in temporaries:
-            os.replace(temporary, path)
-    except OSError as error:
-        for temporary, _ in temporaries:
-            Path(temporary).unlink(missing_ok=True)
-        target = error.filename or "the output"
-        raise UserError(f"cannot write {target}: {error.strerror}; choose a writable path") from None
-
-
-def _umask() -> int:
-    mask = os.umask(0o022)
-    os.umask(mask)
-    return mask
-
-
 def check_out_folder(folder: Path, option: str = "--out") -> None:
-    """Refuse an --out that exists and is not a folder (before any work)."""
-    if folder.exists() and not folder.is_dir():
-        raise UserError(f"{option} {folder}: exists and is not a folder; give a folder for the report files")
+    """Refuse an --out that is not a folder that can be written (before any work)."""
+    check_output_location(folder, option, folder=True)
 
 
 @dataclass(frozen=True)
@@ -139,5 +110,5 @@ def write_trace_report(trace_path: str | os.PathLike[str], out_dir: str | os.Pat
     output = trace_report(trace_path, control=True, figures=True)
     html_path = folder / f"{Path(trace_path).name}.report.html" if html else None
     files = trace_report_files(output, trace_path, folder, html_path=html_path)
-    write_atomically(files)
+    write_files(files)
     return list(files)

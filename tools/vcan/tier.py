@@ -24,6 +24,7 @@ import time
 from pathlib import Path
 from typing import IO
 
+from can_io.files import write_file
 from tools.errors import UserError
 
 CHANNEL = "vcan0"
@@ -212,12 +213,6 @@ def _kill_group(process: subprocess.Popen) -> None:
             pass
 
 
-def _write_atomically(path: Path, text: str) -> None:
-    partial = path.with_suffix(".partial")
-    partial.write_text(text)
-    partial.replace(path)
-
-
 def _tier_in_vm(args: argparse.Namespace, kernel: Path) -> int:
     vng = Path(sys.executable).parent / "vng"
     RUN_DIR_PARENT.mkdir(parents=True, exist_ok=True)
@@ -287,5 +282,5 @@ def main(argv: list[str] | None = None) -> int:
         print("test-vcan: interrupted", file=sys.stderr)
         exit_code = 130
     if args.report_to is not None:
-        _write_atomically(args.report_to, f"{exit_code}\n")
+        write_file(args.report_to, f"{exit_code}\n")
     return exit_code

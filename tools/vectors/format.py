@@ -14,14 +14,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 import re
-import shutil
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from can_io.files import OutputError, staged_folder
 from firmware_ref.fixed.qformats import word_range
 
 SCHEMA = "ladder-vectors"
@@ -247,29 +246,15 @@ def write_case(out_dir: Path, spec: CycleSpec, case: Case,
     except OSError as error:
         raise VectorFormatError(f"{folder.parent}: cannot be created ({error.strerror}); "
                                 "choose another output folder") from None
-    staging = folder.parent / f".{case.name}.{os.getpid()}.tmp"
-    retired = folder.parent / f".{case.name}.{os.getpid()}.old"
-    for leftover in (staging, retired):
-        shutil.rmtree(leftover, ignore_errors=True)
     try:
-        staging.mkdir()
-        (staging / INPUTS_NAME).write_bytes(inputs_text)
-        (staging / OUTPUTS_NAME).write_bytes(outputs_text)
-        (staging / MANIFEST_NAME).write_bytes(manifest_text)
-        if folder.exists():
-            folder.rename(retired)
-        try:
-            staging.rename(folder)
-        except OSError:
-            if retired.exists():  # put the previous version back
-                retired.rename(folder)
-            raise
-    except OSError as error:
-        raise VectorFormatError(f"{folder}: cannot be written ({error.strerror}); check the "
+        with staged_folder(folder) as staging:
+            (staging / INPUTS_NAME).write_bytes(inputs_text)
+            (staging / OUTPUTS_NAME).write_bytes(outputs_text)
+            (staging / MANIFEST_NAME).write_bytes(manifest_text)
+    except (OSError, OutputError) as error:
+        reason = error.strerror if isinstance(error, OSError) else str(error)
+        raise VectorFormatError(f"{folder}: cannot be written ({reason}); check the "
                                 "output folder and the free space") from None
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
-        shutil.rmtree(retired, ignore_errors=True)
     return folder
 
 
