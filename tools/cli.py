@@ -5,19 +5,22 @@ Each verb module in ``VERBS`` defines ``add_arguments(parser)`` and
 error type with a ``user_message``) and printed as one clear line, never a traceback.
 
 Exit codes: 0 success, 1 a check failed (acceptance, verification), 2 bad
-input or usage, 3 an environment problem (a bus that cannot be opened).
+input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGINT,
+143 SIGTERM (both stop a run alike: ``tools.interrupt``).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import os
+import signal
 import sys
 
 # Small matrices everywhere: BLAS threads only cost time (set before numpy loads).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from tools import interrupt
 from tools.errors import user_facing
 
 #: verb -> (module, one-line help)
@@ -51,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args._verb_main(args) or 0)
+        with interrupt.handling():
+            return int(args._verb_main(args) or 0)
     except Exception as error:  # noqa: BLE001 - only user-facing errors are caught
         reported = user_facing(error)
         if reported is None:
@@ -59,9 +63,10 @@ def main(argv: list[str] | None = None) -> int:
         message, exit_code = reported
         print(f"ladder {args.verb}: error: {message}", file=sys.stderr)
         return exit_code
-    except KeyboardInterrupt:
-        print(f"ladder {args.verb}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as stopped:
+        signum = stopped.signum if isinstance(stopped, interrupt.Interrupted) else signal.SIGINT
+        print(f"ladder {args.verb}: interrupted by {interrupt.signal_name(signum)}", file=sys.stderr)
+        return 128 + signum
 
 
 if __name__ == "__main__":

@@ -11,6 +11,7 @@ scenario.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,30 +171,35 @@ def _nodes(scenario: HilScenario, plant: PlantNode, ecu: Node) -> list[Node]:
 
 def run_hil(scenario: HilScenario, buses: tuple[can.BusABC, can.BusABC] | None = None,
             on_delivery: Callable[[int, Frame], None] | None = None,
-            progress: Callable[[int], None] | None = None, keep_history: bool = False) -> HilResult:
+            progress: Callable[[int], None] | None = None, keep_history: bool = False,
+            stop: threading.Event | None = None) -> HilResult:
     """Plant and ECU in lock-step in this process: in memory, or over ``buses``
-    (the plant's side, the ECU's side; injected frames come from the plant's side)."""
+    (the plant's side, the ECU's side; injected frames come from the plant's side);
+    ``stop`` ends it early (``run_lockstep``)."""
     codec = load_codec()
     end_us = scenario.end_us()
     plant = make_plant_node(scenario, codec)
     ecu = make_ecu_node(scenario, codec, keep_history)
     nodes = _nodes(scenario, plant, EcuAtCycles(ecu, output_delay_us=scenario.ecu_output_delay_us))
     transport = None if buses is None else BusTransport(buses, [0, 1, 0][:len(nodes)])
-    stats = run_lockstep(nodes, end_us, scenario.bit_timing, transport, on_delivery, progress)
+    stats = run_lockstep(nodes, end_us, scenario.bit_timing, transport, on_delivery, progress, stop)
     return HilResult(plant.trajectory(), stats, plant, ecu)
 
 
 def run_plant_lockstep(scenario: HilScenario, bus: can.BusABC, connect_timeout_s: float = 30.0,
                        on_delivery: Callable[[int, Frame], None] | None = None,
-                       progress: Callable[[int], None] | None = None) -> HilResult:
-    """The plant (time master) against an ECU served in another process on ``bus``."""
+                       progress: Callable[[int], None] | None = None,
+                       stop: threading.Event | None = None) -> HilResult:
+    """The plant (time master) against an ECU served in another process on ``bus``;
+    ``stop`` ends it early, and the ECU process with it (END)."""
     codec = load_codec()
     end_us = scenario.end_us()
     plant = make_plant_node(scenario, codec)
     remote = RemoteEcu(bus, codec, output_delay_us=scenario.ecu_output_delay_us)
     remote.connect(connect_timeout_s)
     try:
-        stats = run_lockstep(_nodes(scenario, plant, remote), end_us, scenario.bit_timing, None, on_delivery, progress)
+        stats = run_lockstep(_nodes(scenario, plant, remote), end_us, scenario.bit_timing, None, on_delivery, progress,
+                             stop)
     finally:
         remote.close()
     return HilResult(plant.trajectory(), stats, plant, None)

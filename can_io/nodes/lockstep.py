@@ -23,6 +23,7 @@ transport give the same trajectory bit for bit.
 from __future__ import annotations
 
 import heapq
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -188,12 +189,13 @@ def _priority(frame: Frame) -> int:
 
 def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTiming(),
                  transport: Transport | None = None, on_delivery: Callable[[int, Frame], None] | None = None,
-                 progress: Callable[[int], None] | None = None) -> BusStats:
+                 progress: Callable[[int], None] | None = None, stop: threading.Event | None = None) -> BusStats:
     """Run ``nodes`` on one modelled bus from 0 until ``end_us`` (exclusive).
 
     ``transport`` None passes frames in memory; ``on_delivery(t_us, frame)`` sees every
     frame at its reception time (the trace); ``progress(t_us)`` is called once per
-    simulated second.
+    simulated second. When ``stop`` is set (SIGINT/SIGTERM) the run ends at the next
+    simulated second and its statistics cover the time run (``end_us`` of the result).
     """
     if not (isinstance(end_us, int) and end_us > 0):
         raise ValueError(f"end time {end_us!r} us must be a positive integer")
@@ -205,7 +207,7 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
     contending: list[tuple[int, int, int, int, Frame]] = []  # (priority, order, t_tx, sender, frame)
     flight_end, flight_tx, flight_sender, flight_frame = NEVER, 0, 0, Frame(0, b"")  # the frame on the bus
     order = 0
-    next_progress = 1_000_000 if progress is not None else NEVER
+    next_progress = 1_000_000 if progress is not None or stop is not None else NEVER
     push, pop, replace = heapq.heappush, heapq.heappop, heapq.heapreplace
     by_id: dict[int, list[int]] = {}  # frame id -> [frames, worst latency]
     busy_us = 0
@@ -217,8 +219,12 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
             t = flight_end
         if t >= end_us:
             break
-        if progress is not None and t >= next_progress:
-            progress(t)
+        if t >= next_progress:
+            if stop is not None and stop.is_set():
+                end_us = t
+                break
+            if progress is not None:
+                progress(t)
             next_progress = (t // 1_000_000 + 1) * 1_000_000
         if flight_end == t:
             flight_end = NEVER

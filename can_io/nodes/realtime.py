@@ -252,11 +252,13 @@ class RealtimeResult:
 
 
 def run_hil_realtime(plant: PlantNode, ecu: EcuNode, buses: tuple[can.BusABC, can.BusABC],
-                     duration_s: float, priority: int = DEFAULT_PRIORITY) -> RealtimeResult:
+                     duration_s: float, priority: int = DEFAULT_PRIORITY,
+                     stop: threading.Event | None = None) -> RealtimeResult:
     """Plant (this thread) and ECU (a second thread) on the wall clock, each on its own
-    bus handle of the same channel, from a common start time."""
+    bus handle of the same channel, from a common start time; setting ``stop`` ends
+    both at their next activation, with the reports so far."""
     start_ns = time.monotonic_ns() + 50_000_000  # both loops are waiting when time starts
-    stop = threading.Event()
+    stop = threading.Event() if stop is None else stop
     reports: dict[str, JitterReport] = {}
     failure: list[BaseException] = []
 

@@ -32,6 +32,7 @@ sender's own frames, which both sides drop by identifier.
 from __future__ import annotations
 
 import enum
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -175,8 +176,10 @@ class ServedRun:
 
 def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
                        idle_timeout_s: float = 10.0,
-                       on_frame: Callable[[int, Frame], None] | None = None) -> ServedRun:
-    """Run ``ecu`` in lock-step with a plant process (:class:`RemoteEcu`) until its END.
+                       on_frame: Callable[[int, Frame], None] | None = None,
+                       stop: threading.Event | None = None) -> ServedRun:
+    """Run ``ecu`` in lock-step with a plant process (:class:`RemoteEcu`) until its END
+    (or until ``stop`` is set: SIGINT/SIGTERM; what was served so far is returned).
 
     ``on_frame(t_us, frame)`` sees every data frame the ECU receives (at its reception
     time) and sends (at its cycle's latch time). Raises :class:`LockstepError` when no
@@ -190,7 +193,7 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
     next_hello = 0.0
     now_us, received_since_cycle = 0, 0
     started = False
-    while True:
+    while not (stop is not None and stop.is_set()):
         wall = time.monotonic()
         if not started:
             if wall >= deadline:
@@ -237,3 +240,5 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
             served.received += 1
             if on_frame is not None:
                 on_frame(now_us, Frame(frame_id, data, message.is_extended_id))
+    served.end_us = now_us
+    return served

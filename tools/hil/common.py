@@ -5,6 +5,7 @@ import argparse
 import contextlib
 import math
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -207,6 +208,18 @@ def bus_tap(path: Path | None, args: argparse.Namespace) -> Iterator[TraceWriter
             notifier.stop()
 
 
+@contextlib.contextmanager
+def wall_clock(duration_s: float, stop: threading.Event) -> Iterator[Callable[[], float]]:
+    """The wall time a real-time run covered (s), callable after the block: ``duration_s``,
+    or the time until it ended when ``stop`` ended it early."""
+    start = time.monotonic()
+    ended: list[float] = []
+    try:
+        yield lambda: ended[0]
+    finally:
+        ended.append(min(duration_s, time.monotonic() - start) if stop.is_set() else duration_s)
+
+
 class Progress:
     """Prints simulated progress to stderr at most every ``every_s`` of wall time."""
 
@@ -262,6 +275,13 @@ def jitter_lines(*reports: JitterReport) -> list[str]:
 
 def trace_line(writer: TraceWriter | None) -> list[str]:
     return [] if writer is None else [f"  trace: {writer.path} ({writer.frames} frames)"]
+
+
+def kept(writer: TraceWriter | None, covered_s: float) -> str:
+    """What an interrupted run kept (``tools.interrupt.finish``): its trace and the time
+    its report covers (s, simulated or wall clock)."""
+    trace = "no trace" if writer is None else f"kept trace {writer.path} ({writer.frames} frames)"
+    return f"{trace}, report of the first {covered_s:.2f} s"
 
 
 def run_line(verb: str, realtime: bool, over: str, end_us: int, wall_s: float) -> str:

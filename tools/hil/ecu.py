@@ -12,6 +12,7 @@ import argparse
 from can_io.nodes.hil import make_ecu_node
 from can_io.nodes.realtime import run_ecu_realtime
 from can_io.nodes.sync import serve_lockstep_ecu
+from tools import interrupt
 from tools.hil import common
 
 
@@ -26,17 +27,18 @@ def main(args: argparse.Namespace) -> int:
     common.check_run_arguments(args)
     ecu = make_ecu_node(common.controller_scenario(args))
     interface = common.interface_of(args)
-    with common.opened_buses(args, 1) as (bus,):
+    with common.opened_buses(args, 1) as (bus,), interrupt.stoppable() as stop:
         print(f"ladder ecu: ready on {interface} ({type(ecu.controller).__name__})", flush=True)
         if args.realtime:
-            with common.bus_tap(args.trace, args) as writer:
-                report = run_ecu_realtime(ecu, bus, args.duration, priority=args.rt_priority)
-            lines = common.jitter_lines(report)
+            with common.bus_tap(args.trace, args) as writer, common.wall_clock(args.duration, stop) as covered:
+                report = run_ecu_realtime(ecu, bus, args.duration, stop=stop, priority=args.rt_priority)
+            lines, covered_s = common.jitter_lines(report), covered()
         else:
             with common.lockstep_trace(args.trace) as (writer, on_frame):
-                served = serve_lockstep_ecu(bus, ecu, args.connect_timeout, on_frame=on_frame)
+                served = serve_lockstep_ecu(bus, ecu, args.connect_timeout, on_frame=on_frame, stop=stop)
             lines = [f"  ECU lock-step: {served.cycles} cycles to t = {served.end_us / 1e6:g} s, "
                      f"{served.received} frames received, {served.sent} sent"]
+            covered_s = served.end_us / 1e6
     print(f"ladder ecu: {'real time' if args.realtime else 'lock-step'} over {interface}")
     print("\n".join(lines + common.ecu_lines(ecu) + common.trace_line(writer)))
-    return 0
+    return interrupt.finish("ecu", common.kept(writer, covered_s))

@@ -12,6 +12,7 @@ import time
 
 from can_io.nodes.hil import make_plant_node, run_plant_lockstep
 from can_io.nodes.realtime import run_plant_realtime
+from tools import interrupt
 from tools.hil import common
 
 VERB = "plant"
@@ -29,18 +30,19 @@ def main(args: argparse.Namespace) -> int:
     end_us = scenario.end_us()
     interface = common.interface_of(args)
     start = time.perf_counter()
-    with common.opened_buses(args, 1) as (bus,):
+    with common.opened_buses(args, 1) as (bus,), interrupt.stoppable() as stop:
         if args.realtime:
             plant = make_plant_node(scenario)
-            with common.bus_tap(args.trace, args) as writer:
-                report = run_plant_realtime(plant, bus, end_us / 1e6, priority=args.rt_priority)
+            with common.bus_tap(args.trace, args) as writer, common.wall_clock(end_us / 1e6, stop) as covered:
+                report = run_plant_realtime(plant, bus, end_us / 1e6, stop=stop, priority=args.rt_priority)
             lines = common.jitter_lines(report) + common.plant_lines(plant.trajectory(), plant.valve_closures)
+            covered_s = covered()
         else:
             with common.lockstep_trace(args.trace) as (writer, on_delivery):
                 result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery,
-                                            common.Progress(VERB, end_us))
-            lines = common.result_lines(result)
-    print(common.run_line(VERB, args.realtime, interface, end_us, time.perf_counter() - start))
+                                            common.Progress(VERB, end_us), stop)
+            lines, covered_s = common.result_lines(result), result.bus.end_us / 1e6
+    print(common.run_line(VERB, args.realtime, interface, round(covered_s * 1e6), time.perf_counter() - start))
     print(common.scenario_line(name, scenario))
     print("\n".join(lines + common.trace_line(writer)))
-    return 0
+    return interrupt.finish(VERB, common.kept(writer, covered_s))
