@@ -7,20 +7,24 @@ controlled move over the CAN bus (plant and fixed-point ECU nodes in lock-step o
 python-can's virtual bus, tools/hil/over_bus.py), writes its trace.log and the trace's
 report beside the plots, and prints one line of its figures. With --check the exit code
 is 1 when a figure misses its acceptance bound or the bus run differs from the direct one.
+
+Everything is written into a hidden folder beside the output folder, which replaces it
+(an earlier run's) only when the run is complete: a run that fails or is stopped
+(SIGINT, SIGTERM: exit 130, 143) leaves no folder that looks complete.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from can_io.files import check_output_location, staged_folder, write_file
 from tools.errors import UserError
 
+METRICS_NAME = "metrics.json"
 
 @dataclass(frozen=True)
 class Check:
@@ -71,15 +75,26 @@ def _progress(message: str) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools import experiments, plots
-    from tools.hil.over_bus import bus_line, run_over_bus
     from tools.simulate import simulate, with_changes
-    from tools.trace.outputs import write_trace_report
 
     name, scenario = _scenario(args)
     simulate(with_changes(scenario, duration_s=0.01))  # refuses a bad scenario before any output
     lever_name = scenario.lever if isinstance(scenario.lever, str) else name
     out = args.out or Path("out") / f"run-L{scenario.length_m:g}-p{scenario.payload_kg:g}-{lever_name}-s{scenario.seed}"
+    check_output_location(out, "--out", folder=True)
+    if out.is_dir() and any(out.iterdir()) and not (out / METRICS_NAME).is_file():
+        raise UserError(f"--out {out}: is a folder that holds no earlier run (no {METRICS_NAME}), and a run replaces "
+                        "its folder; choose a new or empty folder")
+    with staged_folder(out) as staging:  # an interrupted or failed run leaves no folder that looks complete
+        return _run(args, name, scenario, staging, out)
+
+
+def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
+    """The experiments, figures and bus run of ``main``, written into ``staging``
+    (renamed to ``out`` when it returns)."""
+    from tools import experiments, plots
+    from tools.hil.over_bus import bus_line, run_over_bus
+    from tools.trace.outputs import write_trace_report
 
     move = experiments.lever_move(scenario, progress=_progress)
     push = experiments.tip_push(scenario, progress=_progress)
@@ -88,23 +103,23 @@ def main(args: argparse.Namespace) -> int:
 
     checks = _checks(move, push, observer, spectrum, scenario.length_m)
     _print_table(name, scenario, move, checks)
-    written = [_write_json(out / "metrics.json", scenario, checks)]
+    written = [_write_json(staging / METRICS_NAME, scenario, checks)]
     if not args.no_plots:
         runs = move.runs
         written += [
             plots.plot_cage_angle([("uncontrolled (mode off)", runs["off"]), ("controlled (full)", runs["full"])],
-                                  out / "fig7_cage_angle.png"),
+                                  staging / "fig7_cage_angle.png"),
             plots.plot_tip_deflection([("uncontrolled", runs["off"]), ("feedforward only", runs["feedforward"]),
-                                       ("controlled", runs["full"])], out / "fig8_tip_deflection.png"),
-            plots.plot_observer(observer.runs["mimo"] if observer else runs["full"], out / "fig6_observer.png"),
-            plots.plot_spectrum(spectrum, out / "fig2_spectrum.png"),
+                                       ("controlled", runs["full"])], staging / "fig8_tip_deflection.png"),
+            plots.plot_observer(observer.runs["mimo"] if observer else runs["full"], staging / "fig6_observer.png"),
+            plots.plot_spectrum(spectrum, staging / "fig2_spectrum.png"),
         ]
     _progress("the controlled move over the CAN bus")
-    bus = run_over_bus(scenario, out)
+    bus = run_over_bus(scenario, staging)
     print("\n" + bus_line(bus, move.peak["off"]))
     written.append(bus.trace)
     if not args.no_plots:
-        written += write_trace_report(bus.trace, out, html=True)
+        written += write_trace_report(bus.trace, staging, html=True)
     print(f"\nwrote {len(written)} files to {out}/: " + ", ".join(path.name for path in written))
     failed = [check.label for check in checks if check.passed is False]
     if not bus.identical:
@@ -179,9 +194,5 @@ def _write_json(path: Path, scenario, checks: list[Check]) -> Path:
         "figures": [{"label": c.label, "value": None if not math.isfinite(c.value) else c.value,
                      "unit": c.unit, "bound": c.bound, "passed": c.passed} for c in checks],
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=".metrics", suffix=".json.tmp", dir=path.parent)
-    with os.fdopen(handle, "w", encoding="utf-8") as stream:
-        json.dump(document, stream, indent=2)
-    os.replace(temporary, path)
+    write_file(path, json.dumps(document, indent=2))
     return path

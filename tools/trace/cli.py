@@ -22,6 +22,7 @@ from can_io.codec import load_codec
 from can_io.files import write_files
 from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
+from tools import interrupt
 from tools.trace.control import SWAY_SOURCES
 from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files
 
@@ -187,7 +188,7 @@ def _monitor(args: argparse.Namespace) -> int:
     monitor = BusMonitor(codec, getattr(args, "bitrate", None) or codec.baudrate or 500_000)
     with open_bus_from_args(args) as bus:
         run_monitor(bus, monitor, sys.stdout, args.duration, args.refresh)
-    return 0
+    return interrupt.finish("trace monitor", "summary of the frames received printed")
 
 
 class _Progress:
