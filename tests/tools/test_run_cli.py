@@ -76,3 +76,21 @@ def test_ladder_tables_check_covers_design_fixed_point_and_c_tables(capsys):
     printed = capsys.readouterr().out
     for name in ("design_schedule.py", "fixed_schedule.py", "ladder_tables.h"):
         assert f"{name}: up to date" in printed
+
+
+@pytest.mark.parametrize("verb", [["run", "--out"], ["tables", "generate", "--output"]])
+def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, capsys, verb):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    target = blocker / ("sub" if verb[0] == "run" else "y.py")
+    assert main([*verb, str(target)]) == 2
+    error = capsys.readouterr().err
+    assert error == f"ladder {verb[0]}: error: {verb[-1]} {target}: {blocker} is a file; choose a path in a folder\n"
+    assert sorted(tmp_path.iterdir()) == [blocker]
+
+
+def test_run_refuses_to_replace_a_folder_that_holds_no_earlier_run(tmp_path, capsys):
+    (tmp_path / "notes.txt").write_text("mine")
+    assert main(["run", "--out", str(tmp_path)]) == 2
+    assert "holds no earlier run (no metrics.json)" in capsys.readouterr().err
+    assert [path.name for path in tmp_path.iterdir()] == ["notes.txt"]
