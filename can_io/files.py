@@ -31,7 +31,12 @@ _umask_lock = threading.Lock()
 
 
 class OutputError(CanIoError):
-    """An output file or folder that cannot be written where it was asked for."""
+    """An output file or folder that cannot be written where it was asked for; ``reason``
+    is the system's word for why (``No space left on device``), or the whole message."""
+
+    def __init__(self, message: str, reason: str | None = None) -> None:
+        super().__init__(message)
+        self.reason = message if reason is None else reason
 
 
 def file_mode(folder: bool = False) -> int:
@@ -57,7 +62,8 @@ def _fsync_folder(folder: Path) -> None:
 
 
 def _cannot_write(target: Path, error: OSError) -> OutputError:
-    return OutputError(f"cannot write {target}: {error.strerror or error}; choose a writable path")
+    reason = error.strerror or str(error)
+    return OutputError(f"cannot write {target}: {reason}; choose a writable path", reason)
 
 
 class StagedFile:

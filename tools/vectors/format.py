@@ -252,7 +252,7 @@ def write_case(out_dir: Path, spec: CycleSpec, case: Case,
             (staging / OUTPUTS_NAME).write_bytes(outputs_text)
             (staging / MANIFEST_NAME).write_bytes(manifest_text)
     except (OSError, OutputError) as error:
-        reason = error.strerror if isinstance(error, OSError) else str(error)
+        reason = error.strerror if isinstance(error, OSError) else error.reason
         raise VectorFormatError(f"{folder}: cannot be written ({reason}); check the "
                                 "output folder and the free space") from None
     return folder
