@@ -38,3 +38,10 @@ class LockstepError(CanIoError):
     by mypyc would not override ``exit_code``)."""
 
     exit_code = 3
+
+
+class BusFaultError(CanIoError, OSError):
+    """A CAN bus that failed beyond recovery while a node ran on it (the interface went away;
+    ``can_io.reception``); the node ends with this one line."""
+
+    exit_code = 3

@@ -1,10 +1,19 @@
 """Receive-side mailboxes: the latest valid raw values of each input message.
 
 A :class:`Mailboxes` bank holds one :class:`Mailbox` per message a node receives.
-``receive(frame_id, data, t_us)`` runs the E2E checks (length, CRC, alive-counter
+``receive(key, data, t_us)`` runs the E2E checks (length, CRC, alive-counter
 sequence) and stores accepted values with their reception time; ``latch(now_us)``
 gives the snapshot one ECU cycle works on. Times are integer microseconds of the
 caller's clock (simulated or monotonic); frames must be received in time order.
+
+**Frame acceptance** (docs/can.md, "Frame acceptance"): a frame's *receive key* is its
+identifier with the flag bits of its kind, SocketCAN's ``can_id`` layout (bit 31 29-bit
+identifier, bit 30 remote, bit 29 error frame) plus bit 32 for CAN FD
+(:func:`receive_key`). A mailbox is found by the key of its DBC message (a classic data
+frame with the DBC's identifier), so a good frame costs one dict look-up and anything
+else misses; a miss is counted by its first kind in :data:`REJECTED_KINDS` (error,
+remote, extended, FD, unknown id, ignored) and never touches a mailbox. Frames that do
+reach a mailbox meet the E2E checks (DLC, CRC, counter repeat / skip).
 """
 from __future__ import annotations
 
@@ -19,6 +28,23 @@ DEFAULT_TIMEOUT_CYCLES: Final = 3
 _OK: Final = E2EStatus.OK  # an Enum member look-up costs ~0.1 us
 _DLC: Final = E2EStatus.DLC
 _REPEATED: Final = E2EStatus.REPEATED
+
+#: receive-key flag bits (SocketCAN's CAN_EFF_FLAG, CAN_RTR_FLAG, CAN_ERR_FLAG; FD: bit 32, ours)
+EXTENDED_FLAG: Final = 0x8000_0000
+REMOTE_FLAG: Final = 0x4000_0000
+ERROR_FLAG: Final = 0x2000_0000
+FD_FLAG: Final = 0x1_0000_0000
+#: the identifier bits of a receive key (11 bits of a base frame, 29 of an extended one)
+ID_MASK: Final = 0x1FFF_FFFF
+#: how a frame that reaches no mailbox is counted, in the order it is classified
+REJECTED_KINDS: Final = ("error", "remote", "extended", "fd", "unknown_id", "ignored")
+
+
+def receive_key(frame_id: int, extended: bool = False, remote: bool = False, error: bool = False,
+                fd: bool = False) -> int:
+    """The receive key of a frame: ``frame_id`` (the ``ID_MASK`` bits) with the flags of its kind."""
+    return ((frame_id & ID_MASK) | (EXTENDED_FLAG if extended else 0) | (REMOTE_FLAG if remote else 0)
+            | (ERROR_FLAG if error else 0) | (FD_FLAG if fd else 0))
 
 
 @dataclass
@@ -55,6 +81,8 @@ class Mailbox:
         self.received_us: int | None = None
         self.accepted = 0
         self.errors = ErrorCounts()
+        #: latches that found this mailbox not fresh (never received, or older than its timeout)
+        self.stale_latches = 0
 
     def receive(self, data: bytes, t_us: int) -> E2EStatus:
         """Check one payload received at ``t_us``; store its values if accepted."""
@@ -128,9 +156,12 @@ class Mailboxes:
     """Mailboxes of the messages one node receives, with the bank-level counters.
 
     ``names``: the input messages (see :meth:`for_node`); ``timeout_cycles``: each
-    mailbox's timeout in cycle times of its message. ``unknown_id`` counts frames whose
-    id is not in the DBC; ``ignored`` counts DBC frames this node does not receive
-    (for instance its own, echoed back by the bus).
+    mailbox's timeout in cycle times of its message. Frames that reach no mailbox are
+    counted by kind (:data:`REJECTED_KINDS`, in this order): ``error_frames``, ``remote``,
+    ``extended`` (a 29-bit frame of no DBC message: the ladder's are all 11-bit), ``fd`` (a
+    CAN FD frame: the DBC's bus is classic), ``unknown_id`` (an id not in the DBC),
+    ``ignored`` (a frame of a DBC message this node does not receive, for instance its own,
+    echoed back by the bus).
     """
 
     def __init__(self, codec: Codec, names: Iterable[str], timeout_cycles: int = DEFAULT_TIMEOUT_CYCLES) -> None:
@@ -140,8 +171,13 @@ class Mailboxes:
         self.boxes: dict[str, Mailbox] = {
             name: Mailbox(codec[name], timeout_cycles * codec[name].cycle_time_us) for name in names
         }
-        self._by_id = {box.codec.frame_id: box for box in self.boxes.values()}
-        self._known_ids = frozenset(codec.by_id)
+        self._by_key = {receive_key(box.codec.frame_id, box.codec.is_extended_frame): box
+                        for box in self.boxes.values()}
+        self._known_keys = frozenset(receive_key(message.frame_id, message.is_extended_frame) for message in codec)
+        self.error_frames = 0
+        self.remote = 0
+        self.extended = 0
+        self.fd = 0
         self.unknown_id = 0
         self.ignored = 0
 
@@ -153,16 +189,30 @@ class Mailboxes:
             raise ValueError(f"node {node!r} receives no message in the DBC")
         return cls(codec, names, timeout_cycles)
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> E2EStatus | None:
-        """Route one frame to its mailbox; None (and counted) when it is not an input here."""
-        box = self._by_id.get(frame_id)
+    def receive(self, key: int, data: bytes, t_us: int) -> E2EStatus | None:
+        """Route one frame (its :func:`receive_key`; a base data frame's key is its id) to its
+        mailbox; None, counted by kind, when it is not an input here."""
+        box = self._by_key.get(key)
         if box is not None:
             return box.receive(data, t_us)
-        if frame_id in self._known_ids:
+        if key & ERROR_FLAG:
+            self.error_frames += 1
+        elif key & REMOTE_FLAG:
+            self.remote += 1
+        elif key in self._known_keys:  # only a frame of a DBC message has the key of one
             self.ignored += 1
+        elif key & EXTENDED_FLAG:
+            self.extended += 1
+        elif key & FD_FLAG:
+            self.fd += 1
         else:
             self.unknown_id += 1
         return None
+
+    def rejected_counts(self) -> dict[str, int]:
+        """Frames that reached no mailbox, by kind (:data:`REJECTED_KINDS`)."""
+        return {"error": self.error_frames, "remote": self.remote, "extended": self.extended, "fd": self.fd,
+                "unknown_id": self.unknown_id, "ignored": self.ignored}
 
     def latch(self, now_us: int) -> Snapshot:
         """Snapshot of all inputs at ``now_us`` for one ECU cycle."""
@@ -175,9 +225,14 @@ class Mailboxes:
             if stored is None or received_us is None:
                 ages[name] = None
                 fresh[name] = False
+                box.stale_latches += 1
             else:
                 age = ages[name] = box._age(now_us, received_us)
                 values.update(zip(box.signal_names, stored))
-                fresh[name] = age <= box.timeout_us
+                if age <= box.timeout_us:
+                    fresh[name] = True
+                else:
+                    fresh[name] = False
+                    box.stale_latches += 1
             counters[name] = box.counter
         return Snapshot(now_us, values, fresh, counters, ages)

@@ -1,6 +1,6 @@
 """The ECU node: the MCU's 10 ms cycle around a controller cycle.
 
-``receive(frame_id, data, t_us)`` files every frame into the ECU's mailboxes (E2E
+``receive(key, data, t_us)`` files every frame into the ECU's mailboxes (E2E
 checks, error counters; see ``can_io.mailbox``). ``run_cycle(t_us)`` is cycle k:
 
 1. latch the mailboxes at ``t_us`` (the start of the cycle);
@@ -13,8 +13,9 @@ checks, error counters; see ``can_io.mailbox``). ``run_cycle(t_us)`` is cycle k:
    (the controller's diagnostics, saturated to the signals' bits; 0 where it gives none).
 
 The node knows no clock and no bus: the lock-step scheduler, the real-time loop or
-a test calls it. Frames that are not inputs of the ECU (unknown ids, its own frames
-echoed back) are counted, never fatal; nothing a frame contains can crash the node.
+a test calls it. Frames that are not inputs of the ECU (error, remote, 29-bit and FD
+frames, unknown ids, its own frames echoed back) are counted by kind, never fatal, and
+never reach a mailbox; nothing a frame contains can crash the node.
 """
 from __future__ import annotations
 
@@ -108,9 +109,10 @@ class EcuNode:
             (message.frame_id, message.encode, [(name, *message.raw_ranges[name]) for name in message.signal_names])
             for message in [codec[name] for name in DIAGNOSTIC_MESSAGES]]
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> E2EStatus | None:
-        """One received frame at ``t_us`` (us); its E2E verdict, None when it is not an input."""
-        return self._mailboxes.receive(frame_id, data, t_us)
+    def receive(self, key: int, data: bytes, t_us: int) -> E2EStatus | None:
+        """One received frame at ``t_us`` (us), by its receive key (``can_io.mailbox.receive_key``:
+        a classic data frame's is its 11-bit id); its E2E verdict, None when it is not an input."""
+        return self._mailboxes.receive(key, data, t_us)
 
     def run_cycle(self, t_us: int) -> list[Frame]:
         """Cycle k at ``t_us``: latch, step, and the frames to send (in priority order)."""
@@ -148,13 +150,15 @@ class EcuNode:
         return frames
 
     def frame_counts(self) -> dict[str, int]:
-        """Received frames by verdict, summed over the inputs: accepted, dlc, crc,
-        counter_repeat, counter_skip, frames_lost; and unknown_id, ignored."""
-        totals = dict.fromkeys(("accepted", "dlc", "crc", "counter_repeat", "counter_skip", "frames_lost"), 0)
-        for box in self._mailboxes.boxes.values():
-            totals["accepted"] += box.accepted
-            for kind in ("dlc", "crc", "counter_repeat", "counter_skip", "frames_lost"):
-                totals[kind] += getattr(box.errors, kind)
-        totals["unknown_id"] = self._mailboxes.unknown_id
-        totals["ignored"] = self._mailboxes.ignored
+        """Received frames by kind, in the order they are classified (docs/can.md, "Frame
+        acceptance"): accepted; the frames that reached no mailbox (error, remote, extended,
+        fd, unknown_id, ignored); the E2E verdicts summed over the inputs (dlc, crc,
+        counter_repeat, counter_skip, frames_lost); stale: latches that found an input not
+        fresh, summed over the inputs (an input never received counts from cycle 0)."""
+        boxes = self._mailboxes.boxes.values()
+        totals = {"accepted": sum([box.accepted for box in boxes])}
+        totals.update(self._mailboxes.rejected_counts())
+        for kind in ("dlc", "crc", "counter_repeat", "counter_skip", "frames_lost"):
+            totals[kind] = sum([getattr(box.errors, kind) for box in boxes])
+        totals["stale"] = sum([box.stale_latches for box in boxes])
         return totals

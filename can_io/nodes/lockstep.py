@@ -2,7 +2,7 @@
 
 Nodes (the plant node, the ECU, fault injectors, or a proxy of an ECU in another
 process) implement ``next_activation() -> t_us``, ``activate(t_us) -> [(t_tx,
-frame), ...]`` and ``receive(frame_id, data, t_us)``. The scheduler models one
+frame), ...]`` and ``receive(key, data, t_us)``. The scheduler models one
 classical CAN bus:
 
 - a frame handed over for transmission at ``t_tx`` contends for the bus from then
@@ -10,7 +10,9 @@ classical CAN bus:
   lowest identifier; a base frame before an extended one with the same base id)
   is sent, and it occupies the bus for its :class:`~can_io.nodes.frames.BitTiming`
   duration (bits incl. stuffing and interframe space, at the bit rate);
-- at the end of that time every other node receives it; the trace records it then;
+- at the end of that time every other node receives it (``receive`` gets its receive key,
+  ``can_io.mailbox.receive_key``: a 29-bit frame's id carries ``EXTENDED_FLAG``); the
+  trace records it then;
 - at equal times, deliveries come first, then activations (so a frame that ends
   exactly at the ECU's latch is latched), then hand-overs, then arbitration.
 
@@ -32,6 +34,7 @@ import can
 
 from can_io.bus import FrameMessage
 from can_io.errors import LockstepError
+from can_io.mailbox import EXTENDED_FLAG
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import BitTiming, Frame
 
@@ -47,7 +50,7 @@ class Node(Protocol):
 
     def activate(self, t_us: int) -> Sequence[tuple[int, Frame]]: ...
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> object: ...
+    def receive(self, key: int, data: bytes, t_us: int) -> object: ...
 
 
 class Transport(Protocol):
@@ -155,7 +158,7 @@ class ScriptedFrames:
             self._next += 1
         return out
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> None:
+    def receive(self, key: int, data: bytes, t_us: int) -> None:
         pass
 
 
@@ -223,9 +226,10 @@ def run_lockstep(nodes: Sequence[Node], end_us: int, timing: BitTiming = BitTimi
         if flight_end == t:
             flight_end = NEVER
             frame = flight_frame if carry is None else carry(flight_sender, flight_frame)
-            frame_id, data, _ = frame
+            frame_id, data, extended = frame
+            key = frame_id | EXTENDED_FLAG if extended else frame_id  # can_io.mailbox.receive_key
             for receive in receivers[flight_sender]:
-                receive(frame_id, data, t)
+                receive(key, data, t)
             if on_delivery is not None:
                 on_delivery(t, frame)
             counts = by_id.get(frame_id)

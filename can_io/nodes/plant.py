@@ -20,7 +20,7 @@ carry a wrong CRC, a wrong DLC, a repeated or a skipped alive counter, or go sil
 
 The node knows no clock and no bus: ``next_activation()`` says when it wants to run,
 ``activate(t_us)`` returns the frames to send with their transmission times and
-``receive(frame_id, data, t_us)`` takes a received frame.
+``receive(key, data, t_us)`` takes a received frame.
 """
 from __future__ import annotations
 
@@ -256,10 +256,11 @@ class PlantNode:
         return base_frame(source.frame_id, data)
 
     # -- reception ----------------------------------------------------------------------
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> None:
-        """A frame received at ``t_us``: a valid ValveCommand takes effect now."""
-        if frame_id != self._valve_id:
-            self.valve.receive(frame_id, data, t_us)  # counted as ignored / unknown
+    def receive(self, key: int, data: bytes, t_us: int) -> None:
+        """A frame received at ``t_us`` by its receive key (``can_io.mailbox.receive_key``): a
+        valid ValveCommand takes effect now."""
+        if key != self._valve_id:
+            self.valve.receive(key, data, t_us)  # counted by kind: ignored, unknown, extended, ...
             return
         self._advance_to(t_us)
         box = self._valve_box

@@ -5,8 +5,10 @@ Deadlines are absolute: activation k of a node is due at ``start + t_k`` (the EC
 activation runs late and is counted; none is skipped. Between deadlines a node
 receives frames, each stamped with the time it was read. The reports give, per node,
 the start lateness of every activation (median, p99, max), the activations that
-started a whole period late or more, and the ECU cycles that overran (finished
-after the next deadline).
+started a whole period late or more, the ECU cycles that overran (finished after
+the next deadline), and the bus errors the loop met and survived
+(``can_io.reception.BusErrors``: counted, the loop carries on; only an interface that
+is gone ends it, with ``BusFaultError``).
 
 Each loop asks for the real-time scheduling class SCHED_FIFO (``priority``, default
 :data:`DEFAULT_PRIORITY`, as cyclictest's ``-p``; 0 leaves the scheduler alone) for its
@@ -27,13 +29,14 @@ import os
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import can
 
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.plant import PlantNode
+from can_io.reception import BusErrors, message_key
 
 NS_PER_US = 1000
 #: frames taken from the receive queue after a deadline before the activation runs
@@ -51,7 +54,8 @@ class JitterReport:
     activations: how many ran; late: those that started ``period_us`` or more after
     their deadline; overruns: ECU cycles that ended after the next cycle's deadline
     (None for the plant, whose activations are not one periodic task); exec_median_us /
-    exec_max_us: time from the start of an activation to the end of its sends.
+    exec_max_us: time from the start of an activation to the end of its sends; bus_errors:
+    the receive and send errors and error frames of the node's bus.
     """
 
     node: str
@@ -65,6 +69,7 @@ class JitterReport:
     exec_median_us: float
     exec_max_us: float
     scheduling: str = "SCHED_OTHER"
+    bus_errors: BusErrors = field(default_factory=BusErrors)
 
     def lines(self) -> list[str]:
         overruns = "" if self.overruns is None else f", {self.overruns} overruns"
@@ -72,7 +77,8 @@ class JitterReport:
             f"{self.node}: {self.activations} activations, start lateness median {self.median_us:.0f} us, "
             f"p99 {self.p99_us:.0f} us, max {self.max_us:.0f} us; {self.late} started "
             f"{self.period_us / 1000:g} ms late or more{overruns}; execution median {self.exec_median_us:.0f} us, "
-            f"max {self.exec_max_us:.0f} us; {self.scheduling}"
+            f"max {self.exec_max_us:.0f} us; {self.scheduling}",
+            f"{self.node} {self.bus_errors.describe()}",
         ]
 
 
@@ -85,7 +91,8 @@ def percentile(values: Sequence[float], fraction: float) -> float:
 
 
 def make_report(node: str, period_us: int, lateness_ns: Sequence[int], execution_ns: Sequence[int],
-                overruns: int | None, scheduling: str = "SCHED_OTHER") -> JitterReport:
+                overruns: int | None, scheduling: str = "SCHED_OTHER",
+                bus_errors: BusErrors | None = None) -> JitterReport:
     lateness = [value / NS_PER_US for value in lateness_ns]
     execution = [value / NS_PER_US for value in execution_ns]
     return JitterReport(
@@ -93,6 +100,7 @@ def make_report(node: str, period_us: int, lateness_ns: Sequence[int], execution
         median_us=percentile(lateness, 0.5), p99_us=percentile(lateness, 0.99), max_us=max(lateness, default=0.0),
         late=sum(1 for value in lateness if value >= period_us), overruns=overruns,
         exec_median_us=percentile(execution, 0.5), exec_max_us=max(execution, default=0.0), scheduling=scheduling,
+        bus_errors=BusErrors() if bus_errors is None else bus_errors,
     )
 
 
@@ -149,40 +157,42 @@ class _Clock:
         return (time.monotonic_ns() - self.start_ns) // NS_PER_US
 
 
-def _send(bus: can.BusABC, frame: Frame) -> None:
-    bus.send(frame.to_message())
-
-
-def _receive_until(bus: can.BusABC, clock: _Clock, deadline_us: int, own_ids: frozenset[int],
+def _receive_until(bus: can.BusABC, errors: BusErrors, clock: _Clock, deadline_us: int, own_ids: frozenset[int],
                    receive: Callable[[int, bytes, int], object], stop: threading.Event | None) -> None:
     """Receive frames until ``deadline_us``, then take at most ``DRAIN_LIMIT`` more that
     are already queued (what arrived before the latch is latched, a flood cannot hold
-    the cycle back); our own frames echoed by the bus are dropped."""
+    the cycle back); our own frames echoed by the bus are dropped. Every frame is
+    received by its receive key (``can_io.reception.message_key``); bus errors are counted
+    in ``errors``."""
     drained = 0
     while drained < DRAIN_LIMIT and not (stop is not None and stop.is_set()):
         remaining_us = deadline_us - clock.now_us()
         if remaining_us <= 0:
             drained += 1
-        message = bus.recv(max(0.0, remaining_us / 1e6))
+        message = errors.recv(bus, max(0.0, remaining_us / 1e6))
         if message is None:
             if remaining_us <= 0:
                 return
             continue
-        if message.arbitration_id in own_ids and not message.is_extended_id:
+        key = message_key(message)
+        if key in own_ids:
             continue
-        receive(message.arbitration_id, bytes(message.data), max(0, clock.now_us()))
+        receive(key, bytes(message.data), max(0, clock.now_us()))
 
 
 def run_ecu_realtime(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | None = None,
-                     stop: threading.Event | None = None, priority: int = DEFAULT_PRIORITY) -> JitterReport:
+                     stop: threading.Event | None = None, priority: int = DEFAULT_PRIORITY,
+                     errors: BusErrors | None = None) -> JitterReport:
     """Run ECU cycles at ``start + k * 10 ms`` for ``duration_s`` on ``bus``; a cycle
-    latches when it starts and sends its frames as soon as they are computed."""
+    latches when it starts and sends its frames as soon as they are computed. The cycles
+    go on whatever the bus does; its errors are counted in ``errors`` (a new
+    :class:`~can_io.reception.BusErrors` when None) and reported."""
     with frozen_gc(), realtime_scheduling(priority) as scheduling:
-        return _ecu_loop(ecu, bus, duration_s, start_ns, stop, scheduling)
+        return _ecu_loop(ecu, bus, duration_s, start_ns, stop, scheduling, errors or BusErrors())
 
 
 def _ecu_loop(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | None,
-              stop: threading.Event | None, scheduling: str) -> JitterReport:
+              stop: threading.Event | None, scheduling: str, errors: BusErrors) -> JitterReport:
     clock = _Clock(start_ns)
     cycles = max(1, math.floor(duration_s * 1e6 / TS_US + 0.5))
     lateness: list[int] = []
@@ -192,24 +202,25 @@ def _ecu_loop(ecu: EcuNode, bus: can.BusABC, duration_s: float, start_ns: int | 
         if stop is not None and stop.is_set():
             break
         deadline_us = k * TS_US
-        _receive_until(bus, clock, deadline_us, ecu.tx_ids, ecu.receive, stop)
+        _receive_until(bus, errors, clock, deadline_us, ecu.tx_ids, ecu.receive, stop)
         begin_ns = time.monotonic_ns()
         lateness.append(begin_ns - clock.start_ns - deadline_us * NS_PER_US)
         frames = ecu.run_cycle(max(deadline_us, (begin_ns - clock.start_ns) // NS_PER_US))
         for frame in frames:
-            _send(bus, frame)
+            errors.send(bus, frame.to_message())
         end_ns = time.monotonic_ns()
         execution.append(end_ns - begin_ns)
         if end_ns - clock.start_ns > (deadline_us + TS_US) * NS_PER_US:
             overruns += 1
-    return make_report("ecu", TS_US, lateness, execution, overruns, scheduling)
+    return make_report("ecu", TS_US, lateness, execution, overruns, scheduling, errors)
 
 
 def run_plant_realtime(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: int | None = None,
                        stop: threading.Event | None = None, priority: int = DEFAULT_PRIORITY) -> JitterReport:
     """Run the plant node's activations at their times for ``duration_s`` on ``bus``:
     sensor frames sent at their (jittered) transmission times, valve commands applied
-    when read. A late activation samples at the time it runs."""
+    when read. A late activation samples at the time it runs. Bus errors are counted as
+    the ECU's are."""
     with frozen_gc(), realtime_scheduling(priority) as scheduling:
         return _plant_loop(plant, bus, duration_s, start_ns, stop, scheduling)
 
@@ -217,6 +228,7 @@ def run_plant_realtime(plant: PlantNode, bus: can.BusABC, duration_s: float, sta
 def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: int | None,
                 stop: threading.Event | None, scheduling: str) -> JitterReport:
     clock = _Clock(start_ns)
+    errors = BusErrors()
     end_us = math.floor(duration_s * 1e6 + 0.5)
     pending: list[tuple[int, int, Frame]] = []  # (t_tx, order, frame)
     order = 0
@@ -228,9 +240,9 @@ def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: 
             due_us = pending[0][0]
         if due_us >= end_us:
             break
-        _receive_until(bus, clock, due_us, plant.tx_ids, plant.receive, stop)
+        _receive_until(bus, errors, clock, due_us, plant.tx_ids, plant.receive, stop)
         while pending and pending[0][0] <= due_us:
-            _send(bus, heapq.heappop(pending)[2])
+            errors.send(bus, heapq.heappop(pending)[2].to_message())
         if plant.next_activation() <= due_us:
             begin_ns = time.monotonic_ns()
             lateness.append(begin_ns - clock.start_ns - due_us * NS_PER_US)
@@ -240,7 +252,7 @@ def _plant_loop(plant: PlantNode, bus: can.BusABC, duration_s: float, start_ns: 
                 heapq.heappush(pending, (t_tx, order, frame))
                 order += 1
             execution.append(time.monotonic_ns() - begin_ns)
-    return make_report("plant", PLANT_LATE_US, lateness, execution, None, scheduling)
+    return make_report("plant", PLANT_LATE_US, lateness, execution, None, scheduling, errors)
 
 
 @dataclass(frozen=True)

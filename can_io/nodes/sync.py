@@ -34,7 +34,7 @@ from __future__ import annotations
 import enum
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import can
 
@@ -43,7 +43,9 @@ from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
+from can_io.mailbox import EXTENDED_FLAG, ID_MASK
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
+from can_io.reception import BusErrors, message_key
 
 SYNC_ID = 0x7E0
 REPLY_ID = 0x7E1
@@ -121,11 +123,11 @@ class RemoteEcu:
     def next_activation(self) -> int:
         return self.phase_us + self.cycle * TS_US
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> None:
+    def receive(self, key: int, data: bytes, t_us: int) -> None:
         if t_us != self._announced:
             _send(self.bus, sync_frame(Sync.TIME, t_us))
             self._announced = t_us
-        _send(self.bus, Frame(frame_id, data))
+        _send(self.bus, Frame(key & ID_MASK, data, bool(key & EXTENDED_FLAG)))
         self._sent += 1
         self._last_us = t_us
 
@@ -165,12 +167,14 @@ class RemoteEcu:
 
 @dataclass
 class ServedRun:
-    """What a lock-step ECU did: cycles run, frames received and sent, end time (us)."""
+    """What a lock-step ECU did: cycles run, frames received and sent, end time (us), and
+    the bus errors it met and survived."""
 
     cycles: int = 0
     received: int = 0
     sent: int = 0
     end_us: int = 0
+    bus_errors: BusErrors = field(default_factory=BusErrors)
 
 
 def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
@@ -181,15 +185,19 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
     ``on_frame(t_us, frame)`` sees every data frame the ECU receives (at its reception
     time) and sends (at its cycle's latch time). Raises :class:`LockstepError` when no
     plant starts within ``connect_timeout_s`` or the plant goes quiet for ``idle_timeout_s``.
+    Bus errors are counted in ``served.bus_errors`` and waited out (``can_io.reception``);
+    frames are received by their receive key.
     """
     check_protocol_ids(ecu.codec)
     served = ServedRun()
+    errors = served.bus_errors
     own_ids = ecu.tx_ids | {REPLY_ID}
     hello = reply_frame(Reply.HELLO)
     deadline = time.monotonic() + connect_timeout_s
     next_hello = 0.0
     now_us, received_since_cycle = 0, 0
     started = False
+    heard = time.monotonic()  # when the plant last sent something
     while True:
         wall = time.monotonic()
         if not started:
@@ -199,16 +207,17 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
             if wall >= next_hello:
                 _send(bus, hello)
                 next_hello = wall + HELLO_INTERVAL_S
-            message = bus.recv(min(HELLO_INTERVAL_S, max(0.0, deadline - wall)))
+            message = errors.recv(bus, min(HELLO_INTERVAL_S, max(0.0, deadline - wall)))
         else:
-            message = bus.recv(idle_timeout_s)
-            if message is None:
+            message = errors.recv(bus, max(0.0, heard + idle_timeout_s - wall))
+            if message is None and time.monotonic() >= heard + idle_timeout_s:
                 raise LockstepError(f"the plant sent nothing for {idle_timeout_s:g} s (t = {now_us} us, cycle "
                                     f"{ecu.cycle}): did `ladder plant` stop?")
         if message is None:
             continue
-        frame_id, data = message.arbitration_id, bytes(message.data)
-        if frame_id == SYNC_ID and not message.is_extended_id:
+        heard = time.monotonic()
+        key, data = message_key(message), bytes(message.data)
+        if key == SYNC_ID:
             kind, count, t_us = data[0], data[1], int.from_bytes(data[2:8], "little")
             started = True
             if kind == Sync.TIME:
@@ -229,11 +238,12 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
             elif kind == Sync.END:
                 served.end_us = t_us
                 return served
-        elif not started or (frame_id in own_ids and not message.is_extended_id):
+        elif not started or key in own_ids:
             continue  # before the run, or our own frames echoed back
         else:
-            ecu.receive(frame_id, data, now_us)
-            received_since_cycle += 1
-            served.received += 1
-            if on_frame is not None:
-                on_frame(now_us, Frame(frame_id, data, message.is_extended_id))
+            ecu.receive(key, data, now_us)
+            if key & ~(ID_MASK | EXTENDED_FLAG) == 0:  # a data frame (the plant sends no other; a trace holds it)
+                received_since_cycle += 1
+                served.received += 1
+                if on_frame is not None:
+                    on_frame(now_us, Frame(key & ID_MASK, data, message.is_extended_id))

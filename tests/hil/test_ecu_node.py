@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from can_io.codec import load_codec
 from can_io.e2e import E2EStatus
-from can_io.mailbox import Snapshot
+from can_io.mailbox import Snapshot, receive_key
 from can_io.nodes.controller import CycleOutputs, default_cycle
 from can_io.nodes.ecu import FAULT_SIGNALS, EcuNode
 from firmware_ref.fixed import state_machine as sm
@@ -114,8 +114,17 @@ def test_each_kind_of_bad_frame_is_counted() -> None:
     ecu.receive(gyro.frame_id, good + b"\0", 4)                            # wrong DLC
     ecu.receive(0x123, b"\1\2", 5)                                         # unknown id
     ecu.receive(CODEC["ValveCommand"].frame_id, bytes(8), 6)               # the ECU's own frame, echoed
-    assert ecu.frame_counts() == {"accepted": 2, "dlc": 1, "crc": 1, "counter_repeat": 1, "counter_skip": 1,
-                                  "frames_lost": 2, "unknown_id": 1, "ignored": 1}
+    next_good = gyro.encode([9], 7)
+    ecu.receive(receive_key(gyro.frame_id, error=True), next_good, 7)        # an error frame
+    ecu.receive(receive_key(gyro.frame_id, remote=True), b"", 8)             # a remote frame
+    ecu.receive(receive_key(gyro.frame_id, extended=True), next_good, 9)     # 0x00000100, 29-bit
+    ecu.receive(receive_key(gyro.frame_id, fd=True), next_good, 10)          # CAN FD
+    ecu.run_cycle(20)                                                      # the four inputs not sent: stale
+    assert ecu.frame_counts() == {"accepted": 2, "error": 1, "remote": 1, "extended": 1, "fd": 1, "unknown_id": 1,
+                                  "ignored": 1, "dlc": 1, "crc": 1, "counter_repeat": 1, "counter_skip": 1,
+                                  "frames_lost": 2, "stale": 4}
+    latched = ecu.controller.snapshots[-1]
+    assert latched.values["Gyro_PitchRate"] == 5 and latched.counters["TipGyro"] == 6  # none of the four was data
 
 
 @settings(max_examples=300, deadline=None)

@@ -10,6 +10,7 @@ import pytest
 
 from can_io.bus import open_bus
 from can_io.codec import load_codec
+from can_io.mailbox import receive_key
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.hil import HilScenario, run_hil, run_plant_lockstep
@@ -46,7 +47,7 @@ def test_arbitration_lowest_identifier_first_and_frames_back_to_back() -> None:
     expected, t = [], 1000
     for frame in order:
         t += TIMING.duration_us(frame)
-        expected.append((t, frame.frame_id))
+        expected.append((t, receive_key(frame.frame_id, frame.extended)))  # a 29-bit id carries its flag
     assert listener.received == expected
     assert stats.frames == 4 and stats.busy_us == t - 1000
 

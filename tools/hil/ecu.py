@@ -36,7 +36,8 @@ def main(args: argparse.Namespace) -> int:
             with common.lockstep_trace(args.trace) as (writer, on_frame):
                 served = serve_lockstep_ecu(bus, ecu, args.connect_timeout, on_frame=on_frame)
             lines = [f"  ECU lock-step: {served.cycles} cycles to t = {served.end_us / 1e6:g} s, "
-                     f"{served.received} frames received, {served.sent} sent"]
+                     f"{served.received} frames received, {served.sent} sent",
+                     f"  ECU {served.bus_errors.describe()}"]
     print(f"ladder ecu: {'real time' if args.realtime else 'lock-step'} over {interface}")
     print("\n".join(lines + common.ecu_lines(ecu) + common.trace_line(writer)))
     return 0
