@@ -78,7 +78,7 @@ class JitterReport:
             f"p99 {self.p99_us:.0f} us, max {self.max_us:.0f} us; {self.late} started "
             f"{self.period_us / 1000:g} ms late or more{overruns}; execution median {self.exec_median_us:.0f} us, "
             f"max {self.exec_max_us:.0f} us; {self.scheduling}",
-            f"{self.node} {self.bus_errors.describe()}",
+            f"{self.node}: {self.bus_errors.describe()}",
         ]
 
 

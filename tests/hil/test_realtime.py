@@ -60,6 +60,7 @@ def test_both_nodes_on_the_wall_clock_run_every_cycle(bus_pair) -> None:
     assert ecu.frame_counts()["accepted"] >= 800 and plant.valve.boxes["ValveCommand"].accepted >= 195
     assert len(plant.trajectory()) == 200
     assert all(line.startswith(("ecu:", "plant:")) for report in (result.ecu, result.plant) for line in report.lines())
+    assert result.ecu.bus_errors.counts == result.plant.bus_errors.counts == {}  # a good bus: no errors
 
 
 def test_a_failing_node_stops_the_other(bus_pair) -> None:

@@ -20,6 +20,8 @@ from tools.trace.frames import CLASSIC_DATA_BYTES, FrameBlock
 _CRC8_TABLE = np.array(CRC8_TABLE, np.uint8)
 _EXTENDED_KEY = 1 << 32
 UNKNOWN = -1
+#: a CAN FD frame with the identifier of a classic DBC message: not that message (docs/can.md)
+FD_NOT_DATA = -2
 
 
 @dataclass(frozen=True)
@@ -107,13 +109,17 @@ class TraceDecoder:
         keys = np.array([_key(m.frame_id, m.is_extended_frame) for m in codec], np.int64)
         self._order = np.argsort(keys)
         self._sorted_keys = keys[self._order]
+        self._sorted_fd = np.array([bool(m.message.is_fd) for m in codec], bool)[self._order]
 
     def message_index(self, block: FrameBlock) -> np.ndarray:
-        """Index into ``messages`` of every frame, :data:`UNKNOWN` for other IDs and error frames."""
+        """Index into ``messages`` of every frame, :data:`UNKNOWN` for other IDs (the 29-bit
+        frame 0x00000110 is not the 11-bit message 0x110) and error frames,
+        :data:`FD_NOT_DATA` for a CAN FD frame with the ID of a classic message."""
         keys = _key(block.arbitration_id.astype(np.int64), block.is_extended)
         position = np.minimum(np.searchsorted(self._sorted_keys, keys), len(self._sorted_keys) - 1)
         known = (self._sorted_keys[position] == keys) & ~block.is_error
-        return np.where(known, self._order[position], UNKNOWN)
+        index = np.where(known, self._order[position], UNKNOWN)
+        return np.where(known & block.is_fd & ~self._sorted_fd[position], FD_NOT_DATA, index)
 
     def split(self, block: FrameBlock, index: np.ndarray) -> list[MessageSlice | None]:
         """The slice of every message in ``block`` (None where it has no frame)."""

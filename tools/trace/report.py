@@ -6,8 +6,10 @@ tracking delay, spectra of :mod:`tools.trace.control`) by :func:`control_text` a
 
 JSON (``SCHEMA``): ``trace`` (file, format, channel, frame counts, time span),
 ``dbc`` (path, bitrate), ``messages`` (one object per DBC message, the fields of
-:class:`~tools.trace.stats.MessageStats` plus ``id_hex``), ``unknown_ids`` and
-``bus_load`` (bit counts and loads as fractions of the capacity). Times in ms unless
+:class:`~tools.trace.stats.MessageStats` plus ``id_hex``), ``unknown_ids``,
+``frame_kinds`` (every frame by the kind the ECU's frame acceptance gives it,
+:class:`~tools.trace.stats.FrameKinds`) and ``bus_load`` (bit counts and loads as
+fractions of the capacity). Times in ms unless
 the key ends in ``_s``; absent values (too few frames) are null.
 """
 from __future__ import annotations
@@ -53,6 +55,7 @@ def report_json(report: TraceReport) -> dict[str, Any]:
         "messages": [{**dataclasses.asdict(m), "id_hex": id_hex(m.frame_id, m.extended)} for m in bus.messages],
         "unknown_ids": [{"frame_id": u.frame_id, "extended": u.extended, "id_hex": id_hex(u.frame_id, u.extended),
                          "count": u.count} for u in bus.unknown_ids],
+        "frame_kinds": dataclasses.asdict(bus.frame_kinds),
         "bus_load": {key: value for key, value in dataclasses.asdict(load).items() if key != "duration_s"},
     }
 
@@ -104,6 +107,8 @@ def report_text(report: TraceReport) -> str:
         lines.append(f"not in the DBC ({sum(u.count for u in bus.unknown_ids):,} frames): {listed}")
     else:
         lines.append("not in the DBC: none")
+    kinds = ", ".join(f"{kind} {count:,}" for kind, count in dataclasses.asdict(bus.frame_kinds).items())
+    lines.append(f"frame acceptance (as the ECU counts, docs/can.md): {kinds}")
     lines.append(f"bus load at {load.bitrate / 1000:g} kbit/s: {_percent(load.load_exact)} with exact bit stuffing, "
                  f"{_percent(load.load_unstuffed)} unstuffed, {_percent(load.load_worst_case)} worst-case stuffing "
                  f"(the DBC's cycles predict {_percent(load.dbc_unstuffed)} unstuffed, "

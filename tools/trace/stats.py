@@ -3,9 +3,10 @@
 Per DBC message: frame count, cycle time (mean, min, max over all intervals), p99
 jitter against the DBC's ``GenMsgCycleTime``, gaps (intervals over 1.5 cycles) and
 the frames they lose, alive-counter repeats and skips, CRC and DLC errors. For the
-bus: frames not in the DBC by ID, error and remote frames, and the bus load at the
-DBC's bitrate without stuffing, with worst-case stuffing and with each frame's exact
-stuffed length. All timing is in integer microseconds.
+bus: frames not in the DBC by ID, error and remote frames, every frame by its kind as
+the ECU classifies it (:class:`FrameKinds`, docs/can.md "Frame acceptance"), and the
+bus load at the DBC's bitrate without stuffing, with worst-case stuffing and with each
+frame's exact stuffed length. All timing is in integer microseconds.
 """
 from __future__ import annotations
 
@@ -17,7 +18,7 @@ import numpy as np
 from can_io.codec import Codec, MessageCodec
 from can_io.e2e import COUNTER_MODULUS
 from tools.trace.bitstuff import exact_bits, unstuffed_bits, worst_case_bits
-from tools.trace.decode import UNKNOWN, MessageSlice
+from tools.trace.decode import FD_NOT_DATA, UNKNOWN, MessageSlice
 from tools.trace.frames import FrameBlock
 
 GAP_CYCLES = 1.5
@@ -90,6 +91,27 @@ class BusLoad:
 
 
 @dataclass(frozen=True)
+class FrameKinds:
+    """Every frame of the trace by the kind the ECU's frame acceptance gives it (docs/can.md),
+    the first that applies: ``error`` frames, ``remote`` frames, ``extended`` (a 29-bit frame of
+    no DBC message, whatever its number), ``fd`` (a CAN FD frame that is no FD message of the
+    DBC), ``unknown_id`` (any other ID not in the DBC), then the data frames of DBC messages:
+    ``dlc`` (wrong length), ``crc``, ``counter_repeat``, ``counter_skip`` (as in
+    :class:`MessageStats`, summed over the messages). There is no ``ignored`` or ``stale``:
+    a trace has no receiving node."""
+
+    error: int
+    remote: int
+    extended: int
+    fd: int
+    unknown_id: int
+    dlc: int
+    crc: int
+    counter_repeat: int
+    counter_skip: int
+
+
+@dataclass(frozen=True)
 class BusSummary:
     """Frame counts over the whole (selected channel of the) trace."""
 
@@ -103,6 +125,7 @@ class BusSummary:
     messages: tuple[MessageStats, ...]
     unknown_ids: tuple[UnknownId, ...]
     bus_load: BusLoad
+    frame_kinds: FrameKinds
 
 
 class _Histogram:
@@ -209,6 +232,7 @@ class FrameCensus:
 
     def __init__(self) -> None:
         self.frames = self.error_frames = self.remote_frames = self.fd_frames = self.backwards = 0
+        self.not_data = {"extended": 0, "fd": 0, "unknown_id": 0}  # FrameKinds of the frames of no message
         self.known_frames = self.known_right_length = 0
         self.unknown: dict[tuple[int, bool], int] = {}
         self.first_us: int | None = None
@@ -233,6 +257,10 @@ class FrameCensus:
         present = [piece for piece in slices if piece is not None]
         self.known_frames += sum(len(piece.time_us) for piece in present)
         self.known_right_length += sum(len(piece.timestamp) for piece in present)
+        no_message = ~block.is_error & ~block.is_remote & ((index == UNKNOWN) | (index == FD_NOT_DATA))
+        self.not_data["extended"] += int(np.count_nonzero(no_message & block.is_extended))
+        self.not_data["fd"] += int(np.count_nonzero(no_message & ~block.is_extended & block.is_fd))
+        self.not_data["unknown_id"] += int(np.count_nonzero(no_message & ~block.is_extended & ~block.is_fd))
         unknown = (index == UNKNOWN) & ~block.is_error
         if unknown.any():
             keys, counts = np.unique(block.arbitration_id[unknown].astype(np.int64) * 2 + block.is_extended[unknown],
@@ -286,6 +314,7 @@ class BusStatistics:
         def predicted(bits: Callable[[bool, int], int]) -> float:
             return sum(bits(m.is_extended_frame, m.length) * 1e6 / m.cycle_time_us for m in self.codec) / self.bitrate
 
+        messages = tuple(accumulator.result() for accumulator in self._messages)
         bus_load = BusLoad(
             bitrate=self.bitrate,
             duration_s=census.duration_s,
@@ -306,7 +335,12 @@ class BusStatistics:
             timestamps_backwards=census.backwards,
             first_timestamp_s=census.first_s,
             last_timestamp_s=census.last_s,
-            messages=tuple(accumulator.result() for accumulator in self._messages),
+            messages=messages,
             unknown_ids=census.unknown_ids(),
             bus_load=bus_load,
+            frame_kinds=FrameKinds(
+                error=census.error_frames, remote=census.remote_frames, **census.not_data,
+                dlc=sum(m.dlc_errors for m in messages), crc=sum(m.crc_errors for m in messages),
+                counter_repeat=sum(m.counter_repeats for m in messages),
+                counter_skip=sum(m.counter_skips for m in messages)),
         )
