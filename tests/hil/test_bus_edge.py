@@ -24,15 +24,17 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from can_io.bus import open_bus
 from can_io.codec import load_codec
 from can_io.errors import BusFaultError
 from can_io.mailbox import receive_key
 from can_io.nodes.controller import INPUT_MESSAGES, VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node
+from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
 from can_io.nodes.lockstep import EcuAtCycles, ScriptedFrames, run_lockstep
 from can_io.nodes.realtime import run_ecu_realtime, run_hil_realtime
+from can_io.nodes.sync import ServedRun, serve_lockstep_ecu
 from can_io.reception import BusErrors
 from firmware_ref.fixed import state_machine as sm
 
@@ -220,6 +222,26 @@ def test_over_udp_multicast_every_kind_is_counted_and_garbage_datagrams_do_not_e
     latched = ecu.history[-1].snapshot
     assert latched.values["Lever_Position"] == 321 and latched.counters["HandLever"] == 3
     assert_valve_in_range(ecu)
+
+
+def test_the_lockstep_ecu_counts_garbage_datagrams_and_the_run_stays_the_memory_run(udp_port) -> None:
+    """`ladder ecu` (serve_lockstep_ecu) waiting for its plant gets malformed datagrams: it counts them
+    and carries on; the lock-step run that follows is the in-memory run to the bit."""
+    scenario = HilScenario(duration_s=0.5)
+    served: list[ServedRun] = []
+    ecu = make_ecu_node(scenario, CODEC)
+    with open_bus("udp_multicast", port=udp_port) as ecu_bus:
+        thread = threading.Thread(target=lambda: served.append(serve_lockstep_ecu(ecu_bus, ecu, 30.0)))
+        thread.start()
+        try:
+            send_garbage_datagrams(udp_port, 10)
+            time.sleep(0.3)
+            with open_bus("udp_multicast", port=udp_port) as plant_bus:
+                result = run_plant_lockstep(scenario, plant_bus, 30.0)
+        finally:
+            thread.join(timeout=60)
+    assert served[0].cycles == 50 and served[0].bus_errors.counts == {"receive CanOperationError": 10}
+    assert result.trajectory.identical(run_hil(scenario).trajectory)
 
 
 # -- bus faults ----------------------------------------------------------------------------------

@@ -18,6 +18,7 @@ TRACE_KEYS = {"path", "format", "detected_by", "extension_format", "size_bytes",
 MESSAGE_KEYS = {"name", "frame_id", "id_hex", "extended", "length", "cycle_time_ms", "count", "remote_frames",
                 "cycle_mean_ms", "cycle_min_ms", "cycle_max_ms", "jitter_p99_ms", "gaps", "frames_lost_in_gaps",
                 "counter_repeats", "counter_skips", "frames_lost_by_counter", "crc_errors", "dlc_errors"}
+KIND_KEYS = ("error", "remote", "extended", "fd", "unknown_id", "dlc", "crc", "counter_repeat", "counter_skip")
 LOAD_KEYS = {"bitrate", "bits_unstuffed", "bits_worst_case", "bits_exact", "load_unstuffed", "load_worst_case",
              "load_exact", "dbc_unstuffed", "dbc_worst_case"}
 
@@ -44,13 +45,15 @@ def test_report_table_json_and_out_folder(tmp_path: Path, trace: Path, capsys: p
     assert (out / "run.log.report.txt").read_text() == table
     document = json.loads(json_path.read_text())
     assert json.loads((out / "run.log.report.json").read_text()) == document
-    assert set(document) == {"schema", "trace", "dbc", "messages", "unknown_ids", "bus_load"}
+    assert set(document) == {"schema", "trace", "dbc", "messages", "unknown_ids", "frame_kinds", "bus_load"}
     assert document["schema"] == SCHEMA
     assert set(document["trace"]) == TRACE_KEYS and set(document["dbc"]) == {"path", "bitrate_bit_s"}
     assert all(set(message) == MESSAGE_KEYS for message in document["messages"])
     assert [m["name"] for m in document["messages"]][:2] == ["ValveCommand", "TipGyro"]
     assert document["unknown_ids"] == [{"frame_id": 0x7E0, "extended": False, "id_hex": "0x7E0", "count": 1}]
     assert set(document["bus_load"]) == LOAD_KEYS
+    assert document["frame_kinds"] == {**dict.fromkeys(KIND_KEYS, 0), "unknown_id": 1}
+    assert "frame acceptance (as the ECU counts, docs/can.md): error 0, remote 0, extended 0, fd 0, unknown_id 1," in table
     assert document["trace"]["frames"] == 2001 and document["dbc"]["bitrate_bit_s"] == 500_000
 
 
@@ -95,3 +98,30 @@ def test_bad_options_are_usage_errors(trace: Path) -> None:
     with pytest.raises(SystemExit) as bad_rate:
         cli.main(["trace", "report", str(trace), "--bitrate", "fast"])
     assert no_command.value.code == bad_rate.value.code == 2
+
+
+def test_frames_that_are_not_data_are_counted_by_kind_and_left_out_of_their_message(
+        tmp_path: Path, trace: Path, codec: Codec, capsys: pytest.CaptureFixture[str]) -> None:
+    """A 29-bit 0x00000110, an FD frame on 0x110, a remote and an error frame, each with a valid
+    HandLever payload where it has one: counted by kind (docs/can.md), none counted as HandLever."""
+    lever = codec["HandLever"].encode([1, 500], 3).hex().upper()
+    bad_crc = f"{int(lever[:2], 16) ^ 0xFF:02X}{lever[2:]}"
+    extra = [f"00000110#{lever}", f"110##0{lever}", "110#R4", "20000080#0000000000000000", f"110#{lever[:6]}",
+             f"110#{bad_crc}", f"7E1#{lever}"]
+    text = trace.read_text()
+    last = float(text.strip().splitlines()[-1].split(")")[0][1:])
+    edge = tmp_path / "edge.log"
+    edge.write_text(text + "".join(f"({last + 0.001 * (i + 1):.6f}) vcan0 {line}\n" for i, line in enumerate(extra)))
+
+    def report(path: Path) -> dict:
+        assert cli.main(["trace", "report", str(path), "--no-control", "--json", "-", "--quiet"]) == 0
+        return json.loads(capsys.readouterr().out)
+
+    before, after = report(trace), report(edge)
+    assert after["frame_kinds"] == {**dict.fromkeys(KIND_KEYS, 0), "error": 1, "remote": 1, "extended": 1, "fd": 1,
+                                    "unknown_id": 2, "dlc": 1, "crc": 1}
+    lever_before, lever_after = (next(m for m in document["messages"] if m["name"] == "HandLever")
+                                 for document in (before, after))
+    assert lever_after["count"] == lever_before["count"] + 2  # the short and the bad-CRC frame are HandLever's
+    assert lever_after["remote_frames"] == 1 and lever_after["dlc_errors"] == 1 and lever_after["crc_errors"] == 1
+    assert {u["id_hex"] for u in after["unknown_ids"]} == {"0x7E0", "0x7E1", "0x00000110x"}  # FD 0x110 is not listed
