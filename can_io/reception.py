@@ -106,10 +106,6 @@ class BusErrors:
             return False
         return True
 
-    @property
-    def total(self) -> int:
-        return sum(self.counts.values())
-
     def describe(self) -> str:
         """One report line: the counts by kind and the last error, or that there were none."""
         if not self.counts:

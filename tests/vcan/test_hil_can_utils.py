@@ -504,7 +504,10 @@ def test_a_running_ecu_counts_every_bad_frame_from_cansend_and_cangen(
     report = ecu_lines(ecu)  # what `ladder ecu` prints at its end
 
     counts = reported_counts(report)
-    assert counts == counted_offline(recorded), "the running ECU counted otherwise than its node fed candump's log"
+    # stale counts the running ECU's latches; the node fed the log offline runs no cycle
+    live, offline = ({kind: count for kind, count in found.items() if kind != "stale"}
+                     for found in (counts, counted_offline(recorded)))
+    assert live == offline, "the running ECU counted otherwise than its node fed candump's log"
     assert counts["dlc"] == 1 + BURST_FRAMES and counts["unknown_id"] == 1 + BURST_FRAMES and counts["ignored"] == 0
     assert counts["accepted"] + counts["crc"] + counts["counter_repeat"] == 4 + BURST_FRAMES, counts
     assert min(counts[kind] for kind in ("crc", "counter_repeat", "counter_skip", "frames_lost")) >= 1, counts
