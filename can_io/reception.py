@@ -120,8 +120,9 @@ class BusErrors:
     def _failed(self, action: str, error: BaseException) -> None:
         number = _errno_of(error)
         name = errno.errorcode.get(number, str(number)) if number is not None else ""
-        self._count(f"{action} {type(error).__name__}{f' {name}' if name else ''}",
-                    f"{action}: {error}" + (f" ({error.__cause__})" if error.__cause__ else ""))
+        cause = error.__cause__
+        because = "" if cause is None else f" ({type(cause).__name__}{f': {cause}' if str(cause) else ''})"
+        self._count(f"{action} {type(error).__name__}{f' {name}' if name else ''}", f"{action}: {error}{because}")
         if action != "receive":
             return
         if number not in GONE_ERRNOS:
