@@ -38,7 +38,7 @@ import enum
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import can
 
@@ -47,7 +47,9 @@ from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
+from can_io.mailbox import EXTENDED_FLAG, ID_MASK
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
+from can_io.reception import BusErrors, message_key
 
 SYNC_ID = 0x6C0
 REPLY_ID = 0x6C1
@@ -56,6 +58,8 @@ PROTOCOL_MESSAGES = {"HilSync": SYNC_ID, "HilReply": REPLY_ID}
 HELLO_INTERVAL_S = 0.2
 DEFAULT_CONNECT_TIMEOUT_S = 30.0
 MAX_STANDARD_ID = 0x7FF
+#: bytes of a HilSync and a HilReply frame
+SYNC_LENGTH = 8
 
 
 class Sync(enum.IntEnum):
@@ -114,13 +118,26 @@ class RemoteEcu:
         self._announced: int | None = None
         self._sent = 0
         self._last_us = 0
+        #: receive errors met (and survived) on the plant's side
+        self.bus_errors = BusErrors()
+
+    def _reply(self, timeout_s: float) -> tuple[int, bytes] | None:
+        """(receive key, data) of the next message within ``timeout_s``; None on a timeout or a
+        counted bus error. A frame of the protocol's id with another length is no reply."""
+        message = self.bus_errors.recv(self.bus, timeout_s)
+        if message is None:
+            return None
+        key = message_key(message)
+        if key == REPLY_ID and len(message.data) != SYNC_LENGTH:
+            key = -1
+        return key, bytes(message.data)
 
     def connect(self, timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S) -> None:
         """Wait for the ECU's HELLO, then start the run."""
         deadline = time.monotonic() + timeout_s
         while (remaining := deadline - time.monotonic()) > 0:
-            message = self.bus.recv(remaining)
-            if message is not None and message.arbitration_id == REPLY_ID and message.data[0] == Reply.HELLO:
+            reply = self._reply(remaining)
+            if reply is not None and reply[0] == REPLY_ID and reply[1][0] == Reply.HELLO:
                 _send(self.bus, sync_frame(Sync.START))
                 return
         raise LockstepError(f"no lock-step ECU answered within {timeout_s:g} s: start `ladder ecu` on the same "
@@ -129,11 +146,11 @@ class RemoteEcu:
     def next_activation(self) -> int:
         return self.phase_us + self.cycle * TS_US
 
-    def receive(self, frame_id: int, data: bytes, t_us: int) -> None:
+    def receive(self, key: int, data: bytes, t_us: int) -> None:
         if t_us != self._announced:
             _send(self.bus, sync_frame(Sync.TIME, t_us))
             self._announced = t_us
-        _send(self.bus, Frame(frame_id, data))
+        _send(self.bus, Frame(key & ID_MASK, data, bool(key & EXTENDED_FLAG)))
         self._sent += 1
         self._last_us = t_us
 
@@ -145,15 +162,17 @@ class RemoteEcu:
         deadline = time.monotonic() + self.timeout_s
         while True:
             remaining = deadline - time.monotonic()
-            message = self.bus.recv(remaining) if remaining > 0 else None
-            if message is None:
+            reply = self._reply(remaining) if remaining > 0 else None
+            if reply is None:
+                if time.monotonic() < deadline:
+                    continue  # a bus error, counted
                 raise LockstepError(f"the ECU did not finish cycle {self.cycle} (t = {t_us} us) within "
                                     f"{self.timeout_s:g} s: did `ladder ecu` stop, or were frames lost?")
-            frame_id = message.arbitration_id
-            if frame_id in self._ecu_ids and not message.is_extended_id:
-                frames.append(Frame(frame_id, bytes(message.data)))
-            elif frame_id == REPLY_ID and message.data[0] == Reply.DONE:
-                _, sent, complete = message.data[:3]
+            key, data = reply
+            if key in self._ecu_ids:  # classic data frames only: their key is their id
+                frames.append(Frame(key, data))
+            elif key == REPLY_ID and data[0] == Reply.DONE:
+                _, sent, complete = data[:3]
                 if not complete:
                     raise LockstepError(f"frames from the plant to the ECU were lost on the bus before cycle "
                                         f"{self.cycle}; the lock-step run cannot be reproduced (udp_multicast "
@@ -173,12 +192,14 @@ class RemoteEcu:
 
 @dataclass
 class ServedRun:
-    """What a lock-step ECU did: cycles run, frames received and sent, end time (us)."""
+    """What a lock-step ECU did: cycles run, frames received and sent, end time (us), and
+    the bus errors it met and survived."""
 
     cycles: int = 0
     received: int = 0
     sent: int = 0
     end_us: int = 0
+    bus_errors: BusErrors = field(default_factory=BusErrors)
 
 
 def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float = DEFAULT_CONNECT_TIMEOUT_S,
@@ -191,15 +212,19 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
     ``on_frame(t_us, frame)`` sees every data frame the ECU receives (at its reception
     time) and sends (at its cycle's latch time). Raises :class:`LockstepError` when no
     plant starts within ``connect_timeout_s`` or the plant goes quiet for ``idle_timeout_s``.
+    Bus errors are counted in ``served.bus_errors`` and waited out (``can_io.reception``);
+    frames are received by their receive key.
     """
     check_protocol_ids(ecu.codec)
     served = ServedRun()
+    errors = served.bus_errors
     own_ids = ecu.tx_ids | {REPLY_ID}
     hello = reply_frame(Reply.HELLO)
     deadline = time.monotonic() + connect_timeout_s
     next_hello = 0.0
     now_us, received_since_cycle = 0, 0
     started = False
+    heard = time.monotonic()  # when the plant last sent something
     while not (stop is not None and stop.is_set()):
         wall = time.monotonic()
         if not started:
@@ -209,16 +234,17 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
             if wall >= next_hello:
                 _send(bus, hello)
                 next_hello = wall + HELLO_INTERVAL_S
-            message = bus.recv(min(HELLO_INTERVAL_S, max(0.0, deadline - wall)))
+            message = errors.recv(bus, min(HELLO_INTERVAL_S, max(0.0, deadline - wall)))
         else:
-            message = bus.recv(idle_timeout_s)
-            if message is None:
+            message = errors.recv(bus, max(0.0, heard + idle_timeout_s - wall))
+            if message is None and time.monotonic() >= heard + idle_timeout_s:
                 raise LockstepError(f"the plant sent nothing for {idle_timeout_s:g} s (t = {now_us} us, cycle "
                                     f"{ecu.cycle}): did `ladder plant` stop?")
         if message is None:
             continue
-        frame_id, data = message.arbitration_id, bytes(message.data)
-        if frame_id == SYNC_ID and not message.is_extended_id:
+        heard = time.monotonic()
+        key, data = message_key(message), bytes(message.data)
+        if key == SYNC_ID and len(data) == SYNC_LENGTH:  # anything else is counted by the ECU's mailboxes
             kind, count, t_us = data[0], data[1], int.from_bytes(data[2:8], "little")
             started = True
             if kind == Sync.TIME:
@@ -239,13 +265,14 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
             elif kind == Sync.END:
                 served.end_us = t_us
                 return served
-        elif not started or (frame_id in own_ids and not message.is_extended_id):
+        elif not started or key in own_ids:
             continue  # before the run, or our own frames echoed back
         else:
-            ecu.receive(frame_id, data, now_us)
-            received_since_cycle += 1
-            served.received += 1
-            if on_frame is not None:
-                on_frame(now_us, Frame(frame_id, data, message.is_extended_id))
+            ecu.receive(key, data, now_us)
+            if key & ~(ID_MASK | EXTENDED_FLAG) == 0:  # a data frame (the plant sends no other; a trace holds it)
+                received_since_cycle += 1
+                served.received += 1
+                if on_frame is not None:
+                    on_frame(now_us, Frame(key & ID_MASK, data, message.is_extended_id))
     served.end_us = now_us
     return served
