@@ -18,7 +18,8 @@ TRACE_KEYS = {"path", "format", "detected_by", "extension_format", "size_bytes",
 MESSAGE_KEYS = {"name", "frame_id", "id_hex", "extended", "length", "cycle_time_ms", "count", "remote_frames",
                 "cycle_mean_ms", "cycle_min_ms", "cycle_max_ms", "jitter_p99_ms", "gaps", "frames_lost_in_gaps",
                 "counter_repeats", "counter_skips", "frames_lost_by_counter", "crc_errors", "dlc_errors"}
-KIND_KEYS = ("error", "remote", "extended", "fd", "unknown_id", "dlc", "crc", "counter_repeat", "counter_skip")
+KIND_KEYS = ("error", "remote", "extended", "fd", "unknown_id", "dlc", "crc", "counter_repeat", "counter_skip",
+             "simulation")
 LOAD_KEYS = {"bitrate", "bits_unstuffed", "bits_worst_case", "bits_exact", "load_unstuffed", "load_worst_case",
              "load_exact", "dbc_unstuffed", "dbc_worst_case"}
 
@@ -103,11 +104,12 @@ def test_bad_options_are_usage_errors(trace: Path) -> None:
 def test_frames_that_are_not_data_are_counted_by_kind_and_left_out_of_their_message(
         tmp_path: Path, trace: Path, codec: Codec, capsys: pytest.CaptureFixture[str]) -> None:
     """A 29-bit 0x00000110, an FD frame on 0x110, a remote and an error frame, each with a valid
-    HandLever payload where it has one: counted by kind (docs/can.md), none counted as HandLever."""
+    HandLever payload where it has one: counted by kind (docs/can.md), none counted as HandLever;
+    the lock-step protocol's frames are known (simulation only), never unknown."""
     lever = codec["HandLever"].encode([1, 500], 3).hex().upper()
     bad_crc = f"{int(lever[:2], 16) ^ 0xFF:02X}{lever[2:]}"
     extra = [f"00000110#{lever}", f"110##0{lever}", "110#R4", "20000080#0000000000000000", f"110#{lever[:6]}",
-             f"110#{bad_crc}", f"7E1#{lever}"]
+             f"110#{bad_crc}", f"7E1#{lever}", "6C0#0200102700000000", "6C1#0105010100000000"]
     text = trace.read_text()
     last = float(text.strip().splitlines()[-1].split(")")[0][1:])
     edge = tmp_path / "edge.log"
@@ -119,7 +121,7 @@ def test_frames_that_are_not_data_are_counted_by_kind_and_left_out_of_their_mess
 
     before, after = report(trace), report(edge)
     assert after["frame_kinds"] == {**dict.fromkeys(KIND_KEYS, 0), "error": 1, "remote": 1, "extended": 1, "fd": 1,
-                                    "unknown_id": 2, "dlc": 1, "crc": 1}
+                                    "unknown_id": 2, "dlc": 1, "crc": 1, "simulation": 2}
     lever_before, lever_after = (next(m for m in document["messages"] if m["name"] == "HandLever")
                                  for document in (before, after))
     assert lever_after["count"] == lever_before["count"] + 2  # the short and the bad-CRC frame are HandLever's

@@ -22,6 +22,8 @@ _EXTENDED_KEY = 1 << 32
 UNKNOWN = -1
 #: a CAN FD frame with the identifier of a classic DBC message: not that message (docs/can.md)
 FD_NOT_DATA = -2
+#: a classic data frame of a simulation-only message (the lock-step protocol, node HILSIM): known, never data
+SIMULATION = -3
 
 
 @dataclass(frozen=True)
@@ -110,16 +112,20 @@ class TraceDecoder:
         self._order = np.argsort(keys)
         self._sorted_keys = keys[self._order]
         self._sorted_fd = np.array([bool(m.message.is_fd) for m in codec], bool)[self._order]
+        self._simulation_ids = np.array(sorted(codec.simulation.values()), np.int64)
 
     def message_index(self, block: FrameBlock) -> np.ndarray:
         """Index into ``messages`` of every frame, :data:`UNKNOWN` for other IDs (the 29-bit
         frame 0x00000110 is not the 11-bit message 0x110) and error frames,
-        :data:`FD_NOT_DATA` for a CAN FD frame with the ID of a classic message."""
+        :data:`FD_NOT_DATA` for a CAN FD frame with the ID of a classic message,
+        :data:`SIMULATION` for a classic data frame of a simulation-only message."""
         keys = _key(block.arbitration_id.astype(np.int64), block.is_extended)
         position = np.minimum(np.searchsorted(self._sorted_keys, keys), len(self._sorted_keys) - 1)
         known = (self._sorted_keys[position] == keys) & ~block.is_error
         index = np.where(known, self._order[position], UNKNOWN)
-        return np.where(known & block.is_fd & ~self._sorted_fd[position], FD_NOT_DATA, index)
+        index = np.where(known & block.is_fd & ~self._sorted_fd[position], FD_NOT_DATA, index)
+        simulated = np.isin(keys, self._simulation_ids) & ~block.is_error & ~block.is_fd & ~block.is_remote
+        return np.where(simulated, SIMULATION, index)
 
     def split(self, block: FrameBlock, index: np.ndarray) -> list[MessageSlice | None]:
         """The slice of every message in ``block`` (None where it has no frame)."""

@@ -18,7 +18,7 @@ import numpy as np
 from can_io.codec import Codec, MessageCodec
 from can_io.e2e import COUNTER_MODULUS
 from tools.trace.bitstuff import exact_bits, unstuffed_bits, worst_case_bits
-from tools.trace.decode import FD_NOT_DATA, UNKNOWN, MessageSlice
+from tools.trace.decode import FD_NOT_DATA, SIMULATION, UNKNOWN, MessageSlice
 from tools.trace.frames import FrameBlock
 
 GAP_CYCLES = 1.5
@@ -109,6 +109,8 @@ class FrameKinds:
     crc: int
     counter_repeat: int
     counter_skip: int
+    #: frames of the simulation-only messages (HilSync/HilReply of the lock-step protocol): known, never data
+    simulation: int
 
 
 @dataclass(frozen=True)
@@ -232,7 +234,7 @@ class FrameCensus:
 
     def __init__(self) -> None:
         self.frames = self.error_frames = self.remote_frames = self.fd_frames = self.backwards = 0
-        self.not_data = {"extended": 0, "fd": 0, "unknown_id": 0}  # FrameKinds of the frames of no message
+        self.not_data = {"extended": 0, "fd": 0, "unknown_id": 0, "simulation": 0}  # FrameKinds of no message
         self.known_frames = self.known_right_length = 0
         self.unknown: dict[tuple[int, bool], int] = {}
         self.first_us: int | None = None
@@ -261,6 +263,7 @@ class FrameCensus:
         self.not_data["extended"] += int(np.count_nonzero(no_message & block.is_extended))
         self.not_data["fd"] += int(np.count_nonzero(no_message & ~block.is_extended & block.is_fd))
         self.not_data["unknown_id"] += int(np.count_nonzero(no_message & ~block.is_extended & ~block.is_fd))
+        self.not_data["simulation"] += int(np.count_nonzero(index == SIMULATION))
         unknown = (index == UNKNOWN) & ~block.is_error
         if unknown.any():
             keys, counts = np.unique(block.arbitration_id[unknown].astype(np.int64) * 2 + block.is_extended[unknown],
