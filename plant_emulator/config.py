@@ -1,7 +1,7 @@
 """Schema-checked TOML loading shared by the plant parameters and the scenario files.
 
 A schema is a mapping of dotted key -> :class:`Field`. :func:`load_toml` refuses
-syntax errors (with their line), unknown keys, wrong types (a bool is not an int; an
+a file that cannot be read or is not UTF-8 text, syntax errors (with their line), unknown keys, wrong types (a bool is not an int; an
 int is accepted for a float), values out of range or not among the choices, and
 missing required keys, with a :class:`ConfigError` naming file, key and what is allowed:
 
@@ -71,16 +71,30 @@ class Field:
 
 
 def _fmt(number: float) -> str:
-    return f"{number:g}"
+    return str(number) if isinstance(number, int) else f"{number:g}"
+
+
+def file_problem(path: Path) -> str | None:
+    """Why ``path`` cannot be read as a file, in words ('no such file', 'is a folder,
+    not a file'), or None when it is a file."""
+    if path.is_file():
+        return None
+    if path.is_dir():
+        return "is a folder, not a file; give the path of a file"
+    return "no such file; check the path"
 
 
 def load_toml(path: str | Path, schema: Schema) -> dict[str, Any]:
-    """Read a TOML file and check it against ``schema``; return {dotted key: value}."""
+    """Read a TOML file (UTF-8) and check it against ``schema``; return {dotted key: value}."""
     source = str(path)
     try:
         text = Path(path).read_text(encoding="utf-8")
     except OSError as error:
         raise ConfigError(f"{source}: cannot read the file ({error.strerror or error}); check the path") from None
+    except UnicodeDecodeError as error:
+        line = error.object[:error.start].count(b"\n") + 1
+        raise ConfigError(f"{source}, line {line}: not UTF-8 text (byte 0x{error.object[error.start]:02x}); "
+                          "save the file as UTF-8") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:

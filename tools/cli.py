@@ -18,6 +18,7 @@ import sys
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
+from tools.argtypes import OneLineParser
 from tools.errors import user_facing
 
 #: verb -> (module, one-line help)
@@ -34,7 +35,7 @@ VERBS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ladder",
         description="Turntable-ladder damping ECU: plant emulator, firmware reference, CAN tools.",
     )

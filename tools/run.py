@@ -19,7 +19,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from tools.errors import UserError
+from plant_emulator.lever import NAMED_PROFILES
+
+from tools import argtypes
 
 
 @dataclass(frozen=True)
@@ -34,15 +36,15 @@ class Check:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--scenario", type=Path, metavar="FILE",
+    parser.add_argument("--scenario", type=argtypes.existing_file, metavar="FILE",
                         help="scenario file (TOML, see docs/controller.md); options below override it")
     parser.add_argument("--length", type=float, metavar="M", help="ladder length L in m (default 53.2)")
     parser.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg, 0..300 (default 300)")
-    parser.add_argument("--profile", metavar="NAME",
+    parser.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
                         help="lever profile: paper_raise_65_71 (default), raise_full, lower_full, ...")
     parser.add_argument("--observer", choices=("mimo", "paper"), help="disturbance observer variant (default mimo)")
-    parser.add_argument("--seed", type=int, metavar="N", help="seed of the sensor noise (default 0)")
-    parser.add_argument("--params", type=Path, metavar="FILE", help="plant parameter file (TOML)")
+    parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
+    parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default out/run-L<length>-p<payload>-<profile>-s<seed>)")
     parser.add_argument("--no-plots", action="store_true",
@@ -52,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    from tools.scenario import load_scenario
+    from tools.scenario import check_options, load_scenario
     from tools.simulate import Scenario, with_changes
 
     name, scenario = load_scenario(args.scenario) if args.scenario else ("paper", Scenario())
@@ -60,9 +62,10 @@ def _scenario(args: argparse.Namespace):
         ("length_m", args.length), ("payload_kg", args.payload), ("lever", args.profile),
         ("observer", args.observer), ("seed", args.seed)) if value is not None}
     if args.params is not None:
-        if not args.params.is_file():
-            raise UserError(f"--params {args.params}: no such file")
         changes["params_path"] = args.params.resolve()
+    check_options({option: (key, value) for option, key, value in (
+        ("--length", "length_m", args.length), ("--payload", "payload_kg", args.payload)) if value is not None},
+        changes.get("params_path", scenario.params_path))
     return name, with_changes(scenario, **changes)
 
 

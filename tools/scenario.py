@@ -36,12 +36,15 @@ the file, the key and the allowed range.
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-from plant_emulator.config import ConfigError, Field, load_toml, prefixed
+from plant_emulator.config import ConfigError, Field, file_problem, load_toml, prefixed, validate
 from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
+from tools.argtypes import MAX_SEED
 from tools.simulate import Scenario
 
 _OBSERVERS = ("mimo", "paper")
@@ -49,7 +52,7 @@ _OBSERVERS = ("mimo", "paper")
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
     """The scenario file's schema; length and payload ranges come from ``params``."""
-    beam = params.beam
+    beam, actuator = params.beam, params.actuator
     length = Field(float, min=beam.length_min_m, max=beam.length_max_m)
     payload = Field(float, min=0.0, max=beam.payload_max_kg)
     time = Field(float, min=0.0, required=True)
@@ -58,10 +61,10 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "length_m": length,
         "payload_kg": payload,
         "observer": Field(str, choices=_OBSERVERS),
-        "seed": Field(int, min=0, max=2**63 - 1),
+        "seed": Field(int, min=0, max=MAX_SEED),
         "stiffness_factor": Field(float, min=0.5, max=2.0),
         "duration_s": Field(float, min=0.0, max=3600.0, exclusive_min=True),
-        "start_angle_deg": Field(float, min=-12.0, max=75.0),
+        "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
         **prefixed("lever", LEVER_SCHEMA),
         "tip_force": Field(list, min=0, max=1000, item={
@@ -82,6 +85,15 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
     }
 
 
+def check_options(options: Mapping[str, tuple[str, Any]], params_path: Path | None) -> None:
+    """Refuse command-line values outside the ranges a scenario file allows, naming the
+    option: ``options`` maps an option (``--length``) to (scenario key, value); the
+    ranges are those of the parameter file ``params_path`` (None: the default)."""
+    schema = scenario_schema(load_params(params_path))
+    for option, (key, value) in options.items():
+        validate({key: value}, schema, option, partial=True)
+
+
 def _us(seconds: float) -> int:
     return int(round(seconds * 1e6))
 
@@ -98,8 +110,9 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
     params_path = None
     if isinstance(named, str):
         params_path = (path.parent / named).resolve()
-        if not params_path.is_file():
-            raise ConfigError(f"{path}: params = {named!r}: no such parameter file ({params_path})")
+        problem = file_problem(params_path)
+        if problem is not None:
+            raise ConfigError(f"{path}: params = {named!r} ({params_path}): {problem}")
     values = load_toml(path, scenario_schema(load_params(params_path)))
     lever = lever_profile_from_config(values, str(path)) if (
         values.get("lever.profile") is not None or values.get("lever.segments") is not None) else None

@@ -30,6 +30,7 @@ from firmware_ref.design.trajectory import TS_S
 from plant_emulator.beam import modal_set
 from plant_emulator.config import ConfigError
 from plant_emulator.params import DEFAULT_PARAMS_PATH, PlantParams, load_params
+from tools.argtypes import existing_file
 from tools.errors import UserError
 from tools.generated import read_committed, write, write_or_check
 
@@ -229,7 +230,7 @@ def _difference(committed: str | None, text: str) -> tuple[float, str]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("action", choices=("generate", "check"),
                         help="generate: write the tables; check: fail if the committed tables are stale")
-    parser.add_argument("--params", type=Path, default=None,
+    parser.add_argument("--params", type=existing_file, default=None,
                         help=f"plant parameter file (default: {DEFAULT_PARAMS_PATH.name})")
     parser.add_argument("--output", type=Path, default=OUTPUT_PATH, help="generated module to write or check")
 

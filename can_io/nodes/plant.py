@@ -33,7 +33,7 @@ from typing import Final, Literal
 
 import numpy as np
 
-from can_io.codec import Codec
+from can_io.codec import Codec, MessageCodec
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes
 from can_io.nodes.controller import VALVE_FULL_RAW
@@ -114,6 +114,19 @@ class PlantTrajectory:
                    for name in ("t_us", "phi", "dphi", "v", "command", "lever", "deadman"))
 
 
+def check_timing(codec: MessageCodec, timing: TxTiming) -> None:
+    """Refuse a schedule outside the message's cycle (its DBC cycle time): the phase
+    must lie in it, and the jitter below it so that frames keep their order. ValueError
+    naming message, value and allowed range."""
+    cycle_us = codec.cycle_time_us
+    if not (isinstance(timing.phase_us, int) and 0 <= timing.phase_us < cycle_us):
+        raise ValueError(f"{codec.name}: phase {timing.phase_us!r} us must be an integer in 0..{cycle_us - 1} "
+                         f"(inside the message's {cycle_us} us cycle)")
+    if not (isinstance(timing.jitter_us, int) and 0 <= timing.jitter_us < cycle_us):
+        raise ValueError(f"{codec.name}: jitter {timing.jitter_us!r} us must be an integer in 0..{cycle_us - 1} "
+                         f"(below the {cycle_us} us cycle, so frames stay in order)")
+
+
 class _Source:
     """Transmission state of one message; ``channels``: the sensor channels of its
     signals (None for the lever)."""
@@ -125,11 +138,7 @@ class _Source:
         self.channels = (tuple(SENSOR_SIGNALS[name][signal] for signal in self.codec.signal_names)
                          if name in SENSOR_SIGNALS else None)
         self.cycle_us = self.codec.cycle_time_us
-        if not (isinstance(timing.phase_us, int) and 0 <= timing.phase_us):
-            raise ValueError(f"{name}: phase {timing.phase_us!r} us must be an integer >= 0")
-        if not (isinstance(timing.jitter_us, int) and 0 <= timing.jitter_us < self.cycle_us):
-            raise ValueError(f"{name}: jitter {timing.jitter_us!r} us must be an integer in 0..{self.cycle_us - 1} "
-                             f"(below the {self.cycle_us} us cycle, so frames stay in order)")
+        check_timing(self.codec, timing)
         self.timing = timing
         self.faults = [fault for fault in faults if fault.message == name]
         self.counter = 0

@@ -12,19 +12,20 @@ from typing import TYPE_CHECKING, Any
 
 import can
 
-from can_io.bus import add_bus_arguments, bus_config, bus_options_from_args, open_bus
+from can_io.bus import bus_config, bus_options_from_args, open_bus
 from can_io.codec import load_codec
-from can_io.nodes.ecu import EcuNode
+from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import STUFFING_CHOICES, BitTiming, Frame
-from can_io.nodes.hil import CONTROLLER_KINDS, HilResult, HilScenario
+from can_io.nodes.hil import CONTROLLER_KINDS, MAX_DURATION_S, HilResult, HilScenario
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, describe_stats
-from can_io.nodes.plant import DEFAULT_TIMING, TxTiming
+from can_io.nodes.plant import DEFAULT_TIMING, LEVER_MESSAGE, SENSOR_SIGNALS, TxTiming, check_timing
 from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
 from can_io.nodes.sync import DEFAULT_CONNECT_TIMEOUT_S
 from can_io.nodes.trace import WRITERS, TraceWriter, check_trace_path
 from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
+from tools import argtypes
 from tools.errors import UserError
 
 if TYPE_CHECKING:
@@ -32,35 +33,38 @@ if TYPE_CHECKING:
 
 PROGRESS_EVERY_S = 5.0
 DEFAULT_REALTIME_S = 60.0
+#: a run's duration, s: > 0 and at most a day (HilScenario's bound)
+duration_seconds = argtypes.finite_number(0.0, MAX_DURATION_S, "s", exclusive_low=True)
 
 
 # -- options ----------------------------------------------------------------------------
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("scenario (the plant side)")
-    group.add_argument("--scenario", type=Path, metavar="FILE",
+    group.add_argument("--scenario", type=argtypes.existing_file, metavar="FILE",
                        help="scenario file (TOML, as for `ladder run`); the options below override it")
     group.add_argument("--length", type=float, metavar="M", help="ladder length L in m (default 53.2)")
     group.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg (default 300)")
-    group.add_argument("--profile", metavar="NAME",
+    group.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
                        help=f"lever profile, one of {', '.join(NAMED_PROFILES)} (default paper_raise_65_71)")
     group.add_argument("--start-angle", type=float, metavar="DEG", help="start angle (default: the profile's)")
-    group.add_argument("--duration", type=float, metavar="S",
+    group.add_argument("--duration", type=duration_seconds, metavar="S",
                        help="simulated (or, with --realtime, wall-clock) duration in s (default: the profile's)")
-    group.add_argument("--seed", type=int, metavar="N", help="seed of sensor noise and frame jitter (default 0)")
-    group.add_argument("--params", type=Path, metavar="FILE", help="plant parameter file (TOML)")
-    group.add_argument("--jitter-us", type=int, metavar="US",
+    group.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of sensor noise and frame jitter (default 0)")
+    group.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
+    group.add_argument("--jitter-us", type=argtypes.whole_number(0, None, "us"), metavar="US",
                        help="transmission jitter of every sensor frame, uniform 0..US (default 0)")
     group.add_argument("--phase", action="append", default=[], metavar="MESSAGE=US",
-                       help="sampling phase of a sensor message in its cycle, e.g. TipGyro=1500 "
-                            "(repeatable; defaults in docs/hil.md)")
+                       help="sampling phase of a sensor message in its cycle (0 <= US < the message's cycle "
+                            "time), e.g. TipGyro=1500 (repeatable; defaults in docs/hil.md)")
     group.add_argument("--stuffing", choices=STUFFING_CHOICES, default="exact",
                        help="stuff bits in the lock-step bus model's frame lengths (default exact)")
 
 
 def add_ecu_timing_argument(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--ecu-delay-us", type=int, default=DEFAULT_ECU_OUTPUT_DELAY_US, metavar="US",
-                        help="time from the ECU's latch until its frames are handed to the bus "
-                             f"(default {DEFAULT_ECU_OUTPUT_DELAY_US}, derived)")
+    parser.add_argument("--ecu-delay-us", type=argtypes.whole_number(0, TS_US - 1, "us"),
+                        default=DEFAULT_ECU_OUTPUT_DELAY_US, metavar="US",
+                        help="time from the ECU's latch until its frames are handed to the bus, within its "
+                             f"cycle (0..{TS_US - 1}; default {DEFAULT_ECU_OUTPUT_DELAY_US}, derived)")
 
 
 def add_controller_arguments(parser: argparse.ArgumentParser) -> None:
@@ -77,15 +81,16 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("run")
     group.add_argument("--realtime", action="store_true",
                        help="run on the wall clock (default: lock-step on a simulated clock, reproducible to the bit)")
-    group.add_argument("--rt-priority", type=int, default=DEFAULT_PRIORITY, choices=range(0, 100), metavar="N",
+    group.add_argument("--rt-priority", type=argtypes.whole_number(0, 99), default=DEFAULT_PRIORITY, metavar="N",
                        help="with --realtime: SCHED_FIFO priority of the loops where the OS permits it (1..99, "
                             f"as cyclictest -p; 0: the default scheduler; default {DEFAULT_PRIORITY})")
     group.add_argument("--trace", type=Path, metavar="FILE",
                        help=f"write the bus trace ({', '.join(WRITERS)}: candump, Vector ASC, Vector BLF)")
-    group.add_argument("--connect-timeout", type=float, default=DEFAULT_CONNECT_TIMEOUT_S, metavar="S",
+    group.add_argument("--connect-timeout", type=argtypes.positive_seconds, default=DEFAULT_CONNECT_TIMEOUT_S,
+                       metavar="S",
                        help="lock-step across processes: how long to wait for the partner "
                             f"(default {DEFAULT_CONNECT_TIMEOUT_S:g})")
-    add_bus_arguments(parser)
+    argtypes.add_bus_arguments(parser)
 
 
 def check_run_arguments(args: argparse.Namespace) -> None:
@@ -96,11 +101,9 @@ def check_run_arguments(args: argparse.Namespace) -> None:
 
 def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
     """(name, scenario) from --scenario FILE and the options that override it."""
-    from tools.scenario import load_scenario
+    from tools.scenario import check_options, load_scenario
 
     if args.scenario is not None:
-        if not args.scenario.is_file():
-            raise UserError(f"--scenario {args.scenario}: no such file")
         name, base = load_scenario(args.scenario)
         fields = scenario_fields(base)
     else:
@@ -111,15 +114,20 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
         if value is not None:
             fields[key] = value
     if args.params is not None:
-        if not args.params.is_file():
-            raise UserError(f"--params {args.params}: no such file")
         fields["params_path"] = args.params.resolve()
+    check_options({option: (key, value) for option, key, value in (
+        ("--length", "length_m", args.length), ("--payload", "payload_kg", args.payload),
+        ("--start-angle", "start_angle_deg", args.start_angle)) if value is not None}, fields.get("params_path"))
     for key in ("controller", "mode"):
         if hasattr(args, key):
             fields[key] = getattr(args, key)
     if hasattr(args, "ecu_delay_us"):
         fields["ecu_output_delay_us"] = args.ecu_delay_us
     fields["timing"] = _phases(args.phase)
+    if args.jitter_us is not None:
+        _check_timing(f"--jitter-us {args.jitter_us}", {
+            name: TxTiming(fields["timing"].get(name, DEFAULT_TIMING[name]).phase_us, args.jitter_us)
+            for name in (LEVER_MESSAGE, *SENSOR_SIGNALS)})
     bitrate = getattr(args, "bitrate", None) or load_codec().baudrate or 500_000
     try:
         fields["bit_timing"] = BitTiming(bitrate, args.stuffing)
@@ -136,7 +144,7 @@ def scenario_fields(base: Scenario) -> dict[str, Any]:
 
 
 def _phases(options: list[str]) -> dict[str, TxTiming]:
-    """--phase MESSAGE=US options as plant-node timing."""
+    """--phase MESSAGE=US options as plant-node timing, each phase inside its message's cycle."""
     timing = {}
     for option in options:
         name, _, value = option.partition("=")
@@ -144,7 +152,18 @@ def _phases(options: list[str]) -> dict[str, TxTiming]:
             raise UserError(f"--phase {option!r}: give MESSAGE=US with MESSAGE one of {', '.join(DEFAULT_TIMING)} "
                             "and US a whole number of microseconds")
         timing[name] = TxTiming(int(value))
+        _check_timing(f"--phase {option}", {name: timing[name]})
     return timing
+
+
+def _check_timing(option: str, timing: dict[str, TxTiming]) -> None:
+    """Refuse a schedule the plant node would refuse (``check_timing``), naming the option."""
+    codec = load_codec()
+    for name, schedule in timing.items():
+        try:
+            check_timing(codec[name], schedule)
+        except ValueError as error:
+            raise UserError(f"{option}: {error}") from None
 
 
 def controller_scenario(args: argparse.Namespace) -> HilScenario:

@@ -17,7 +17,7 @@ from tools.hil import common
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     common.add_controller_arguments(parser)
-    parser.add_argument("--duration", type=float, default=common.DEFAULT_REALTIME_S, metavar="S",
+    parser.add_argument("--duration", type=common.duration_seconds, default=common.DEFAULT_REALTIME_S, metavar="S",
                         help=f"with --realtime: how long to run (default {common.DEFAULT_REALTIME_S:g} s)")
     common.add_run_arguments(parser)
 

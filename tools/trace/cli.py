@@ -17,10 +17,11 @@ import sys
 import time
 from pathlib import Path
 
-from can_io.bus import add_bus_arguments, open_bus_from_args
+from can_io.bus import open_bus_from_args
 from can_io.codec import load_codec
 from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
+from tools import argtypes
 from tools.trace.control import SWAY_SOURCES
 from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files, write_atomically
 
@@ -41,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     report.add_argument("--json", metavar="OUT", help="also write the report as JSON to OUT ('-': print JSON only)")
     report.add_argument("--out", metavar="DIR", help="write TRACE-NAME.report.txt and .report.json into DIR")
     report.add_argument("--channel", metavar="NAME", help="channel to analyse in a multi-channel trace")
-    report.add_argument("--bitrate", metavar="BIT_S", type=_positive_int,
+    report.add_argument("--bitrate", metavar="BIT_S", type=argtypes.bitrate,
                         help="bus bitrate in bit/s (default: the DBC's Baudrate)")
     control = report.add_mutually_exclusive_group()
     control.add_argument("--control", dest="control", action="store_const", const=True, default=None,
@@ -94,10 +95,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     "in place on a terminal (a status line per refresh otherwise); the table again on exit "
                     "(Ctrl-C or --duration).")
     monitor.add_argument("--dbc", metavar="PATH", help="DBC of the bus (default: dbc/ladder.dbc)")
-    monitor.add_argument("--duration", metavar="S", type=_positive_float, help="stop after S seconds (default: Ctrl-C)")
-    monitor.add_argument("--refresh", metavar="S", type=_positive_float, default=0.5,
+    monitor.add_argument("--duration", metavar="S", type=argtypes.positive_seconds,
+                         help="stop after S seconds (default: Ctrl-C)")
+    monitor.add_argument("--refresh", metavar="S", type=argtypes.positive_seconds, default=0.5,
                          help="seconds between redraws (default 0.5)")
-    add_bus_arguments(monitor)
+    argtypes.add_bus_arguments(monitor)
     monitor.set_defaults(_trace_main=_monitor)
 
 
@@ -212,23 +214,3 @@ class _Progress:
     def close(self) -> None:
         if self.shown and self.terminal:
             sys.stderr.write("\n")
-
-
-def _positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = 0.0
-    if not value > 0.0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive number of seconds (e.g. 10)")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a positive whole number of bit/s (e.g. 500000)")
-    return value

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from tools import argtypes
 from tools.errors import UserError
 from tools.vectors.engine import CaseResult, Report, generate, verify
 from tools.vectors.format import VectorCase, find_cases, read_case
@@ -37,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help=IMPLEMENTATION_HELP)
     make.add_argument("--out", required=True, type=Path, metavar="DIR",
                       help="folder for the case folders (replaced case by case)")
-    make.add_argument("--seed", type=int, default=1,
+    make.add_argument("--seed", type=argtypes.seed, default=1,
                       help="seed of the random input streams (default 1)")
     make.add_argument("--generator-version", metavar="VERSION",
                       help="version written into the manifests (default: the target's)")
@@ -51,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     check.add_argument("--implementation", required=True, metavar="python|c|EXE",
                        help=IMPLEMENTATION_HELP)
     for action in (make, check):
-        action.add_argument("--timeout", type=_positive_seconds, default=10.0, metavar="S",
+        action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
 
 
@@ -116,13 +117,3 @@ def _target_of(generator: str, vectors: list[VectorCase]) -> Target:
                             f"{vector.provenance.version}, target version {target.version});"
                             " regenerate the vectors")
     return target
-
-
-def _positive_seconds(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of seconds") from None
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: the timeout must be positive")
-    return value

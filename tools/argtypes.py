@@ -1,0 +1,112 @@
+"""Option checks shared by every verb of the `ladder` command: argparse ``type=`` functions
+and the parser that reports a usage mistake as one line.
+
+A ``type=`` function turns the option's text into its value or raises
+``argparse.ArgumentTypeError``; argparse then prints ``ladder VERB: error: argument
+--OPTION: MESSAGE`` and exits with 2 before the verb starts any work. Each message says
+what is wrong and what to give instead::
+
+    ladder hil: error: argument --seed: -1 is out of range: give a whole number in 0..9223372036854775807
+"""
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import NoReturn
+
+from can_io.bus import add_bus_arguments as add_python_can_bus_arguments
+from plant_emulator.config import file_problem
+
+#: Largest seed (a scenario file's ``seed`` has the same bound).
+MAX_SEED = 2**63 - 1
+#: Longest time an option may give, s (one day: a run, a wait, a refresh).
+MAX_SECONDS = 24 * 3600.0
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line on stderr (exit 2), not the
+    usage block followed by the message; ``--help`` shows the usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
+def _bounds(low: float | None, high: float | None, unit: str, exclusive_low: bool = False) -> str:
+    """The allowed range in words: 'in 0..9999 us', '> 0 and <= 86400 s', '>= 1 bit/s'."""
+    unit = f" {unit}" if unit else ""
+    if low is not None and high is not None:
+        return f"> {_fmt(low)} and <= {_fmt(high)}{unit}" if exclusive_low else f"in {_fmt(low)}..{_fmt(high)}{unit}"
+    if low is not None:
+        return f"{'>' if exclusive_low else '>='} {_fmt(low)}{unit}"
+    return f"<= {_fmt(high)}{unit}" if high is not None else ""
+
+
+def _fmt(number: float) -> str:
+    return str(number) if isinstance(number, int) else f"{number:g}"
+
+
+def whole_number(low: int | None = None, high: int | None = None, unit: str = "") -> Callable[[str], int]:
+    """A ``type=`` function for a whole number in ``low..high`` (None: unbounded) of ``unit``."""
+    wanted = f"a whole number {_bounds(low, high, unit)}".rstrip()
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text.strip())
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number: give {wanted}") from None
+        if (low is not None and value < low) or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{value} is out of range: give {wanted}")
+        return value
+
+    parse.__name__ = wanted  # argparse names the type in some messages
+    return parse
+
+
+def finite_number(low: float | None = None, high: float | None = None, unit: str = "",
+                  exclusive_low: bool = False) -> Callable[[str], float]:
+    """A ``type=`` function for a finite number in ``[low, high]`` (``(low, high]`` with
+    ``exclusive_low``; None: unbounded) of ``unit``; NaN and infinities are refused."""
+    wanted = f"a finite number {_bounds(low, high, unit, exclusive_low)}".rstrip()
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number: give {wanted}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text} is not a finite number: give {wanted}")
+        below = low is not None and (value <= low if exclusive_low else value < low)
+        if below or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{text} is out of range: give {wanted}")
+        return value
+
+    parse.__name__ = wanted
+    return parse
+
+
+#: A seed: a whole number in 0..MAX_SEED.
+seed = whole_number(0, MAX_SEED)
+#: Seconds of a duration, timeout or refresh: > 0 and at most a day.
+positive_seconds = finite_number(0.0, MAX_SECONDS, "s", exclusive_low=True)
+#: A bit rate in bit/s (> 0; the lock-step bus model checks its own range).
+bitrate = whole_number(1, None, "bit/s")
+
+
+def existing_file(text: str) -> Path:
+    """A ``type=`` function for a file to read: it must exist and be a file."""
+    path = Path(text)
+    problem = file_problem(path)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{text}: {problem}")
+    return path
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """python-can's bus options (``can_io.bus.add_bus_arguments``), with the bit rates
+    checked as positive whole numbers."""
+    add_python_can_bus_arguments(parser)
+    for action in parser._actions:  # python-can declares them with type=int
+        if action.dest in ("bitrate", "data_bitrate"):
+            action.type = bitrate
