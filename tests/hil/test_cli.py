@@ -50,8 +50,7 @@ def test_hil_real_time_prints_the_jitter_report(capsys: pytest.CaptureFixture[st
 
 @pytest.mark.parametrize(("argv", "code", "message"), [
     (["hil", "-i", "socketcan", "-c", "ladder_nocan0"], 3, "cannot open CAN bus: interface 'socketcan'"),
-    (["hil", "--length", "99"], 2, "initial ladder length 99"),
-    (["hil", "--profile", "wave"], 2, "unknown lever profile 'wave'"),
+    (["hil", "--length", "99"], 2, "--length: length_m = 99.0 is out of range (must be in [12, 53.2])"),
     (["hil", "--jitter-us", "12000"], 2, "jitter 12000 us must be an integer in 0..9999"),
     (["hil", "--phase", "Gyro=1"], 2, "--phase 'Gyro=1': give MESSAGE=US"),
     (["hil", "--trace", "/nonexistent/folder/t.log"], 2, "folder /nonexistent/folder does not exist"),

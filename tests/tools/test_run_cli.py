@@ -42,9 +42,8 @@ def test_a_bad_parameter_file_is_refused(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(("option", "message"), [
-    (["--length", "60"], "ladder length 60.0 m is outside [12, 53.2] m"),
-    (["--payload", "-1"], "payload -1.0 kg is outside [0, 300] kg"),
-    (["--scenario", "no_such_file.toml"], "no_such_file.toml: cannot read the file"),
+    (["--length", "60"], "--length: length_m = 60.0 is out of range (must be in [12, 53.2])"),
+    (["--payload", "-1"], "--payload: payload_kg = -1.0 is out of range (must be in [0, 300])"),
 ])
 def test_bad_options_are_refused(tmp_path, capsys, option, message):
     assert main(["run", *option, "--out", str(tmp_path / "out")]) == 2

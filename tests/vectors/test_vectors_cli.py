@@ -107,7 +107,7 @@ def test_bad_vectors_exit_2(ladder, generated: Path, tmp_path: Path) -> None:
 @pytest.mark.parametrize(("args", "fragment"), [
     (["verify", "{tmp}/absent", "--implementation", "python"], "no such folder"),
     (["verify", "{tmp}", "--implementation", "python"], "no vector case here"),
-    (["verify", "{gen}", "--implementation", "python", "--timeout", "0"], "must be positive"),
+    (["verify", "{gen}", "--implementation", "python", "--timeout", "0"], "argument --timeout: 0 is out of range"),
     (["verify", "{gen}"], "the following arguments are required: --implementation"),
     (["generate", "--target", "iir_lowpass", "--implementation", "python", "--out", "{tmp}",
       "--case", "nope"], "no case ['nope'] in target 'iir_lowpass'"),
