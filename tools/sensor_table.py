@@ -48,9 +48,9 @@ SIGNALS: tuple[tuple[str, str, str, str], ...] = (
 )
 
 
-def _number(value: float) -> str:
-    """A number as the DBC states it: '0.001', '3.0517578125e-05', '-32.768', '80000'."""
-    return f"{value:.12g}"
+def _number(value: float | None) -> str:
+    """A number as the DBC states it: '0.001', '3.0517578125e-05', '-32.768', '80000'; '-' if not given."""
+    return "-" if value is None else f"{value:.12g}"
 
 
 def _signal_table(codec: Codec, params: PlantParams) -> list[str]:
