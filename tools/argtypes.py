@@ -60,7 +60,6 @@ def whole_number(low: int | None = None, high: int | None = None, unit: str = ""
             raise argparse.ArgumentTypeError(f"{value} is out of range: give {wanted}")
         return value
 
-    parse.__name__ = wanted  # argparse names the type in some messages
     return parse
 
 
@@ -82,7 +81,6 @@ def finite_number(low: float | None = None, high: float | None = None, unit: str
             raise argparse.ArgumentTypeError(f"{text} is out of range: give {wanted}")
         return value
 
-    parse.__name__ = wanted
     return parse
 
 
