@@ -74,10 +74,11 @@ class BusErrors:
 
     ``counts``: kind -> count, kinds like ``receive CanOperationError``, ``send OSError
     ENOBUFS``, ``error frame bus-off``; ``last``: the text of the last error. ``name``
-    names the bus in the unrecoverable error (interface and channel).
+    names the bus in the unrecoverable error (default: python-can's ``channel_info`` of
+    the bus, e.g. ``socketcan channel 'vcan0'``).
     """
 
-    def __init__(self, name: str = "the CAN bus", gone_after_s: float = GONE_AFTER_S) -> None:
+    def __init__(self, name: str | None = None, gone_after_s: float = GONE_AFTER_S) -> None:
         self.name = name
         self.gone_after_s = gone_after_s
         self.counts: dict[str, int] = {}
@@ -89,7 +90,7 @@ class BusErrors:
         try:
             message = bus.recv(timeout_s)
         except (can.CanError, OSError) as error:
-            self._failed("receive", error)
+            self._failed("receive", error, bus)
             time.sleep(min(max(timeout_s, 0.0), ERROR_PAUSE_S))
             return None
         self._gone_since = None
@@ -102,7 +103,7 @@ class BusErrors:
         try:
             bus.send(message)
         except (can.CanError, OSError) as error:
-            self._failed("send", error)
+            self._failed("send", error, bus)
             return False
         return True
 
@@ -117,7 +118,7 @@ class BusErrors:
         self.counts[kind] = self.counts.get(kind, 0) + 1
         self.last = text
 
-    def _failed(self, action: str, error: BaseException) -> None:
+    def _failed(self, action: str, error: BaseException, bus: can.BusABC) -> None:
         number = _errno_of(error)
         name = errno.errorcode.get(number, str(number)) if number is not None else ""
         cause = error.__cause__
@@ -132,6 +133,7 @@ class BusErrors:
         if self._gone_since is None:
             self._gone_since = now
         elif now - self._gone_since >= self.gone_after_s:
+            where = self.name or f"the bus ({getattr(bus, 'channel_info', 'CAN')})"
             raise BusFaultError(
-                f"{self.name} is gone: every receive for {now - self._gone_since:.1f} s failed with {name} "
+                f"{where} is gone: every receive for {now - self._gone_since:.1f} s failed with {name} "
                 f"({error}); check the interface (cable, driver, `ip link`) and start again")

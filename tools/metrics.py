@@ -27,6 +27,7 @@ import math
 
 import numpy as np
 
+from tools.errors import UserError
 from tools.simulate import RunResult
 
 _STILL_M = 1e-3  # sway below this counts as not growing (noise floor)
@@ -38,15 +39,15 @@ def lever_active(result: RunResult) -> np.ndarray:
 
 
 def reference_stop_index(result: RunResult) -> int:
-    """Cycle at which the reference stops (see the module doc); ValueError if it
-    does not stop within the run."""
+    """Cycle at which the reference stops (see the module doc); UserError (exit 2) if it
+    does not stop within the run: the figures after the stop need the stop."""
     active = np.flatnonzero(lever_active(result))
     start = active[-1] + 1 if active.size else 0
     at_rest = np.flatnonzero(result.reference_at_rest[start:])
     if not at_rest.size:
-        raise ValueError(
-            f"the reference does not stop within the run ({result.t[-1]:.2f} s): "
-            "release the lever earlier or lengthen the run")
+        raise UserError(
+            f"the reference does not stop within the run ({result.t[-1]:.2f} s): release the lever earlier or "
+            "lengthen the run (duration_s of the scenario file)")
     return int(start + at_rest[0])
 
 

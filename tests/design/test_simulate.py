@@ -66,7 +66,7 @@ def test_another_parameter_file_gets_tables_generated_from_it(tmp_path):
 
 def test_reference_stop_needs_the_reference_to_come_to_rest():
     r = simulate(with_changes(SHORT, duration_s=2.0))  # lever still full at the end
-    with pytest.raises(ValueError, match="does not stop within the run"):
+    with pytest.raises(UserError, match="does not stop within the run"):
         metrics.reference_stop_time(r)
 
 

@@ -269,6 +269,7 @@ class BrokenBus:
     def __init__(self, bus: can.BusABC, error: Exception, *windows: tuple[float, float]) -> None:
         self.bus, self.error, self.windows = bus, error, windows
         self.failures = 0
+        self.channel_info = bus.channel_info
 
     def _broken(self) -> bool:
         now = time.monotonic()
@@ -323,6 +324,16 @@ def test_an_interface_that_is_gone_ends_the_ecu_with_exit_3(bus_pair) -> None:
     assert "socketcan channel vcan0 is gone" in message and "ENODEV" in message and "\n" not in message
     assert 15 <= ecu.cycle <= 60  # it cycled (and counted) until the interface had been gone for 0.2 s
     assert errors.counts["receive OSError ENODEV"] > 0
+
+
+def test_by_default_the_gone_message_names_the_bus_as_python_can_does(bus_pair) -> None:
+    bus, _ = bus_pair("virtual")
+    gone = BrokenBus(bus, OSError(errno.ENETDOWN, "Network is down"), (0.0, float("inf")))
+    errors = BusErrors(gone_after_s=0.02)
+    with pytest.raises(BusFaultError) as raised:
+        for _ in range(1000):
+            errors.recv(gone, 0.001)  # type: ignore[arg-type]
+    assert f"the bus ({bus.channel_info}) is gone" in raised.value.user_message
 
 
 def test_errors_that_come_and_go_never_end_the_ecu(bus_pair) -> None:
