@@ -14,7 +14,6 @@ import functools
 import math
 import statistics
 import time
-import types
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -198,11 +197,9 @@ def _schedule(path: Path | None) -> Schedule:
     """The committed tables, or tables generated in memory from another parameter file."""
     if path is None:
         return load_default()
-    from tools import tables
+    from tools.tables import design
 
-    module = types.ModuleType("design_schedule_from_" + Path(path).stem)
-    exec(compile(tables.render(_plant_params(path, 1.0), Path(path).name), str(path), "exec"), module.__dict__)
-    return Schedule(module)
+    return Schedule(design.build(_plant_params(path, 1.0), Path(path).name))
 
 
 def with_changes(scenario: Scenario, **changes) -> Scenario:

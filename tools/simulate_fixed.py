@@ -57,7 +57,7 @@ def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] |
                         "scheduled gain (leave fixed_k3 unset)")
     if scenario.params_path is not None:
         raise UserError("scenario: the fixed-point tables are generated from the committed design tables; "
-                        "regenerate them (`python -m tools.fixed_tables generate --params FILE`) instead of "
+                        "regenerate them (`ladder tables generate --params FILE`) instead of "
                         "setting params_path")
     params = _plant_params(None, scenario.stiffness_factor, scenario.mass_factor, scenario.payload_kg)
     try:

@@ -11,7 +11,9 @@ BUILD ?= ../../build/c
 LADDER ?= ../../.venv/bin/ladder
 STRICT = -std=c99 -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion -Wshadow
 SANITIZE = -O1 -g -fsanitize=undefined,address -fno-sanitize-recover=all
-HEADERS = fxp_ops.h ladder_cycle.h ladder_tables.h
+GENERATED = ../generated
+INCLUDE = -I$(GENERATED)
+HEADERS = fxp_ops.h ladder_cycle.h $(GENERATED)/ladder_tables.h
 
 .PHONY: all verify clean
 
@@ -19,20 +21,20 @@ all: $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized $(BUILD)/ladder_h
 
 $(BUILD)/ladder_cycle.o: ladder_cycle.c $(HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) -O2 -c ladder_cycle.c -o $@
+	$(CC) $(STRICT) $(INCLUDE) -O2 -c ladder_cycle.c -o $@
 
 # as a firmware build links its own ladder_cycle.o
 $(BUILD)/ladder_harness: ladder_harness.c $(BUILD)/ladder_cycle.o $(HEADERS)
-	$(CC) $(STRICT) -O2 -DLADDER_HARNESS_LINKED ladder_harness.c $(BUILD)/ladder_cycle.o -o $@
+	$(CC) $(STRICT) $(INCLUDE) -O2 -DLADDER_HARNESS_LINKED ladder_harness.c $(BUILD)/ladder_cycle.o -o $@
 
 # one translation unit (the harness includes ladder_cycle.c), as `ladder vectors --implementation c` builds it
 $(BUILD)/ladder_harness_sanitized: ladder_harness.c ladder_cycle.c $(HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(SANITIZE) ladder_harness.c -o $@
+	$(CC) $(STRICT) $(INCLUDE) $(SANITIZE) ladder_harness.c -o $@
 
 $(BUILD)/ladder_harness_portable: ladder_harness.c ladder_cycle.c $(HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
+	$(CC) $(STRICT) $(INCLUDE) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
 
 verify: all
 	@test -n "$(VECTORS)" || { echo "usage: make verify VECTORS=DIR (case folders from ladder vectors generate)"; exit 2; }

@@ -57,7 +57,7 @@ _require(tables.COEFFICIENTS == NODE_COEFFICIENTS
          and tables.FRACTION_LENGTHS == tuple(fraction(name) for name in NODE_COEFFICIENTS)
          and tables.OBSERVERS == ("mimo", "paper"),
          "firmware_ref/generated/fixed_schedule.py does not match firmware_ref/fixed/qformats.py; "
-         "regenerate it with `python -m tools.fixed_tables generate`")
+         "regenerate it with `ladder tables generate`")
 
 # --- constants: generated coefficients, and shift counts from the Q-format table ------------
 # (module constants: read faster per cycle than the attributes of the modules they come from)

@@ -1,9 +1,7 @@
-"""Gain schedule: generated tables up to date, interpolation, clamping, dense-grid stability."""
+"""Gain schedule: interpolation, clamping, dense-grid stability (the generation: tests/tables/)."""
 from __future__ import annotations
 
-import argparse
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,9 +16,8 @@ from firmware_ref.design.schedule import (
     design_node,
     load_default,
 )
-from plant_emulator.params import DEFAULT_PARAMS_PATH, load_params
-from tools import tables
-from tools.errors import UserError
+from plant_emulator.params import load_params
+from tools.tables.design import node_inputs
 
 PARAMS = load_params()
 SCHEDULE = load_default()
@@ -45,129 +42,6 @@ def error_matrix(values: list[float]) -> np.ndarray:
     return ad @ (np.eye(5) - gain @ out)
 
 
-@pytest.fixture(scope="module")
-def rendered() -> str:
-    """The design tables regenerated on this machine (default parameters)."""
-    return tables.render(PARAMS, DEFAULT_PARAMS_PATH.name)
-
-
-def run(action: str, *options: str) -> int:
-    parser = argparse.ArgumentParser()
-    tables.add_arguments(parser)
-    return tables.main(parser.parse_args([action, *options]))
-
-
-def perturbed(text: str, factor: float) -> str:
-    """Design tables ``text`` with the first node's k3 times ``factor``."""
-    lines = text.splitlines(keepends=True)
-    row = lines.index("NODES_SHARED = (\n") + 1
-    k3 = lines[row].strip(" (),\n").split(", ")[SHARED_COEFFICIENTS.index("k3")]
-    lines[row] = lines[row].replace(k3, repr(float(k3) * factor), 1)
-    return "".join(lines)
-
-
-def test_the_committed_tables_pass_the_check_on_this_machine(rendered, capsys):
-    committed = tables.load(tables.OUTPUT_PATH.read_text(encoding="utf-8"), "committed")
-    relative, where = tables.compare(committed, tables.load(rendered, "regenerated"))
-    print(f"largest relative difference to a regeneration: {relative:.1e} at {where}")
-    assert relative <= tables.RELATIVE_TOLERANCE
-    assert run("check") == 0
-    printed = capsys.readouterr().out
-    assert printed.count(": up to date") == 3 and "largest relative difference" in printed
-
-
-@pytest.mark.parametrize(("factor", "stale"), [(1 + 1e-3, True), (1 - 2e-6, True), (1 + 5e-7, False)])
-def test_check_fails_and_generate_writes_only_beyond_the_tolerance(tmp_path, monkeypatch, capsys, rendered,
-                                                                   factor, stale):
-    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
-    output = tmp_path / "design_schedule.py"
-    text = perturbed(tables.OUTPUT_PATH.read_text(encoding="utf-8"), factor)
-    output.write_text(text, encoding="utf-8")
-    assert run("check", "--output", str(output)) == int(stale)
-    assert run("generate", "--output", str(output)) == 0
-    assert output.read_text(encoding="utf-8") == (rendered if stale else text)
-    assert run("check", "--output", str(output)) == 0
-    printed = capsys.readouterr().out
-    assert ("stale" in printed, "wrote" in printed, "kept" in printed) == (stale, stale, not stale)
-    assert not list(tmp_path.glob("*.tmp"))
-
-
-def test_a_file_that_is_not_a_table_module_is_stale_and_generate_replaces_it(tmp_path, monkeypatch, capsys, rendered):
-    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
-    output = tmp_path / "design_schedule.py"
-    output.write_text("stale\n")
-    assert run("check", "--output", str(output)) == 1
-    assert "stale (not a table module" in capsys.readouterr().out
-    assert run("generate", "--output", str(output)) == 0
-    assert output.read_text(encoding="utf-8") == rendered
-
-
-def test_another_parameter_file_makes_the_design_tables_stale(tmp_path):
-    params = tmp_path / DEFAULT_PARAMS_PATH.name  # same name, so the header matches: the numbers differ
-    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("cage_mass_kg = 200.0", "cage_mass_kg = 200.5"))
-    output = tmp_path / "design_schedule.py"
-    output.write_bytes(tables.OUTPUT_PATH.read_bytes())
-    assert run("check", "--params", str(params), "--output", str(output)) == 1
-
-
-def test_names_shapes_axes_and_the_header_must_match_exactly():
-    text = tables.OUTPUT_PATH.read_text(encoding="utf-8")
-    first_row = text[text.index("NODES_SHARED = (\n") + len("NODES_SHARED = (\n"):].split("\n", 1)[0] + "\n"
-    for old, new, where in (
-        ("LENGTH_AXIS = (12000, 11, 22)", "LENGTH_AXIS = (12000, 11, 21)", "LENGTH_AXIS[2]"),
-        ("of dlk55cs.toml", "of other.toml", "__doc__"),
-        ("TS_S = 0.01\n", "TS_S = 0.01\nEXTRA = 0.0\n", "the names EXTRA"),
-        (first_row, "", "NODES_SHARED"),
-        ("'mimo': (", "'MIMO': (", "NODES_VARIANT"),
-    ):
-        assert old in text, old
-        relative, found = tables.compare(tables.load(text.replace(old, new, 1), "changed"), tables.load(text, "same"))
-        assert (relative, found) == (math.inf, where)
-
-
-def test_relative_difference_has_a_magnitude_floor_for_values_near_zero():
-    tolerance = tables.RELATIVE_TOLERANCE
-    assert tables.relative_difference(300.0, 300.0 * (1 + 0.5 * tolerance)) < tolerance
-    assert tables.relative_difference(3e-7, 3e-7 * (1 + 2 * tolerance)) > tolerance  # bd2: no floor effect
-    assert tables.relative_difference(0.0, -1e-16) < tolerance  # rounding noise of an exact zero
-    assert tables.relative_difference(0.0, 1e-12) > tolerance
-    assert tables.relative_difference(1.0, math.nan) == math.inf
-
-
-def test_generate_keeps_the_design_file_within_the_tolerance_and_the_integer_tables_follow_it(
-        tmp_path, monkeypatch, capsys, rendered):
-    from tools import fixed_tables, fixed_tables_c
-
-    committed = {module: module.OUTPUT_PATH.read_bytes() for module in (tables, fixed_tables, fixed_tables_c)}
-    copies = {module: tmp_path / module.OUTPUT_PATH.name for module in committed}
-    for module, copy in copies.items():
-        copy.write_bytes(committed[module])
-        monkeypatch.setattr(module, "OUTPUT_PATH", copy)
-    monkeypatch.setattr(tables, "render", lambda params, label: rendered)
-    assert run("generate") == 0
-    printed = capsys.readouterr().out
-    assert "design_schedule.py: kept" in printed and printed.count(": unchanged") == 2
-    assert all(copy.read_bytes() == committed[module] for module, copy in copies.items())
-    copies[tables].write_text(perturbed(rendered, 1.01), encoding="utf-8")
-    assert run("check") == 1
-    assert run("generate") == 0
-    fixed_text = fixed_tables.render(tables.load(rendered, "design"), fixed_tables.DEFAULT_SOURCE)
-    assert copies[tables].read_text(encoding="utf-8") == rendered
-    assert copies[fixed_tables].read_text(encoding="utf-8") == fixed_text
-    assert copies[fixed_tables_c].read_text(encoding="ascii") == fixed_tables_c.render(tables.load(fixed_text, "t"))
-    assert run("check") == 0
-
-
-def test_a_bad_parameter_file_is_a_user_error_naming_the_file(tmp_path):
-    parser = argparse.ArgumentParser()
-    tables.add_arguments(parser)
-    bad = tmp_path / "bad.toml"
-    bad.write_text("[beam]\nsection_count = 'six'\n")
-    with pytest.raises(UserError, match="bad.toml"):
-        tables.main(parser.parse_args(["generate", "--params", str(bad), "--output", str(tmp_path / "x.py")]))
-    assert not (tmp_path / "x.py").exists()
-
-
 def test_axes_have_power_of_two_spacing_and_cover_the_plant_ranges():
     for axis, low, high in ((SCHEDULE.length_axis, 12000, 53200), (SCHEDULE.payload_axis, 0, 3000),
                             (SCHEDULE.angle_axis, -12000, 75000)):
@@ -179,7 +53,7 @@ def test_axes_have_power_of_two_spacing_and_cover_the_plant_ranges():
 def test_interpolation_is_exact_at_nodes_and_clamps_outside_the_grid():
     axis, payload = SCHEDULE.length_axis, SCHEDULE.payload_axis
     length_m, payload_kg = axis.node_raw(5) / 1000, payload.node_raw(2) / 10
-    node = design_node(tables.node_inputs(PARAMS, length_m, payload_kg), PARAMS.actuator.tau_s,
+    node = design_node(node_inputs(PARAMS, length_m, payload_kg), PARAMS.actuator.tau_s,
                        PARAMS.sensors.strain_per_moment_microstrain_per_Nm, TS)
     values = SCHEDULE.coefficients(length_m, payload_kg, "paper")
     expected = [node[n] for n in SHARED_COEFFICIENTS] + [node[f"paper.{n}"] for n in VARIANT_COEFFICIENTS]
@@ -208,7 +82,7 @@ def test_interpolated_gains_are_close_to_the_exact_design_between_nodes():
                   "strain_to_deflection": 0.002}
     for length in np.arange(12.3, 53.2, 1.3):
         for payload in (25.0, 150.0, 275.0):
-            exact = design_node(tables.node_inputs(PARAMS, length, payload), tau, strain, TS)
+            exact = design_node(node_inputs(PARAMS, length, payload), tau, strain, TS)
             for name, tolerance in tolerances.items():
                 assert coefficient(length, payload, name) == pytest.approx(exact[name], rel=tolerance), (name, length)
 
@@ -216,14 +90,14 @@ def test_interpolated_gains_are_close_to_the_exact_design_between_nodes():
 def test_k3_is_scheduled_on_length_and_mass():
     assert coefficient(20.0, 300.0, "k3") > 3.0 * coefficient(53.2, 300.0, "k3")
     assert coefficient(53.2, 0.0, "k3") > coefficient(53.2, 300.0, "k3")
-    omega0 = float(tables.node_inputs(PARAMS, 53.2, 300.0).omega[0])
+    omega0 = float(node_inputs(PARAMS, 53.2, 300.0).omega[0])
     assert coefficient(53.2, 300.0, "k3") == pytest.approx(design_k3(omega0, PARAMS.actuator.tau_s), rel=0.01)
 
 
 def test_overtone_model_is_clamped_where_it_cannot_be_sampled():
     """Short ladders (f1 > 10 Hz): the mode-1 block is the ZOH of a 10 Hz mode, the
     same at 12 m and 14 m, while the fundamental's block still changes."""
-    short = tables.node_inputs(PARAMS, 12.0, 300.0)
+    short = node_inputs(PARAMS, 12.0, 300.0)
     assert short.omega[1] > 2 * math.pi * OVERTONE_MODEL_MAX_HZ
     omega1 = 2 * math.pi * OVERTONE_MODEL_MAX_HZ
     damping1 = PARAMS.damping.ratios[1]
@@ -243,7 +117,3 @@ def test_angle_tables_follow_the_cylinder_kinematics_and_the_rate_limit():
         assert SCHEDULE.ka_at(angle) == pytest.approx(actuator.gain_rad_s(angle), rel=5e-3)
         cruise = SCHEDULE.cruise_at(angle) * SCHEDULE.max_rate_rad_s
         assert cruise <= CRUISE_MARGIN * min(actuator.max_rate_rad_s, actuator.gain_rad_s(angle)) * (1 + 5e-3)
-
-
-def test_generated_module_path_is_inside_firmware_ref():
-    assert Path(tables.OUTPUT_PATH).parts[-3:] == ("firmware_ref", "generated", "design_schedule.py")

@@ -17,6 +17,8 @@ from tools.vectors.format import Case, CycleSpec
 from tools.vectors.protocol import Executable, Implementation, ImplementationError
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
+#: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h
+C_INCLUDE_FLAGS = (f"-I{C_OPS_DIR}", f"-I{C_OPS_DIR.parent / 'generated'}")
 STRICT_C99 = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion",
               "-Wsign-conversion", "-Wshadow")
 
@@ -44,7 +46,8 @@ TARGETS: dict[str, Target] = {
 
 
 def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)) -> Path:
-    """Compiles a harness with gcc, strict C99 plus ``flags``, against fxp_ops.h;
+    """Compiles a harness with gcc, strict C99 plus ``flags``, against fxp_ops.h and the
+    generated tables;
     returns the executable. Raises ImplementationError when gcc is missing or fails."""
     gcc = shutil.which("gcc")
     if gcc is None:
@@ -52,7 +55,7 @@ def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)
                                   f"{source.name}; install gcc (Debian: apt-get install gcc) "
                                   "or pass the path of a built harness")
     executable = Path(out_dir) / source.stem
-    command = [gcc, *STRICT_C99, *flags, f"-I{C_OPS_DIR}", str(source), "-o", str(executable)]
+    command = [gcc, *STRICT_C99, *flags, *C_INCLUDE_FLAGS, str(source), "-o", str(executable)]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
         raise ImplementationError(f"gcc failed on {source} (exit status {result.returncode}):"

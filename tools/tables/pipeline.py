@@ -1,0 +1,43 @@
+"""The steps of `ladder tables generate|check`, in order, each fed the module the previous one built.
+
+Design tables from the plant parameter file (compared within a numeric tolerance, see
+tools/tables/design.py), then, with the committed design file, the outputs compared
+exactly: their integers and text never depend on the machine. They follow the design
+tables as `generate` leaves them (the committed ones when kept).
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from can_io.files import check_output_location
+from plant_emulator.config import ConfigError
+from plant_emulator.params import DEFAULT_PARAMS_PATH, load_params
+from tools.errors import UserError
+from tools.tables import c_header, design, fixed, qformat_doc, sensor_doc
+from tools.tables.files import write_or_check, write_or_check_section
+
+
+def run(action: str, params_path: Path | None = None, design_output: Path | None = None) -> int:
+    """``action`` "generate" or "check" every generated file from ``params_path`` (None:
+    the committed parameter file): 0 all written or up to date, 1 one is stale (check).
+    With a ``design_output`` (None: the committed design file), that design file only."""
+    if action == "generate" and design_output is not None:
+        check_output_location(design_output, "--output")
+    try:
+        params = load_params(params_path)
+    except ConfigError as error:
+        raise UserError(str(error)) from None
+    result, design_tables = design.write_or_keep(
+        design_output or design.OUTPUT_PATH, design.build(params, (params_path or DEFAULT_PARAMS_PATH).name), action)
+    if design_output is not None:
+        return result
+    fixed_tables = fixed.build(design_tables, fixed.DEFAULT_SOURCE)
+    return max(
+        result,
+        write_or_check(fixed.OUTPUT_PATH, fixed.render(fixed_tables), action),
+        write_or_check(c_header.OUTPUT_PATH, c_header.render(fixed_tables), action, encoding="ascii"),
+        write_or_check_section(sensor_doc.DOC_PATH, sensor_doc.BEGIN, sensor_doc.END,
+                               sensor_doc.render(params=params), action),
+        write_or_check_section(qformat_doc.DOC_PATH, qformat_doc.BEGIN, qformat_doc.END, qformat_doc.render(),
+                               action),
+    )
