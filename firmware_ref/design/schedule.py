@@ -7,7 +7,7 @@ Every scheduled coefficient is interpolated bilinearly every cycle, the discrete
 observer matrices included: no matrix exponential or pole placement at run time.
 
 :func:`design_node` (design time) turns the beam's modal numbers at one node into
-the coefficients; ``tools/tables.py`` evaluates the beam model at every node and
+the coefficients; ``tools/tables/design.py`` evaluates the beam model at every node and
 writes ``firmware_ref/generated/design_schedule.py``. All values there are
 *derived* from the plant model (ladder-notes.md section 3), not measured: replace
 the plant parameter file and regenerate to use identified values.

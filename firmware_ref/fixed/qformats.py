@@ -4,7 +4,7 @@ signal, state, coefficient and constant, defined once.
 Each entry gives the integer word (signed or not, word length), the binary point
 (fraction length: physical value = raw * 2**-fraction_length, in ``unit``) and the
 declared raw range. The cycle (``cycle.py``) takes its shift counts from this table,
-the table generator (``tools/fixed_tables.py``) quantizes the coefficients to it, and
+the table generator (``tools/tables/fixed.py``) quantizes the coefficients to it, and
 the vector files and the C twin read it too.
 
 Internal units follow the bus (docs/architecture.md): angles in millidegrees (mdeg),
@@ -16,7 +16,7 @@ ranges are:
 - outputs, internal signals (intermediate values of one cycle) and states: the
   operating range the format is sized for (derived, headroom up to the word); the
   workspace tests check that runs stay inside it.
-- coefficients and constants: the word. ``tools/fixed_tables.py`` refuses a value
+- coefficients and constants: the word. ``tools/tables/fixed.py`` refuses a value
   that does not fit.
 
 Provenance: the bus words are the contract of docs/architecture.md; every range and

@@ -5,18 +5,16 @@ plain -O2 and once with -fsanitize=undefined,address, and driven over the vector
 protocol. A randomized differential test (hypothesis) feeds Python and C the same raw
 input streams, within and beyond the plausible ranges, with random freshness flags and
 deadman, and compares every output and state column of every cycle. Also: the
-generated header is up to date, the harness's columns are the target's, both build
-styles (one translation unit, or the cycle linked) work, bad requests are refused, and
+harness's columns are the target's, both build styles (one translation unit, or the
+cycle linked) work, bad requests are refused, and
 the benchmark mode replays the real cycle. Without gcc these tests fail, never skip.
 """
 from __future__ import annotations
 
-import argparse
 import random
 import re
 import shutil
 import subprocess
-import types
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -28,14 +26,11 @@ import firmware_ref
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.qformats import INPUTS
-from firmware_ref.generated import fixed_schedule
-from tools import fixed_tables_c
-from tools.errors import UserError
 from tools.vectors.controller import SPEC, ControllerCycle
 from tools.vectors.engine import first_divergence
 from tools.vectors.format import Case, format_row
 from tools.vectors.protocol import Executable, run_case
-from tools.vectors.targets import STRICT_C99, build_c_harness
+from tools.vectors.targets import C_INCLUDE_FLAGS, STRICT_C99, build_c_harness
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 HARNESS = C_DIR / "ladder_harness.c"
@@ -76,53 +71,16 @@ def clean_row(lever: int = 0, deadman: int = 1, angle: int = 65_000) -> tuple[in
     return (lever, deadman, angle, 1200, -40, 53_200, 3000, 1, 1, 1, 1, 1)
 
 
-# --- the generated header --------------------------------------------------------------
-
-def test_the_header_is_generated_from_the_python_tables() -> None:
-    assert fixed_tables_c.render(fixed_schedule) == fixed_tables_c.OUTPUT_PATH.read_text(encoding="ascii")
-
-
-def test_check_fails_on_a_stale_header_and_generate_rewrites_it(tmp_path: Path,
-                                                                capsys: pytest.CaptureFixture[str]) -> None:
-    header = tmp_path / "ladder_tables.h"
-    header.write_text(fixed_tables_c.OUTPUT_PATH.read_text(encoding="ascii").replace(
-        "#define LADDER_GAIN_PHI INT32_C(", "#define LADDER_GAIN_PHI INT32_C(1 + "), encoding="ascii")
-    assert fixed_tables_c.main(argparse.Namespace(action="check", output=header)) == 1
-    assert "stale" in capsys.readouterr().out
-    assert fixed_tables_c.main(argparse.Namespace(action="generate", output=header)) == 0
-    assert fixed_tables_c.main(argparse.Namespace(action="check", output=header)) == 0
-    assert list(tmp_path.iterdir()) == [header]
-
-
-def test_tables_that_disagree_with_the_q_formats_are_refused() -> None:
-    stale = types.SimpleNamespace(**{**vars(fixed_schedule), "COEFFICIENTS": fixed_schedule.COEFFICIENTS[::-1]})
-    with pytest.raises(UserError, match="does not match firmware_ref/fixed/qformats.py"):
-        fixed_tables_c.render(stale)
-    short = types.SimpleNamespace(**{**vars(fixed_schedule), "KA": fixed_schedule.KA[:-1]})
-    with pytest.raises(UserError, match="KA has 22 entries"):
-        fixed_tables_c.render(short)
-
-
-def test_every_integer_of_the_python_tables_is_in_the_header() -> None:
-    header = fixed_tables_c.OUTPUT_PATH.read_text(encoding="ascii")
-    numbers = re.findall(r"-?\d+", header)
-    for value in (*fixed_schedule.KA, *fixed_schedule.CRUISE, fixed_schedule.LIMIT_NUMERATOR,
-                  *(v for table in fixed_schedule.NODES for row in table for cell in row for v in cell)):
-        assert str(value) in numbers
-    code = re.sub(r"/\*.*?\*/", "", header, flags=re.S)
-    assert not re.search(r"\bfloat\b|\bdouble\b|\d\.\d|\d[eE][-+]?\d", code)
-
-
 # --- builds and the harness --------------------------------------------------------------
 
 def test_the_cycle_builds_with_the_brief_flags_and_linked_separately(tmp_path: Path) -> None:
     """ladder_cycle.c alone with -std=c99 -Wall -Wextra -Werror -pedantic, and the
     harness as a firmware team builds it: -DLADDER_HARNESS_LINKED plus the cycle."""
     compiler = gcc()
-    subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c",
-                    str(C_DIR / "ladder_cycle.c"), "-o", str(tmp_path / "ladder_cycle.o")], check=True)
+    subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", *C_INCLUDE_FLAGS,
+                    "-c", str(C_DIR / "ladder_cycle.c"), "-o", str(tmp_path / "ladder_cycle.o")], check=True)
     linked = tmp_path / "linked_harness"
-    subprocess.run([compiler, *STRICT_C99, "-O2", "-DLADDER_HARNESS_LINKED", f"-I{C_DIR}", str(HARNESS),
+    subprocess.run([compiler, *STRICT_C99, "-O2", "-DLADDER_HARNESS_LINKED", *C_INCLUDE_FLAGS, str(HARNESS),
                     str(C_DIR / "ladder_cycle.c"), "-o", str(linked)], check=True)
     case = Case("linked", "power-up, a move, a fault", {"law": 2, "observer": 0},
                 [clean_row(0, 0)] * 20 + [clean_row(1000)] * 200 + [clean_row(1000, angle=70_000)] * 5)

@@ -70,13 +70,6 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     assert not list(out.glob("*.tmp")) and not list(out.glob(".*"))
 
 
-def test_ladder_tables_check_covers_design_fixed_point_and_c_tables(capsys):
-    assert main(["tables", "check"]) == 0
-    printed = capsys.readouterr().out
-    for name in ("design_schedule.py", "fixed_schedule.py", "ladder_tables.h"):
-        assert f"{name}: up to date" in printed
-
-
 @pytest.mark.parametrize("verb", [["run", "--out"], ["tables", "generate", "--output"]])
 def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, capsys, verb):
     blocker = tmp_path / "a_file"

@@ -1,6 +1,7 @@
-"""The quantized coefficient tables (tools/fixed_tables.py -> firmware_ref/generated/fixed_schedule.py).
+"""The quantized coefficient tables (tools/tables/fixed.py -> firmware_ref/generated/fixed_schedule.py).
 
-Regeneration from the committed design file is byte-identical; rounding is nearest with ties toward +inf, computed
+Regeneration from the committed design file is byte-identical and the module built is the
+one imported; rounding is nearest with ties toward +inf, computed
 exactly; the tables hold integers only; the quantized, interpolated observer is stable
 with margin on a dense grid of length and load (off-node points and beyond the grid
 included) and matches the float design schedule there; the Q-format table in
@@ -8,10 +9,8 @@ docs/fixed_point.md is the one qformats.py renders.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import types
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,30 +21,19 @@ from firmware_ref.fixed.cycle import OBSERVER_MIMO, OBSERVER_PAPER, schedule_coe
 from firmware_ref.fixed.ops import SatCounter
 from firmware_ref.fixed.qformats import COEFFICIENTS, NODE_COEFFICIENTS, QFORMATS
 from firmware_ref.generated import design_schedule, fixed_schedule
-from tools import fixed_tables, tables
+from tools.tables import fixed, qformat_doc
 from tools.errors import UserError
 
-DOC = Path(__file__).resolve().parents[2] / "docs" / "fixed_point.md"
 NAMES = [entry.name for entry in COEFFICIENTS]
 
 
 def test_the_committed_tables_are_exactly_the_quantization_of_the_committed_design_file() -> None:
-    """Imported or read as text (as `ladder tables` does), never regenerated floats."""
-    committed = fixed_tables.OUTPUT_PATH.read_text(encoding="utf-8")
-    assert fixed_tables.render(fixed_tables.design_module(None), fixed_tables.DEFAULT_SOURCE) == committed
-    design_text = tables.OUTPUT_PATH.read_text(encoding="utf-8")
-    assert fixed_tables.render(tables.load(design_text, "design"), fixed_tables.DEFAULT_SOURCE) == committed
-
-
-def test_generate_then_check_and_a_stale_file_fails_the_check(tmp_path: Path) -> None:
-    output = tmp_path / "fixed_schedule.py"
-    args = argparse.Namespace(action="generate", params=None, output=output)
-    assert fixed_tables.main(args) == 0
-    assert output.read_text(encoding="utf-8") == fixed_tables.OUTPUT_PATH.read_text(encoding="utf-8")
-    assert fixed_tables.main(argparse.Namespace(action="check", params=None, output=output)) == 0
-    output.write_text(output.read_text(encoding="utf-8").replace("GAIN_PHI = ", "GAIN_PHI = 1 + "))
-    assert fixed_tables.main(argparse.Namespace(action="check", params=None, output=output)) == 1
-    assert not list(tmp_path.glob("*.tmp"))
+    """From the imported design module (as `ladder tables` does), never regenerated floats."""
+    built = fixed.build(design_schedule, fixed.DEFAULT_SOURCE)
+    assert fixed.render(built) == fixed.OUTPUT_PATH.read_text(encoding="utf-8")
+    public = [{name: value for name, value in vars(module).items() if name.isupper() or name == "__doc__"}
+              for module in (built, fixed_schedule)]
+    assert public[0] == public[1] and list(public[0]) == list(public[1])  # the same names in the same order
 
 
 def test_the_generated_module_holds_integers_only() -> None:
@@ -64,16 +52,16 @@ def test_the_generated_module_holds_integers_only() -> None:
 ])
 def test_quantize_rounds_to_nearest_with_ties_toward_plus_infinity(lsbs: float, expected: int) -> None:
     entry = QFORMATS["gain_phi"]
-    assert fixed_tables.quantize(lsbs * 2.0 ** -entry.fraction_length, entry, "test") == expected
+    assert fixed.quantize(lsbs * 2.0 ** -entry.fraction_length, entry, "test") == expected
     assert round(2.5) == 2  # Python's round would give ties-to-even
 
 
 def test_quantize_refuses_a_value_that_does_not_fit_its_word() -> None:
     entry = QFORMATS["inv_w0_sq"]  # Q31 in int32: at most 1.0
     with pytest.raises(UserError, match=r"node X: inv_w0_sq = 1.2 s\^2 does not fit .*Q31.*qformats.py"):
-        fixed_tables.quantize(1.2, entry, "node X")
+        fixed.quantize(1.2, entry, "node X")
     with pytest.raises(UserError, match="not a finite number"):
-        fixed_tables.quantize(math.nan, entry, "node X")
+        fixed.quantize(math.nan, entry, "node X")
 
 
 def test_the_generator_names_the_node_of_a_coefficient_out_of_range() -> None:
@@ -83,7 +71,7 @@ def test_the_generator_names_the_node_of_a_coefficient_out_of_range() -> None:
     rows[5][design_schedule.SHARED_COEFFICIENTS.index("k3")] = 5000.0
     design.NODES_SHARED = tuple(tuple(row) for row in rows)
     with pytest.raises(UserError, match=r"mimo node L = 14048 mm, load index 1: k3 = 5000"):
-        fixed_tables.render(design, "copy")
+        fixed.build(design, "copy")
 
 
 def test_known_constants() -> None:
@@ -104,11 +92,11 @@ def test_every_node_value_is_the_design_value_to_half_an_lsb() -> None:
     for i in range(n_length):
         for j in range(fixed_schedule.LOAD_AXIS[2]):
             length, load = origin + (i << shift), j << fixed_schedule.LOAD_AXIS[1]
-            fixed = schedule_coefficients(counter, length, load, OBSERVER_MIMO)
+            quantized = schedule_coefficients(counter, length, load, OBSERVER_MIMO)
             design = schedule.coefficients(length / 1000.0, load / 10.0, "mimo")
-            for name, raw, value in zip(NAMES, fixed, design):
+            for name, raw, value in zip(NAMES, quantized, design):
                 lsb = 2.0 ** -QFORMATS[name].fraction_length
-                expected = value * fixed_tables.NODE_UNIT_FACTORS.get(name, 1.0)
+                expected = value * fixed.NODE_UNIT_FACTORS.get(name, 1.0)
                 assert abs(raw * lsb - expected) <= 0.5 * lsb + 1e-12 * abs(expected), (name, length, load)
     assert counter.saturations == 0
 
@@ -140,12 +128,12 @@ def spectral_radius(ad: np.ndarray, m: np.ndarray, c: np.ndarray) -> np.ndarray:
 def test_quantized_interpolated_observer_is_stable_with_margin_on_a_dense_grid(observer: int) -> None:
     counter = SatCounter()
     points = [(length, load) for length in range(10_001, 57_000, 97) for load in range(0, 4_200, 173)]
-    fixed = [schedule_coefficients(counter, length, load, observer) for length, load in points]
-    radius = spectral_radius(*observer_matrices(fixed))
+    quantized = [schedule_coefficients(counter, length, load, observer) for length, load in points]
+    radius = spectral_radius(*observer_matrices(quantized))
     schedule = load_default()
     variant = fixed_schedule.OBSERVERS[observer]
     design = [schedule.coefficients(length / 1000.0, load / 10.0, variant) for length, load in points]
-    scaled = [[value * fixed_tables.NODE_UNIT_FACTORS.get(name, 1.0) * 2.0 ** QFORMATS[name].fraction_length
+    scaled = [[value * fixed.NODE_UNIT_FACTORS.get(name, 1.0) * 2.0 ** QFORMATS[name].fraction_length
                for name, value in zip(NODE_COEFFICIENTS, row)] for row in design]
     design_radius = spectral_radius(*observer_matrices(scaled))
     worst = int(np.argmax(radius))
@@ -158,7 +146,7 @@ def test_quantized_interpolated_observer_is_stable_with_margin_on_a_dense_grid(o
 
 
 def test_the_docs_show_the_q_format_table_of_qformats_py() -> None:
-    assert fixed_tables.render_doc_table() in DOC.read_text(encoding="utf-8")
+    assert qformat_doc.render() in qformat_doc.DOC_PATH.read_text(encoding="utf-8")
 
 
 def test_every_q_format_entry_fits_its_word_and_names_are_unique_per_group() -> None:

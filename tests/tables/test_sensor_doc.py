@@ -9,15 +9,15 @@ import pytest
 from plant_emulator.params import load_params
 from plant_emulator.plant import Plant, TipForce
 from plant_emulator.sensors import sample
-from tools import sensor_table
+from tools.tables import sensor_doc
 
 QUIET = {"noise.strain_microstrain": 0.0, "noise.gyro_deg_s": 0.0, "noise.gyro_bias_deg_s": 0.0,
          "noise.gyro_drift_deg_s_per_sqrt_s": 0.0}
 
 
 def doc_section() -> str:
-    text = sensor_table.DOC_PATH.read_text(encoding="utf-8")
-    return text[text.index(sensor_table.BEGIN):text.index(sensor_table.END) + len(sensor_table.END)]
+    text = sensor_doc.DOC_PATH.read_text(encoding="utf-8")
+    return text[text.index(sensor_doc.BEGIN):text.index(sensor_doc.END) + len(sensor_doc.END)]
 
 
 def modal_rows(section: str) -> dict[tuple[float, float], list[float]]:
@@ -31,14 +31,14 @@ def modal_rows(section: str) -> dict[tuple[float, float], list[float]]:
 
 
 def test_the_doc_holds_the_generated_section() -> None:
-    assert doc_section() == sensor_table.render(), "run `python -m tools.sensor_table --write`"
+    assert doc_section() == sensor_doc.render(), "run `ladder tables generate`"
 
 
 def test_the_numbers_follow_the_parameter_file() -> None:
-    nominal = modal_rows(sensor_table.render())
-    doubled = modal_rows(sensor_table.render(
+    nominal = modal_rows(sensor_doc.render())
+    doubled = modal_rows(sensor_doc.render(
         params=load_params(overrides={"sensors.strain_per_moment_microstrain_per_Nm": 8e-4})))
-    assert len(nominal) == len(sensor_table.LENGTHS_M) * len(sensor_table.PAYLOADS_KG) == len(doubled)
+    assert len(nominal) == len(sensor_doc.LENGTHS_M) * len(sensor_doc.PAYLOADS_KG) == len(doubled)
     for key, row in nominal.items():
         assert doubled[key][2:4] == pytest.approx([2 * value for value in row[2:4]], abs=0.11)  # twice the strain (each rounded to 0.1)
         assert doubled[key][:2] + doubled[key][4:] == row[:2] + row[4:]  # the same frequencies and gyro
