@@ -7,6 +7,7 @@ The default file is ``plant_emulator/params/dlk55cs.toml``; every value there is
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -231,3 +232,19 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
 
 def _angle_grid(low_deg: float, high_deg: float, reference_deg: float) -> list[float]:
     return [low_deg + (high_deg - low_deg) * k / 64 for k in range(65)] + [reference_deg]
+
+
+@functools.lru_cache(maxsize=16)
+def scaled_params(path: str | Path | None = None, stiffness_factor: float = 1.0, mass_factor: float = 1.0,
+                  payload_kg: float = 0.0) -> PlantParams:
+    """The parameters of ``path`` (None: the default file) for a study of a stiffer or
+    heavier ladder: ``stiffness_factor`` multiplies EI and the base spring
+    (``beam.stiffness_scale``); ``mass_factor`` the ladder mass and the tip mass (cage
+    + ``payload_kg``, the extra mass added to the cage; the load cell still reads the
+    nominal payload). The one place the study factors are applied; raises ConfigError."""
+    beam = load_params(path).beam
+    overrides = {"beam.stiffness_scale": beam.stiffness_scale * stiffness_factor}
+    if mass_factor != 1.0:
+        overrides["beam.ladder_mass_kg"] = beam.ladder_mass_kg * mass_factor
+        overrides["beam.cage_mass_kg"] = beam.cage_mass_kg * mass_factor + payload_kg * (mass_factor - 1.0)
+    return load_params(path, overrides)

@@ -10,7 +10,7 @@ import importlib
 
 #: name -> (module, function, help); each function prints its own figures.
 BENCHMARKS: dict[str, tuple[str, str, str]] = {
-    "loop": ("tools.simulate", "bench_realtime", "plant + design controller, simulated s per wall s"),
+    "loop": ("tools.core.loop", "bench_realtime", "plant + design controller, simulated s per wall s"),
     "ops": ("tools.bench_fixed_ops", "bench_ops", "fixed-point operators, ns per call"),
     "cycle": ("tools.bench_c_cycle", "bench_c_cycle",
               "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),

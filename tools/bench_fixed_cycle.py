@@ -20,8 +20,8 @@ import time
 
 from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
-from tools.simulate import Scenario
-from tools.simulate_fixed import simulate_fixed
+from tools.core.loop import simulate_fixed
+from tools.core.scenario import Scenario
 
 
 def recorded_inputs(scenario: Scenario | None = None) -> list[Inputs]:

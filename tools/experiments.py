@@ -1,7 +1,7 @@
 """The paper's experiments as functions: each runs its closed loops and returns figures.
 
 Shared by ``ladder run`` and the acceptance tests, so the printed figures and the
-asserted ones are the same numbers. Definitions of the metrics: tools/metrics.py and
+asserted ones are the same numbers. Definitions of the metrics: tools/core/metrics.py and
 docs/controller.md.
 """
 from __future__ import annotations
@@ -16,8 +16,9 @@ from plant_emulator.beam import modal_set
 from plant_emulator.lever import overtone_burst
 from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
-from tools import metrics
-from tools.simulate import RunResult, Scenario, simulate, with_changes
+from tools.core import metrics
+from tools.core.loop import RunResult, simulate
+from tools.core.scenario import Scenario, with_changes
 
 #: the tip push of the damping experiment: a 0.5 s gust of 1 kN at 1 s (derived size)
 DEFAULT_PUSH = TipForce(start_us=1_000_000, duration_us=500_000, peak_n=1000.0, shape="one_minus_cosine")

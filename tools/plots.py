@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from can_io.files import staged_path  # noqa: E402
 from tools.experiments import SpectrumFigures  # noqa: E402
-from tools.simulate import RunResult  # noqa: E402
+from tools.core.loop import RunResult  # noqa: E402
 
 _DEG = 180.0 / math.pi
 

@@ -58,8 +58,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    from tools.scenario import check_options, load_scenario
-    from tools.simulate import Scenario, with_changes
+    from tools.core.scenario import Scenario, with_changes
+    from tools.core.scenario_file import check_options, load_scenario
 
     name, scenario = load_scenario(args.scenario) if args.scenario else ("paper", Scenario())
     changes = {key: value for key, value in (
@@ -78,7 +78,8 @@ def _progress(message: str) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools.simulate import simulate, with_changes
+    from tools.core.loop import simulate
+    from tools.core.scenario import with_changes
 
     name, scenario = _scenario(args)
     simulate(with_changes(scenario, duration_s=0.01))  # refuses a bad scenario before any output

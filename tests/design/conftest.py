@@ -6,7 +6,8 @@ from collections.abc import Callable
 
 import pytest
 
-from tools.simulate import RunResult, Scenario, simulate
+from tools.core.loop import RunResult, simulate
+from tools.core.scenario import Scenario
 
 
 @pytest.fixture(scope="session")

@@ -1,4 +1,4 @@
-"""Acceptance of the design controller in closed loop (issue 2; definitions in tools/metrics.py
+"""Acceptance of the design controller in closed loop (issue 2; definitions in tools/core/metrics.py
 and docs/controller.md). Every test prints its figures: run with ``-rP`` to see them."""
 from __future__ import annotations
 
@@ -11,8 +11,10 @@ from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from plant_emulator.beam import modal_set
 from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
-from tools import experiments, metrics
-from tools.simulate import Scenario, simulate, with_changes
+from tools import experiments
+from tools.core import metrics
+from tools.core.loop import simulate
+from tools.core.scenario import Scenario, with_changes
 
 PARAMS = load_params()
 MAX_RATE = math.radians(3.0)

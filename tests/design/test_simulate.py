@@ -1,4 +1,4 @@
-"""tools.simulate and tools.metrics: timing, result layout, user errors, metric edge cases."""
+"""tools.core (loop, scenario, metrics): timing, result layout, user errors, metric edge cases."""
 from __future__ import annotations
 
 import math
@@ -8,9 +8,10 @@ import pytest
 
 from plant_emulator.lever import LeverPoint, LeverProfile
 from plant_emulator.params import DEFAULT_PARAMS_PATH
-from tools import metrics
+from tools.core import metrics
 from tools.errors import UserError
-from tools.simulate import Scenario, simulate, with_changes
+from tools.core.loop import simulate
+from tools.core.scenario import Scenario, with_changes
 
 SHORT = Scenario(length_m=30.0, payload_kg=100.0, lever="raise_full", duration_s=3.0)
 

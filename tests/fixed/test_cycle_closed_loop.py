@@ -2,7 +2,7 @@
 
 Same scenarios, plant, seed and timing (tools/simulate.py, tools/simulate_fixed.py):
 the tip deflection and the observer's v0 estimate stay within 1 mm of the design run,
-and the acceptance figures of tools/metrics.py and tools/experiments.py agree. The
+and the acceptance figures of tools/core/metrics.py and tools/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so
 the design's lever-idle tip push is run with the deadman held. Figures print with -rP.
 """
@@ -19,9 +19,10 @@ from firmware_ref.fixed.cycle import initial_state, step
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
-from tools import bench_fixed_cycle, experiments, metrics
-from tools.simulate import Scenario, simulate, with_changes
-from tools.simulate_fixed import simulate_fixed
+from tools import bench_fixed_cycle, experiments
+from tools.core import metrics
+from tools.core.loop import simulate, simulate_fixed
+from tools.core.scenario import Scenario, with_changes
 
 MAX_RATE = math.radians(3.0)
 PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")

@@ -17,8 +17,8 @@ from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.cycle import Outputs, State, state_values
 from firmware_ref.fixed.qformats import OUTPUTS, STATES
 from plant_emulator.lever import LeverPoint, LeverProfile
-from tools.simulate import Scenario
-from tools.simulate_fixed import simulate_fixed
+from tools.core.loop import simulate_fixed
+from tools.core.scenario import Scenario
 
 
 def reversal(start_angle_deg: float) -> LeverProfile:

@@ -14,7 +14,8 @@ from hypothesis import strategies as st
 
 from plant_emulator.lever import LeverPoint, LeverProfile
 from test_trace_control_support import PAPER_MOVE_S, hil_run, hil_trace, read_candump, write_frames
-from tools import cli, metrics
+from tools import cli
+from tools.core import metrics
 from tools.experiments import DEFAULT_PUSH
 from tools.trace.analyse import decode_trace
 from tools.trace.control import (
@@ -66,7 +67,7 @@ def test_settling_time_is_the_run_metrics_definition(values: list[float], thresh
     t = np.arange(len(values)) * 0.01
     v = np.array(values)
     after = float(t[min(start, len(t) - 1)])
-    run_like = SimpleNamespace(t=t, v=v)  # tools.metrics.settling_time reads only t and v
+    run_like = SimpleNamespace(t=t, v=v)  # tools.core.metrics.settling_time reads only t and v
     assert settling_time_s(Series(t, v), threshold, after) == metrics.settling_time(run_like, threshold, after)
 
 

@@ -30,7 +30,7 @@ from tools import argtypes
 from tools.errors import UserError
 
 if TYPE_CHECKING:
-    from tools.simulate import Scenario
+    from tools.core.scenario import Scenario
 
 PROGRESS_EVERY_S = 5.0
 DEFAULT_REALTIME_S = 60.0
@@ -102,7 +102,7 @@ def check_run_arguments(args: argparse.Namespace) -> None:
 
 def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
     """(name, scenario) from --scenario FILE and the options that override it."""
-    from tools.scenario import check_options, load_scenario
+    from tools.core.scenario_file import check_options, load_scenario
 
     if args.scenario is not None:
         name, base = load_scenario(args.scenario)

@@ -21,7 +21,7 @@ from can_io.nodes.hil import HilScenario, run_hil
 from tools.hil.common import lockstep_trace, scenario_fields
 
 if TYPE_CHECKING:
-    from tools.simulate import Scenario
+    from tools.core.scenario import Scenario
 
 TRACE_NAME = "trace.log"
 

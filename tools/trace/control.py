@@ -40,7 +40,7 @@ exist, written here for arrays):
 - no move in the trace: one window over the whole trace (``detected_by`` "none"), with
   the free decay and settling from its largest sway.
 - *spectral peaks* of gyro and strain gauge near f0 and f1 over the whole trace:
-  ``tools.metrics.spectral_peaks`` on the signal resampled linearly to its median frame
+  ``tools.core.metrics.spectral_peaks`` on the signal resampled linearly to its median frame
   interval; a maximum at the edge of the +-25 % band is no peak (None); magnitudes are
   given as amplitudes (x 2 / sum of the Hann window).
 """
@@ -57,7 +57,7 @@ import numpy as np
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from firmware_ref.design.trajectory import TS_S, WINDOWS
 from tools.experiments import crossing_time
-from tools.metrics import spectral_peaks
+from tools.core.metrics import settling_time_of, spectral_peaks
 from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError
 
@@ -280,14 +280,8 @@ def free_decay(sway: Series, period0_s: float) -> Decay | None:
 
 def settling_time_s(sway: Series, threshold: float, after_s: float) -> float:
     """Time (s) from ``after_s`` until |v| stays below ``threshold`` to the series' end (inf if
-    never): ``tools.metrics.settling_time`` on arrays."""
-    later = sway.t >= after_s
-    above = np.flatnonzero(np.abs(sway.value[later]) >= threshold)
-    if not above.size:
-        return 0.0
-    if above[-1] == np.count_nonzero(later) - 1:
-        return math.inf
-    return float(sway.t[later][above[-1] + 1] - after_s)
+    never): ``tools.core.metrics.settling_time`` on the series."""
+    return settling_time_of(sway.t, sway.value, threshold, after_s)
 
 
 @dataclass(frozen=True)

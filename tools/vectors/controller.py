@@ -14,7 +14,7 @@ Columns come from the Q-format table (firmware_ref/fixed/qformats.py):
   it is written.
 
 The cases (``cases(seed)``, listed in docs/c_twin.md) are closed-loop runs of the plant
-emulator with the Python fixed-point cycle (tools/simulate_fixed.py), recorded as the
+emulator with the Python fixed-point cycle (tools/core/loop.py), recorded as the
 raw inputs the cycle saw, with scripted changes on top for faults, schedule breakpoints
 and saturation. The seed sets the plant's sensor noise; same seed, same bytes.
 """
@@ -211,7 +211,7 @@ def _lever(points: Sequence[tuple[float, float, bool]], name: str, duration_s: f
 
 @dataclass(frozen=True)
 class _Run:
-    """A case: a closed-loop scenario (tools.simulate.Scenario's fields but the seed),
+    """A case: a closed-loop scenario (tools.core.scenario.Scenario's fields but the seed),
     optionally with scripted changes."""
 
     name: str
@@ -220,8 +220,8 @@ class _Run:
     events: tuple[_Event, ...] = ()
 
     def case(self, seed: int) -> Case:
-        from tools.simulate import Scenario
-        from tools.simulate_fixed import LAWS, OBSERVERS, simulate_fixed
+        from tools.core.loop import LAWS, OBSERVERS, simulate_fixed
+        from tools.core.scenario import Scenario
 
         scenario = Scenario(**self.scenario, seed=seed)
         script = _Script(self.events)

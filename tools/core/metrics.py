@@ -24,11 +24,14 @@
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from tools.errors import UserError
-from tools.simulate import RunResult
+
+if TYPE_CHECKING:
+    from tools.core.loop import RunResult
 
 _STILL_M = 1e-3  # sway below this counts as not growing (noise floor)
 
@@ -81,13 +84,19 @@ def first_swing(result: RunResult) -> float:
 
 def settling_time(result: RunResult, threshold_m: float, after_s: float) -> float:
     """Time (s) from after_s until |v| stays below threshold_m to the run's end (inf if never)."""
-    later = result.t >= after_s
-    above = np.flatnonzero(np.abs(result.v[later]) >= threshold_m)
+    return settling_time_of(result.t, result.v, threshold_m, after_s)
+
+
+def settling_time_of(t: np.ndarray, sway: np.ndarray, threshold: float, after_s: float) -> float:
+    """Time (s) from after_s until |sway| stays below threshold to the end of the record
+    (inf if never; 0 if it already does): settling time on sampled arrays, t in s."""
+    later = t >= after_s
+    above = np.flatnonzero(np.abs(sway[later]) >= threshold)
     if not above.size:
         return 0.0
     if above[-1] == np.count_nonzero(later) - 1:
         return math.inf
-    return float(result.t[later][above[-1] + 1] - after_s)
+    return float(t[later][above[-1] + 1] - after_s)
 
 
 def is_stable(result: RunResult) -> bool:

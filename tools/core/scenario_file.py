@@ -45,7 +45,7 @@ from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from tools.argtypes import MAX_SEED
-from tools.simulate import Scenario
+from tools.core.scenario import Scenario
 
 _OBSERVERS = ("mimo", "paper")
 

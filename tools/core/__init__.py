@@ -1,0 +1,10 @@
+"""The one closed-loop core under the verbs (docs/architecture.md, "Closed loop without a bus").
+
+- :mod:`tools.core.scenario`: the one ``Scenario`` (plant, lever, disturbances, controller
+  choice and its tables), its checks, and the plant and tables it stands for;
+- :mod:`tools.core.scenario_file`: the scenario file (TOML) that gives a ``Scenario``;
+- :mod:`tools.core.loop`: the closed loop without a bus over a controller adapter, with
+  the design controller (``simulate``) and the fixed-point cycle (``simulate_fixed``);
+- :mod:`tools.core.metrics`: every acceptance figure, once (``ladder run``, the trace
+  report and the tests use the same functions).
+"""

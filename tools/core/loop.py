@@ -1,0 +1,244 @@
+"""The closed loop without a bus: plant emulator + a controller, per docs/architecture.md.
+
+Cycle k starts at ``t_k = k * 10 ms``: every sensor is sampled at t_k, the controller
+computes u_k, the plant keeps the previous command for ``latency_us`` (default 1 ms)
+and then holds u_k until the next command. :func:`run_loop` is that loop over a
+:class:`LoopController` (one cycle: lever and readings in, valve command out); the
+design controller (:class:`DesignLoop`, :func:`simulate`) and the fixed-point cycle
+(:class:`FixedLoop`, :func:`simulate_fixed`) implement it. Both return numpy arrays
+with one entry per cycle (truth and controller signals at t_k, SI units).
+
+Run ``python -m tools.core.loop`` to print the speed (simulated s per wall s).
+"""
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from firmware_ref.design.controller import ControlOutput, ControllerConfig, DesignController, Measurements
+from firmware_ref.fixed import cycle
+from firmware_ref.fixed.cycle import Inputs, Outputs, State
+from firmware_ref.fixed.qformats import fraction
+from plant_emulator.lever import LeverState
+from plant_emulator.sensors import SensorReadings, sample
+from tools.core.scenario import (
+    TS_US, Scenario, design_schedule, make_plant, refuse_tables_from_params, resolve,
+)
+from tools.errors import UserError
+
+LAWS = {"off": cycle.LAW_OFF, "feedforward": cycle.LAW_FEEDFORWARD, "full": cycle.LAW_FULL}
+OBSERVERS = {"mimo": cycle.OBSERVER_MIMO, "paper": cycle.OBSERVER_PAPER}
+
+_RAD_PER_MDEG = math.pi / 180_000.0
+
+
+@dataclass(frozen=True, eq=False)
+class RunResult:
+    """Per-cycle arrays (length n) of one run; SI units (rad, m, s).
+
+    t (s), lever, deadman, angle (encoder, rad), phi, dphi (truth), v (tip
+    deflection), v_modes (n x modes), z_ref (n x 4), nu, reference_at_rest, u,
+    u_ff, u_fb, v0_hat, v1_hat, offset_hat, strain_deflection (the strain gauge in
+    deflection units, as the controller converts it), gyro (rad/s). Scalars: the
+    plant's modal frequencies at the start (freq_hz), end_stop_hits, scenario.
+    """
+
+    scenario: Scenario
+    freq_hz: np.ndarray
+    end_stop_hits: int
+    t: np.ndarray
+    lever: np.ndarray
+    deadman: np.ndarray
+    angle: np.ndarray
+    phi: np.ndarray
+    dphi: np.ndarray
+    v: np.ndarray
+    v_modes: np.ndarray
+    z_ref: np.ndarray
+    nu: np.ndarray
+    reference_at_rest: np.ndarray
+    u: np.ndarray
+    u_ff: np.ndarray
+    u_fb: np.ndarray
+    v0_hat: np.ndarray
+    v1_hat: np.ndarray
+    offset_hat: np.ndarray
+    strain_deflection: np.ndarray
+    gyro: np.ndarray
+
+    @property
+    def period0_s(self) -> float:
+        """T0 = 1/f0 of the simulated plant at the run's length and cage mass."""
+        return 1.0 / float(self.freq_hz[0])
+
+
+@dataclass(frozen=True, eq=False)
+class FixedRunResult(RunResult):
+    """A RunResult plus per-cycle raw status of the fixed-point cycle: valve (Q15 word),
+    mode, causes, fault_code, saturated (0/1) and the cumulative saturation and
+    division-by-zero counts."""
+
+    valve: np.ndarray
+    mode: np.ndarray
+    causes: np.ndarray
+    fault_code: np.ndarray
+    saturated: np.ndarray
+    saturations: np.ndarray
+    div_by_zero: np.ndarray
+
+
+class LoopController(Protocol):
+    """The controller contract of the loop: one cycle, and the result of the run."""
+
+    def step(self, k: int, lever: LeverState, readings: SensorReadings) -> float:
+        """Cycle k: the valve command (-1..1) from the lever and the sampled sensors."""
+
+    def result(self, truth: dict[str, Any]) -> RunResult:
+        """The run's result from the truth columns (RunResult's plant-side fields)."""
+
+
+def run_loop(scenario: Scenario, controller: LoopController) -> RunResult:
+    """Run ``scenario`` with ``controller``; raises UserError for an invalid scenario."""
+    profile, start_angle_deg, cycles = resolve(scenario)
+    plant = make_plant(scenario, start_angle_deg)
+    freq_hz = plant.modes.freq_hz.copy()
+    latency, rest = scenario.latency_us, TS_US - scenario.latency_us
+    rows: list[tuple] = []  # one tuple per cycle, columns built at the end
+    append = rows.append
+    for k in range(cycles):
+        lever = profile.at(k * TS_US)
+        readings = sample(plant)
+        u = controller.step(k, lever, readings)
+        append((lever.position, lever.deadman, readings.angle_rad, readings.gyro_rad_s, plant.state))
+        plant.advance(latency)
+        plant.set_command(u)
+        plant.advance(rest)
+    lever_position, deadman, angle, gyro, state = (np.array(column) for column in zip(*rows))
+    n_modes = plant.n_modes
+    return controller.result(dict(
+        scenario=scenario, freq_hz=freq_hz, end_stop_hits=plant.end_stop_hits,
+        t=np.arange(cycles) * (TS_US * 1e-6), lever=lever_position, deadman=deadman, angle=angle,
+        phi=state[:, 0], dphi=state[:, 1], v=state[:, 2:2 + n_modes].sum(axis=1), v_modes=state[:, 2:2 + n_modes],
+        gyro=gyro))
+
+
+class DesignLoop:
+    """The float design controller (firmware_ref.design) with the scenario's tables."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        try:
+            self._controller = DesignController(
+                ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3), design_schedule(scenario))
+        except ValueError as error:
+            raise UserError(f"scenario: {error}") from None
+        self._outputs: list[ControlOutput] = []
+
+    def step(self, k: int, lever: LeverState, readings: SensorReadings) -> float:
+        out = self._controller.step(Measurements(
+            lever.position, lever.deadman, readings.angle_rad, readings.strain_microstrain,
+            readings.gyro_rad_s, readings.length_m, readings.payload_kg,
+        ))
+        self._outputs.append(out)
+        return out.u
+
+    def result(self, truth: dict[str, Any]) -> RunResult:
+        columns = {name: np.array(column) for name, column in zip(ControlOutput._fields, zip(*self._outputs))}
+        return RunResult(**truth, **{name: columns[name] for name in _DESIGN_SIGNALS})
+
+
+_DESIGN_SIGNALS = ("z_ref", "nu", "reference_at_rest", "u", "u_ff", "u_fb", "v0_hat", "v1_hat", "offset_hat",
+                   "strain_deflection")
+
+
+class FixedLoop:
+    """The fixed-point cycle (firmware_ref.fixed) on the raw bus integers; freshness flags
+    all set. ``tamper(k, inputs)`` may replace cycle k's inputs (fault injection);
+    ``observe(state, outputs)`` is called after every cycle."""
+
+    def __init__(self, scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] | None = None,
+                 observe: Callable[[State, Outputs], None] | None = None) -> None:
+        if scenario.fixed_k3 is not None:
+            raise UserError("scenario: fixed_k3 is a design-controller study option; the fixed-point cycle uses the "
+                            "scheduled gain (leave fixed_k3 unset)")
+        refuse_tables_from_params(scenario)
+        self._state = cycle.initial_state(LAWS[scenario.mode], OBSERVERS[scenario.observer])
+        self._tamper, self._observe = tamper, observe
+        self._valve_lsb = 2.0 ** -fraction("valve")
+        self._outputs: list[Outputs] = []
+
+    def step(self, k: int, lever: LeverState, readings: SensorReadings) -> float:
+        raw = readings.raw
+        inputs = cycle.make_inputs(lever.raw_position, 1 if lever.deadman else 0, raw["angle"], raw["strain"],
+                                   raw["gyro"], raw["length"], raw["load"])
+        if self._tamper is not None:
+            inputs = self._tamper(k, inputs)
+        self._state, out = cycle.step(self._state, inputs)
+        if self._observe is not None:
+            self._observe(self._state, out)
+        self._outputs.append(out)
+        return out.valve * self._valve_lsb
+
+    def result(self, truth: dict[str, Any]) -> FixedRunResult:
+        columns = {name: np.array(values) for name, values in zip(Outputs._fields, zip(*self._outputs))}
+
+        def physical(name: str, per_unit: float = 1.0) -> np.ndarray:
+            return columns[name] * (per_unit * 2.0 ** -fraction(name))
+
+        return FixedRunResult(
+            **truth,
+            z_ref=np.column_stack([physical(name, _RAD_PER_MDEG) for name in ("z1_ref", "z2_ref", "z3_ref", "z4_ref")]),
+            nu=physical("nu_ref", _RAD_PER_MDEG), reference_at_rest=columns["reference_at_rest"] == 1,
+            u=physical("valve"), u_ff=physical("u_ff"), u_fb=physical("u_fb"),
+            v0_hat=physical("v0_hat"), v1_hat=physical("v1_hat"), offset_hat=physical("offset_hat"),
+            strain_deflection=physical("strain_deflection"),
+            valve=columns["valve"], mode=columns["mode"], causes=columns["causes"], fault_code=columns["fault_code"],
+            saturated=columns["saturated"], saturations=columns["saturations"], div_by_zero=columns["div_by_zero"],
+        )
+
+
+def simulate(scenario: Scenario) -> RunResult:
+    """Run ``scenario`` with the design controller; UserError for an invalid scenario."""
+    resolve(scenario)  # the scenario's own mistakes first, then the controller's
+    return run_loop(scenario, DesignLoop(scenario))
+
+
+def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] | None = None,
+                   observe: Callable[[State, Outputs], None] | None = None) -> FixedRunResult:
+    """Run ``scenario`` with the fixed-point cycle in place of the design controller
+    (``tamper``, ``observe``: :class:`FixedLoop`); UserError for an invalid scenario."""
+    resolve(scenario)
+    result = run_loop(scenario, FixedLoop(scenario, tamper, observe))
+    assert isinstance(result, FixedRunResult)
+    return result
+
+
+def bench_realtime(repeats: int = 5, scenario: Scenario | None = None) -> float:
+    """Print and return the median speed of the closed loop (simulated s per wall s).
+
+    Also prints simulated s per CPU s of this process, which does not count the time
+    other processes take the core away (the machine is shared).
+    """
+    scenario = scenario or Scenario()
+    simulated_s = simulate(scenario).t.size * TS_US * 1e-6  # also warms the caches
+    wall, cpu = [], []
+    for _ in range(repeats):
+        wall_start, cpu_start = time.perf_counter(), time.process_time()
+        simulate(scenario)
+        wall.append(simulated_s / (time.perf_counter() - wall_start))
+        cpu.append(simulated_s / max(time.process_time() - cpu_start, 1e-9))
+    speed = statistics.median(wall)
+    print(f"closed loop (plant + design controller, {scenario.mode}/{scenario.observer}, "
+          f"L = {scenario.length_m:g} m, {simulated_s:g} s simulated): {speed:.0f}x real time "
+          f"(median of {repeats}; min {min(wall):.0f}x, max {max(wall):.0f}x); "
+          f"{statistics.median(cpu):.0f}x per CPU second")
+    return speed
+
+
+if __name__ == "__main__":
+    bench_realtime()

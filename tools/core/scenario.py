@@ -1,0 +1,149 @@
+"""The one closed-loop scenario and what it stands for: the plant, the lever, the tables.
+
+``--params FILE`` means one thing everywhere: the plant of FILE and, unless the scenario
+says ``tables = "committed"``, the controller's tables generated from FILE. Without a
+parameter file both are the committed ones. The study factors (stiffness, mass) change
+the plant only (``plant_emulator.params.scaled_params``); the tables stay nominal.
+"""
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from firmware_ref.design.controller import MODES, Mode
+from firmware_ref.design.observer import OBSERVER_VARIANTS, ObserverVariant
+from firmware_ref.design.schedule import Schedule, load_default
+from plant_emulator.config import ConfigError
+from plant_emulator.lever import LeverProfile, named_profile
+from plant_emulator.params import PlantParams, scaled_params
+from plant_emulator.plant import Disturbance, Plant
+from tools.errors import UserError
+
+TS_US = 10_000
+#: the controller's tables: generated from the scenario's parameter file, or the committed ones
+Tables = Literal["params", "committed"]
+TABLES: tuple[Tables, ...] = ("params", "committed")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One closed-loop run.
+
+    lever: a LeverProfile or the name of one (plant_emulator.lever.NAMED_PROFILES);
+    start_angle_deg / duration_s: None takes the profile's suggestion (or 60 deg) and
+    its duration. stiffness_factor multiplies the plant's EI and base spring;
+    mass_factor its ladder mass and tip mass (cage + payload; the load cell still
+    reads the nominal payload): frequencies scale by sqrt(stiffness/mass), the mode
+    shapes (and so the sensors' sensitivities psi, sigma/stiffness) stay. The
+    controller's tables stay nominal. params_path: plant parameter file (None: the
+    default); tables: ``params`` (generated from params_path; the committed ones
+    without it) or ``committed``. latency_us: t_k to the valve's new command (us).
+    """
+
+    length_m: float = 53.2
+    payload_kg: float = 300.0
+    lever: LeverProfile | str = "paper_raise_65_71"
+    mode: Mode = "full"
+    observer: ObserverVariant = "mimo"
+    seed: int = 0
+    disturbances: tuple[Disturbance, ...] = ()
+    stiffness_factor: float = 1.0
+    mass_factor: float = 1.0
+    duration_s: float | None = None
+    start_angle_deg: float | None = None
+    fixed_k3: float | None = None
+    latency_us: int = 1000
+    params_path: Path | None = None
+    tables: Tables = "params"
+
+    @property
+    def tables_from_params(self) -> bool:
+        """The controller's tables are generated from another parameter file than the default."""
+        return self.params_path is not None and self.tables == "params"
+
+
+def with_changes(scenario: Scenario, **changes: Any) -> Scenario:
+    """A copy of ``scenario`` with fields replaced (e.g. the same run uncontrolled)."""
+    return dataclasses.replace(scenario, **changes)
+
+
+def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
+    """Check the scenario; return (lever profile, start angle in deg, cycle count).
+    UserError naming the setting and what is allowed."""
+    def fail(message: str) -> None:
+        raise UserError(f"scenario: {message}")
+
+    if scenario.mode not in MODES:
+        fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(MODES)}")
+    if scenario.observer not in OBSERVER_VARIANTS:
+        fail(f"observer {scenario.observer!r} is unknown; use one of {', '.join(OBSERVER_VARIANTS)}")
+    if scenario.tables not in TABLES:
+        fail(f"tables {scenario.tables!r} is unknown; use one of {', '.join(TABLES)}")
+    if not (isinstance(scenario.latency_us, int) and 0 <= scenario.latency_us < TS_US):
+        fail(f"latency_us = {scenario.latency_us!r} must be an integer in [0, {TS_US}) microseconds")
+    for name in ("stiffness_factor", "mass_factor"):
+        factor = getattr(scenario, name)
+        if not (isinstance(factor, (int, float)) and math.isfinite(factor) and 0.5 <= factor <= 2.0):
+            fail(f"{name} = {factor!r} must be a number in [0.5, 2]")
+    try:
+        profile = named_profile(scenario.lever) if isinstance(scenario.lever, str) else scenario.lever
+    except ValueError as error:
+        fail(str(error))
+    duration_s = scenario.duration_s if scenario.duration_s is not None else profile.duration_us * 1e-6
+    if not (math.isfinite(duration_s) and 0.0 < duration_s <= 3600.0):
+        fail(f"duration_s = {duration_s!r} must be in (0, 3600] s")
+    start = scenario.start_angle_deg
+    if start is None:
+        start = profile.start_angle_deg if profile.start_angle_deg is not None else 60.0
+    return profile, float(start), max(1, math.floor(duration_s * 1e6 / TS_US + 0.5))
+
+
+def plant_params(scenario: Scenario) -> PlantParams:
+    """The plant's parameters: the scenario's file with its study factors."""
+    try:
+        return scaled_params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor,
+                             scenario.payload_kg)
+    except ConfigError as error:
+        raise UserError(str(error)) from None
+
+
+def make_plant(scenario: Scenario, start_angle_deg: float) -> Plant:
+    """The plant at rest at ``start_angle_deg`` with the scenario's disturbances scheduled."""
+    params = plant_params(scenario)
+    try:
+        plant = Plant(params, scenario.length_m, scenario.payload_kg, start_angle_deg, seed=scenario.seed)
+        for disturbance in scenario.disturbances:
+            plant.apply_disturbance(disturbance)
+    except ValueError as error:
+        raise UserError(f"scenario: {error}") from None
+    return plant
+
+
+def design_schedule(scenario: Scenario) -> Schedule:
+    """The design controller's tables: generated in memory from the parameter file, or the committed ones."""
+    return _schedule(scenario.params_path if scenario.tables_from_params else None)
+
+
+@functools.lru_cache(maxsize=4)
+def _schedule(path: Path | None) -> Schedule:
+    if path is None:
+        return load_default()
+    # the tables pipeline's in-memory generation (tools/fixed_tables.py, issue 11: "tables")
+    from tools.fixed_tables import design_module
+
+    return Schedule(design_module(path))
+
+
+def refuse_tables_from_params(scenario: Scenario, where: str = "scenario") -> None:
+    """UserError when the scenario asks for tables generated from a parameter file of a
+    controller whose tables are compiled in (the fixed-point cycle), saying what to do."""
+    if scenario.tables_from_params:
+        raise UserError(
+            f"{where}: the fixed-point cycle runs the tables compiled into it (firmware_ref/generated/"
+            f"fixed_schedule.py), not tables generated from {scenario.params_path.name}; regenerate them "
+            f"(`ladder tables generate --params {scenario.params_path}`) and run without --params, or run "
+            "the plant of that file against the committed tables (--tables committed)")
