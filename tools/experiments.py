@@ -14,11 +14,10 @@ import numpy as np
 
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import overtone_burst
-from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
 from tools.core import metrics
 from tools.core.loop import RunResult, simulate
-from tools.core.scenario import Scenario, with_changes
+from tools.core.scenario import Scenario, make_plant, model_params, plant_params, with_changes
 
 #: the tip push of the damping experiment: a 0.5 s gust of 1 kN at 1 s (derived size)
 DEFAULT_PUSH = TipForce(start_us=1_000_000, duration_us=500_000, peak_n=1000.0, shape="one_minus_cosine")
@@ -142,7 +141,7 @@ def observer_separation(base: Scenario, progress: Progress = _quiet) -> Observer
     """Uncontrolled (the lever drives the valve), a lever square wave at the model's f1
     (plant_emulator.lever.overtone_burst), each observer variant estimating v0; the
     errors count from OBSERVER_SETTLE_S on."""
-    params = load_params(base.params_path)
+    params = model_params(base)
     f1_hz = float(modal_set(params.beam, base.length_m, params.beam.cage_mass_kg + base.payload_kg, 2).freq_hz[1])
     runs = {}
     for variant in ("mimo", "paper"):
@@ -200,12 +199,11 @@ def modal_amplitudes(t: np.ndarray, signal: np.ndarray, freq_hz: np.ndarray,
 
 def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigures:
     """Open the valve fully from rest and record STEP_RECORD_S of the response."""
-    from plant_emulator.plant import Plant
     from plant_emulator.sensors import sample
 
     progress("valve step response, no controller")
-    params = load_params(base.params_path)
-    plant = Plant(params, base.length_m, base.payload_kg, STEP_START_ANGLE_DEG, seed=base.seed)
+    params = plant_params(base)
+    plant = make_plant(with_changes(base, disturbances=()), STEP_START_ANGLE_DEG)
     plant.set_command(1.0)
     readings = []
     for _ in range(int(STEP_RECORD_S * 1e6) // _TS_US):

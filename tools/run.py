@@ -24,6 +24,7 @@ from pathlib import Path
 from can_io.files import check_output_location, staged_folder, write_file
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
+from tools.core.scenario import TABLES
 from tools.errors import UserError
 
 METRICS_NAME = "metrics.json"
@@ -49,6 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--observer", choices=("mimo", "paper"), help="disturbance observer variant (default mimo)")
     parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
     parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
+    parser.add_argument("--tables", choices=TABLES,
+                        help="the controller's tables: generated from --params (default) or the committed ones")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default out/run-L<length>-p<payload>-<profile>-s<seed>)")
     parser.add_argument("--no-plots", action="store_true",
@@ -58,19 +61,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _scenario(args: argparse.Namespace):
-    from tools.core.scenario import Scenario, with_changes
-    from tools.core.scenario_file import check_options, load_scenario
+    from tools.core.scenario import Scenario
+    from tools.core.scenario_file import load_scenario, with_options
 
     name, scenario = load_scenario(args.scenario) if args.scenario else ("paper", Scenario())
-    changes = {key: value for key, value in (
-        ("length_m", args.length), ("payload_kg", args.payload), ("lever", args.profile),
-        ("observer", args.observer), ("seed", args.seed)) if value is not None}
-    if args.params is not None:
-        changes["params_path"] = args.params.resolve()
-    check_options({option: (key, value) for option, key, value in (
-        ("--length", "length_m", args.length), ("--payload", "payload_kg", args.payload)) if value is not None},
-        changes.get("params_path", scenario.params_path))
-    return name, with_changes(scenario, **changes)
+    return name, with_options(scenario, {
+        "--length": ("length_m", args.length), "--payload": ("payload_kg", args.payload),
+        "--profile": ("lever", args.profile), "--observer": ("observer", args.observer),
+        "--seed": ("seed", args.seed)}, args.params, args.tables)
 
 
 def _progress(message: str) -> None:

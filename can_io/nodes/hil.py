@@ -33,9 +33,10 @@ from can_io.nodes.plant import (
 from can_io.nodes.sync import RemoteEcu
 from firmware_ref.design.controller import ControllerConfig, Mode
 from firmware_ref.design.observer import ObserverVariant
+from firmware_ref.design.schedule import Schedule
 from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
-from plant_emulator.params import load_params
+from plant_emulator.params import scaled_params
 from plant_emulator.plant import Disturbance, Plant
 
 ControllerKind = Literal["default", "fixed", "design"]
@@ -58,9 +59,11 @@ class HilScenario:
     ``can_io.nodes.plant.DEFAULT_TIMING``); jitter_us, when given, replaces every
     message's jitter. faults / injected: frame faults of the sensor nodes and extra
     frames (time us, frame) from a third node. ecu_output_delay_us: latch to hand-over
-    of the ECU's frames. stiffness_factor multiplies the plant's EI and base spring;
-    params_path: plant parameter file (None: the default). The ECU always runs the
-    committed controller tables, as a firmware would.
+    of the ECU's frames. stiffness_factor and mass_factor: the plant's study factors
+    (``plant_emulator.params.scaled_params``, as in ``tools.core.scenario``);
+    params_path: plant parameter file (None: the default). design_schedule: the design
+    controller's tables (None: the committed ones; ``tools`` generates them from a
+    parameter file); the fixed-point cycle runs the tables compiled into it.
     """
 
     length_m: float = 53.2
@@ -81,7 +84,9 @@ class HilScenario:
     ecu_output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US
     bit_timing: BitTiming = BitTiming()
     stiffness_factor: float = 1.0
+    mass_factor: float = 1.0
     params_path: Path | None = None
+    design_schedule: Schedule | None = None
 
     def profile(self) -> LeverProfile:
         if isinstance(self.lever, LeverProfile):
@@ -115,12 +120,17 @@ class HilResult:
     ecu: EcuNode | None
 
 
-def make_controller(kind: ControllerKind, codec: Codec, config: ControllerConfig) -> ControllerCycle:
-    """The controller cycle of ``kind`` (``default``: fixed when it exists, else design)."""
+def make_controller(kind: ControllerKind, codec: Codec, config: ControllerConfig,
+                    design_schedule: Schedule | None = None) -> ControllerCycle:
+    """The controller cycle of ``kind`` (``default``: fixed when it exists, else design);
+    ``design_schedule``: the design controller's tables (None: the committed ones)."""
+    if kind == "design":
+        return DesignCycle(codec, config, design_schedule)
+    if design_schedule is not None and kind in CONTROLLER_KINDS:
+        raise ScenarioError(f"controller {kind!r}: the fixed-point cycle runs the tables compiled into it; "
+                            "other tables need the design controller (controller 'design')")
     if kind == "default":
         return default_cycle(codec, config)
-    if kind == "design":
-        return DesignCycle(codec, config)
     if kind == "fixed":
         if not fixed_cycle_available():
             raise ScenarioError("controller 'fixed': the fixed-point cycle (firmware_ref/fixed/cycle.py) is not "
@@ -132,7 +142,8 @@ def make_controller(kind: ControllerKind, codec: Codec, config: ControllerConfig
 def make_ecu_node(scenario: HilScenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:
     """The ECU node with the scenario's controller."""
     codec = codec or load_codec()
-    return EcuNode(codec, make_controller(scenario.controller, codec, scenario.controller_config()),
+    return EcuNode(codec, make_controller(scenario.controller, codec, scenario.controller_config(),
+                                          scenario.design_schedule),
                    keep_history=keep_history)
 
 
@@ -149,9 +160,8 @@ def make_plant_node(scenario: HilScenario, codec: Codec | None = None) -> PlantN
         for name in (LEVER_MESSAGE, *SENSOR_SIGNALS):
             timing[name] = TxTiming(timing.get(name, DEFAULT_TIMING[name]).phase_us, scenario.jitter_us)
     try:
-        nominal = load_params(scenario.params_path)
-        params = load_params(scenario.params_path,
-                             {"beam.stiffness_scale": nominal.beam.stiffness_scale * scenario.stiffness_factor})
+        params = scaled_params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor,
+                               scenario.payload_kg)
         plant = Plant(params, scenario.length_m, scenario.payload_kg, float(start), seed=scenario.seed)
         for disturbance in scenario.disturbances:
             plant.apply_disturbance(disturbance)

@@ -104,9 +104,19 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
 
 def plant_params(scenario: Scenario) -> PlantParams:
     """The plant's parameters: the scenario's file with its study factors."""
+    return _params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor, scenario.payload_kg)
+
+
+def model_params(scenario: Scenario) -> PlantParams:
+    """The parameters the controller's tables come from: the scenario's file (without
+    the study factors) when its tables are generated from it, else the default file."""
+    return _params(scenario.params_path if scenario.tables_from_params else None)
+
+
+def _params(path: Path | None, stiffness_factor: float = 1.0, mass_factor: float = 1.0,
+            payload_kg: float = 0.0) -> PlantParams:
     try:
-        return scaled_params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor,
-                             scenario.payload_kg)
+        return scaled_params(path, stiffness_factor, mass_factor, payload_kg)
     except ConfigError as error:
         raise UserError(str(error)) from None
 

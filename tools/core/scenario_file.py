@@ -11,6 +11,7 @@ Keys (all optional except where a built-in default would not do)::
     duration_s = 20.0               # default: the lever profile's
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
+    tables = "params"               # the controller's tables: generated from params | committed
 
     [lever]                         # a built-in profile or scripted breakpoints
     profile = "paper_raise_65_71"   # or: segments = [{t_s = 0.5, position = 1.0}, ...]
@@ -45,7 +46,7 @@ from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from tools.argtypes import MAX_SEED
-from tools.core.scenario import Scenario
+from tools.core.scenario import TABLES, Scenario, with_changes
 
 _OBSERVERS = ("mimo", "paper")
 
@@ -66,6 +67,7 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "duration_s": Field(float, min=0.0, max=3600.0, exclusive_min=True),
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
+        "tables": Field(str, choices=TABLES),
         **prefixed("lever", LEVER_SCHEMA),
         "tip_force": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -85,13 +87,33 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
     }
 
 
-def check_options(options: Mapping[str, tuple[str, Any]], params_path: Path | None) -> None:
-    """Refuse command-line values outside the ranges a scenario file allows, naming the
-    option: ``options`` maps an option (``--length``) to (scenario key, value); the
-    ranges are those of the parameter file ``params_path`` (None: the default)."""
-    schema = scenario_schema(load_params(params_path))
-    for option, (key, value) in options.items():
-        validate({key: value}, schema, option, partial=True)
+#: the scenario keys whose allowed range comes from the parameter file
+_RANGED_BY_PARAMS = ("length_m", "payload_kg", "start_angle_deg")
+
+
+def with_options(scenario: Scenario, options: Mapping[str, tuple[str, Any]], params: Path | None = None,
+                 tables: str | None = None) -> Scenario:
+    """``scenario`` with the command-line values that override it: ``options`` maps an
+    option (``--length``) to (scenario key, value; None: not given), ``params`` is
+    ``--params FILE`` and ``tables`` ``--tables``. A length, payload or start angle
+    outside the range a scenario file allows (that of the parameter file in force) is a
+    ConfigError naming the option."""
+    given = {option: (key, value) for option, (key, value) in options.items() if value is not None}
+    changes: dict[str, Any] = {key: value for key, value in given.values()}
+    if params is not None:
+        changes["params_path"] = params.resolve()
+    if tables is not None:
+        changes["tables"] = tables
+    schema = _schema(changes.get("params_path", scenario.params_path))
+    for option, (key, value) in given.items():
+        if key in _RANGED_BY_PARAMS:
+            validate({key: value}, schema, option, partial=True)
+    return with_changes(scenario, **changes)
+
+
+def _schema(params_path: Path | None) -> dict[str, Field]:
+    """The scenario schema with the ranges of the parameter file ``params_path`` (None: the default)."""
+    return scenario_schema(load_params(params_path))
 
 
 def _us(seconds: float) -> int:
@@ -113,7 +135,7 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         problem = file_problem(params_path)
         if problem is not None:
             raise ConfigError(f"{path}: params = {named!r} ({params_path}): {problem}")
-    values = load_toml(path, scenario_schema(load_params(params_path)))
+    values = load_toml(path, _schema(params_path))
     lever = lever_profile_from_config(values, str(path)) if (
         values.get("lever.profile") is not None or values.get("lever.segments") is not None) else None
     disturbances: list[Disturbance] = []
@@ -135,6 +157,7 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
+        tables=_given(values, "tables", defaults.tables),
     )
     return _given(values, "name", path.stem), scenario
 

@@ -27,6 +27,7 @@ from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
+from tools.core.scenario import TABLES
 from tools.errors import UserError
 
 if TYPE_CHECKING:
@@ -52,6 +53,9 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                        help="simulated (or, with --realtime, wall-clock) duration in s (default: the profile's)")
     group.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of sensor noise and frame jitter (default 0)")
     group.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
+    group.add_argument("--tables", choices=TABLES,
+                       help="the controller's tables: generated from --params (default; needs --controller design "
+                            "in one process) or the committed ones")
     group.add_argument("--jitter-us", type=argtypes.whole_number(0, None, "us"), metavar="US",
                        help="transmission jitter of every sensor frame, uniform 0..US (default 0)")
     group.add_argument("--phase", action="append", default=[], metavar="MESSAGE=US",
@@ -102,23 +106,19 @@ def check_run_arguments(args: argparse.Namespace) -> None:
 
 def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
     """(name, scenario) from --scenario FILE and the options that override it."""
-    from tools.core.scenario_file import check_options, load_scenario
+    from tools.core.scenario import Scenario
+    from tools.core.scenario_file import load_scenario, with_options
 
-    if args.scenario is not None:
-        name, base = load_scenario(args.scenario)
-        fields = scenario_fields(base)
-    else:
-        name, fields = "default", {}
-    for key, value in (("length_m", args.length), ("payload_kg", args.payload), ("lever", args.profile),
-                       ("start_angle_deg", args.start_angle), ("duration_s", args.duration), ("seed", args.seed),
-                       ("jitter_us", args.jitter_us), ("observer", getattr(args, "observer", None))):
-        if value is not None:
-            fields[key] = value
-    if args.params is not None:
-        fields["params_path"] = args.params.resolve()
-    check_options({option: (key, value) for option, key, value in (
-        ("--length", "length_m", args.length), ("--payload", "payload_kg", args.payload),
-        ("--start-angle", "start_angle_deg", args.start_angle)) if value is not None}, fields.get("params_path"))
+    name, base = load_scenario(args.scenario) if args.scenario is not None else ("default", Scenario())
+    base = with_options(base, {
+        "--length": ("length_m", args.length), "--payload": ("payload_kg", args.payload),
+        "--profile": ("lever", args.profile), "--start-angle": ("start_angle_deg", args.start_angle),
+        "--duration": ("duration_s", args.duration), "--seed": ("seed", args.seed),
+        "--observer": ("observer", getattr(args, "observer", None))}, args.params, args.tables)
+    in_this_process = getattr(args, "controller", None) == "design" and interface_of(args) != "udp_multicast"
+    fields = scenario_fields(base, in_this_process)
+    if args.jitter_us is not None:
+        fields["jitter_us"] = args.jitter_us
     for key in ("controller", "mode"):
         if hasattr(args, key):
             fields[key] = getattr(args, key)
@@ -137,11 +137,20 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
     return name, HilScenario(**fields)
 
 
-def scenario_fields(base: Scenario) -> dict[str, Any]:
-    """The HilScenario fields of a ``ladder run`` scenario (the plant side and the observer)."""
+def scenario_fields(base: Scenario, design_in_this_process: bool = False) -> dict[str, Any]:
+    """The HilScenario fields of a ``ladder run`` scenario (the plant side, the observer
+    and the design controller's tables). Tables generated from a parameter file need the
+    design controller in this process (``design_in_this_process``): the fixed-point
+    cycle runs the tables compiled into it, an ECU process the committed ones."""
+    from tools.core.scenario import design_schedule, refuse_tables_from_params
+
+    if base.tables_from_params and not design_in_this_process:
+        refuse_tables_from_params(base, "--params")
     return dict(length_m=base.length_m, payload_kg=base.payload_kg, lever=base.lever, observer=base.observer,
                 seed=base.seed, disturbances=base.disturbances, stiffness_factor=base.stiffness_factor,
-                duration_s=base.duration_s, start_angle_deg=base.start_angle_deg, params_path=base.params_path)
+                mass_factor=base.mass_factor, duration_s=base.duration_s, start_angle_deg=base.start_angle_deg,
+                params_path=base.params_path,
+                design_schedule=design_schedule(base) if base.tables_from_params else None)
 
 
 def _phases(options: list[str]) -> dict[str, TxTiming]:
