@@ -68,7 +68,19 @@ def test_settling_time_is_the_run_metrics_definition(values: list[float], thresh
     v = np.array(values)
     after = float(t[min(start, len(t) - 1)])
     run_like = SimpleNamespace(t=t, v=v)  # tools.core.metrics.settling_time reads only t and v
-    assert settling_time_s(Series(t, v), threshold, after) == metrics.settling_time(run_like, threshold, after)
+    expected = _settling_by_definition(t, v, threshold, after)
+    assert settling_time_s(Series(t, v), threshold, after) == expected == metrics.settling_time(run_like, threshold,
+                                                                                                 after)
+
+
+def _settling_by_definition(t: np.ndarray, v: np.ndarray, threshold: float, after_s: float) -> float:
+    """docs/controller.md read literally: the first sample from which |v| stays below the
+    threshold to the end, counted from after_s (0 when it already does, inf if never)."""
+    later = [(float(ti), float(vi)) for ti, vi in zip(t, v) if ti >= after_s]
+    for n, (ti, _) in enumerate(later):
+        if all(abs(vk) < threshold for _, vk in later[n:]):
+            return 0.0 if n == 0 else ti - after_s
+    return math.inf
 
 
 def test_schedule_modes_match_the_design_notes() -> None:

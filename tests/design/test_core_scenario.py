@@ -1,0 +1,73 @@
+"""tools.core.scenario: what --params means (the plant and the controller's tables), the
+study factors applied once for the loop without a bus and the HIL plant node."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from can_io.nodes.hil import HilScenario, make_plant_node
+from firmware_ref.design.schedule import load_default
+from plant_emulator.params import DEFAULT_PARAMS_PATH
+from tools.cli import main
+from tools.core.loop import simulate, simulate_fixed
+from tools.core.scenario import Scenario, design_schedule, make_plant, model_params, with_changes
+from tools.core.scenario_file import load_scenario
+from tools.errors import UserError
+
+SHORT = Scenario(length_m=30.0, payload_kg=100.0, lever="raise_full", duration_s=1.0)
+
+
+@pytest.fixture(scope="module")
+def heavier(tmp_path_factory: pytest.TempPathFactory):
+    path = tmp_path_factory.mktemp("params") / "heavier.toml"
+    path.write_text(DEFAULT_PARAMS_PATH.read_text().replace("cage_mass_kg = 200.0", "cage_mass_kg = 260.0"))
+    return path
+
+
+def test_params_gives_the_plant_and_the_tables_unless_committed_is_asked(heavier):
+    from_params = with_changes(SHORT, params_path=heavier)
+    committed = with_changes(from_params, tables="committed")
+    assert design_schedule(SHORT) is load_default() and design_schedule(committed) is load_default()
+    generated = design_schedule(from_params)
+    assert generated is not load_default()
+    assert generated.coefficients(30.0, 100.0, "mimo") != load_default().coefficients(30.0, 100.0, "mimo")
+    assert model_params(from_params).beam.cage_mass_kg == 260.0
+    assert model_params(committed).beam.cage_mass_kg == 200.0
+    same_plant = simulate(from_params), simulate(committed)
+    np.testing.assert_array_equal(same_plant[0].freq_hz, same_plant[1].freq_hz)  # the plant of the file in both
+    assert not np.array_equal(same_plant[0].u_fb, same_plant[1].u_fb)  # other tables
+
+
+def test_the_fixed_point_runner_runs_another_plant_only_against_its_compiled_tables(heavier):
+    with pytest.raises(UserError, match="--tables committed"):
+        simulate_fixed(with_changes(SHORT, params_path=heavier))
+    nominal = simulate_fixed(SHORT)
+    other = simulate_fixed(with_changes(SHORT, params_path=heavier, tables="committed"))
+    assert other.freq_hz[0] < nominal.freq_hz[0]
+
+
+def test_the_hil_plant_node_and_the_loop_apply_the_study_factors_alike():
+    study = dict(length_m=40.0, payload_kg=200.0, stiffness_factor=1.3, mass_factor=0.8, start_angle_deg=50.0)
+    node = make_plant_node(HilScenario(**study))
+    loop = make_plant(Scenario(**study), 50.0)
+    nominal = make_plant(Scenario(length_m=40.0, payload_kg=200.0), 50.0)
+    np.testing.assert_array_equal(node.plant.modes.freq_hz, loop.modes.freq_hz)
+    assert loop.modes.freq_hz[0] > nominal.modes.freq_hz[0]
+
+
+def test_a_scenario_file_may_ask_for_the_committed_tables(tmp_path, heavier):
+    path = tmp_path / "s.toml"
+    path.write_text(f'params = "{heavier}"\ntables = "committed"\n')
+    _, scenario = load_scenario(path)
+    assert scenario.params_path == heavier and not scenario.tables_from_params
+    path.write_text('tables = "mine"\n')
+    with pytest.raises(ValueError, match="tables = 'mine'"):
+        load_scenario(path)
+
+
+def test_ladder_hil_refuses_tables_from_params_the_fixed_point_ecu_cannot_run(heavier, capsys):
+    assert main(["hil", "--params", str(heavier), "--duration", "0.05"]) == 2
+    error = capsys.readouterr().err
+    assert "--params" in error and "--tables committed" in error and "Traceback" not in error
+    assert main(["hil", "--params", str(heavier), "--tables", "committed", "--duration", "0.05"]) == 0
+    assert main(["hil", "--params", str(heavier), "--controller", "design", "--duration", "0.05"]) == 0
