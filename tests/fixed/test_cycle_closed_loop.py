@@ -1,6 +1,6 @@
 """The fixed-point cycle in closed loop against the float design controller (issue 3, §2).
 
-Same scenarios, plant, seed and timing (tools/simulate.py, tools/simulate_fixed.py):
+Same scenarios, plant, seed and timing (tools/core/loop.py: one loop, two controller adapters):
 the tip deflection and the observer's v0 estimate stay within 1 mm of the design run,
 and the acceptance figures of tools/core/metrics.py and tools/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so

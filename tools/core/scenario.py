@@ -154,6 +154,6 @@ def refuse_tables_from_params(scenario: Scenario, where: str = "scenario") -> No
     if scenario.tables_from_params:
         raise UserError(
             f"{where}: the fixed-point cycle runs the tables compiled into it (firmware_ref/generated/"
-            f"fixed_schedule.py), not tables generated from {scenario.params_path.name}; regenerate them "
-            f"(`ladder tables generate --params {scenario.params_path}`) and run without --params, or run "
-            "the plant of that file against the committed tables (--tables committed)")
+            f"fixed_schedule.py), not tables generated from {scenario.params_path.name}: pass --tables committed "
+            f"(after `ladder tables generate --params {scenario.params_path}` those are its tables) or run the "
+            "design controller (--controller design)")
