@@ -57,34 +57,6 @@ class MoveFigures:
         return self.residual[mode] / self.residual["off"]
 
 
-def crossing_time(t: np.ndarray, signal: np.ndarray, level: float) -> float:
-    """First time (s, linear interpolation) at which ``signal`` passes ``level``; nan if never."""
-    above = (signal - level) * np.sign(signal[-1] - signal[0]) >= 0.0
-    index = int(np.argmax(above))
-    if not above[index]:
-        return math.nan
-    if index == 0:
-        return float(t[0])
-    s0, s1 = signal[index - 1], signal[index]
-    return float(t[index - 1] + (t[index] - t[index - 1]) * (level - s0) / (s1 - s0))
-
-
-def half_move_delay(run: RunResult, leading: np.ndarray) -> float:
-    """Delay (s) of the cage angle behind ``leading`` (rad) at half of the move."""
-    cage = run.phi + run.v / run.scenario.length_m
-    level = 0.5 * (leading[0] + leading[-1])
-    return crossing_time(run.t, cage, level) - crossing_time(run.t, leading, level)
-
-
-def lever_ideal_angle(run: RunResult) -> np.ndarray:
-    """The angle the lever asks for: start + integral of the lever position, scaled so
-    that it ends where the reference comes to rest (rad): the move without any delay."""
-    lever = np.where(run.deadman, run.lever, 0.0)
-    integral = np.concatenate(([0.0], np.cumsum(lever[:-1])))
-    move = run.z_ref[-1, 0] - run.z_ref[0, 0]
-    return run.z_ref[0, 0] + integral * (move / integral[-1] if integral[-1] else 0.0)
-
-
 def lever_move(base: Scenario, progress: Progress = _quiet) -> MoveFigures:
     """Run ``base`` uncontrolled, with feedforward alone and fully controlled."""
     runs = {}
@@ -95,8 +67,8 @@ def lever_move(base: Scenario, progress: Progress = _quiet) -> MoveFigures:
         runs=runs,
         peak={mode: metrics.peak(run) for mode, run in runs.items()},
         residual={mode: metrics.residual(run) for mode, run in runs.items()},
-        tracking_delay_s={mode: half_move_delay(run, run.z_ref[:, 0]) for mode, run in runs.items()},
-        lever_delay_s={mode: half_move_delay(run, lever_ideal_angle(run))
+        tracking_delay_s={mode: metrics.half_move_delay(run, run.z_ref[:, 0]) for mode, run in runs.items()},
+        lever_delay_s={mode: metrics.half_move_delay(run, metrics.lever_ideal_angle(run))
                        for mode, run in runs.items()},
     )
 

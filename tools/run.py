@@ -24,7 +24,7 @@ from pathlib import Path
 from can_io.files import check_output_location, staged_folder, write_file
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
-from tools.core.scenario import TABLES
+from tools.core import TABLES
 from tools.errors import UserError
 
 METRICS_NAME = "metrics.json"

@@ -78,8 +78,8 @@ def move_figures(runs: dict) -> dict[str, float]:
         "residual_full": metrics.residual(full) / metrics.residual(off),
         "residual_ff": metrics.residual(ff) / metrics.residual(off),
         "stop_s": metrics.reference_stop_time(full),
-        "tracking_delay_s": experiments.half_move_delay(full, full.z_ref[:, 0]),
-        "lever_delay_s": experiments.half_move_delay(full, experiments.lever_ideal_angle(full)),
+        "tracking_delay_s": metrics.half_move_delay(full, full.z_ref[:, 0]),
+        "lever_delay_s": metrics.half_move_delay(full, metrics.lever_ideal_angle(full)),
         "rate": metrics.applied_rate(full),
     }
 

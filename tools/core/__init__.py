@@ -7,4 +7,12 @@
   the design controller (``simulate``) and the fixed-point cycle (``simulate_fixed``);
 - :mod:`tools.core.metrics`: every acceptance figure, once (``ladder run``, the trace
   report and the tests use the same functions).
+
+The names the command line needs before any run (option choices) are here, so that
+building the parser does not import the controller and the plant.
 """
+from typing import Literal
+
+#: the controller's tables: generated from the scenario's parameter file, or the committed ones
+Tables = Literal["params", "committed"]
+TABLES: tuple[Tables, ...] = ("params", "committed")

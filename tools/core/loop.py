@@ -148,7 +148,8 @@ class DesignLoop:
         return out.u
 
     def result(self, truth: dict[str, Any]) -> RunResult:
-        columns = {name: np.array(column) for name, column in zip(ControlOutput._fields, zip(*self._outputs))}
+        columns: dict[str, Any] = {name: np.array(column)
+                                   for name, column in zip(ControlOutput._fields, zip(*self._outputs))}
         return RunResult(**truth, **{name: columns[name] for name in _DESIGN_SIGNALS})
 
 

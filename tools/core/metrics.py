@@ -20,6 +20,10 @@
 - spectral peaks: Hann-windowed, zero-padded FFT magnitude of a signal, the largest
   bin within +-25 % of an expected frequency, refined by a parabola through the
   log magnitudes of the three bins around it.
+- half-move delay: the time the cage angle (phi + v / L) passes the middle of its move
+  after a leading angle does (the reference, or the lever's ideal angle: start +
+  integral of the lever, scaled to end where the reference comes to rest), both
+  crossings linearly interpolated.
 """
 from __future__ import annotations
 
@@ -57,6 +61,34 @@ def reference_stop_index(result: RunResult) -> int:
 def reference_stop_time(result: RunResult) -> float:
     """t (s) at which the reference stops."""
     return float(result.t[reference_stop_index(result)])
+
+
+def crossing_time(t: np.ndarray, signal: np.ndarray, level: float) -> float:
+    """First time (s, linear interpolation) at which ``signal`` passes ``level``; nan if never."""
+    above = (signal - level) * np.sign(signal[-1] - signal[0]) >= 0.0
+    index = int(np.argmax(above))
+    if not above[index]:
+        return math.nan
+    if index == 0:
+        return float(t[0])
+    s0, s1 = signal[index - 1], signal[index]
+    return float(t[index - 1] + (t[index] - t[index - 1]) * (level - s0) / (s1 - s0))
+
+
+def half_move_delay(run: RunResult, leading: np.ndarray) -> float:
+    """Delay (s) of the cage angle behind ``leading`` (rad) at half of the move."""
+    cage = run.phi + run.v / run.scenario.length_m
+    level = 0.5 * (leading[0] + leading[-1])
+    return crossing_time(run.t, cage, level) - crossing_time(run.t, leading, level)
+
+
+def lever_ideal_angle(run: RunResult) -> np.ndarray:
+    """The angle the lever asks for: start + integral of the lever position, scaled so
+    that it ends where the reference comes to rest (rad): the move without any delay."""
+    lever = np.where(run.deadman, run.lever, 0.0)
+    integral = np.concatenate(([0.0], np.cumsum(lever[:-1])))
+    move = run.z_ref[-1, 0] - run.z_ref[0, 0]
+    return run.z_ref[0, 0] + integral * (move / integral[-1] if integral[-1] else 0.0)
 
 
 def peak(result: RunResult) -> float:

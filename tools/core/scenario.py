@@ -12,7 +12,7 @@ import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 from firmware_ref.design.controller import MODES, Mode
 from firmware_ref.design.observer import OBSERVER_VARIANTS, ObserverVariant
@@ -21,12 +21,10 @@ from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import PlantParams, scaled_params
 from plant_emulator.plant import Disturbance, Plant
+from tools.core import TABLES, Tables
 from tools.errors import UserError
 
 TS_US = 10_000
-#: the controller's tables: generated from the scenario's parameter file, or the committed ones
-Tables = Literal["params", "committed"]
-TABLES: tuple[Tables, ...] = ("params", "committed")
 
 
 @dataclass(frozen=True)
@@ -151,7 +149,7 @@ def _schedule(path: Path | None) -> Schedule:
 def refuse_tables_from_params(scenario: Scenario, where: str = "scenario") -> None:
     """UserError when the scenario asks for tables generated from a parameter file of a
     controller whose tables are compiled in (the fixed-point cycle), saying what to do."""
-    if scenario.tables_from_params:
+    if scenario.tables_from_params and scenario.params_path is not None:
         raise UserError(
             f"{where}: the fixed-point cycle runs the tables compiled into it (firmware_ref/generated/"
             f"fixed_schedule.py), not tables generated from {scenario.params_path.name}: pass --tables committed "

@@ -46,7 +46,8 @@ from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from tools.argtypes import MAX_SEED
-from tools.core.scenario import TABLES, Scenario, with_changes
+from tools.core import TABLES
+from tools.core.scenario import Scenario, with_changes
 
 _OBSERVERS = ("mimo", "paper")
 

@@ -27,7 +27,7 @@ from firmware_ref.design.controller import MODES
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
-from tools.core.scenario import TABLES
+from tools.core import TABLES
 from tools.errors import UserError
 
 if TYPE_CHECKING:

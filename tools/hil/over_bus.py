@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from can_io.bus import open_bus
-from can_io.nodes.hil import HilScenario, run_hil
+from can_io.nodes.hil import ControllerKind, HilScenario, run_hil
 from tools.hil.common import lockstep_trace, scenario_fields
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ def run_over_bus(scenario: Scenario, out: Path) -> BusRun:
     ``out/trace.log``, and in memory; compare the trajectories. With tables generated from
     a parameter file the ECU runs the design controller on them (the fixed-point cycle
     runs the tables compiled into it)."""
-    controller = "design" if scenario.tables_from_params else "fixed"
+    controller: ControllerKind = "design" if scenario.tables_from_params else "fixed"
     hil = HilScenario(**scenario_fields(scenario, scenario.tables_from_params), controller=controller, mode="full")
     out.mkdir(parents=True, exist_ok=True)
     trace = out / TRACE_NAME

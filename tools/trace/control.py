@@ -24,7 +24,7 @@ exist, written here for arrays):
   SETTLE_FRACTION of it to the window's end, in T0 (None: not within the window);
   *damping ratio* by logarithmic decrement over the free decay after the stop (below);
   *tracking delay* of the cage angle phi_A + v/L behind z1_ref at half the move
-  (``tools.experiments.crossing_time`` of both, as ``half_move_delay`` does for runs).
+  (``tools.core.metrics.crossing_time`` of both, as ``half_move_delay`` does for runs).
 - *free decay* (window from the stop to the end, at least one T0): v resampled to its
   median interval and smoothed by a centred moving average over T0/4 (a linear filter
   leaves a mode's decay rate unchanged; it takes out noise and most of the overtone),
@@ -56,8 +56,7 @@ import numpy as np
 
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from firmware_ref.design.trajectory import TS_S, WINDOWS
-from tools.experiments import crossing_time
-from tools.core.metrics import settling_time_of, spectral_peaks
+from tools.core.metrics import crossing_time, settling_time_of, spectral_peaks
 from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError
 
