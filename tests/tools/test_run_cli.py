@@ -93,3 +93,24 @@ def test_run_refuses_to_replace_a_folder_that_holds_no_earlier_run(tmp_path, cap
     assert main(["run", "--out", str(tmp_path)]) == 2
     assert "holds no earlier run (no metrics.json)" in capsys.readouterr().err
     assert [path.name for path in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(tmp_path, capsys):
+    """--params: the design runs and the bus run's ECU use the tables generated from the
+    file (the fixed-point cycle cannot, so the bus run's ECU is the design controller);
+    --tables committed keeps the fixed-point ECU on the committed tables."""
+    from plant_emulator.params import DEFAULT_PARAMS_PATH
+
+    params = tmp_path / "heavier.toml"
+    params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("cage_mass_kg = 200.0", "cage_mass_kg = 260.0"))
+    short = ["--length", "30", "--profile", "raise_full", "--no-plots"]
+    lines = {}
+    for tables in ("params", "committed"):
+        assert main(["run", *short, "--params", str(params), "--tables", tables, "--out", str(tmp_path / tables)]) == 0
+        printed = capsys.readouterr().out
+        lines[tables] = next(line for line in printed.splitlines() if line.startswith("over the CAN bus"))
+        assert "trajectory identical to the direct lock-step run, bit for bit" in lines[tables]
+    assert "design-controller ECU on the tables of --params" in lines["params"]
+    assert "fixed-point ECU" in lines["committed"]
+    figures = {tables: json.loads((tmp_path / tables / "metrics.json").read_text())["figures"] for tables in lines}
+    assert figures["params"] != figures["committed"]
