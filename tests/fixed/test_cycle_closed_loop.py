@@ -1,8 +1,8 @@
 """The fixed-point cycle in closed loop against the float design controller (issue 3, §2).
 
-Same scenarios, plant, seed and timing (tools/simulate.py, tools/simulate_fixed.py):
+Same scenarios, plant, seed and timing (tools/core/loop.py: one loop, two controller adapters):
 the tip deflection and the observer's v0 estimate stay within 1 mm of the design run,
-and the acceptance figures of tools/metrics.py and tools/experiments.py agree. The
+and the acceptance figures of tools/core/metrics.py and tools/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so
 the design's lever-idle tip push is run with the deadman held. Figures print with -rP.
 """
@@ -19,9 +19,10 @@ from firmware_ref.fixed.cycle import initial_state, step
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
-from tools import bench_fixed_cycle, experiments, metrics
-from tools.simulate import Scenario, simulate, with_changes
-from tools.simulate_fixed import simulate_fixed
+from tools import bench_fixed_cycle, experiments
+from tools.core import metrics
+from tools.core.loop import simulate, simulate_fixed
+from tools.core.scenario import Scenario, with_changes
 
 MAX_RATE = math.radians(3.0)
 PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
@@ -77,8 +78,8 @@ def move_figures(runs: dict) -> dict[str, float]:
         "residual_full": metrics.residual(full) / metrics.residual(off),
         "residual_ff": metrics.residual(ff) / metrics.residual(off),
         "stop_s": metrics.reference_stop_time(full),
-        "tracking_delay_s": experiments.half_move_delay(full, full.z_ref[:, 0]),
-        "lever_delay_s": experiments.half_move_delay(full, experiments.lever_ideal_angle(full)),
+        "tracking_delay_s": metrics.half_move_delay(full, full.z_ref[:, 0]),
+        "lever_delay_s": metrics.half_move_delay(full, metrics.lever_ideal_angle(full)),
         "rate": metrics.applied_rate(full),
     }
 
