@@ -23,7 +23,6 @@ import functools
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from plant_emulator.params import BeamParams
 
@@ -80,6 +79,8 @@ def _modal_set_cached(beam: BeamParams, length_m: float, tip_mass_kg: float, n_m
     # eigenvalues, the low modes, stay accurate however short an element is.
     scale = 1.0 / np.sqrt(np.diag(stiffness))
     dofs = len(scale)
+    import scipy.linalg  # only when a beam is solved: not paid by verbs that never simulate
+
     mu, scaled_shapes = scipy.linalg.eigh(mass * np.outer(scale, scale), stiffness * np.outer(scale, scale),
                                           subset_by_index=[dofs - n_modes, dofs - 1])
     mu, scaled_shapes = mu[::-1], scaled_shapes[:, ::-1]

@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
 
 from plant_emulator.beam import ModalSet, modal_set
 from plant_emulator.params import PlantParams
@@ -397,6 +396,8 @@ def zoh_discretization(matrices: tuple[np.ndarray, np.ndarray], dt_s: float) -> 
     augmented = np.zeros((states + inputs, states + inputs))
     augmented[:states, :states] = a
     augmented[:states, states:] = b
+    import scipy.linalg  # only when a plant is built: not paid by verbs that never simulate
+
     return scipy.linalg.expm(augmented * dt_s)[:states]
 
 

@@ -16,9 +16,6 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from can_io.bus import add_bus_arguments as add_python_can_bus_arguments
-from plant_emulator.config import file_problem
-
 #: Largest seed (a scenario file's ``seed`` has the same bound).
 MAX_SEED = 2**63 - 1
 #: Longest time an option may give, s (one day: a run, a wait, a refresh).
@@ -94,6 +91,8 @@ bitrate = whole_number(1, None, "bit/s")
 
 def existing_file(text: str) -> Path:
     """A ``type=`` function for a file to read: it must exist and be a file."""
+    from plant_emulator.config import file_problem  # here: `ladder --help` imports no layer
+
     path = Path(text)
     problem = file_problem(path)
     if problem is not None:
@@ -104,6 +103,8 @@ def existing_file(text: str) -> Path:
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     """python-can's bus options (``can_io.bus.add_bus_arguments``), with the bit rates
     checked as positive whole numbers."""
+    from can_io.bus import add_bus_arguments as add_python_can_bus_arguments  # python-can: only for bus verbs
+
     add_python_can_bus_arguments(parser)
     for action in parser._actions:  # python-can declares them with type=int
         if action.dest in ("bitrate", "data_bitrate"):

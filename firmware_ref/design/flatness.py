@@ -26,7 +26,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.optimize
 
 #: design rule of the feedback gain: target damping ratio of the error cubic (derived;
 #: the notes' 0.44 let a tip push settle in 0.84-1.0 T0, too close to the one-period
@@ -60,6 +59,8 @@ def design_k3(omega0: float, tau_s: float, target_damping: float = K3_TARGET_DAM
     k3_best = 2.0 * omega0 * omega0 + 2.0 / (9.0 * tau_s * tau_s)
     if 1.0 / (3.0 * math.sqrt(3.0) * tau_s * omega0) <= target_damping:
         return k3_best
+    import scipy.optimize  # design time only: not paid by verbs that never design
+
     return float(scipy.optimize.brentq(
         lambda k3: error_cubic_damping(k3, omega0, tau_s) - target_damping, 0.0, k3_best, xtol=1e-12,
     ))

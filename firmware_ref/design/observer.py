@@ -28,8 +28,6 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 ObserverVariant = Literal["mimo", "paper"]
 OBSERVER_VARIANTS: tuple[ObserverVariant, ...] = ("mimo", "paper")
@@ -130,6 +128,8 @@ def structured_gain(a: np.ndarray, c: np.ndarray, poles: np.ndarray) -> np.ndarr
 
 def mimo_gain(a: np.ndarray, c: np.ndarray, poles: np.ndarray) -> np.ndarray:
     """Full MIMO pole placement: H (5x2) with eig(a + H c) = poles."""
+    import scipy.signal  # design time only: not paid by verbs that never design
+
     placed = scipy.signal.place_poles(a.T, c.T, poles, method="YT")
     return -placed.gain_matrix.T
 
@@ -139,6 +139,8 @@ def zoh(a: np.ndarray, b: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarr
     n = a.shape[0]
     block = np.zeros((n + 1, n + 1))
     block[:n, :n], block[:n, n] = a, b
+    import scipy.linalg  # design time only
+
     phi = scipy.linalg.expm(block * ts_s)
     return phi[:n, :n], phi[:n, n]
 
