@@ -1,11 +1,12 @@
 """The `ladder` command: one entry point, one module a verb (cantools style).
 
 Each verb module in ``VERBS`` defines ``add_arguments(parser)`` and
-``main(args) -> int``. Only the verb that runs is imported: ``ladder --help`` lists
-``VERBS``' one-line helps without importing any verb module, and ``ladder VERB ...``
-imports that verb's module alone (``ladder bench cli`` measures the start-up). A user's
-mistake is raised as :class:`tools.errors.UserError` (or a layer's own error type with a
-``user_message``) and printed as one clear line, never a traceback.
+``main(args) -> int``. Only the verb that runs is imported (``tools.commands``):
+``ladder --help`` lists ``VERBS``' one-line helps without importing any verb module,
+and ``ladder VERB ...`` imports that verb's module alone (``ladder bench cli`` measures
+the start-up). A user's mistake is raised as :class:`tools.errors.UserError` (or a
+layer's own error type with a ``user_message``) and printed as one clear line, never a
+traceback.
 
 Exit codes: 0 success, 1 a check failed (acceptance, verification), 2 bad
 input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGINT,
@@ -14,7 +15,6 @@ input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGI
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import signal
 import sys
@@ -25,6 +25,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 from tools import interrupt
 from tools.argtypes import OneLineParser
+from tools.commands import add_commands
 from tools.errors import user_facing
 
 #: verb -> (module, one-line help)
@@ -40,33 +41,19 @@ VERBS: dict[str, tuple[str, str]] = {
 }
 
 
-def requested_verb(argv: list[str]) -> str | None:
-    """The verb ``argv`` names (its first argument, as the parser reads it), or None."""
-    return argv[0] if argv and argv[0] in VERBS else None
-
-
-def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
-    """The parser of every verb's name and help; only ``verb``'s module is imported
-    and adds its options (the others' are never needed in this run)."""
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of every verb's name and help; a verb's module is imported, and adds its
+    options, only when the command line names it (``tools.commands``)."""
     parser = OneLineParser(
         prog="ladder",
         description="Turntable-ladder damping ECU: plant emulator, firmware reference, CAN tools.",
     )
-    sub = parser.add_subparsers(dest="verb", metavar="COMMAND", required=True)
-    for name, (module_name, help_text) in VERBS.items():
-        if name != verb:
-            sub.add_parser(name, help=help_text)
-            continue
-        module = importlib.import_module(module_name)
-        verb_parser = sub.add_parser(name, help=help_text, description=module.__doc__)
-        module.add_arguments(verb_parser)
-        verb_parser.set_defaults(_verb_main=module.main)
+    add_commands(parser, VERBS, dest="verb", metavar="COMMAND", entry="main", target="_verb_main")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    parser = build_parser(requested_verb(argv))
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         with interrupt.handling():
