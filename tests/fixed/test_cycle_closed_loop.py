@@ -19,7 +19,8 @@ from firmware_ref.fixed.cycle import initial_state, step
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
-from tools import bench_fixed_cycle, experiments, metrics
+from tools import experiments, metrics
+from tools.bench import fixed_cycle as bench_fixed_cycle
 from tools.simulate import Scenario, simulate, with_changes
 from tools.simulate_fixed import simulate_fixed
 

@@ -146,9 +146,9 @@ def test_a_saturating_fused_op_counts_once_like_its_composition() -> None:
 
 
 def test_the_ops_benchmark_times_each_fused_op_next_to_its_composition(capsys: pytest.CaptureFixture[str]) -> None:
-    """tools/bench_fixed_ops.py runs (figures are printed, not asserted) and its
+    """tools/bench/ops.py runs (figures are printed, not asserted) and its
     composition statements give the fused ops' results on its operands."""
-    from tools.bench_fixed_ops import FUSED, bench_ops
+    from tools.bench.ops import FUSED, bench_ops
 
     figures = bench_ops(repeats=1, calls=10)
     assert {f"{name} composition" for name in FUSED} <= set(figures) and set(FUSED) <= set(figures)

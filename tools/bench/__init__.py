@@ -1,36 +1,86 @@
-"""Print speed figures: each benchmark reports medians over repeats in one run.
+"""Print speed figures: ``ladder bench NAME [options]`` runs one benchmark, ``ladder bench`` all.
+
+Each benchmark is a module of this package (``BENCHMARKS``: name -> module, one line)
+with ``add_arguments(parser)`` (its options, each with a default) and ``run(args) -> int``
+(prints its figures; 0, or 1 when a target it checks is not met). Only the chosen
+benchmark's module is imported (``tools.commands``); ``ladder bench`` runs every one
+with its defaults. ``python -m tools.bench NAME`` is the same without the ``ladder``
+command (one process, one build: ``ladder bench cycle`` runs ``fixed-cycle`` so, with
+the interpreted sources).
 
 Benchmarks are commands that print figures, not timed tests: on a shared, noisy
-machine compare figures as ratios from the same run.
+machine compare figures as ratios from the same run. Timings use :func:`timings`
+(wall seconds of each repeat) and :func:`median_of`.
 """
 from __future__ import annotations
 
 import argparse
-import importlib
+import statistics
+import time
+from collections.abc import Callable
 
-#: name -> (module, function, help); each function prints its own figures.
-BENCHMARKS: dict[str, tuple[str, str, str]] = {
-    "loop": ("tools.simulate", "bench_realtime", "plant + design controller, simulated s per wall s"),
-    "ops": ("tools.bench_fixed_ops", "bench_ops", "fixed-point operators, ns per call"),
-    "cycle": ("tools.bench_c_cycle", "bench_c_cycle",
-              "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
-    "codec": ("tools.bench_codec", "bench_codec", "raw CAN codec vs cantools, frames/s"),
-    "hil": ("tools.bench_hil", "bench_lockstep", "lock-step closed loop over the virtual bus, simulated s per wall s"),
-    "trace": ("tools.trace.bench", "bench_trace", "1,000,000-frame candump log: decode vs cantools, memory"),
+from tools.commands import CommandTable, add_commands, load_command
+
+#: name -> (module, one-line help); each module prints its own figures.
+BENCHMARKS: CommandTable = {
+    "cli": ("tools.bench.cli", "start-up of `ladder --help` and `ladder VERB --help`, CPU s above `python -c pass`"),
+    "loop": ("tools.bench.loop", "plant + design controller, simulated s per wall s"),
+    "plant": ("tools.bench.plant", "plant emulator + sensors, us per 10 ms cycle; beam modal sets"),
+    "ops": ("tools.bench.ops", "fixed-point operators, ns per call"),
+    "fixed-cycle": ("tools.bench.fixed_cycle", "fixed-point cycle in Python (the imported build), cycles/s"),
+    "cycle": ("tools.bench.cycle", "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
+    "codec": ("tools.bench.codec", "raw CAN codec vs cantools, frames/s"),
+    "hil": ("tools.bench.hil", "lock-step closed loop over the virtual bus, simulated s per wall s"),
+    "trace": ("tools.bench.trace", "1,000,000-frame candump log: decode vs cantools, memory"),
+    "trace-control": ("tools.bench.trace_control", "control report, figures and replay of a recorded lock-step trace"),
+    "vectors": ("tools.bench.vectors", "test vectors: write, read, verify in process and through harnesses, cycles/s"),
 }
 
 
+def timings(repeats: int, action: Callable[[], object]) -> list[float]:
+    """Wall seconds of each of ``repeats`` calls of ``action``."""
+    seconds = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        action()
+        seconds.append(time.perf_counter() - start)
+    return seconds
+
+
+def median_of(repeats: int, action: Callable[[], object]) -> float:
+    """Median wall seconds of ``repeats`` calls of ``action``."""
+    return statistics.median(timings(repeats, action))
+
+
+def positive_count(text: str) -> int:
+    """A ``type=`` function for a repeat or size count: a whole number >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number >= 1")
+    return value
+
+
+def add_repeats(parser: argparse.ArgumentParser, default: int, what: str = "runs per figure (median)") -> None:
+    """The ``--repeats N`` option every benchmark has (N >= 1)."""
+    parser.add_argument("--repeats", type=positive_count, default=default, metavar="N", help=f"{what} (default {default})")
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "names", nargs="*", metavar="NAME", choices=[[], *BENCHMARKS],
-        help="benchmarks to run (default: all): " + ", ".join(
-            f"{name} ({text})" for name, (_, _, text) in BENCHMARKS.items()),
-    )
+    add_commands(parser, BENCHMARKS, dest="bench", metavar="NAME", entry="run", target="_bench_run",
+                 required=False)
 
 
 def main(args: argparse.Namespace) -> int:
-    for name in args.names or list(BENCHMARKS):
-        module_name, function_name, _ = BENCHMARKS[name]
-        getattr(importlib.import_module(module_name), function_name)()
+    if args.bench is not None:
+        return int(args._bench_run(args) or 0)
+    worst = 0
+    for name, (module_name, _) in BENCHMARKS.items():
+        print(f"== ladder bench {name}", flush=True)
+        parser = argparse.ArgumentParser(prog=f"ladder bench {name}")
+        run = load_command(module_name, parser, "run")
+        worst = max(worst, int(run(parser.parse_args([])) or 0))
         print()
-    return 0
+    return worst

@@ -2,17 +2,17 @@
 
 Prints frames per second for decoding and encoding with ``can_io.codec`` (which also
 computes or checks the E2E CRC) and with cantools' ``decode_message`` /
-``encode_message`` at ``scaling=False`` (no CRC). Run: ``python -m tools.bench_codec``.
+``encode_message`` at ``scaling=False`` (no CRC). Run: ``ladder bench codec``.
 """
 from __future__ import annotations
 
 import argparse
 import random
-import time
 from collections.abc import Callable
 
 from can_io.codec import Codec, load_codec
 from can_io.dbc import load_database
+from tools.bench import add_repeats, positive_count, timings
 
 
 def _frames(codec: Codec, count: int, seed: int) -> list[tuple[int, tuple[int, ...], int, bytes]]:
@@ -29,14 +29,7 @@ def _frames(codec: Codec, count: int, seed: int) -> list[tuple[int, tuple[int, .
 
 def _rate(run: Callable[[], None], count: int, repeats: int) -> float:
     """Best frames per second over ``repeats`` runs of ``run`` (``count`` frames each)."""
-    best = min(_timed(run) for _ in range(repeats))
-    return count / best
-
-
-def _timed(run: Callable[[], None]) -> float:
-    start = time.perf_counter()
-    run()
-    return time.perf_counter() - start
+    return count / min(timings(repeats, run))
 
 
 def bench_codec(count: int = 20_000, repeats: int = 3, seed: int = 1) -> dict[str, float]:
@@ -85,16 +78,11 @@ def bench_codec(count: int = 20_000, repeats: int = 3, seed: int = 1) -> dict[st
     return rates
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.bench_codec", description=__doc__)
-    parser.add_argument("--frames", type=int, default=20_000, help="frames per run (default 20000)")
-    parser.add_argument("--repeats", type=int, default=3, help="runs, best one counts (default 3)")
-    args = parser.parse_args(argv)
-    if args.frames < 1 or args.repeats < 1:
-        parser.error("--frames and --repeats must be at least 1")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--frames", type=positive_count, default=20_000, metavar="N", help="frames per run (default 20000)")
+    add_repeats(parser, 3, "runs, best one counts")
+
+
+def run(args: argparse.Namespace) -> int:
     bench_codec(args.frames, args.repeats)
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

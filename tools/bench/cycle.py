@@ -3,19 +3,19 @@
 
 The inputs are recorded once from a closed-loop run of the paper scenario (raw sensor
 integers as the plant gives them, 60 s = 6000 cycles) and replayed, without the plant,
-through a fresh state: in Python by ``tools.bench_fixed_cycle.cycles_per_second`` (the
+through a fresh state: in Python by ``tools.bench.fixed_cycle.cycles_per_second`` (the
 build imported, compiled by mypyc after ``make``, and the interpreted sources in a
 subprocess with ``LADDER_INTERPRETED=1``), in C
 by the harness's benchmark mode (``ladder_harness --bench``, built with gcc -O2 and -O3;
 fxp_ops.h forces its operators inline, so plain -O2 inlines them; timed inside the C
 program with clock_gettime around the loop over the recorded stream). The three streams
-of ``tools.bench_fixed_cycle.input_streams``: length and load as recorded (noise changes
+of ``tools.bench.fixed_cycle.input_streams``: length and load as recorded (noise changes
 them every cycle, so the schedule is interpolated every cycle: the worst case), new every
 10th cycle (as latched from the bus, where LengthLoad comes every 100 ms) and held.
 
-Run ``python -m tools.bench_c_cycle [--repeats N] [--c-repeats M]``; prints medians (C:
+Run ``ladder bench cycle [--repeats N] [--c-repeats M]``; prints medians (C:
 over 5 rounds of M replays, the builds interleaved), the C -O2 / Python ratio and the
-issue's targets (Python 1e5, C 1e7 cycles/s) on the bus stream. Also ``ladder bench cycle``.
+issue's targets (Python 1e5, C 1e7 cycles/s) on the bus stream.
 """
 from __future__ import annotations
 
@@ -31,7 +31,8 @@ from pathlib import Path
 import firmware_ref
 from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
-from tools.bench_fixed_cycle import BUS_STREAM, cycles_per_second, input_streams
+from tools.bench import add_repeats
+from tools.bench.fixed_cycle import BUS_STREAM, cycles_per_second, input_streams
 from tools.vectors.controller import SPEC
 from tools.vectors.format import format_row
 from tools.vectors.targets import build_c_harness
@@ -60,7 +61,7 @@ def c_cycles_per_second(executable: Path, inputs: list[Inputs], repeats: int) ->
 def interpreted_cycles_per_second(repeats: int) -> dict[str, float]:
     """Median cycles per second per stream of the interpreted sources (LADDER_INTERPRETED=1,
     in a subprocess: one process imports one build)."""
-    result = subprocess.run([sys.executable, "-m", "tools.bench_fixed_cycle", "--repeats", str(repeats), "--duration",
+    result = subprocess.run([sys.executable, "-m", "tools.bench", "fixed-cycle", "--repeats", str(repeats), "--duration",
                              repr(DURATION_S), "--json"], env={**os.environ, native.ENVIRONMENT_SWITCH: "1"},
                             capture_output=True, text=True, check=True, timeout=1200)
     return json.loads(result.stdout.splitlines()[-1])
@@ -101,11 +102,12 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
     return figures
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="python -m tools.bench_c_cycle", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=7, help="Python replays per figure (default 7)")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_repeats(parser, 7, "Python replays per figure")
     parser.add_argument("--c-repeats", type=int, default=31, choices=range(1, MAX_C_REPEATS + 1),
                         metavar=f"1..{MAX_C_REPEATS}", help="C replays per figure (default 31)")
-    arguments = parser.parse_args()
-    bench_c_cycle(arguments.repeats, arguments.c_repeats)
+
+
+def run(args: argparse.Namespace) -> int:
+    bench_c_cycle(args.repeats, args.c_repeats)
+    return 0

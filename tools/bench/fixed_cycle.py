@@ -7,7 +7,7 @@ every cycle, so the schedule is interpolated every cycle: the worst case), new e
 10th cycle (as the ECU latches them from the LengthLoad frame, 100 ms period: the bus
 case) and held at their first values (the schedule interpolated once).
 
-Run ``python -m tools.bench_fixed_cycle [--repeats N] [--duration S] [--json]``; prints the
+Run ``ladder bench fixed-cycle [--repeats N] [--duration S] [--json]``; prints the
 medians of the imported build (compiled by mypyc after ``make``; ``LADDER_INTERPRETED=1``
 for the interpreted sources).
 """
@@ -21,6 +21,7 @@ import time
 from firmware_ref.fixed import cycle, native
 from firmware_ref.fixed.cycle import Inputs
 from tools.simulate import Scenario
+from tools.bench import add_repeats
 from tools.simulate_fixed import simulate_fixed
 
 
@@ -79,12 +80,14 @@ def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = 
     return figures
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="python -m tools.bench_fixed_cycle", description=__doc__)
-    parser.add_argument("--repeats", type=int, default=7, help="replays per figure (default 7)")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_repeats(parser, 7, "replays per figure")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated s of the recorded run (default 20)")
     parser.add_argument("--json", action="store_true", help="print the medians as one JSON object instead")
-    arguments = parser.parse_args()
-    result = bench_fixed_cycle(arguments.repeats, arguments.duration, quiet=arguments.json)
-    if arguments.json:
+
+
+def run(args: argparse.Namespace) -> int:
+    result = bench_fixed_cycle(args.repeats, args.duration, quiet=args.json)
+    if args.json:
         print(json.dumps(result))
+    return 0

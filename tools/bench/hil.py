@@ -1,6 +1,6 @@
 """Speed and timing of the CAN closed loop: lock-step throughput and real-time jitter.
 
-``python -m tools.bench_hil`` (or ``ladder bench hil``, lock-step only) prints
+``ladder bench hil`` prints
 
 - the builds that ran (mypyc-compiled or interpreted: ``can_io``, ``firmware_ref.fixed``);
 - lock-step: simulated s per wall s of the paper's run (20 s), both nodes in one
@@ -12,31 +12,28 @@
   each part replaced by a replay of what it did in one recorded run (the fixed-point
   cycle by its outputs, a node by its frames) or run alone on the calls it received,
   in CPU time (``time.thread_time``: less disturbed by other jobs than the wall clock);
-- real time: `ladder hil --realtime -i udp_multicast` (ECU and plant in two processes,
-  10 ms ECU cycle) for ``--duration`` s (default 60), with both jitter reports.
+- real time (``--realtime``): `ladder hil --realtime -i udp_multicast` (ECU and plant in
+  two processes, 10 ms ECU cycle) for ``--duration`` s (default 60), with both jitter reports.
 
-Options: ``--duration S``, ``--repeats N``, ``--breakdown``, ``--skip-realtime``, ``--skip-lockstep``.
+Options: ``--duration S``, ``--repeats N``, ``--breakdown``, ``--realtime``, ``--skip-lockstep``.
 """
 from __future__ import annotations
 
+import argparse
 import os
+import statistics
+import time
+from collections.abc import Callable, Sequence
 
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: small matrices only
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-import argparse  # noqa: E402
-import statistics  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable, Sequence  # noqa: E402
-
-from can_io.bus import open_bus  # noqa: E402
-from can_io.codec import load_codec  # noqa: E402
-from can_io.mailbox import Snapshot  # noqa: E402
-from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle  # noqa: E402
-from can_io.nodes.frames import BitTiming, Frame  # noqa: E402
-from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil  # noqa: E402
-from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep  # noqa: E402
-from firmware_ref.native import describe_builds  # noqa: E402
+from can_io.bus import open_bus
+from can_io.codec import load_codec
+from can_io.mailbox import Snapshot
+from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
+from can_io.nodes.frames import BitTiming, Frame
+from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil
+from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
+from firmware_ref.native import describe_builds
+from tools.bench import add_repeats
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
@@ -227,22 +224,19 @@ def bench_realtime(duration_s: float = 60.0) -> int:
                      "--duration", repr(duration_s), "--profile", "raise_full"])
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.bench_hil", description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=60.0, metavar="S", help="real-time run length (default 60)")
-    parser.add_argument("--repeats", type=int, default=5, metavar="N", help="lock-step repeats (default 5)")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_repeats(parser, 5, "lock-step repeats")
     parser.add_argument("--breakdown", action="store_true", help="also where the lock-step run's time goes")
-    parser.add_argument("--skip-realtime", action="store_true", help="lock-step figures only")
-    parser.add_argument("--skip-lockstep", action="store_true", help="real-time run only")
-    args = parser.parse_args()
+    parser.add_argument("--realtime", action="store_true", help="also the real-time run over udp_multicast")
+    parser.add_argument("--duration", type=float, default=60.0, metavar="S", help="real-time run length (default 60)")
+    parser.add_argument("--skip-lockstep", action="store_true", help="no lock-step figures (with --realtime: that run only)")
+
+
+def run(args: argparse.Namespace) -> int:
     if not args.skip_lockstep:
         bench_lockstep(args.repeats)
         if args.breakdown:
             bench_breakdown(args.repeats)
-    if not args.skip_realtime:
+    if args.realtime:
         return bench_realtime(args.duration)
     return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

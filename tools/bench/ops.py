@@ -1,6 +1,6 @@
 """Speed of the fixed-point operators (firmware_ref.fixed.ops): ns per call.
 
-Run: ``python -m tools.bench_fixed_ops [--repeats N] [--calls N]``. Each figure is the
+Run: ``ladder bench ops [--repeats N] [--calls N]``. Each figure is the
 median over repeats of the mean over ``calls`` calls, timeit loop overhead included.
 Two comparison rows justify design choices: the same ``sat`` with a module-level
 counter instead of the explicit ``SatCounter`` (the rejected option), and
@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import sys
 import timeit
 
 import numpy as np
 
 from firmware_ref.fixed import ops
+from tools.bench import add_repeats, positive_count
 
 _SIGNED_WORD = {bits: (-(1 << (bits - 1)), (1 << (bits - 1)) - 1) for bits in range(1, 33)}
 _module_saturations = 0
@@ -109,17 +109,12 @@ def bench_ops(repeats: int = 7, calls: int = 100_000) -> dict[str, float]:
     return figures
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7, help="repeats (default 7)")
-    parser.add_argument("--calls", type=int, default=100_000,
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_repeats(parser, 7, "repeats, median counts")
+    parser.add_argument("--calls", type=positive_count, default=100_000, metavar="N",
                         help="calls per repeat (default 100000)")
-    args = parser.parse_args(argv)
-    if args.repeats < 1 or args.calls < 1:
-        parser.error("--repeats and --calls must be at least 1")
+
+
+def run(args: argparse.Namespace) -> int:
     bench_ops(args.repeats, args.calls)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

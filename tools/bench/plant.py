@@ -1,6 +1,8 @@
-"""Speed figures of the plant emulator (printed; for ``ladder bench``), not a test."""
+"""Speed of the plant emulator (``ladder bench plant``): plant + sensors per 10 ms cycle,
+the same while telescoping, and the beam's modal sets on a grid; printed, not a test."""
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import time
 
@@ -54,5 +56,10 @@ def benchmark(params: PlantParams | None = None, simulated_s: float = 60.0) -> d
     return figures
 
 
-if __name__ == "__main__":
-    benchmark()
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per figure (default 60)")
+
+
+def run(args: argparse.Namespace) -> int:
+    benchmark(simulated_s=args.seconds)
+    return 0

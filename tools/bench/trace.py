@@ -1,6 +1,6 @@
 """Benchmark: decode a 1,000,000-frame candump log, against ``cantools decode``, with peak memory.
 
-Run ``python -m tools.trace.bench`` (options: ``--help``). The log holds every message
+Run ``ladder bench trace`` (options: ``--help``). The log holds every message
 of ``dbc/ladder.dbc`` on its cycle with valid E2E (:mod:`tools.trace.synth`). Timed
 in this process, median of ``--repeats`` runs: ``decode_trace`` (per-signal columns
 by message, with the E2E checks) and ``analyse_trace`` (the report: statistics, exact bit stuffing).
@@ -16,16 +16,14 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
+from tools.bench import add_repeats, median_of, positive_count, timings
 from tools.trace.analyse import analyse_trace, decode_trace
 from tools.trace.synth import synthetic_frames, write_candump
 
@@ -52,18 +50,18 @@ def bench_trace(frames: int = 1_000_000, cantools_frames: int = 100_000, repeats
     figures: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="trace-bench-") as folder:
         log = Path(folder) / "bench.log"
-        figures["generate_s"] = _timed(lambda: write_candump(log, synthetic_frames(codec, frames, seed)))
+        figures["generate_s"] = timings(1, lambda: write_candump(log, synthetic_frames(codec, frames, seed)))[0]
         small = Path(folder) / "slice.log"
         with log.open() as source, small.open("w") as target:
             target.writelines(itertools.islice(source, cantools_frames))
         empty = Path(folder) / "empty.log"
         empty.touch()
         decode_trace(small)  # warm-up: the DBC is parsed and the codec prepared once per process
-        figures["decode_s"] = _median(lambda: decode_trace(log), repeats)
-        figures["report_s"] = _median(lambda: analyse_trace(log), repeats)
+        figures["decode_s"] = median_of(repeats, lambda: decode_trace(log))
+        figures["report_s"] = median_of(repeats, lambda: analyse_trace(log))
         cantools = [sys.executable, "-m", "cantools", "decode", str(dbc)]
-        figures["cantools_s"] = _median(lambda: _run(cantools, small), repeats)
-        figures["cantools_startup_s"] = _median(lambda: _run(cantools, empty), repeats)
+        figures["cantools_s"] = median_of(repeats, lambda: _run(cantools, small))
+        figures["cantools_startup_s"] = median_of(repeats, lambda: _run(cantools, empty))
         figures["decode_frames_s"] = frames / figures["decode_s"]
         figures["report_frames_s"] = frames / figures["report_s"]
         figures["cantools_frames_s"] = cantools_frames / figures["cantools_s"]
@@ -100,16 +98,6 @@ def _print(figures: dict[str, float], frames: int, cantools_frames: int, size_mb
               f"{figures[f'{function}_full_heap_mib']:.1f}, RSS {figures[f'{function}_full_rss_mib']:.0f}")
 
 
-def _timed(run: Callable[[], object]) -> float:
-    start = time.perf_counter()
-    run()
-    return time.perf_counter() - start
-
-
-def _median(run: Callable[[], object], repeats: int) -> float:
-    return statistics.median(_timed(run) for _ in range(repeats))
-
-
 def _run(command: list[str], stdin: Path) -> None:
     with stdin.open("rb") as source:
         subprocess.run(command, stdin=source, stdout=subprocess.DEVNULL, check=True)
@@ -124,19 +112,18 @@ def _peak_memory_mib(function: str, path: Path) -> tuple[float, float, float]:
     return before, after, heap
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.trace.bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--frames", type=int, default=1_000_000, help="frames in the generated log")
-    parser.add_argument("--cantools-frames", type=int, default=100_000, help="lines given to cantools decode")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per timing (median)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the generated trace")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--frames", type=positive_count, default=1_000_000, metavar="N",
+                        help="frames in the generated log (default 1000000)")
+    parser.add_argument("--cantools-frames", type=positive_count, default=100_000, metavar="N",
+                        help="lines given to cantools decode (default 100000)")
+    add_repeats(parser, 3, "runs per timing (median)")
+    parser.add_argument("--seed", type=int, default=1, help="seed of the generated trace (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
-    args = parser.parse_args(argv)
+
+
+def run(args: argparse.Namespace) -> int:
     figures = bench_trace(args.frames, args.cantools_frames, args.repeats, args.seed)
     if args.json:
         print(json.dumps(figures, indent=2))
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

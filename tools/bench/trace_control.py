@@ -1,6 +1,6 @@
 """Benchmark: control metrics, figures and replay on a lock-step HIL trace.
 
-Run ``python -m tools.trace.bench_control`` (options: ``--help``). It records the
+Run ``ladder bench trace-control`` (options: ``--help``). It records the
 paper's scenario (53.2 m, full cage, the 65 -> 71 deg move, then idle) for
 ``--seconds`` of simulated time over the in-memory lock-step bus into a candump log,
 then times, median of ``--repeats`` runs: ``decode_trace`` + ``control_report``, the
@@ -10,28 +10,17 @@ cycle included).
 from __future__ import annotations
 
 import argparse
-import statistics
-import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 from can_io.nodes.hil import HilScenario, run_hil
 from can_io.nodes.trace import TraceWriter
+from tools.bench import add_repeats, median_of
 from tools.trace.analyse import decode_trace
 from tools.trace.control import control_report
 from tools.trace.plots import all_figures
 from tools.trace.replay import replay_trace
-
-
-def _median(run: Callable[[], object], repeats: int) -> float:
-    def timed() -> float:
-        start = time.perf_counter()
-        run()
-        return time.perf_counter() - start
-
-    return statistics.median(timed() for _ in range(repeats))
 
 
 def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
@@ -43,12 +32,12 @@ def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
             run_hil(HilScenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
         figures = {"record_s": time.perf_counter() - start, "frames": float(writer.frames)}
         report = control_report(decode_trace(trace))
-        figures["control_s"] = _median(lambda: control_report(decode_trace(trace)), repeats)
-        figures["figures_s"] = _median(lambda: all_figures([("trace", report)]), repeats)
+        figures["control_s"] = median_of(repeats, lambda: control_report(decode_trace(trace)))
+        figures["figures_s"] = median_of(repeats, lambda: all_figures([("trace", report)]))
         result = replay_trace(trace)
         if not result.passed:
             raise RuntimeError(f"the benchmark trace does not replay clean (cycle {result.first_cycle})")
-        figures["replay_s"] = _median(lambda: replay_trace(trace), repeats)
+        figures["replay_s"] = median_of(repeats, lambda: replay_trace(trace))
         figures["replay_cycles_s"] = result.cycles / figures["replay_s"]
         figures["cycles"] = float(result.cycles)
     print(f"control metrics of a {seconds:g} s lock-step HIL trace ({figures['frames']:,.0f} frames, recorded in "
@@ -60,14 +49,11 @@ def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
     return figures
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.trace.bench_control", description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds of the trace")
-    parser.add_argument("--repeats", type=int, default=3, help="runs per timing (median)")
-    args = parser.parse_args(argv)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds of the trace (default 60)")
+    add_repeats(parser, 3, "runs per timing (median)")
+
+
+def run(args: argparse.Namespace) -> int:
     bench_control(args.seconds, args.repeats)
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,6 +1,6 @@
 """Speed of the vector machinery, in cycles per second, on one example case.
 
-    python -m tools.vectors.bench [--cycles 20000] [--repeats 3]
+    ladder bench vectors [--cycles 20000] [--repeats 3]
 
 Prints the best of ``--repeats`` runs for writing a case, reading (validating) it, and
 verifying the case read beforehand: in process, through the C harness and through the
@@ -11,10 +11,10 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from collections.abc import Callable
 from pathlib import Path
 
+from tools.bench import add_repeats, positive_count, timings
 from tools.vectors.engine import verify
 from tools.vectors.format import Case, Provenance, read_case, write_case
 from tools.vectors.iir import ALPHA_1_HZ, IirLowpass
@@ -24,21 +24,16 @@ from tools.vectors.targets import TARGETS, build_c_harness
 
 def best_rate(cycles: int, repeats: int, action: Callable[[], object]) -> float:
     """Cycles per second of the fastest of ``repeats`` calls of ``action``."""
-    fastest = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        action()
-        fastest = min(fastest, time.perf_counter() - start)
-    return cycles / fastest
+    return cycles / min(timings(repeats, action))
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.vectors.bench",
-                                     description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--cycles", type=int, default=20_000)
-    parser.add_argument("--repeats", type=int, default=3)
-    args = parser.parse_args(argv)
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--cycles", type=positive_count, default=20_000, metavar="N",
+                        help="cycles of the example case (default 20000)")
+    add_repeats(parser, 3, "runs, best one counts")
+
+
+def run(args: argparse.Namespace) -> int:
     target = TARGETS["iir_lowpass"]
     noise = next(case for case in target.cases(1) if case.name == "noise_1hz").inputs
     inputs = [noise[k % len(noise)] for k in range(args.cycles)]
@@ -68,7 +63,3 @@ def main(argv: list[str] | None = None) -> int:
     for name, rate in results.items():
         print(f"  {name:<42} {rate:>12,.0f} cycles/s")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
