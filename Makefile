@@ -3,9 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Small matrices everywhere: BLAS threads only cost time on a shared machine.
-export OPENBLAS_NUM_THREADS ?= 1
-export OMP_NUM_THREADS ?= 1
+# BLAS threads: set by the tools package itself (tools/__init__.py), for every command below.
 
 .PHONY: run test bench clean
 

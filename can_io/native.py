@@ -19,6 +19,6 @@ GROUP = CompiledGroup("can_io", Path(__file__).resolve().parent,
                                "nodes.lockstep"),
                       type_sources=("can_io/bus.py", "can_io/codec.py", "can_io/errors.py",
                                     "firmware_ref/design/controller.py", "firmware_ref/design/schedule.py",
-                                    "firmware_ref/fixed/ops.py", "firmware_ref/fixed/state_machine.py",
+                                    "firmware_ref/fixed/ops.py", "firmware_ref/fixed/state_machine.py", "firmware_ref/period.py",
                                     "plant_emulator/lever.py", "plant_emulator/plant.py", "plant_emulator/sensors.py"))
 __getattr__ = GROUP.module_attribute  # IMPLEMENTATION, REASON

@@ -1,5 +1,2 @@
-"""Suite-wide settings: BLAS single-threaded (set before numpy is imported)."""
-import os
-
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
+"""Suite-wide settings: BLAS single-threaded (importing tools sets it, before numpy is imported)."""
+import tools  # noqa: F401 (tools/__init__.py: BLAS_THREADS)

@@ -1,0 +1,15 @@
+"""The `ladder` command and its tools (docs/architecture.md).
+
+Importing the package sets the BLAS thread counts (:data:`BLAS_THREADS`) unless the
+environment gives them, before anything imports numpy: the matrices are small
+everywhere, so BLAS threads only cost time. Every entry point imports this package
+first (``ladder``, ``python -m tools.X``, and tests/conftest.py for the tests); the
+Makefile's commands go through them.
+"""
+import os
+
+#: environment variable -> value, set unless already set
+BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+for _name, _value in BLAS_THREADS.items():
+    os.environ.setdefault(_name, _value)

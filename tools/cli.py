@@ -15,15 +15,10 @@ input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGI
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 
-# Small matrices everywhere: BLAS threads only cost time (set before numpy loads).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-from tools import interrupt
+from tools import interrupt  # the package sets the BLAS threads first (tools/__init__.py)
 from tools.argtypes import OneLineParser
 from tools.commands import add_commands
 from tools.errors import user_facing

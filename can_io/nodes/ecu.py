@@ -30,9 +30,9 @@ from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
 from can_io.nodes.controller import INPUT_MESSAGES, STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
 from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
+from firmware_ref.period import TS_US  # noqa: F401 (re-exported: the nodes' cycle)
 
 NODE = "ECU"
-TS_US = 10_000
 #: the signal-name tag of each input message in ValveCommand / EcuStatus
 INPUT_TAGS: Mapping[str, str] = {
     "HandLever": "Lever", "AngleEncoder": "Encoder", "StrainGauge": "Strain", "TipGyro": "Gyro",

@@ -38,8 +38,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-#: control cycle (s)
-TS_S = 0.01
+from firmware_ref.period import TS_S  # the control cycle, s (also read from here)
+
 #: moving-average windows in cycles (1.28, 0.64, 0.32 s): powers of two (derived)
 WINDOWS = (128, 64, 32)
 _N1, _N2, _N3 = WINDOWS

@@ -116,10 +116,11 @@ def test_every_integer_of_the_python_tables_is_in_the_header() -> None:
 # --- builds and the harness --------------------------------------------------------------
 
 def test_the_cycle_builds_with_the_brief_flags_and_linked_separately(tmp_path: Path) -> None:
-    """ladder_cycle.c alone with -std=c99 -Wall -Wextra -Werror -pedantic, and the
-    harness as a firmware team builds it: -DLADDER_HARNESS_LINKED plus the cycle."""
+    """ladder_cycle.c alone with the strict flags (a superset of the brief's -std=c99 -Wall
+    -Wextra -Werror -pedantic), and the harness as a firmware team builds it:
+    -DLADDER_HARNESS_LINKED plus the cycle."""
     compiler = gcc()
-    subprocess.run([compiler, "-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-c",
+    subprocess.run([compiler, *STRICT_C99, "-O2", "-c",
                     str(C_DIR / "ladder_cycle.c"), "-o", str(tmp_path / "ladder_cycle.o")], check=True)
     linked = tmp_path / "linked_harness"
     subprocess.run([compiler, *STRICT_C99, "-O2", "-DLADDER_HARNESS_LINKED", f"-I{C_DIR}", str(HARNESS),

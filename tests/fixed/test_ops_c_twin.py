@@ -21,13 +21,12 @@ from hypothesis import strategies as st
 import firmware_ref
 from firmware_ref.fixed import ops
 from firmware_ref.fixed.ops import COUNTER_MAX, INT32_MAX, INT32_MIN, INT64_MAX, INT64_MIN
+from tools.vectors.targets import STRICT_C99, makefile_flags
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
-STRICT_C99 = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion",
-              "-Wsign-conversion", "-Wshadow"]
 BUILDS = {
     "O2": ["-O2"],
-    "sanitized": ["-O1", "-g", "-fsanitize=undefined,address", "-fno-sanitize-recover=all"],
+    "sanitized": list(makefile_flags(C_DIR / "Makefile", "SANITIZE")),
     "portable": ["-O2", "-DFXP_PORTABLE"],  # plain C99 comparisons instead of the overflow builtins
 }
 OP_NAMES = ["sat", "sat_unsigned", "shr_floor", "shr_round", "shl_sat", "mul_requant",

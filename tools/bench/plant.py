@@ -8,13 +8,14 @@ import time
 
 import numpy as np
 
+from firmware_ref.period import TS_US
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import named_profile
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Plant, Telescope
 from plant_emulator.sensors import sample
 
-TS_US, LATENCY_US = 10_000, 1_000
+LATENCY_US = 1_000
 
 
 def _closed_loop_cycles(plant: Plant, cycles: int) -> float:

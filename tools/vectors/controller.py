@@ -28,13 +28,13 @@ from typing import TYPE_CHECKING
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs, State
 from firmware_ref.fixed.qformats import COEFFICIENTS, INPUTS, OUTPUTS, STATES, QFormat
+from firmware_ref.period import TS_US
 from tools.vectors.format import Case, Column, CycleSpec
 
 if TYPE_CHECKING:  # the closed-loop modules take a second to import: only cases() needs them
     from plant_emulator.lever import LeverProfile
 
 VERSION = "1"
-TS_US = 10_000  # the control cycle (docs/architecture.md)
 #: the state column that stands for the trajectory ring (``history[head]``)
 HISTORY_NEWEST = "history_newest"
 

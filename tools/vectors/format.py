@@ -22,6 +22,7 @@ from typing import Any
 
 from can_io.files import OutputError, staged_folder
 from firmware_ref.fixed.qformats import word_range
+from firmware_ref.period import TS_US
 
 SCHEMA = "ladder-vectors"
 SCHEMA_VERSION = 1
@@ -154,7 +155,7 @@ class CycleSpec:
     inputs: tuple[Column, ...]
     outputs: tuple[Column, ...]
     parameters: tuple[Column, ...] = ()
-    ts_us: int = 10_000
+    ts_us: int = TS_US
     rounding: str = ""
 
     def __post_init__(self) -> None:

@@ -13,6 +13,7 @@ import random
 from collections.abc import Mapping
 
 from firmware_ref.fixed.ops import SatCounter, mac, sat, shl_sat, shr_round, sub_sat
+from firmware_ref.period import TS_US
 from tools.vectors.format import Case, Column, CycleSpec
 
 VERSION = "1"
@@ -39,7 +40,7 @@ SPEC = CycleSpec(
         Column("saturations", 32, 0, signed=False,
                description="saturation count since reset (SatCounter.saturations)"),
     ),
-    ts_us=10_000,
+    ts_us=TS_US,
     rounding=("error = (x << 8) - state (int32, saturating); acc = state * 2^15 + alpha * "
               "error exactly in int64 (Q38); state = shr_round(acc, 15) and "
               "y = shr_round(state, 8): add half an LSB, then arithmetic shift (ties "

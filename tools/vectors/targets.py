@@ -17,8 +17,19 @@ from tools.vectors.format import Case, CycleSpec
 from tools.vectors.protocol import Executable, Implementation, ImplementationError
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
-STRICT_C99 = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion",
-              "-Wsign-conversion", "-Wshadow")
+
+
+def makefile_flags(makefile: Path, variable: str) -> tuple[str, ...]:
+    """The words of ``VARIABLE = ...`` in ``makefile`` (a plain one-line assignment)."""
+    for line in makefile.read_text().splitlines():
+        name, equals, value = line.partition("=")
+        if equals and name.strip() == variable:
+            return tuple(value.split())
+    raise ValueError(f"{makefile}: no `{variable} = ...` line")
+
+
+#: the C twin's strict flags, defined once: ``STRICT`` in firmware_ref/c/Makefile
+STRICT_C99 = makefile_flags(C_OPS_DIR / "Makefile", "STRICT")
 
 
 @dataclass(frozen=True)
