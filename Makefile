@@ -14,12 +14,13 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The fixed-point cycle and can_io's lock-step hot path compiled by mypyc from their sources
-# (tools/build_native.py, one manifest per package); a package runs its sources instead
-# whenever its build does not match them. The build's inputs come from the group declarations.
-NATIVE_SOURCES := $(shell $(PYTHON) -m tools.build_native --sources)
-NATIVE := firmware_ref/fixed/native.json can_io/native.json
+# into build/native (tools/native/build.py, one manifest per package); a package runs its
+# sources instead whenever its build does not match them. The build's inputs come from the
+# group declarations (tools/native/groups.py) and the modules' imports.
+NATIVE_SOURCES := $(shell $(PYTHON) -m tools.native.build --sources)
+NATIVE := build/native/firmware_ref/fixed/native.json build/native/can_io/native.json
 $(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
-	$(BIN)/python -m tools.build_native
+	$(BIN)/python -m tools.native.build
 
 run: $(NATIVE)
 	$(BIN)/ladder run
@@ -37,5 +38,5 @@ bench: $(NATIVE)
 	$(BIN)/ladder bench
 
 clean:
-	$(PYTHON) -m tools.build_native --clean
+	$(PYTHON) -m tools.native.build --clean
 	rm -rf $(VENV) out build *.egg-info

@@ -1,10 +1,6 @@
 """CAN integration: DBC, raw codec, E2E, mailboxes, buses and the HIL nodes (docs/can.md).
 
-The modules of ``native.GROUP`` (the lock-step hot path) also exist compiled by mypyc
-from the same sources (``python -m tools.build_native``, run by ``make``); on import
-the package picks the compiled build when it matches the sources, else the sources
-(``LADDER_INTERPRETED=1`` forces them). Same values, either way.
+The lock-step hot path (``tools.native.groups.CAN_IO``) may also run compiled by mypyc
+from the same sources: the ``tools`` layer builds and selects that (``tools/native``);
+this package knows nothing of it. Same values, either way.
 """
-from can_io import native as _native
-
-_native.GROUP.select()

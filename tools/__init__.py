@@ -1,10 +1,11 @@
 """The `ladder` command and its tools (docs/architecture.md).
 
-Importing the package sets the BLAS thread counts (:data:`BLAS_THREADS`) unless the
-environment gives them, before anything imports numpy: the matrices are small
-everywhere, so BLAS threads only cost time. Every entry point imports this package
-first (``ladder``, ``python -m tools.X``, and tests/conftest.py for the tests); the
-Makefile's commands go through them.
+Importing the package, before any layer, sets the BLAS thread counts
+(:data:`BLAS_THREADS`) unless the environment gives them (the matrices are small
+everywhere, so BLAS threads only cost time) and selects the build of each compiled group
+(``tools.native``: the mypyc-compiled modules when they match their sources, else the
+sources). Every entry point imports this package first (``ladder``, ``python -m
+tools.X``, and tests/conftest.py for the tests); the Makefile's commands go through them.
 """
 import os
 
@@ -13,3 +14,8 @@ BLAS_THREADS = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
 
 for _name, _value in BLAS_THREADS.items():
     os.environ.setdefault(_name, _value)
+
+# Then the build of each compiled group (tools/native): before any layer is imported.
+from tools.native.groups import select_builds  # noqa: E402
+
+select_builds()

@@ -5,11 +5,7 @@ Pure and deterministic: plain Python ints, no float, no I/O, no clock. The C twi
 ``firmware_ref/c/`` (``fxp_ops.h``, ``ladder_cycle.c``); conventions in
 docs/fixed_point.md.
 
-``ops``, ``state_machine`` and ``cycle`` also exist compiled by mypyc from the same
-sources (``python -m tools.build_native``, run by ``make``); on import the package
-picks the compiled build when it matches the sources, else the sources
-(``native.py``, ``firmware_ref/native.py``; ``LADDER_INTERPRETED=1`` forces the sources). Same integers, either way.
+``ops``, ``state_machine`` and ``cycle`` may also run compiled by mypyc from the same
+sources: the ``tools`` layer builds and selects that (``tools/native``); this package
+knows nothing of it. Same integers, either way.
 """
-from firmware_ref.fixed import native as _native
-
-_native.GROUP.select()

@@ -40,7 +40,7 @@ or raises, a fused op runs its composition). The fast test is ``x.bit_length() <
 i.e. |x| < 2**(bits - 1), cheaper in CPython than two comparisons with a word's ends
 (the word's minimum itself takes the slow path, which returns it). The module is written
 so that mypyc compiles it to native integer operations (``Final`` constants, no dict
-lookups; ``tools/build_native.py``): the compiled build computes the same integers.
+lookups; ``tools/native/build.py``): the compiled build computes the same integers.
 """
 from __future__ import annotations
 

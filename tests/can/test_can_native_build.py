@@ -1,4 +1,4 @@
-"""can_io's mypyc build (can_io/native.py; the mechanism: tests/fixed/test_native_build.py).
+"""can_io's mypyc build (tools/native/groups.py; the mechanism: tests/fixed/test_native_build.py).
 
 LADDER_INTERPRETED=1 imports both groups from their sources, and a lock-step HIL run
 with the fixed-point controller, in memory and over a python-can virtual bus, gives the
@@ -18,15 +18,14 @@ from pathlib import Path
 
 import pytest
 
-from can_io import native
+import tools.native.select as generic
 from can_io.bus import open_bus
 from can_io.nodes.hil import HilResult, HilScenario, run_hil
-from firmware_ref import native as generic
-from firmware_ref.fixed import native as fixed_native
+from tools.native.groups import GROUPS as DECLARED
 
 REPO = Path(__file__).resolve().parents[2]
 SCENARIO = HilScenario(controller="fixed", duration_s=2.0)
-GROUPS = (fixed_native.GROUP, native.GROUP)
+GROUPS = tuple(DECLARED.values())
 
 
 def run_python(arguments: list[str], interpreted: bool) -> subprocess.CompletedProcess:
@@ -37,17 +36,15 @@ def run_python(arguments: list[str], interpreted: bool) -> subprocess.CompletedP
 
 def test_the_switch_imports_both_groups_from_their_sources() -> None:
     modules = [f"{group.package}.{module}" for group in GROUPS for module in group.modules]
-    result = run_python(["-c", "import importlib, json, can_io, firmware_ref.fixed\n"
-                               "from firmware_ref.native import describe_builds\n"
+    result = run_python(["-c", "import importlib, json, tools\n"
+                               "from tools.native.select import describe_builds\n"
                                f"files = [importlib.import_module(name).__file__ for name in {modules!r}]\n"
-                               "print(json.dumps([can_io.native.IMPLEMENTATION,\n"
-                               "                  firmware_ref.fixed.native.IMPLEMENTATION, describe_builds(), files]))"],
+                               "print(json.dumps([describe_builds(), files]))"],
                         interpreted=True)
     assert result.returncode == 0, result.stderr
-    can_io_build, fixed_build, description, files = json.loads(result.stdout)
-    assert can_io_build == fixed_build == "interpreted"
-    assert description == "can_io interpreted (LADDER_INTERPRETED is set), " \
-                          "firmware_ref.fixed interpreted (LADDER_INTERPRETED is set)"
+    description, files = json.loads(result.stdout)
+    assert description == "firmware_ref.fixed interpreted (LADDER_INTERPRETED is set), " \
+                          "can_io interpreted (LADDER_INTERPRETED is set)"
     assert files == [str(group.source_path(module)) for group in GROUPS for module in group.modules]
 
 
@@ -83,7 +80,7 @@ def run_digests() -> dict[str, object]:
 
 def test_compiled_and_interpreted_builds_run_the_same_hil_trajectory_to_the_bit() -> None:
     if all(group.implementation == "interpreted" for group in GROUPS):
-        pytest.skip("nothing compiled here to compare: run `make` or `python -m tools.build_native`")
+        pytest.skip("nothing compiled here to compare: run `make` or `python -m tools.native.build`")
     imported = run_digests()
     result = run_python([__file__], interpreted=True)
     assert result.returncode == 0, result.stderr
@@ -93,5 +90,5 @@ def test_compiled_and_interpreted_builds_run_the_same_hil_trajectory_to_the_bit(
     assert interpreted == imported
 
 
-if __name__ == "__main__":
+if __name__ == "__main__":  # tools.native.select imported first: the builds are selected (tools/__init__.py)
     print(json.dumps(run_digests()))

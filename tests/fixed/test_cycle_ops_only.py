@@ -14,7 +14,8 @@ import textwrap
 
 import pytest
 
-from firmware_ref.fixed import cycle, native, ops, state_machine
+from firmware_ref.fixed import cycle, ops, state_machine
+from tools.native.groups import FIXED
 
 #: the functions that run every cycle (or on its restarts), in their module
 CYCLE_FUNCTIONS = {
@@ -75,7 +76,7 @@ def function_problems(function: ast.FunctionDef, local_functions: set[str]) -> l
 
 def source_of(module) -> str:
     """The module's Python source (also when the compiled build is the one imported)."""
-    return native.source_path(module.__name__.rpartition(".")[2]).read_text()
+    return FIXED.source_path(module.__name__.rpartition(".")[2]).read_text()
 
 
 def problems_of(module) -> list[str]:

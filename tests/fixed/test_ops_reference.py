@@ -14,7 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from firmware_ref.fixed import native, ops
+from firmware_ref.fixed import ops
+from tools.native.groups import FIXED
 from firmware_ref.fixed.ops import (COUNTER_MAX, INT32_MAX, INT32_MIN, INT64_MAX,
                                     INT64_MIN, SatCounter)
 
@@ -279,7 +280,7 @@ def test_locate_breakpoint(x: int, shift: int, n_points: int) -> None:
 # --- the module itself -------------------------------------------------------------
 
 def test_ops_module_has_no_float_no_true_division_and_no_imports() -> None:
-    tree = ast.parse(native.source_path("ops").read_text())  # the source, also of a compiled build
+    tree = ast.parse(FIXED.source_path("ops").read_text())  # the source, also of a compiled build
     for node in ast.walk(tree):
         assert not (isinstance(node, ast.Constant) and isinstance(node.value, float))
         assert not isinstance(node, (ast.Div, ast.Pow))

@@ -29,9 +29,11 @@ import tempfile
 from pathlib import Path
 
 import firmware_ref
-from firmware_ref.fixed import cycle, native
+from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs
 from tools.bench import add_repeats
+from tools.native.groups import FIXED
+from tools.native.select import ENVIRONMENT_SWITCH
 from tools.bench.fixed_cycle import BUS_STREAM, cycles_per_second, input_streams
 from tools.vectors.controller import SPEC
 from tools.vectors.format import format_row
@@ -62,7 +64,7 @@ def interpreted_cycles_per_second(repeats: int) -> dict[str, float]:
     """Median cycles per second per stream of the interpreted sources (LADDER_INTERPRETED=1,
     in a subprocess: one process imports one build)."""
     result = subprocess.run([sys.executable, "-m", "tools.bench", "fixed-cycle", "--repeats", str(repeats), "--duration",
-                             repr(DURATION_S), "--json"], env={**os.environ, native.ENVIRONMENT_SWITCH: "1"},
+                             repr(DURATION_S), "--json"], env={**os.environ, ENVIRONMENT_SWITCH: "1"},
                             capture_output=True, text=True, check=True, timeout=1200)
     return json.loads(result.stdout.splitlines()[-1])
 
@@ -72,7 +74,7 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
     (compiled after ``make``), the interpreted sources, and C per build, with the ratio
     C -O2 / Python and the issue's targets."""
     streams = input_streams(DURATION_S)
-    interpreted = interpreted_cycles_per_second(repeats) if native.IMPLEMENTATION == "compiled" else None
+    interpreted = interpreted_cycles_per_second(repeats) if FIXED.implementation == "compiled" else None
     figures = {}
     with tempfile.TemporaryDirectory(prefix="bench-c-cycle-") as build_dir:
         executables = {}
@@ -91,12 +93,12 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
             row["ratio"] = row["-O2"] / row["python"]
             figures[label] = row
             c_text = ", ".join(f"C {build} {row[build]:,.0f}" for build in C_BUILDS)
-            python_text = (f"Python {native.IMPLEMENTATION} {row['python']:,.0f}" if interpreted is None else
+            python_text = (f"Python {FIXED.implementation} {row['python']:,.0f}" if interpreted is None else
                            f"Python compiled {row['python']:,.0f} (interpreted {row['python interpreted']:,.0f})")
             print(f"{label} ({len(inputs)} cycles): {python_text}, {c_text} cycles/s "
                   f"(medians of {repeats} / {C_ROUNDS} x {c_repeats} replays); C -O2 / Python {row['ratio']:,.0f}x")
     bus = figures[BUS_STREAM]
-    print(f"targets, on the bus stream: Python ({native.IMPLEMENTATION}) >= {PYTHON_TARGET:,.0f}: "
+    print(f"targets, on the bus stream: Python ({FIXED.implementation}) >= {PYTHON_TARGET:,.0f}: "
           f"{'met' if bus['python'] >= PYTHON_TARGET else 'NOT met'}; C -O2 >= {C_TARGET:,.0f}: "
           f"{'met' if bus['-O2'] >= C_TARGET else 'NOT met'}")
     return figures

@@ -18,10 +18,11 @@ import json
 import statistics
 import time
 
-from firmware_ref.fixed import cycle, native
+from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs
 from tools.simulate import Scenario
 from tools.bench import add_repeats
+from tools.native.groups import FIXED
 from tools.simulate_fixed import simulate_fixed
 
 
@@ -69,13 +70,13 @@ def input_streams(duration_s: float) -> dict[str, list[Inputs]]:
 
 def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = False) -> dict[str, float]:
     """Print (unless ``quiet``) and return the median cycles per second per stream, of the
-    build of firmware_ref.fixed that is imported (native.IMPLEMENTATION)."""
+    build of firmware_ref.fixed that is imported (FIXED.implementation)."""
     figures = {}
     for label, inputs in input_streams(duration_s).items():
         speeds = cycles_per_second(inputs, repeats)
         figures[label] = statistics.median(speeds)
         if not quiet:
-            print(f"fixed-point cycle ({native.IMPLEMENTATION}), {label}: {figures[label]:,.0f} cycles/s "
+            print(f"fixed-point cycle ({FIXED.implementation}), {label}: {figures[label]:,.0f} cycles/s "
                   f"(median of {repeats} x {len(inputs)} cycles; min {min(speeds):,.0f}, max {max(speeds):,.0f})")
     return figures
 

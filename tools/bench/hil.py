@@ -32,8 +32,8 @@ from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil
 from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
-from firmware_ref.native import describe_builds
 from tools.bench import add_repeats
+from tools.native.select import describe_builds
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
