@@ -123,6 +123,20 @@ def test_a_change_to_an_imported_module_makes_the_build_stale(tmp_path: Path, mo
     assert fake.problem() == generic.STALE
 
 
+@pytest.mark.parametrize("group", GROUPS.values(), ids=GROUPS.keys())
+def test_a_manifest_without_a_compiled_source_or_with_a_lost_file_is_stale(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, group: generic.CompiledGroup) -> None:
+    monkeypatch.delenv(generic.ENVIRONMENT_SWITCH, raising=False)
+    fake = fake_group(tmp_path, group, True, "match")
+    recorded = json.loads(fake.manifest.read_text())
+    own = fake.source_path(group.modules[0]).relative_to(tmp_path).as_posix()
+    fake.manifest.write_text(json.dumps({name: digest for name, digest in recorded.items() if name != own}))
+    assert fake.problem() == generic.STALE
+    fake.manifest.write_text(json.dumps(recorded))
+    (tmp_path / fake.type_sources[0]).unlink()
+    assert fake.problem() == generic.STALE
+
+
 def test_describe_builds_names_every_imported_group() -> None:
     for group in DECLARED.values():
         assert group.describe() in generic.describe_builds().split(", ")

@@ -106,9 +106,10 @@ class CompiledGroup:
                 **{f"{self.package}.{module}": self.build_dir.joinpath(*module.split(".")).with_suffix(EXTENSION_SUFFIX)
                    for module in self.modules}}
 
-    def source_hashes(self) -> dict[str, str]:
-        """SHA-256 (hex) of each of :attr:`hashed_sources`."""
-        return {name: hashlib.sha256((self.root / name).read_bytes()).hexdigest() for name in self.hashed_sources}
+    def source_hashes(self, names: Sequence[str] | None = None) -> dict[str, str]:
+        """SHA-256 (hex) of each of ``names`` (default :attr:`hashed_sources`), files relative to :attr:`root`."""
+        return {name: hashlib.sha256((self.root / name).read_bytes()).hexdigest()
+                for name in (self.hashed_sources if names is None else names)}
 
     def manifest_text(self) -> str:
         """The manifest of the current sources' hashes, as the builder writes it to
@@ -134,7 +135,14 @@ class CompiledGroup:
             recorded = json.loads(self.manifest.read_text())
         except (OSError, ValueError):
             return "no build manifest (run `python -m tools.native.build`)"
-        return None if recorded == self.source_hashes() else STALE
+        # The files the manifest names suffice: which modules the compiled code imports
+        # follows from its sources, which are among them (no parsing at start-up).
+        own = {self.source_path(module).relative_to(self.root).as_posix() for module in self.modules}
+        try:
+            matches = own <= recorded.keys() and recorded == self.source_hashes(list(recorded))
+        except OSError:  # a file it was built from is gone
+            matches = False
+        return None if matches else STALE
 
     def select(self) -> None:
         """Choose the build and make the import system load it; warn when compiled modules
