@@ -3,9 +3,7 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
-# Small matrices everywhere: BLAS threads only cost time on a shared machine.
-export OPENBLAS_NUM_THREADS ?= 1
-export OMP_NUM_THREADS ?= 1
+# BLAS threads: set by the tools package itself (tools/__init__.py), for every command below.
 
 .PHONY: run test bench clean
 
@@ -16,12 +14,13 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 # The fixed-point cycle and can_io's lock-step hot path compiled by mypyc from their sources
-# (tools/build_native.py, one manifest per package); a package runs its sources instead
-# whenever its build does not match them. The build's inputs come from the group declarations.
-NATIVE_SOURCES := $(shell $(PYTHON) -m tools.build_native --sources)
-NATIVE := firmware_ref/fixed/native.json can_io/native.json
+# into build/native (tools/native/build.py, one manifest per package); a package runs its
+# sources instead whenever its build does not match them. The build's inputs come from the
+# group declarations (tools/native/groups.py) and the modules' imports.
+NATIVE_SOURCES := $(shell $(PYTHON) -m tools.native.build --sources)
+NATIVE := build/native/firmware_ref/fixed/native.json build/native/can_io/native.json
 $(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
-	$(BIN)/python -m tools.build_native
+	$(BIN)/python -m tools.native.build
 
 run: $(NATIVE)
 	$(BIN)/ladder run
@@ -39,5 +38,5 @@ bench: $(NATIVE)
 	$(BIN)/ladder bench
 
 clean:
-	$(PYTHON) -m tools.build_native --clean
+	$(PYTHON) -m tools.native.build --clean
 	rm -rf $(VENV) out build *.egg-info

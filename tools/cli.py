@@ -1,8 +1,12 @@
 """The `ladder` command: one entry point, one module a verb (cantools style).
 
 Each verb module in ``VERBS`` defines ``add_arguments(parser)`` and
-``main(args) -> int``. A user's mistake is raised as :class:`tools.errors.UserError` (or a layer's own
-error type with a ``user_message``) and printed as one clear line, never a traceback.
+``main(args) -> int``. Only the verb that runs is imported (``tools.commands``):
+``ladder --help`` lists ``VERBS``' one-line helps without importing any verb module,
+and ``ladder VERB ...`` imports that verb's module alone (``ladder bench cli`` measures
+the start-up). A user's mistake is raised as :class:`tools.errors.UserError` (or a
+layer's own error type with a ``user_message``) and printed as one clear line, never a
+traceback.
 
 Exit codes: 0 success, 1 a check failed (acceptance, verification), 2 bad
 input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGINT,
@@ -11,17 +15,12 @@ input or usage, 3 an environment problem (a bus that cannot be opened), 130 SIGI
 from __future__ import annotations
 
 import argparse
-import importlib
-import os
 import signal
 import sys
 
-# Small matrices everywhere: BLAS threads only cost time (set before numpy loads).
-os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", "1")
-
-from tools import interrupt
+from tools import interrupt  # the package sets the BLAS threads first (tools/__init__.py)
 from tools.argtypes import OneLineParser
+from tools.commands import add_commands
 from tools.errors import user_facing
 
 #: verb -> (module, one-line help)
@@ -38,16 +37,13 @@ VERBS: dict[str, tuple[str, str]] = {
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The parser of every verb's name and help; a verb's module is imported, and adds its
+    options, only when the command line names it (``tools.commands``)."""
     parser = OneLineParser(
         prog="ladder",
         description="Turntable-ladder damping ECU: plant emulator, firmware reference, CAN tools.",
     )
-    sub = parser.add_subparsers(dest="verb", metavar="COMMAND", required=True)
-    for verb, (module_name, help_text) in VERBS.items():
-        module = importlib.import_module(module_name)
-        verb_parser = sub.add_parser(verb, help=help_text, description=module.__doc__)
-        module.add_arguments(verb_parser)
-        verb_parser.set_defaults(_verb_main=module.main)
+    add_commands(parser, VERBS, dest="verb", metavar="COMMAND", entry="main", target="_verb_main")
     return parser
 
 

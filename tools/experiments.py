@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from firmware_ref.period import TS_US
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import overtone_burst
 from plant_emulator.plant import TipForce
@@ -31,7 +32,6 @@ STEP_START_ANGLE_DEG = -10.0
 STEP_RECORD_S = 25.0
 #: the modal amplitudes are fitted from this long after the step (5 actuator lags)
 STEP_SETTLE_S = 0.3
-_TS_US = 10_000
 
 Progress = Callable[[str], None]
 
@@ -178,10 +178,10 @@ def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigure
     plant = make_plant(with_changes(base, disturbances=()), STEP_START_ANGLE_DEG)
     plant.set_command(1.0)
     readings = []
-    for _ in range(int(STEP_RECORD_S * 1e6) // _TS_US):
+    for _ in range(int(STEP_RECORD_S * 1e6) // TS_US):
         readings.append(sample(plant))
-        plant.advance(_TS_US)
-    t = np.arange(len(readings)) * (_TS_US * 1e-6)
+        plant.advance(TS_US)
+    t = np.arange(len(readings)) * (TS_US * 1e-6)
     gyro = np.array([reading.gyro_rad_s for reading in readings])
     strain = np.array([reading.strain_microstrain for reading in readings])
     freq_hz = plant.modes.freq_hz[:2].copy()
@@ -190,6 +190,6 @@ def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigure
     settled = t >= STEP_SETTLE_S
     return SpectrumFigures(
         base.length_m, freq_hz, t, gyro, strain,
-        metrics.spectral_peaks(gyro, _TS_US * 1e-6, expected), metrics.spectral_peaks(strain, _TS_US * 1e-6, expected),
+        metrics.spectral_peaks(gyro, TS_US * 1e-6, expected), metrics.spectral_peaks(strain, TS_US * 1e-6, expected),
         modal_amplitudes(t[settled], gyro[settled], freq_hz, damping),
         modal_amplitudes(t[settled], strain[settled], freq_hz, damping))

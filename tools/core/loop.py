@@ -8,7 +8,7 @@ design controller (:class:`DesignLoop`, :func:`simulate`) and the fixed-point cy
 (:class:`FixedLoop`, :func:`simulate_fixed`) implement it. Both return numpy arrays
 with one entry per cycle (truth and controller signals at t_k, SI units).
 
-Run ``python -m tools.core.loop`` to print the speed (simulated s per wall s).
+``ladder bench loop`` prints the speed (simulated s per wall s).
 """
 from __future__ import annotations
 
@@ -239,7 +239,3 @@ def bench_realtime(repeats: int = 5, scenario: Scenario | None = None) -> float:
           f"(median of {repeats}; min {min(wall):.0f}x, max {max(wall):.0f}x); "
           f"{statistics.median(cpu):.0f}x per CPU second")
     return speed
-
-
-if __name__ == "__main__":
-    bench_realtime()

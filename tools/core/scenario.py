@@ -17,6 +17,7 @@ from typing import Any
 from firmware_ref.design.controller import MODES, Mode
 from firmware_ref.design.observer import OBSERVER_VARIANTS, ObserverVariant
 from firmware_ref.design.schedule import Schedule, load_default
+from firmware_ref.period import TS_US
 from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import PlantParams, scaled_params
@@ -24,7 +25,6 @@ from plant_emulator.plant import Disturbance, Plant
 from tools.core import TABLES, Tables
 from tools.errors import UserError
 
-TS_US = 10_000
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,19 @@ from tools.vectors.protocol import Executable, Implementation, ImplementationErr
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
 #: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h
 C_INCLUDE_FLAGS = (f"-I{C_OPS_DIR}", f"-I{C_OPS_DIR.parent / 'generated'}")
-STRICT_C99 = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wconversion",
-              "-Wsign-conversion", "-Wshadow")
+
+
+def makefile_flags(makefile: Path, variable: str) -> tuple[str, ...]:
+    """The words of ``VARIABLE = ...`` in ``makefile`` (a plain one-line assignment)."""
+    for line in makefile.read_text().splitlines():
+        name, equals, value = line.partition("=")
+        if equals and name.strip() == variable:
+            return tuple(value.split())
+    raise ValueError(f"{makefile}: no `{variable} = ...` line")
+
+
+#: the C twin's strict flags, defined once: ``STRICT`` in firmware_ref/c/Makefile
+STRICT_C99 = makefile_flags(C_OPS_DIR / "Makefile", "STRICT")
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ every cycle, so the schedule is interpolated every cycle: the worst case), new e
 10th cycle (as the ECU latches them from the LengthLoad frame, 100 ms period: the bus
 case) and held at their first values (the schedule interpolated once).
 
-Run ``python -m tools.bench_fixed_cycle [--repeats N] [--duration S] [--json]``; prints the
+Run ``ladder bench fixed-cycle [--repeats N] [--duration S] [--json]``; prints the
 medians of the imported build (compiled by mypyc after ``make``; ``LADDER_INTERPRETED=1``
 for the interpreted sources).
 """
@@ -18,10 +18,12 @@ import json
 import statistics
 import time
 
-from firmware_ref.fixed import cycle, native
+from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs
+from tools.bench import add_repeats
 from tools.core.loop import simulate_fixed
 from tools.core.scenario import Scenario
+from tools.native.groups import FIXED
 
 
 def recorded_inputs(scenario: Scenario | None = None) -> list[Inputs]:
@@ -68,23 +70,25 @@ def input_streams(duration_s: float) -> dict[str, list[Inputs]]:
 
 def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = False) -> dict[str, float]:
     """Print (unless ``quiet``) and return the median cycles per second per stream, of the
-    build of firmware_ref.fixed that is imported (native.IMPLEMENTATION)."""
+    build of firmware_ref.fixed that is imported (FIXED.implementation)."""
     figures = {}
     for label, inputs in input_streams(duration_s).items():
         speeds = cycles_per_second(inputs, repeats)
         figures[label] = statistics.median(speeds)
         if not quiet:
-            print(f"fixed-point cycle ({native.IMPLEMENTATION}), {label}: {figures[label]:,.0f} cycles/s "
+            print(f"fixed-point cycle ({FIXED.implementation}), {label}: {figures[label]:,.0f} cycles/s "
                   f"(median of {repeats} x {len(inputs)} cycles; min {min(speeds):,.0f}, max {max(speeds):,.0f})")
     return figures
 
 
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(prog="python -m tools.bench_fixed_cycle", description=__doc__)
-    parser.add_argument("--repeats", type=int, default=7, help="replays per figure (default 7)")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_repeats(parser, 7, "replays per figure")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated s of the recorded run (default 20)")
     parser.add_argument("--json", action="store_true", help="print the medians as one JSON object instead")
-    arguments = parser.parse_args()
-    result = bench_fixed_cycle(arguments.repeats, arguments.duration, quiet=arguments.json)
-    if arguments.json:
+
+
+def run(args: argparse.Namespace) -> int:
+    result = bench_fixed_cycle(args.repeats, args.duration, quiet=args.json)
+    if args.json:
         print(json.dumps(result))
+    return 0

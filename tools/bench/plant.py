@@ -1,18 +1,21 @@
-"""Speed figures of the plant emulator (printed; for ``ladder bench``), not a test."""
+"""Speed of the plant emulator (``ladder bench plant``): plant + sensors per 10 ms cycle,
+the same while telescoping, and the beam's modal sets on a grid; printed, not a test."""
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import time
 
 import numpy as np
 
+from firmware_ref.period import TS_US
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import named_profile
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Plant, Telescope
 from plant_emulator.sensors import sample
 
-TS_US, LATENCY_US = 10_000, 1_000
+LATENCY_US = 1_000
 
 
 def _closed_loop_cycles(plant: Plant, cycles: int) -> float:
@@ -54,5 +57,10 @@ def benchmark(params: PlantParams | None = None, simulated_s: float = 60.0) -> d
     return figures
 
 
-if __name__ == "__main__":
-    benchmark()
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per figure (default 60)")
+
+
+def run(args: argparse.Namespace) -> int:
+    benchmark(simulated_s=args.seconds)
+    return 0
