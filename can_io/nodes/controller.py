@@ -191,7 +191,7 @@ def _outside(axis: Axis, raw: int) -> bool:
 
 #: diagnostic signal <- (fixed-cycle output, multiplier, right shift): the bus value is
 #: shr_round(output * multiplier, shift), i.e. the output's Q format (qformats.OUTPUTS)
-#: rescaled to the DBC factor. Checked against both tables in tests/hil.
+#: rescaled to the DBC factor. Checked against both tables in tests/can_io/nodes.
 FIXED_DIAGNOSTICS: Mapping[str, tuple[str, int, int]] = {
     "DiagObs_V0Hat": ("v0_hat", 10_000, 26),        # Q26 m -> 1e-4 m
     "DiagObs_V1Hat": ("v1_hat", 100_000, 26),       # Q26 m -> 1e-5 m

@@ -2,7 +2,7 @@
 
 Plain Python ints, no float, no numpy. Every function has a C twin of the same name with
 an ``fxp_`` prefix in ``firmware_ref/c/fxp_ops.h``; both give the same integers on every
-input that satisfies the preconditions below (checked by ``tests/fixed``).
+input that satisfies the preconditions below (checked by ``tests/firmware_ref/fixed``).
 
 Conventions (docs/fixed_point.md):
 

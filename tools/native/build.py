@@ -12,7 +12,7 @@ compiled modules only while the manifest matches the sources; otherwise, or with
 ``LADDER_INTERPRETED=1``, the sources run (tools/native/select.py, docs/fixed_point.md).
 
 The compiled modules compute exactly what the interpreted ones do (mypyc keeps Python's
-unbounded ints): tests/fixed and tests/can check both builds. Intermediate files go to
+unbounded ints): tests/firmware_ref/fixed and tests/can_io check both builds. Intermediate files go to
 ``build/mypyc``. ``--clean`` removes every group's build; ``--sources`` prints the
 files a build depends on (the Makefile's prerequisites).
 """

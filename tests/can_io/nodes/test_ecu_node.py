@@ -15,7 +15,7 @@ from can_io.nodes.ecu import FAULT_SIGNALS, EcuNode
 from firmware_ref.fixed import state_machine as sm
 
 CODEC = load_codec()
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 INPUT_VALUES = {
     "HandLever": [1, 500], "AngleEncoder": [65_000], "StrainGauge": [-1234], "TipGyro": [77], "LengthLoad": [53_200, 3000],
 }

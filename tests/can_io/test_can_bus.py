@@ -13,15 +13,6 @@ from can_io.codec import load_codec
 from can_io.errors import BusOpenError
 
 
-@pytest.fixture(autouse=True)
-def no_user_can_config(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Hide the user's python-can configuration (environment, rc, config files)."""
-    for variable in ("CAN_INTERFACE", "CAN_CHANNEL", "CAN_BITRATE", "CAN_CONFIG"):
-        monkeypatch.delenv(variable, raising=False)
-    monkeypatch.setattr(can, "rc", {})
-    monkeypatch.setattr(can.util, "CONFIG_FILES", [])
-
-
 def lever_message(position: int) -> can.Message:
     lever = load_codec()["HandLever"]
     return can.Message(arbitration_id=lever.frame_id, data=lever.encode([1, position], 0), is_extended_id=False)

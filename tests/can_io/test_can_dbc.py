@@ -58,7 +58,7 @@ def test_bus_is_can_at_500_kbit(database: cantools.database.can.Database) -> Non
 
 
 def application_messages(database: cantools.database.can.Database) -> list[cantools.database.can.Message]:
-    """Every message but the simulation-only ones (node HILSIM, tests/hil/test_sync_protocol.py)."""
+    """Every message but the simulation-only ones (node HILSIM, tests/can_io/nodes/test_sync_protocol.py)."""
     return [message for message in database.messages if message.senders != [SIMULATION_NODE]]
 
 

@@ -12,7 +12,7 @@ from can_io.nodes.frames import Frame
 from can_io.nodes.hil import HilScenario, run_hil
 from can_io.nodes.trace import TraceError, TraceWriter
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 CANTOOLS = Path(sys.executable).with_name("cantools")
 
 

@@ -27,7 +27,7 @@ from tools.vectors.format import read_case
 from tools.vectors.targets import build_c_harness
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
-DOC = Path(__file__).resolve().parents[2] / "docs" / "c_twin.md"
+DOC = Path(__file__).resolve().parents[3] / "docs" / "c_twin.md"
 SANITIZE = ("-O1", "-g", "-fsanitize=undefined,address", "-fno-sanitize-recover=all")
 #: rounds ties toward -inf in every fxp_shr_round call of the cycle (not inside fxp_ops.h)
 PERTURBATION = """#define _POSIX_C_SOURCE 199309L /* first: the harness's own define comes after -include */

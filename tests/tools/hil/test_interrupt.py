@@ -14,7 +14,7 @@ from pathlib import Path
 import can
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 READERS = {".log": can.CanutilsLogReader, ".asc": can.ASCReader, ".blf": can.BLFReader}
 KEPT = re.compile(r"interrupted by (SIG\w+): kept trace (\S+) \((\d+) frames\), report of the first ([\d.]+) s")
 

@@ -1,4 +1,4 @@
-"""Gain schedule: interpolation, clamping, dense-grid stability (the generation: tests/tables/)."""
+"""Gain schedule: interpolation, clamping, dense-grid stability (the generation: tests/tools/tables/)."""
 from __future__ import annotations
 
 import math

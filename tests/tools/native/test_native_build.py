@@ -5,7 +5,7 @@ Which build is imported (``import tools`` selects): the compiled modules only wh
 manifest matches the sources, the sources otherwise (with a warning when a stale build is
 present), with LADDER_INTERPRETED=1, or in a program that never imports tools. Both builds compute the same integers: the interpreted sources, in a
 subprocess, verify the controller vectors that the imported build generated
-(tests/can/test_can_native_build.py: the same HIL run from both).
+(tests/tools/native/test_can_native_build.py: the same HIL run from both).
 """
 from __future__ import annotations
 
@@ -24,7 +24,7 @@ from tools.native import build
 from tools.native.groups import CAN_IO, GROUPS as DECLARED
 from tools.native.imports import project_imports
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 #: for the selection tests, can_io's group with a dotted module (can_io.nodes.lockstep)
 GROUPS = {"firmware_ref.fixed": DECLARED["firmware_ref.fixed"],
           "can_io, dotted": dataclasses.replace(CAN_IO, modules=tuple(dict.fromkeys((*CAN_IO.modules,

@@ -1,4 +1,4 @@
-"""can_io's mypyc build (tools/native/groups.py; the mechanism: tests/fixed/test_native_build.py).
+"""can_io's mypyc build (tools/native/groups.py; the mechanism: tests/tools/native/test_native_build.py).
 
 LADDER_INTERPRETED=1 imports both groups from their sources, and a lock-step HIL run
 with the fixed-point controller, in memory and over a python-can virtual bus, gives the
@@ -23,7 +23,7 @@ from can_io.bus import open_bus
 from can_io.nodes.hil import HilResult, HilScenario, run_hil
 from tools.native.groups import GROUPS as DECLARED
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SCENARIO = HilScenario(controller="fixed", duration_s=2.0)
 GROUPS = tuple(DECLARED.values())
 
