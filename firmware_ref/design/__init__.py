@@ -1,5 +1,4 @@
-"""The floating-point design controller (docs/controller.md): trajectory generator,
-flatness-based feedforward, z3 feedback, disturbance observer, gain schedule."""
-from firmware_ref.design.controller import ControlOutput, ControllerConfig, DesignController, Measurements
-
-__all__ = ["ControlOutput", "ControllerConfig", "DesignController", "Measurements"]
+"""The floating-point design controller (docs/controller.md): trajectory generator
+(``trajectory``), flatness-based feedforward (``flatness``), z3 feedback and the
+controller (``controller``: ``DesignController``, ``Measurements``), disturbance observer
+(``observer``), gain schedule (``schedule``). The package imports none of them itself."""

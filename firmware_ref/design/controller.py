@@ -24,15 +24,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from typing import NamedTuple
 
 from firmware_ref.design.flatness import feedforward_rate, reference_base_angle
-from firmware_ref.design.observer import OBSERVER_VARIANTS, ObserverVariant
+from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.design.trajectory import LEVER_FULL_RAW, TrajectoryGenerator
 
-Mode = Literal["off", "feedforward", "full"]
-MODES: tuple[Mode, ...] = ("off", "feedforward", "full")
 #: valve ramp of the uncontrolled baseline: full stroke in 0.2 s (derived)
 OFF_RAMP_PER_S = 5.0
 

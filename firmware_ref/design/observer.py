@@ -25,12 +25,11 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
-ObserverVariant = Literal["mimo", "paper"]
-OBSERVER_VARIANTS: tuple[ObserverVariant, ...] = ("mimo", "paper")
+from firmware_ref.design.choices import OBSERVER_VARIANTS, ObserverVariant
+
 
 #: pole placement of notes section 2 (derived): 2 w0 and 1.5 w1 at damping 0.7,
 #: offset pole -0.5 /s

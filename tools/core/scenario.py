@@ -14,8 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from firmware_ref.design.controller import MODES, Mode
-from firmware_ref.design.observer import OBSERVER_VARIANTS, ObserverVariant
+from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.period import TS_US
 from plant_emulator.config import ConfigError

@@ -23,8 +23,7 @@ from can_io.nodes.plant import DEFAULT_TIMING, LEVER_MESSAGE, SENSOR_SIGNALS, Tx
 from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
 from can_io.nodes.sync import DEFAULT_CONNECT_TIMEOUT_S
 from can_io.nodes.trace import WRITERS, TraceWriter, check_trace_path
-from firmware_ref.design.controller import MODES
-from firmware_ref.design.observer import OBSERVER_VARIANTS
+from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
 from tools.core import TABLES

@@ -17,8 +17,6 @@ from pathlib import Path
 
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.argtypes import existing_file
-from tools.tables import pipeline
-from tools.tables.design import OUTPUT_PATH
 
 ACTIONS = {
     "generate": ("write every generated file that differs from a regeneration",
@@ -40,8 +38,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             help=f"plant parameter file (default: {DEFAULT_PARAMS_PATH.name})")
         action.add_argument("--output", type=Path, default=None, metavar="FILE",
                             help="a design tables file to write or check instead of every generated file "
-                                 f"(default: {OUTPUT_PATH.name} and all that follow it)")
+                                 "(default: design_schedule.py and all that follow it)")
 
 
 def main(args: argparse.Namespace) -> int:
+    from tools.tables import pipeline
+
     return pipeline.run(args.action, args.params, args.output)

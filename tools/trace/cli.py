@@ -17,14 +17,9 @@ import sys
 import time
 from pathlib import Path
 
-from can_io.bus import open_bus_from_args
-from can_io.codec import load_codec
-from can_io.files import write_files
-from firmware_ref.design.controller import MODES
-from firmware_ref.design.observer import OBSERVER_VARIANTS
+from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from tools import argtypes, interrupt
-from tools.trace.control import SWAY_SOURCES
-from tools.trace.outputs import check_out_folder, report_files, trace_report, trace_report_files
+from tools.trace.choices import SWAY_SOURCES
 
 PROGRESS_AFTER_S = 1.0
 PROGRESS_EVERY_S = 0.5
@@ -125,6 +120,9 @@ def _progress(args: argparse.Namespace, name: str) -> _Progress | None:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from can_io.files import write_files
+    from tools.trace.outputs import check_out_folder, trace_report, trace_report_files
+
     control = args.control
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -144,7 +142,9 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from can_io.files import write_files
     from tools.trace.compare import compare_output, compare_traces, default_labels
+    from tools.trace.outputs import check_out_folder, report_files
 
     out = Path(args.out) if args.out else None
     if out is not None:
@@ -166,6 +166,7 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
+    from can_io.files import write_files
     from tools.trace.replay import replay_json, replay_text, replay_trace
 
     progress = _progress(args, Path(args.trace).name)
@@ -183,6 +184,8 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _monitor(args: argparse.Namespace) -> int:
+    from can_io.bus import open_bus_from_args
+    from can_io.codec import load_codec
     from tools.trace.monitor import BusMonitor, run_monitor
 
     codec = load_codec(args.dbc)

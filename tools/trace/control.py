@@ -57,11 +57,10 @@ import numpy as np
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from firmware_ref.design.trajectory import TS_S, WINDOWS
 from tools.core.metrics import crossing_time, settling_time_of, spectral_peaks
+from tools.trace.choices import SwaySource
 from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError
 
-SwaySource = Literal["auto", "strain", "v0_hat"]
-SWAY_SOURCES: tuple[SwaySource, ...] = ("auto", "strain", "v0_hat")
 #: settling: |v| stays below this share of the window's largest sway
 SETTLE_FRACTION = 0.10
 #: free decay: values below this share of the largest one, or below DECAY_FLOOR_M, are noise

@@ -86,7 +86,7 @@ def test_the_package_imports_without_a_cycle():
             elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("tools.tables."):
                 names.add(node.module.rsplit(".", 1)[1])
         imports[path.stem] = names
-    assert imports["cli"] == {"pipeline", "design"} and not imports["__init__"]
+    assert imports["cli"] == {"pipeline"} and not imports["__init__"]
     done: set[str] = set()
     while len(done) < len(imports):  # peel off the modules whose imports are all done
         ready = {name for name, uses in imports.items() if name not in done and uses <= done}
