@@ -134,17 +134,27 @@ class Mailbox:
 class Snapshot:
     """What one ECU cycle sees at ``t_us``.
 
-    ``values``: signal name -> raw int from the latest valid frame of each message
-    (messages never received are absent); ``fresh``: message name -> valid and within
-    its timeout; ``counters`` / ``ages_us``: message name -> alive counter and age of
-    the latched frame (None before the first valid frame).
+    ``latched``: message name -> the raw ints of its latest valid frame, in the DBC's
+    signal order (``signal_names``; messages never received are absent); ``fresh``:
+    message name -> valid and within its timeout; ``counters`` / ``ages_us``: message
+    name -> alive counter and age of the latched frame (None before the first valid
+    frame). :attr:`values` gives the latched ints by signal name.
     """
 
     t_us: int
-    values: Mapping[str, int]
+    latched: Mapping[str, tuple[int, ...]]
     fresh: Mapping[str, bool]
     counters: Mapping[str, int | None]
     ages_us: Mapping[str, int | None]
+    signal_names: Mapping[str, tuple[str, ...]]
+
+    @property
+    def values(self) -> dict[str, int]:
+        """Signal name -> raw int of the latched frames (built on each call)."""
+        values: dict[str, int] = {}
+        for name, stored in self.latched.items():
+            values.update(zip(self.signal_names[name], stored))
+        return values
 
     @property
     def all_fresh(self) -> bool:
@@ -171,6 +181,7 @@ class Mailboxes:
         self.boxes: dict[str, Mailbox] = {
             name: Mailbox(codec[name], timeout_cycles * codec[name].cycle_time_us) for name in names
         }
+        self._signal_names = {name: box.signal_names for name, box in self.boxes.items()}
         self._by_key = {receive_key(box.codec.frame_id, box.codec.is_extended_frame): box
                         for box in self.boxes.values()}
         self._known_keys = frozenset([*(receive_key(message.frame_id, message.is_extended_frame) for message in codec),
@@ -217,7 +228,7 @@ class Mailboxes:
 
     def latch(self, now_us: int) -> Snapshot:
         """Snapshot of all inputs at ``now_us`` for one ECU cycle."""
-        values: dict[str, int] = {}
+        latched: dict[str, tuple[int, ...]] = {}
         fresh: dict[str, bool] = {}
         counters: dict[str, int | None] = {}
         ages: dict[str, int | None] = {}
@@ -229,11 +240,11 @@ class Mailboxes:
                 box.stale_latches += 1
             else:
                 age = ages[name] = box._age(now_us, received_us)
-                values.update(zip(box.signal_names, stored))
+                latched[name] = stored
                 if age <= box.timeout_us:
                     fresh[name] = True
                 else:
                     fresh[name] = False
                     box.stale_latches += 1
             counters[name] = box.counter
-        return Snapshot(now_us, values, fresh, counters, ages)
+        return Snapshot(now_us, latched, fresh, counters, ages, self._signal_names)

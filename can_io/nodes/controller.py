@@ -10,8 +10,8 @@ Two adapters:
 
 - :class:`FixedCycle`: the bit-exact fixed-point firmware cycle
   ``firmware_ref.fixed.cycle.step(state, inputs) -> (state, outputs)`` on raw
-  integers, with its state machine (INIT, STANDBY, ACTIVE, FAULT). It is the default
-  whenever that module exists (:func:`default_cycle`); it is imported only then.
+  integers, with its state machine (INIT, STANDBY, ACTIVE, FAULT); the default
+  (:func:`default_cycle`).
 - :class:`DesignCycle`: the floating-point design controller behind a raw ->
   physical conversion (the DBC's factor and offset), the valve command rounded to
   Q15. It has no state machine of its own, so the adapter supplies a minimal one in
@@ -20,25 +20,27 @@ Two adapters:
   command ramps to 0 at the design's off-ramp rate, full stroke in 0.2 s); the
   controller restarts as soon as all inputs are fresh again. It has no STANDBY and no
   fault code.
+
+Which signal feeds which input, and which output goes into which diagnostic signal,
+is the bus contract (``can_io.contract``); both adapters read it.
 """
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import math
+import operator
 from collections.abc import Mapping
 from types import MappingProxyType
-from typing import NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol
 
 from can_io.codec import Codec
+from can_io.contract import DIAGNOSTICS, INPUT_MESSAGES, INPUT_NAMES, INPUT_SIGNALS, dbc_positions, signals_of
 from can_io.mailbox import Snapshot
 from firmware_ref.design.controller import OFF_RAMP_PER_S, ControlOutput, ControllerConfig, DesignController, Measurements
 from firmware_ref.design.schedule import Axis, Schedule
+from firmware_ref.fixed import cycle as fixed_cycle
 from firmware_ref.fixed.ops import shr_round
+from firmware_ref.fixed.state_machine import MODE_NAMES
 
-#: the fixed-point firmware cycle and its state machine (imported only when present)
-FIXED_CYCLE_MODULE = "firmware_ref.fixed.cycle"
-FIXED_STATE_MACHINE_MODULE = "firmware_ref.fixed.state_machine"
 VALVE_FULL_RAW = 1 << 15
 VALVE_RAW_RANGE = (-VALVE_FULL_RAW, VALVE_FULL_RAW - 1)
 #: Status_Mode values of the DBC: the control law
@@ -47,8 +49,6 @@ MODE_CODES: Mapping[str, int] = MappingProxyType({"off": 0, "feedforward": 1, "f
 STATE_CODES: Mapping[str, int] = MappingProxyType({"INIT": 0, "STANDBY": 1, "ACTIVE": 2, "FAULT": 3})
 #: Status_Observer values of the DBC: the disturbance observer variant
 OBSERVER_CODES: Mapping[str, int] = MappingProxyType({"mimo": 0, "paper": 1})
-#: the messages the controller needs (the ECU's inputs in the DBC)
-INPUT_MESSAGES = ("HandLever", "AngleEncoder", "StrainGauge", "TipGyro", "LengthLoad")
 #: states of the design adapter's guard: waiting for inputs, running, inputs lost (ramping to 0)
 DESIGN_GUARD_STATES = ("INIT", "ACTIVE", "FAULT")
 _NO_DIAGNOSTICS: Mapping[str, int] = MappingProxyType({})
@@ -84,16 +84,9 @@ class ControllerCycle(Protocol):
     def step(self, snapshot: Snapshot) -> CycleOutputs: ...
 
 
-def fixed_cycle_available() -> bool:
-    """True once the fixed-point firmware cycle (firmware_ref/fixed/cycle.py) exists."""
-    return importlib.util.find_spec(FIXED_CYCLE_MODULE) is not None
-
-
 def default_cycle(codec: Codec, config: ControllerConfig = ControllerConfig()) -> ControllerCycle:
-    """The fixed-point firmware cycle when it exists, else the design controller."""
-    if fixed_cycle_available():
-        return FixedCycle(codec, config)
-    return DesignCycle(codec, config)
+    """The controller cycle the ECU runs unless told otherwise: the fixed-point firmware cycle."""
+    return FixedCycle(codec, config)
 
 
 def to_raw(value: float, scale: float, low: int, high: int) -> int:
@@ -133,10 +126,19 @@ class DesignCycle:
         self._command_raw = 0
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = DESIGN_GUARD_STATES[0]
+        by_input = {signal.design_input: signal for signal in INPUT_SIGNALS}
+        if set(by_input) != set(Measurements._fields):
+            raise RuntimeError(f"firmware_ref.design.controller.Measurements has the fields {Measurements._fields}, "
+                               f"the bus contract feeds {tuple(by_input)}: update can_io/contract.py")
+        #: per Measurements field: (signal, DBC physical -> SI factor; None: a switch)
+        self._measurement_plan = tuple((by_input[name].signal, by_input[name].to_design)
+                                       for name in Measurements._fields)
+        #: per diagnostic signal: (signal, ControlOutput field, its element or -1, factor to the DBC unit)
+        self._diagnostic_plan = tuple((d.signal, d.design_output, d.design_index, d.from_design) for d in DIAGNOSTICS)
 
     def step(self, snapshot: Snapshot) -> CycleOutputs:
         """One cycle: the design controller when every input is fresh, else the ramp to 0."""
-        if not all(snapshot.fresh[name] for name in INPUT_MESSAGES):
+        if not all(snapshot.fresh[name] for name in INPUT_NAMES):
             if self.state == "ACTIVE":
                 self.state = "FAULT"
             self._command_raw -= max(-self._ramp_step_raw, min(self._ramp_step_raw, self._command_raw))
@@ -144,10 +146,10 @@ class DesignCycle:
         if self.state == "FAULT":  # back from a loss: start again from the measured state
             self._controller = DesignController(self.config, self._schedule)
         self.state = "ACTIVE"
-        measurements = self._measurements(snapshot.values)
-        out = self._controller.step(measurements)
+        values = snapshot.values
+        out = self._controller.step(self._measurements(values))
         self._command_raw = to_raw(out.u, 1.0 / VALVE_FULL_RAW, *VALVE_RAW_RANGE)
-        length_raw, payload_raw = snapshot.values["LengthLoad_LadderLength"], snapshot.values["LengthLoad_CageLoad"]
+        length_raw, payload_raw = values["LengthLoad_LadderLength"], values["LengthLoad_CageLoad"]
         return CycleOutputs(
             valve_command=self._command_raw,
             mode=self._law,
@@ -160,57 +162,22 @@ class DesignCycle:
 
     def _measurements(self, values: Mapping[str, int]) -> Measurements:
         physical = self._scalings.physical
-        return Measurements(
-            lever=physical(values, "Lever_Position"),
-            deadman=values["Lever_Deadman"] == 1,
-            angle_rad=math.radians(physical(values, "Encoder_RaiseAngle")),
-            strain=physical(values, "Strain_BaseStrain"),
-            gyro_rad_s=math.radians(physical(values, "Gyro_PitchRate")),
-            length_m=physical(values, "LengthLoad_LadderLength"),
-            payload_kg=physical(values, "LengthLoad_CageLoad"),
-        )
+        return Measurements._make([values[signal] == 1 if to_si is None else physical(values, signal) * to_si
+                                   for signal, to_si in self._measurement_plan])
 
     def _diagnostics(self, out: ControlOutput) -> dict[str, int]:
         raw = self._scalings.raw
-        z1, z2, z3, _ = out.z_ref
-        return {
-            "DiagObs_V0Hat": raw("DiagObs_V0Hat", out.v0_hat),
-            "DiagObs_V1Hat": raw("DiagObs_V1Hat", out.v1_hat),
-            "DiagObs_OffsetHat": raw("DiagObs_OffsetHat", out.offset_hat),
-            "DiagRef_Z1Ref": raw("DiagRef_Z1Ref", math.degrees(z1)),
-            "DiagRef_Z2Ref": raw("DiagRef_Z2Ref", math.degrees(z2)),
-            "DiagCtl_Z3Ref": raw("DiagCtl_Z3Ref", math.degrees(z3)),
-            "DiagCtl_UFf": raw("DiagCtl_UFf", out.u_ff),
-            "DiagCtl_UFb": raw("DiagCtl_UFb", out.u_fb),
-        }
+        return {signal: raw(signal, _element(getattr(out, field), index) * scale)
+                for signal, field, index, scale in self._diagnostic_plan}
+
+
+def _element(value: Any, index: int) -> float:
+    """``value`` (a number), or its element ``index`` (a tuple) when ``index`` >= 0."""
+    return float(value[index] if index >= 0 else value)
 
 
 def _outside(axis: Axis, raw: int) -> bool:
     return not axis.origin_raw <= raw <= axis.node_raw(axis.count - 1)
-
-
-#: diagnostic signal <- (fixed-cycle output, multiplier, right shift): the bus value is
-#: shr_round(output * multiplier, shift), i.e. the output's Q format (qformats.OUTPUTS)
-#: rescaled to the DBC factor. Checked against both tables in tests/hil.
-FIXED_DIAGNOSTICS: Mapping[str, tuple[str, int, int]] = {
-    "DiagObs_V0Hat": ("v0_hat", 10_000, 26),        # Q26 m -> 1e-4 m
-    "DiagObs_V1Hat": ("v1_hat", 100_000, 26),       # Q26 m -> 1e-5 m
-    "DiagObs_OffsetHat": ("offset_hat", 100_000, 26),  # Q26 m/s -> 1e-5 m/s
-    "DiagRef_Z1Ref": ("z1_ref", 1, 8),              # Q8 mdeg -> 0.001 deg
-    "DiagRef_Z2Ref": ("z2_ref", 1, 15),             # Q15 mdeg/s -> 0.001 deg/s
-    "DiagCtl_Z3Ref": ("z3_ref", 1, 12),             # Q12 mdeg/s^2 -> 0.001 deg/s^2
-    "DiagCtl_UFf": ("u_ff", 1, 14),                 # Q28 -> Q14 valve
-    "DiagCtl_UFb": ("u_fb", 1, 14),
-}
-#: fixed-cycle input <- (message, signal); the fresh flags follow the messages
-FIXED_INPUTS = (
-    ("lever", "HandLever", "Lever_Position"), ("deadman", "HandLever", "Lever_Deadman"),
-    ("angle", "AngleEncoder", "Encoder_RaiseAngle"), ("strain", "StrainGauge", "Strain_BaseStrain"),
-    ("gyro", "TipGyro", "Gyro_PitchRate"), ("length", "LengthLoad", "LengthLoad_LadderLength"),
-    ("load", "LengthLoad", "LengthLoad_CageLoad"),
-)
-FIXED_FRESH = (("lever_fresh", "HandLever"), ("angle_fresh", "AngleEncoder"), ("strain_fresh", "StrainGauge"),
-               ("gyro_fresh", "TipGyro"), ("length_load_fresh", "LengthLoad"))
 
 
 class FixedCycle:
@@ -219,44 +186,54 @@ class FixedCycle:
     The latched raw values go in unchanged (0 for a message never received, with its
     fresh flag 0); the cycle's own state machine (``firmware_ref.fixed.state_machine``:
     INIT, STANDBY, ACTIVE, FAULT) decides what to do with stale or implausible inputs.
-    Its diagnostics are requantized to the DBC scalings in integers (:data:`FIXED_DIAGNOSTICS`).
+    Its diagnostics are requantized to the DBC scalings in integers (``can_io.contract.DIAGNOSTICS``).
     """
 
     def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig()) -> None:
         if config.fixed_k3 is not None:
             raise ValueError("the fixed-point cycle has no fixed_k3 option: its gain is scheduled; "
                              "use the design controller for gain studies")
-        self._cycle = importlib.import_module(FIXED_CYCLE_MODULE)
-        expected = tuple(name for name, _, _ in FIXED_INPUTS) + tuple(name for name, _ in FIXED_FRESH)
-        if self._cycle.Inputs._fields != expected:
-            raise RuntimeError(f"firmware_ref.fixed.cycle.Inputs has the fields {self._cycle.Inputs._fields}, "
-                               f"the ECU adapter feeds {expected}: update FIXED_INPUTS / FIXED_FRESH")
-        machine = importlib.import_module(FIXED_STATE_MACHINE_MODULE)
-        self._mode_names: tuple[str, ...] = tuple(machine.MODE_NAMES)
+        fields = fixed_cycle.Inputs._fields
+        #: one cycle's row: each input message's latched values in the DBC's order, then the fresh flags
+        row: list[str] = []
+        self._latched_plan: list[tuple[str, tuple[int, ...]]] = []  # (message, its values before any frame)
+        for message in INPUT_NAMES:
+            names = codec[message].signal_names
+            dbc_positions(message, names, tuple(signal.signal for signal in signals_of(message)))  # the same signals
+            row.extend(names)
+            self._latched_plan.append((message, (0,) * len(names)))
+        self._fresh_messages = INPUT_NAMES
+        row.extend(message.fresh for message in INPUT_MESSAGES)
+        field_of = {signal.cycle_input: signal.signal for signal in INPUT_SIGNALS}
+        field_of.update((message.fresh, message.fresh) for message in INPUT_MESSAGES)
+        if sorted(field_of) != sorted(fields):
+            raise RuntimeError(f"firmware_ref.fixed.cycle.Inputs has the fields {fields}, the bus contract "
+                               f"feeds {tuple(field_of)}: update can_io/contract.py")
+        self._pick_inputs = operator.itemgetter(*[row.index(field_of[name]) for name in fields])
+        self._mode_names: tuple[str, ...] = tuple(MODE_NAMES)
         if dict(zip(self._mode_names, range(len(self._mode_names)))) != STATE_CODES:
             raise RuntimeError(f"state_machine.MODE_NAMES {self._mode_names} differ from the DBC's Status_State "
                                f"values {dict(STATE_CODES)}: update STATE_CODES and dbc/ladder.dbc together")
-        law = {"off": self._cycle.LAW_OFF, "feedforward": self._cycle.LAW_FEEDFORWARD, "full": self._cycle.LAW_FULL}
-        observer = {"mimo": self._cycle.OBSERVER_MIMO, "paper": self._cycle.OBSERVER_PAPER}
+        law = {"off": fixed_cycle.LAW_OFF, "feedforward": fixed_cycle.LAW_FEEDFORWARD, "full": fixed_cycle.LAW_FULL}
+        observer = {"mimo": fixed_cycle.OBSERVER_MIMO, "paper": fixed_cycle.OBSERVER_PAPER}
         self.config = config
-        self._state = self._cycle.initial_state(law[config.mode], observer[config.observer])
+        self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer])
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = self._mode_names[self._state.mode]
-        self._input_signals = tuple(signal for _, _, signal in FIXED_INPUTS)
-        self._fresh_messages = tuple(message for _, message in FIXED_FRESH)
-        outputs = self._cycle.Outputs._fields
+        outputs = fixed_cycle.Outputs._fields
         #: (signal, index in Outputs, multiplier, shift) of each diagnostic
-        self._diagnostic_plan = tuple((name, outputs.index(output), multiplier, shift)
-                                      for name, (output, multiplier, shift) in FIXED_DIAGNOSTICS.items())
+        self._diagnostic_plan = tuple((d.signal, outputs.index(d.fixed_output), d.multiplier, d.shift)
+                                      for d in DIAGNOSTICS)
 
     def step(self, snapshot: Snapshot) -> CycleOutputs:
         """One firmware cycle on the latched raw inputs."""
-        values, fresh = snapshot.values, snapshot.fresh
-        inputs = self._cycle.Inputs(  # decoded fields always fit their raw words
-            *[values.get(signal, 0) for signal in self._input_signals],
-            *[1 if fresh[message] else 0 for message in self._fresh_messages],
-        )
-        self._state, out = self._cycle.step(self._state, inputs)
+        latched, fresh = snapshot.latched, snapshot.fresh
+        row: list[int] = []
+        for message, before_any in self._latched_plan:  # decoded fields always fit their raw words
+            row.extend(latched.get(message, before_any))
+        for message in self._fresh_messages:
+            row.append(1 if fresh[message] else 0)
+        self._state, out = fixed_cycle.step(self._state, fixed_cycle.Inputs(*self._pick_inputs(row)))
         self.state = state = self._mode_names[out.mode]
         return CycleOutputs(
             out.valve, self._law, out.schedule_clamped == 1, out.saturated == 1, out.saturations,

@@ -12,6 +12,9 @@ checks, error counters; see ``can_io.mailbox``). ``run_cycle(t_us)`` is cycle k:
    code bits, low 16 bits of k), EcuDiagObserver, EcuDiagReference, EcuDiagControl
    (the controller's diagnostics, saturated to the signals' bits; 0 where it gives none).
 
+Which value goes into which signal is the bus contract, ``can_io.contract``; the node
+checks at start that the DBC has exactly the contract's signals, in any order.
+
 The node knows no clock and no bus: the lock-step scheduler, the real-time loop or
 a test calls it. Frames that are not inputs of the ECU (error, remote, 29-bit and FD
 frames, unknown ids, its own frames echoed back) are counted by kind, never fatal, and
@@ -20,33 +23,26 @@ never reach a mailbox; nothing a frame contains can crash the node.
 from __future__ import annotations
 
 import operator
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
 from can_io.codec import Codec, MessageCodec
+from can_io.contract import DIAGNOSTICS, DIAGNOSTIC_MESSAGES, INPUT_NAMES, dbc_positions, outputs_of
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
-from can_io.nodes.controller import INPUT_MESSAGES, STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
+from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
 from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
 
 NODE = "ECU"
 TS_US = 10_000
-#: the signal-name tag of each input message in ValveCommand / EcuStatus
-INPUT_TAGS: Mapping[str, str] = {
-    "HandLever": "Lever", "AngleEncoder": "Encoder", "StrainGauge": "Strain", "TipGyro": "Gyro",
-    "LengthLoad": "LengthLoad",
-}
-DIAGNOSTIC_MESSAGES = ("EcuDiagObserver", "EcuDiagReference", "EcuDiagControl")
-#: EcuStatus signal of each fault code bit (FAULT_BITS: lever_stale -> Status_FaultLeverStale), by bit
-FAULT_SIGNALS: Mapping[str, int] = {
-    "Status_Fault" + "".join(part.title() for part in name.split("_")): bit for name, bit in FAULT_BITS.items()}
-#: ValveCommand and EcuStatus signals in the order run_cycle computes them
-VALVE_FIELDS = ("Valve_Command", "Valve_EcuCycle", *[f"Valve_Latched{tag}Counter" for tag in INPUT_TAGS.values()])
-STATUS_FIELDS = ("Status_Mode", "Status_State", "Status_Observer",
-                 *[f"Status_{tag}Timeout" for tag in INPUT_TAGS.values()], "Status_ScheduleClamped",
-                 "Status_Saturated", "Status_SaturationCount", *FAULT_SIGNALS, "Status_EcuCycle")
+#: the values ``run_cycle`` computes per cycle, in this order, by their contract source
+#: (``can_io.contract.OutputSignal``: source, item); each message picks its signals from them
+CYCLE_VALUES = (("valve_command", ""), ("cycle", ""), *[("counter", name) for name in INPUT_NAMES],
+                ("mode", ""), ("state", ""), ("observer", ""), *[("timeout", name) for name in INPUT_NAMES],
+                ("schedule_clamped", ""), ("saturated", ""), ("saturation_count", ""),
+                *[("fault_code", name) for name in FAULT_BITS])
 
 
 class Latched(Protocol):
@@ -65,12 +61,11 @@ class CycleRecord:
     outputs: CycleOutputs
 
 
-def _in_dbc_order(message: MessageCodec, fields: Sequence[str]) -> operator.itemgetter:
-    """Picks ``fields``-ordered values into the message's signal order; the DBC must have exactly these."""
-    if set(message.signal_names) != set(fields):
-        raise ValueError(f"the DBC's {message.name} has the signals {sorted(message.signal_names)}; the ECU node "
-                         f"sends {sorted(fields)}: update dbc/ladder.dbc or can_io/nodes/ecu.py")
-    return operator.itemgetter(*[fields.index(name) for name in message.signal_names])
+def _picker(message: MessageCodec) -> operator.itemgetter:
+    """Picks the message's signals, in the DBC's order, from the :data:`CYCLE_VALUES` row."""
+    signals = outputs_of(message.name)
+    positions = dbc_positions(message.name, message.signal_names, tuple(signal.signal for signal in signals))
+    return operator.itemgetter(*[CYCLE_VALUES.index((signals[i].source, signals[i].item)) for i in positions])
 
 
 class EcuNode:
@@ -88,26 +83,34 @@ class EcuNode:
         self._mailboxes = Mailboxes.for_node(codec, NODE, timeout_cycles)
         #: what each cycle latches: the mailboxes (trace replay puts recorded latches here)
         self.inputs: Latched = self._mailboxes
-        if set(self._mailboxes.boxes) != set(INPUT_MESSAGES):
-            raise ValueError(f"the DBC routes {sorted(self._mailboxes.boxes)} to the {NODE}; the ECU node handles "
-                             f"exactly {sorted(INPUT_MESSAGES)}")
+        if set(self._mailboxes.boxes) != set(INPUT_NAMES):
+            raise ValueError(f"the DBC routes {sorted(self._mailboxes.boxes)} to the {NODE}; the bus contract "
+                             f"(can_io/contract.py) has exactly {sorted(INPUT_NAMES)}")
         self.tx_ids = frozenset(message.frame_id for message in codec if NODE in message.senders)
         self.cycle = 0
         self.keep_history = keep_history
         self.history: list[CycleRecord] = []
         valve, status = codec["ValveCommand"], codec["EcuStatus"]
-        self._valve = (valve.frame_id, valve.encode, _in_dbc_order(valve, VALVE_FIELDS))
-        self._status = (status.frame_id, status.encode, _in_dbc_order(status, STATUS_FIELDS))
-        self._fault_bits = tuple(FAULT_SIGNALS.values())
-        self._no_faults = (0,) * len(FAULT_SIGNALS)
+        self._valve = (valve.frame_id, valve.encode, _picker(valve))
+        self._status = (status.frame_id, status.encode, _picker(status))
+        self._fault_bits = tuple(FAULT_BITS.values())
+        self._no_faults = (0,) * len(FAULT_BITS)
         self._state_codes = dict(STATE_CODES)
-        self._inputs = tuple(INPUT_TAGS)
+        self._inputs = INPUT_NAMES
         self._saturation_count_mask = status.raw_ranges["Status_SaturationCount"][1]
-        self._cycle_masks = (valve.raw_ranges["Valve_EcuCycle"][1], status.raw_ranges["Status_EcuCycle"][1])
+        cycle_masks = {message.raw_ranges[signal.signal][1] for message in (valve, status)
+                       for signal in outputs_of(message.name) if signal.source == "cycle"}
+        if len(cycle_masks) != 1:
+            raise ValueError("the DBC's cycle-number signals of ValveCommand and EcuStatus differ in width; "
+                             "they carry the same low bits of k: give them the same length in dbc/ladder.dbc")
+        self._cycle_mask = cycle_masks.pop()
         #: per diagnostic message: (frame id, encoder, [(signal, low, high)])
-        self._diagnostics = [
-            (message.frame_id, message.encode, [(name, *message.raw_ranges[name]) for name in message.signal_names])
-            for message in [codec[name] for name in DIAGNOSTIC_MESSAGES]]
+        self._diagnostics: list[tuple[int, Callable[[Sequence[int], int], bytes], list[tuple[str, int, int]]]] = []
+        for message in [codec[name] for name in DIAGNOSTIC_MESSAGES]:
+            dbc_positions(message.name, message.signal_names,  # the DBC and the contract name the same signals
+                          tuple(diagnostic.signal for diagnostic in DIAGNOSTICS if diagnostic.message == message.name))
+            self._diagnostics.append((message.frame_id, message.encode,
+                                      [(name, *message.raw_ranges[name]) for name in message.signal_names]))
 
     def receive(self, key: int, data: bytes, t_us: int) -> E2EStatus | None:
         """One received frame at ``t_us`` (us), by its receive key (``can_io.mailbox.receive_key``:
@@ -129,19 +132,16 @@ class EcuNode:
             self.history.append(CycleRecord(k, t_us, snapshot, out))
         alive = k % COUNTER_MODULUS
         counters, fresh, inputs = snapshot.counters, snapshot.fresh, self._inputs
-        valve_cycle, status_cycle = self._cycle_masks
-        valve_id, valve_encode, valve_order = self._valve
-        status_id, status_encode, status_order = self._status
+        valve_id, valve_encode, valve_pick = self._valve
+        status_id, status_encode, status_pick = self._status
         fault = out.fault_code
         faults = [1 if fault & bit else 0 for bit in self._fault_bits] if fault else self._no_faults
-        frames = [
-            base_frame(valve_id, valve_encode(valve_order(
-                (command, k & valve_cycle, *[counters[name] or 0 for name in inputs])), alive)),
-            base_frame(status_id, status_encode(status_order((
-                out.mode, self._state_codes[out.state], out.observer, *[0 if fresh[name] else 1 for name in inputs],
-                1 if out.schedule_clamped else 0, 1 if out.saturated else 0,
-                out.saturation_count & self._saturation_count_mask, *faults, k & status_cycle)), alive)),
-        ]
+        row = (command, k & self._cycle_mask, *[counters[name] or 0 for name in inputs],  # CYCLE_VALUES
+               out.mode, self._state_codes[out.state], out.observer, *[0 if fresh[name] else 1 for name in inputs],
+               1 if out.schedule_clamped else 0, 1 if out.saturated else 0,
+               out.saturation_count & self._saturation_count_mask, *faults)
+        frames = [base_frame(valve_id, valve_encode(valve_pick(row), alive)),
+                  base_frame(status_id, status_encode(status_pick(row), alive))]
         get = out.diagnostics.get
         for frame_id, encode, signals in self._diagnostics:  # each value saturated to its signal's bits
             frames.append(base_frame(frame_id, encode(

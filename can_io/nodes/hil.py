@@ -21,14 +21,14 @@ import can
 
 from can_io.codec import Codec, load_codec
 from can_io.errors import CanIoError
-from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle, default_cycle, fixed_cycle_available
+from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle, default_cycle
 from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import (
     DEFAULT_ECU_OUTPUT_DELAY_US, BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep,
 )
 from can_io.nodes.plant import (
-    DEFAULT_TIMING, LEVER_MESSAGE, SENSOR_SIGNALS, FrameFault, PlantNode, PlantTrajectory, TxTiming,
+    DEFAULT_TIMING, SENT_MESSAGES, FrameFault, PlantNode, PlantTrajectory, TxTiming,
 )
 from can_io.nodes.sync import RemoteEcu
 from firmware_ref.design.controller import ControllerConfig, Mode
@@ -52,8 +52,8 @@ class HilScenario:
     """One closed-loop run over the CAN layer.
 
     lever: a LeverProfile or a named profile; start_angle_deg / duration_s: None takes
-    the profile's (or 60 deg). controller: ``default`` (the fixed-point cycle when it
-    exists, else the design controller), ``fixed`` or ``design``; mode/observer/fixed_k3
+    the profile's (or 60 deg). controller: ``default`` (the fixed-point cycle), ``fixed``
+    or ``design``; mode/observer/fixed_k3
     configure it. timing: per message :class:`TxTiming` (defaults in
     ``can_io.nodes.plant.DEFAULT_TIMING``); jitter_us, when given, replaces every
     message's jitter. faults / injected: frame faults of the sensor nodes and extra
@@ -116,15 +116,12 @@ class HilResult:
 
 
 def make_controller(kind: ControllerKind, codec: Codec, config: ControllerConfig) -> ControllerCycle:
-    """The controller cycle of ``kind`` (``default``: fixed when it exists, else design)."""
+    """The controller cycle of ``kind`` (``default``: the fixed-point cycle)."""
     if kind == "default":
         return default_cycle(codec, config)
     if kind == "design":
         return DesignCycle(codec, config)
     if kind == "fixed":
-        if not fixed_cycle_available():
-            raise ScenarioError("controller 'fixed': the fixed-point cycle (firmware_ref/fixed/cycle.py) is not "
-                                "there yet; use --controller design")
         return FixedCycle(codec, config)
     raise ScenarioError(f"controller {kind!r} is unknown; use one of {', '.join(CONTROLLER_KINDS)}")
 
@@ -146,7 +143,7 @@ def make_plant_node(scenario: HilScenario, codec: Codec | None = None) -> PlantN
         start = profile.start_angle_deg if profile.start_angle_deg is not None else 60.0
     timing = dict(scenario.timing)
     if scenario.jitter_us is not None:
-        for name in (LEVER_MESSAGE, *SENSOR_SIGNALS):
+        for name in SENT_MESSAGES:
             timing[name] = TxTiming(timing.get(name, DEFAULT_TIMING[name]).phase_us, scenario.jitter_us)
     try:
         nominal = load_params(scenario.params_path)

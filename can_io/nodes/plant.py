@@ -34,22 +34,17 @@ from typing import Final, Literal
 import numpy as np
 
 from can_io.codec import Codec, MessageCodec
+from can_io.contract import INPUT_NAMES, dbc_positions, signals_of
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes
 from can_io.nodes.controller import VALVE_FULL_RAW
 from can_io.nodes.frames import Frame, base_frame
-from plant_emulator.lever import LeverProfile
+from plant_emulator.lever import LeverProfile, LeverState
 from plant_emulator.plant import Plant
-from plant_emulator.sensors import sample_raw
+from plant_emulator.sensors import CHANNELS, sample_raw
 
-#: bus signal <- sensor channel (plant_emulator.sensors.CHANNELS), per sensor message
-SENSOR_SIGNALS: Mapping[str, Mapping[str, str]] = MappingProxyType({
-    "TipGyro": {"Gyro_PitchRate": "gyro"},
-    "StrainGauge": {"Strain_BaseStrain": "strain"},
-    "AngleEncoder": {"Encoder_RaiseAngle": "angle"},
-    "LengthLoad": {"LengthLoad_LadderLength": "length", "LengthLoad_CageLoad": "load"},
-})
-LEVER_MESSAGE = "HandLever"
+#: the messages the plant node sends, in the order it schedules them (can_io.contract)
+SENT_MESSAGES = INPUT_NAMES
 VALVE_MESSAGE = "ValveCommand"
 FaultKind = Literal["crc", "dlc", "repeat", "skip", "silent"]
 FAULT_KINDS: tuple[FaultKind, ...] = ("crc", "dlc", "repeat", "skip", "silent")
@@ -128,15 +123,27 @@ def check_timing(codec: MessageCodec, timing: TxTiming) -> None:
 
 
 class _Source:
-    """Transmission state of one message; ``channels``: the sensor channels of its
-    signals (None for the lever)."""
+    """Transmission state of one message. Its signals, in the DBC's order, carry the
+    plant values the bus contract names (``can_io.contract.InputSignal.plant_value``):
+    ``channels``, sensor channels of ``plant_emulator.sensors``, or ``lever_fields``,
+    positions in ``plant_emulator.lever.LeverState`` (the other one is None)."""
 
     def __init__(self, codec: Codec, name: str, timing: TxTiming, faults: Sequence[FrameFault]) -> None:
         self.codec = codec[name]
         self.name = name
         self.frame_id, self.encode = self.codec.frame_id, self.codec.encode
-        self.channels = (tuple(SENSOR_SIGNALS[name][signal] for signal in self.codec.signal_names)
-                         if name in SENSOR_SIGNALS else None)
+        signals = signals_of(name)
+        values = [signals[i].plant_value for i in
+                  dbc_positions(name, self.codec.signal_names, tuple(signal.signal for signal in signals))]
+        self.channels: tuple[str, ...] | None = None
+        self.lever_fields: tuple[int, ...] | None = None
+        if all(value in CHANNELS for value in values):
+            self.channels = tuple(values)
+        elif all(value in LeverState._fields for value in values):
+            self.lever_fields = tuple(LeverState._fields.index(value) for value in values)
+        else:
+            raise ValueError(f"{name}: the bus contract's plant values {values} are neither all sensor channels "
+                             f"({', '.join(CHANNELS)}) nor all lever fields ({', '.join(LeverState._fields)})")
         self.cycle_us = self.codec.cycle_time_us
         check_timing(self.codec, timing)
         self.timing = timing
@@ -160,7 +167,7 @@ class PlantNode:
                  faults: Sequence[FrameFault] = (), valve_timeout_cycles: int = DEFAULT_TIMEOUT_CYCLES,
                  record_every_us: int = DEFAULT_RECORD_EVERY_US) -> None:
         timing = {**DEFAULT_TIMING, **(timing or {})}
-        names = (LEVER_MESSAGE, *SENSOR_SIGNALS)
+        names = SENT_MESSAGES
         unknown = sorted(set(timing) - set(names))
         if unknown:
             raise ValueError(f"timing for {unknown}: the plant node sends only {', '.join(names)}")
@@ -228,7 +235,7 @@ class PlantNode:
         for source, positions in sources:
             if positions is None:
                 lever = self.lever.at(t_us)
-                frame = self._transmit(source, [int(lever.deadman), lever.raw_position], t_us)
+                frame = self._transmit(source, [int(lever[field]) for field in source.lever_fields or ()], t_us)
             else:
                 frame = self._transmit(source, [readings[position] for position in positions], t_us)
             if frame is not None:

@@ -11,9 +11,9 @@ import cantools
 import pytest
 
 from can_io.codec import SIMULATION_NODE
+from can_io.contract import FAULT_SIGNALS
 from can_io.dbc import DBC_DIR, DEFAULT_DBC, load_database, resolve_dbc_path
 from can_io.errors import DbcError
-from can_io.nodes.ecu import FAULT_SIGNALS
 from firmware_ref.fixed import state_machine as sm
 
 #: docs/architecture.md "Raw bus signals": signal -> (factor, signed, bits, physical min, max)

@@ -28,7 +28,8 @@ from can_io.bus import open_bus
 from can_io.codec import load_codec
 from can_io.errors import BusFaultError
 from can_io.mailbox import receive_key
-from can_io.nodes.controller import INPUT_MESSAGES, VALVE_RAW_RANGE
+from can_io.contract import INPUT_NAMES
+from can_io.nodes.controller import VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
@@ -44,7 +45,7 @@ INJECT_FROM_US, INJECT_TO_US = 400_000, 1_400_000
 #: kinds a frame that is not data is counted as (ECU frame_counts keys), and the E2E rejections
 REJECTED = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
 UNKNOWN_BASE = 0x500  # 0x500..0x6FF: no DBC message
-INPUTS = tuple(INPUT_MESSAGES)
+INPUTS = INPUT_NAMES
 
 
 class ControllerInjector:

@@ -6,10 +6,9 @@ from fractions import Fraction
 import pytest
 
 from can_io.codec import load_codec
+from can_io.contract import DIAGNOSTICS
 from can_io.mailbox import Mailboxes
-from can_io.nodes.controller import (
-    FIXED_DIAGNOSTICS, DesignCycle, FixedCycle, default_cycle, fixed_cycle_available,
-)
+from can_io.nodes.controller import DesignCycle, FixedCycle, default_cycle
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed.qformats import QFORMATS
@@ -28,18 +27,16 @@ def latched(boxes: Mailboxes, t_us: int, counter: int, values=AT_REST, skip: tup
     return boxes.latch(t_us)
 
 
-def test_the_fixed_cycle_is_the_default_once_it_exists() -> None:
-    assert fixed_cycle_available()
+def test_the_fixed_cycle_is_the_default() -> None:
     assert isinstance(default_cycle(CODEC), FixedCycle)
 
 
-@pytest.mark.parametrize("signal", sorted(FIXED_DIAGNOSTICS))
-def test_diagnostic_requantization_matches_both_tables(signal: str) -> None:
-    output, multiplier, shift = FIXED_DIAGNOSTICS[signal]
-    message = next(m for m in CODEC if signal in m.signal_names)
-    scale = Fraction(repr(next(s.scale for s in message.message.signals if s.name == signal)))
+@pytest.mark.parametrize("diagnostic", DIAGNOSTICS, ids=lambda diagnostic: diagnostic.signal)
+def test_diagnostic_requantization_matches_both_tables(diagnostic) -> None:
+    output = diagnostic.fixed_output
+    scale = Fraction(repr(CODEC[diagnostic.message].message.get_signal_by_name(diagnostic.signal).scale))
     lsb = Fraction(1, 2 ** QFORMATS[output].fraction_length)
-    assert Fraction(multiplier, 2 ** shift) == lsb / (scale * UNIT_PER_DBC_UNIT[output])
+    assert Fraction(diagnostic.multiplier, 2 ** diagnostic.shift) == lsb / (scale * UNIT_PER_DBC_UNIT[output])
 
 
 def test_fixed_adapter_feeds_the_firmware_the_latched_raw_values() -> None:
@@ -78,4 +75,4 @@ def test_design_adapter_waits_for_inputs_ramps_down_when_they_go_and_restarts() 
     assert commands[-1] == 0 and max(steps) <= 0 and min(steps) >= -1638  # 5/s ramp: full stroke in 0.2 s
     out = adapter.step(latched(boxes, 3_000_000, 300, moving))
     assert out.state == "ACTIVE" and out.valve_command == commands[0]  # a fresh start, like the first one
-    assert set(out.diagnostics) == set(FIXED_DIAGNOSTICS)
+    assert set(out.diagnostics) == {diagnostic.signal for diagnostic in DIAGNOSTICS}

@@ -8,10 +8,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from can_io.codec import load_codec
+from can_io.contract import FAULT_SIGNALS
 from can_io.e2e import E2EStatus
 from can_io.mailbox import Snapshot, receive_key
 from can_io.nodes.controller import CycleOutputs, default_cycle
-from can_io.nodes.ecu import FAULT_SIGNALS, EcuNode
+from can_io.nodes.ecu import EcuNode
 from firmware_ref.fixed import state_machine as sm
 
 CODEC = load_codec()
@@ -144,5 +145,6 @@ def test_a_dbc_that_lacks_a_status_signal_the_node_fills_is_refused(tmp_path) ->
     text = (REPO / "dbc" / "ladder.dbc").read_text()
     changed = tmp_path / "no_observer.dbc"
     changed.write_text("".join(line for line in text.splitlines(keepends=True) if "Status_Observer" not in line))
-    with pytest.raises(ValueError, match=r"EcuStatus has the signals .* update dbc/ladder.dbc or can_io/nodes/ecu.py"):
+    with pytest.raises(ValueError, match=r"EcuStatus lacks the signals \['Status_Observer'\] and has \[\] "
+                                         r".* update dbc/ladder.dbc or can_io/contract.py"):
         EcuNode(load_codec(changed), Recorder(CycleOutputs(0, 2)))

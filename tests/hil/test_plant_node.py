@@ -6,13 +6,16 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from can_io.codec import load_codec
+from can_io.contract import INPUT_SIGNALS
 from can_io.nodes.hil import HilScenario, make_plant_node
-from can_io.nodes.plant import SENSOR_SIGNALS, TxTiming
+from can_io.nodes.plant import TxTiming
 from plant_emulator.params import load_params
 from plant_emulator.plant import Plant, TipForce
 from plant_emulator.sensors import CHANNELS, sample, sample_raw
 
 CODEC = load_codec()
+#: the sensor channel each sensor signal carries, by the bus contract
+SENSOR_CHANNEL = {signal.signal: signal.plant_value for signal in INPUT_SIGNALS if signal.plant_value in CHANNELS}
 PARAMS = load_params()
 
 
@@ -53,10 +56,9 @@ def test_frames_carry_the_sample_of_their_instant_and_instants_share_one() -> No
     by_instant: dict[int, dict[str, int]] = {}
     for t, frame_id, data in sent:
         message = CODEC.by_id[frame_id]
-        if message.name in SENSOR_SIGNALS:
+        if message.name != "HandLever":
             values = message.as_dict(message.decode(data).values)
-            channels = SENSOR_SIGNALS[message.name]
-            by_instant.setdefault(t, {}).update({channels[name]: raw for name, raw in values.items()})
+            by_instant.setdefault(t, {}).update({SENSOR_CHANNEL[name]: raw for name, raw in values.items()})
     assert sorted({t % 10_000 for t in by_instant}) == [1_000, 3_500, 6_000]  # length/load every 100 ms
     for t in sorted(by_instant):
         reference.advance(t - reference.t_us)

@@ -19,7 +19,7 @@ from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import STUFFING_CHOICES, BitTiming, Frame
 from can_io.nodes.hil import CONTROLLER_KINDS, MAX_DURATION_S, HilResult, HilScenario
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, describe_stats
-from can_io.nodes.plant import DEFAULT_TIMING, LEVER_MESSAGE, SENSOR_SIGNALS, TxTiming, check_timing
+from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, TxTiming, check_timing
 from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
 from can_io.nodes.sync import DEFAULT_CONNECT_TIMEOUT_S
 from can_io.nodes.trace import WRITERS, TraceWriter, check_trace_path
@@ -128,7 +128,7 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[str, HilScenario]:
     if args.jitter_us is not None:
         _check_timing(f"--jitter-us {args.jitter_us}", {
             name: TxTiming(fields["timing"].get(name, DEFAULT_TIMING[name]).phase_us, args.jitter_us)
-            for name in (LEVER_MESSAGE, *SENSOR_SIGNALS)})
+            for name in SENT_MESSAGES})
     bitrate = getattr(args, "bitrate", None) or load_codec().baudrate or 500_000
     try:
         fields["bit_timing"] = BitTiming(bitrate, args.stuffing)

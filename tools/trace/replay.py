@@ -40,10 +40,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from can_io.codec import Codec, load_codec
+from can_io.contract import DIAGNOSTIC_MESSAGES, INPUT_NAMES, outputs_of
 from can_io.e2e import COUNTER_MODULUS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Snapshot
 from can_io.nodes.controller import MODE_CODES, OBSERVER_CODES, FixedCycle
-from can_io.nodes.ecu import DIAGNOSTIC_MESSAGES, INPUT_TAGS, TS_US, EcuNode
+from can_io.nodes.ecu import TS_US, EcuNode
 from can_io.nodes.frames import Frame
 from firmware_ref.design.controller import ControllerConfig, Mode
 from firmware_ref.design.observer import ObserverVariant
@@ -53,6 +54,10 @@ from tools.trace.errors import TraceError
 
 REPLAY_SCHEMA = "ladder.trace.replay/1"
 ECU_MESSAGES = ("ValveCommand", "EcuStatus", *DIAGNOSTIC_MESSAGES)
+#: per input message: the ValveCommand signal of its latched alive counter, the EcuStatus signal of its timeout bit
+LATCH_SIGNALS = {message: tuple(signal.signal for source in ("counter", "timeout")
+                                for signal in (*outputs_of("ValveCommand"), *outputs_of("EcuStatus"))
+                                if signal.source == source and signal.item == message) for message in INPUT_NAMES}
 
 
 @dataclass(frozen=True)
@@ -210,7 +215,7 @@ def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
     name = str(path)
     codec = load_codec(dbc)
     columns = decode_trace(path, dbc, channel=channel, progress=progress)
-    lacking = [message for message in (*ECU_MESSAGES, *INPUT_TAGS) if message not in columns]
+    lacking = [message for message in (*ECU_MESSAGES, *INPUT_NAMES) if message not in columns]
     if lacking:
         raise TraceError(f"the DBC has no {', '.join(lacking)}: replay needs the ladder ECU's messages "
                          "(dbc/ladder.dbc)", name)
@@ -223,14 +228,14 @@ def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
         found = columns.get(message)
         recorded_rows[message] = (np.full(len(cycles), -1, np.int64) if found is None or not len(found.timestamp)
                                   else _diagnostic_rows(found, valve.timestamp, len(cycles)))
-    inputs = {message: _Accepted.of(columns[message], codec[message].cycle_time_us) for message in INPUT_TAGS}
+    inputs = {message: _Accepted.of(columns[message], codec[message].cycle_time_us) for message in INPUT_NAMES}
     ecu = EcuNode(codec, FixedCycle(codec, ControllerConfig(law, variant)))  # type: ignore[arg-type]
     latches = _RecordedInputs()
     ecu.inputs = latches  # the node's own cycle and frame encoding, on the recorded latches
     compared = dict.fromkeys(ECU_MESSAGES, 0)
     divergent, first_cycle, first_differences = 0, None, ()
     for k in range(len(cycles)):
-        latches.next = _snapshot(k, valve, status, status_rows[k], inputs, name)
+        latches.next = _snapshot(codec, k, valve, status, status_rows[k], inputs, name)
         differences = _compare(codec, ecu.run_cycle(latches.next.t_us), columns, recorded_rows, k, compared)
         if differences:
             divergent += 1
@@ -244,15 +249,16 @@ def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
     )
 
 
-def _snapshot(k: int, valve: DecodedMessage, status: DecodedMessage, status_row: int,
+def _snapshot(codec: Codec, k: int, valve: DecodedMessage, status: DecodedMessage, status_row: int,
               inputs: Mapping[str, _Accepted], path: str) -> Snapshot:
     """The mailbox snapshot of cycle k, rebuilt from the counters and timeout bits it recorded."""
     before_s = float(valve.timestamp[k])
-    values: dict[str, int] = {}
+    latched: dict[str, tuple[int, ...]] = {}
     fresh, counters, ages = {}, {}, {}
-    for message, tag in INPUT_TAGS.items():
-        counter = int(valve.raw[f"Valve_Latched{tag}Counter"][k])
-        is_fresh = int(status.raw[f"Status_{tag}Timeout"][status_row]) == 0
+    for message in INPUT_NAMES:
+        counter_signal, timeout_signal = LATCH_SIGNALS[message]
+        counter = int(valve.raw[counter_signal][k])
+        is_fresh = int(status.raw[timeout_signal][status_row]) == 0
         accepted = inputs[message]
         row = accepted.latest(counter, before_s)
         if row is None:
@@ -269,9 +275,10 @@ def _snapshot(k: int, valve: DecodedMessage, status: DecodedMessage, status_row:
                              f"frame with alive counter {counter}, but the latest such frame in the trace is "
                              f"{age_us / 1000:.1f} ms older (fresh means at most {accepted.timeout_us / 1000:g} ms at "
                              "the latch): the logger missed frames the ECU received; replay needs all of them", path)
-        values.update({signal: int(column[row]) for signal, column in source.raw.items()})
+        latched[message] = tuple(int(source.raw[signal][row]) for signal in codec[message].signal_names)
         fresh[message], counters[message], ages[message] = is_fresh, counter, age_us
-    return Snapshot(t_us=round(before_s * 1e6), values=values, fresh=fresh, counters=counters, ages_us=ages)
+    return Snapshot(t_us=round(before_s * 1e6), latched=latched, fresh=fresh, counters=counters, ages_us=ages,
+                    signal_names={message: codec[message].signal_names for message in INPUT_NAMES})
 
 
 def _compare(codec: Codec, frames: Sequence[Frame], columns: Mapping[str, DecodedMessage],
