@@ -43,3 +43,12 @@ def read_committed(output: Path, action: str, regenerate: str, encoding: str = "
 def write(output: Path, text: str, encoding: str = "utf-8") -> None:
     """Write ``text`` to ``output`` atomically (``can_io.files.write_file``)."""
     write_file(output, text.encode(encoding))
+
+
+def replace_section(text: str, begin: str, end: str, section: str, where: Path) -> str:
+    """``text`` (of the doc ``where``) with everything from the marker ``begin`` to the marker
+    ``end`` replaced by ``section`` (which holds both markers); ValueError when one is missing."""
+    start, stop = text.find(begin), text.find(end)
+    if start < 0 or stop < start:
+        raise ValueError(f"{where}: the markers of the generated section ({begin!r} .. {end!r}) are missing")
+    return text[:start] + section + text[stop + len(end):]
