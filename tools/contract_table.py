@@ -10,6 +10,7 @@ from :func:`render`.
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from can_io.codec import Codec, load_codec
@@ -80,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         text = replace_section(read_committed(DOC_PATH, action, REGENERATE) or "", BEGIN, END, render(), DOC_PATH)
     except ValueError as error:
-        print(f"error: {error}; restore them around the section (git checkout docs/architecture.md)")
+        print(f"contract_table: {error}; restore them around the section (git checkout docs/architecture.md)",
+              file=sys.stderr)
         return 2
     return write_or_check(DOC_PATH, text, action, REGENERATE)
 

@@ -1,6 +1,5 @@
 """The bus contract (can_io/contract.py): it names what the cycles, the plant and the DBC
-have, the nodes read it by signal name (not by DBC position), and the doc's tables are
-generated from it."""
+have, and the nodes read it by signal name (not by DBC position)."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -17,7 +16,6 @@ from firmware_ref.design.controller import ControlOutput, Measurements
 from firmware_ref.fixed import cycle
 from plant_emulator.lever import LeverState
 from plant_emulator.sensors import CHANNELS
-from tools import contract_table
 
 REPO = Path(__file__).resolve().parents[2]
 CODEC = load_codec()
@@ -26,12 +24,6 @@ MOVED = {" SG_ Lever_Deadman : 12|1@1+": " SG_ Lever_Deadman : 28|1@1+",
          " SG_ Lever_Position : 16|16@1-": " SG_ Lever_Position : 12|16@1-",
          " SG_ Valve_Command : 16|16@1-": " SG_ Valve_Command : 32|16@1-",
          " SG_ Valve_EcuCycle : 32|16@1+": " SG_ Valve_EcuCycle : 16|16@1+"}
-
-
-def test_the_doc_holds_the_generated_tables() -> None:
-    text = contract_table.DOC_PATH.read_text(encoding="utf-8")
-    section = text[text.index(contract_table.BEGIN):text.index(contract_table.END) + len(contract_table.END)]
-    assert section == contract_table.render(), "run `python -m tools.contract_table --write`"
 
 
 def test_it_feeds_every_fixed_cycle_input_once_and_names_its_outputs() -> None:
