@@ -3,7 +3,7 @@
 Everything that maps a bus signal to a controller value reads this module: the ECU
 node (``can_io.nodes.ecu``) and its controller adapters (``can_io.nodes.controller``),
 the plant node (``can_io.nodes.plant``), trace replay (``tools.trace.replay``) and the
-table of docs/architecture.md, "Raw bus signals" (``tools.contract_table``, checked by
+table of docs/architecture.md, "Raw bus signals" (``tools.tables.contract_doc``, checked by
 a test). Scale, offset, bit layout and range stay in the DBC (``dbc/ladder.dbc``); this
 module only says *what* a signal is to the firmware.
 

@@ -1,7 +1,7 @@
 """The paper's experiments as functions: each runs its closed loops and returns figures.
 
 Shared by ``ladder run`` and the acceptance tests, so the printed figures and the
-asserted ones are the same numbers. Definitions of the metrics: tools/metrics.py and
+asserted ones are the same numbers. Definitions of the metrics: tools/core/metrics.py and
 docs/controller.md.
 """
 from __future__ import annotations
@@ -14,10 +14,10 @@ import numpy as np
 
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import overtone_burst
-from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
-from tools import metrics
-from tools.simulate import RunResult, Scenario, simulate, with_changes
+from tools.core import metrics
+from tools.core.loop import RunResult, simulate
+from tools.core.scenario import Scenario, make_plant, model_params, plant_params, with_changes
 
 #: the tip push of the damping experiment: a 0.5 s gust of 1 kN at 1 s (derived size)
 DEFAULT_PUSH = TipForce(start_us=1_000_000, duration_us=500_000, peak_n=1000.0, shape="one_minus_cosine")
@@ -57,34 +57,6 @@ class MoveFigures:
         return self.residual[mode] / self.residual["off"]
 
 
-def crossing_time(t: np.ndarray, signal: np.ndarray, level: float) -> float:
-    """First time (s, linear interpolation) at which ``signal`` passes ``level``; nan if never."""
-    above = (signal - level) * np.sign(signal[-1] - signal[0]) >= 0.0
-    index = int(np.argmax(above))
-    if not above[index]:
-        return math.nan
-    if index == 0:
-        return float(t[0])
-    s0, s1 = signal[index - 1], signal[index]
-    return float(t[index - 1] + (t[index] - t[index - 1]) * (level - s0) / (s1 - s0))
-
-
-def half_move_delay(run: RunResult, leading: np.ndarray) -> float:
-    """Delay (s) of the cage angle behind ``leading`` (rad) at half of the move."""
-    cage = run.phi + run.v / run.scenario.length_m
-    level = 0.5 * (leading[0] + leading[-1])
-    return crossing_time(run.t, cage, level) - crossing_time(run.t, leading, level)
-
-
-def lever_ideal_angle(run: RunResult) -> np.ndarray:
-    """The angle the lever asks for: start + integral of the lever position, scaled so
-    that it ends where the reference comes to rest (rad): the move without any delay."""
-    lever = np.where(run.deadman, run.lever, 0.0)
-    integral = np.concatenate(([0.0], np.cumsum(lever[:-1])))
-    move = run.z_ref[-1, 0] - run.z_ref[0, 0]
-    return run.z_ref[0, 0] + integral * (move / integral[-1] if integral[-1] else 0.0)
-
-
 def lever_move(base: Scenario, progress: Progress = _quiet) -> MoveFigures:
     """Run ``base`` uncontrolled, with feedforward alone and fully controlled."""
     runs = {}
@@ -95,8 +67,8 @@ def lever_move(base: Scenario, progress: Progress = _quiet) -> MoveFigures:
         runs=runs,
         peak={mode: metrics.peak(run) for mode, run in runs.items()},
         residual={mode: metrics.residual(run) for mode, run in runs.items()},
-        tracking_delay_s={mode: half_move_delay(run, run.z_ref[:, 0]) for mode, run in runs.items()},
-        lever_delay_s={mode: half_move_delay(run, lever_ideal_angle(run))
+        tracking_delay_s={mode: metrics.half_move_delay(run, run.z_ref[:, 0]) for mode, run in runs.items()},
+        lever_delay_s={mode: metrics.half_move_delay(run, metrics.lever_ideal_angle(run))
                        for mode, run in runs.items()},
     )
 
@@ -141,7 +113,7 @@ def observer_separation(base: Scenario, progress: Progress = _quiet) -> Observer
     """Uncontrolled (the lever drives the valve), a lever square wave at the model's f1
     (plant_emulator.lever.overtone_burst), each observer variant estimating v0; the
     errors count from OBSERVER_SETTLE_S on."""
-    params = load_params(base.params_path)
+    params = model_params(base)
     f1_hz = float(modal_set(params.beam, base.length_m, params.beam.cage_mass_kg + base.payload_kg, 2).freq_hz[1])
     runs = {}
     for variant in ("mimo", "paper"):
@@ -199,12 +171,11 @@ def modal_amplitudes(t: np.ndarray, signal: np.ndarray, freq_hz: np.ndarray,
 
 def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigures:
     """Open the valve fully from rest and record STEP_RECORD_S of the response."""
-    from plant_emulator.plant import Plant
     from plant_emulator.sensors import sample
 
     progress("valve step response, no controller")
-    params = load_params(base.params_path)
-    plant = Plant(params, base.length_m, base.payload_kg, STEP_START_ANGLE_DEG, seed=base.seed)
+    params = plant_params(base)
+    plant = make_plant(with_changes(base, disturbances=()), STEP_START_ANGLE_DEG)
     plant.set_command(1.0)
     readings = []
     for _ in range(int(STEP_RECORD_S * 1e6) // _TS_US):
