@@ -15,10 +15,11 @@ from pathlib import Path
 from firmware_ref.native import CompiledGroup
 
 GROUP = CompiledGroup("can_io", Path(__file__).resolve().parent,
-                      modules=("e2e", "mailbox", "nodes.frames", "nodes.controller", "nodes.ecu", "nodes.plant",
-                               "nodes.lockstep"),
+                      modules=("e2e", "mailbox", "contract", "nodes.frames", "nodes.controller", "nodes.ecu",
+                               "nodes.plant", "nodes.lockstep"),
                       type_sources=("can_io/bus.py", "can_io/codec.py", "can_io/errors.py",
                                     "firmware_ref/design/controller.py", "firmware_ref/design/schedule.py",
-                                    "firmware_ref/fixed/ops.py", "firmware_ref/fixed/state_machine.py",
+                                    "firmware_ref/fixed/cycle.py", "firmware_ref/fixed/ops.py",
+                                    "firmware_ref/fixed/state_machine.py",
                                     "plant_emulator/lever.py", "plant_emulator/plant.py", "plant_emulator/sensors.py"))
 __getattr__ = GROUP.module_attribute  # IMPLEMENTATION, REASON
