@@ -10,8 +10,8 @@ from __future__ import annotations
 from tools.native.select import CompiledGroup
 
 FIXED = CompiledGroup("firmware_ref.fixed", modules=("ops", "state_machine", "cycle"))
-CAN_IO = CompiledGroup("can_io", modules=("e2e", "mailbox", "nodes.frames", "nodes.controller", "nodes.ecu",
-                                          "nodes.plant", "nodes.lockstep"))
+CAN_IO = CompiledGroup("can_io", modules=("e2e", "mailbox", "contract", "nodes.frames", "nodes.controller",
+                                          "nodes.ecu", "nodes.plant", "nodes.lockstep"))
 #: package -> its group
 GROUPS: dict[str, CompiledGroup] = {group.package: group for group in (FIXED, CAN_IO)}
 

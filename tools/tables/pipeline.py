@@ -13,7 +13,7 @@ from can_io.files import check_output_location
 from plant_emulator.config import ConfigError
 from plant_emulator.params import DEFAULT_PARAMS_PATH, load_params
 from tools.errors import UserError
-from tools.tables import c_header, design, fixed, qformat_doc, sensor_doc
+from tools.tables import c_header, contract_doc, design, fixed, qformat_doc, sensor_doc
 from tools.tables.files import write_or_check, write_or_check_section
 
 
@@ -39,5 +39,7 @@ def run(action: str, params_path: Path | None = None, design_output: Path | None
         write_or_check_section(sensor_doc.DOC_PATH, sensor_doc.BEGIN, sensor_doc.END,
                                sensor_doc.render(params=params), action),
         write_or_check_section(qformat_doc.DOC_PATH, qformat_doc.BEGIN, qformat_doc.END, qformat_doc.render(),
+                               action),
+        write_or_check_section(contract_doc.DOC_PATH, contract_doc.BEGIN, contract_doc.END, contract_doc.render(),
                                action),
     )
