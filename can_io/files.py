@@ -42,7 +42,7 @@ class OutputError(CanIoError):
 def file_mode(folder: bool = False) -> int:
     """The mode of a new file (0o666 & ~umask) or ``folder`` (0o777 & ~umask) under the
     current umask."""
-    with _umask_lock:  # reading the umask means setting it; no other thread may see the 0
+    with _umask_lock:  # reading the umask means setting it; no other thread may see the temporary 0o077
         mask = os.umask(0o077)
         os.umask(mask)
     return (0o777 if folder else 0o666) & ~mask
@@ -135,19 +135,20 @@ def staged_folder(target: str | os.PathLike[str]) -> Iterator[Path]:
         raise _cannot_write(target, error) from None
     retired = staging.with_suffix(".old")
     try:
-        yield staging
-        os.chmod(staging, file_mode(folder=True))
-        if target.exists():
-            target.rename(retired)
-        try:
-            staging.rename(target)
-        except OSError:
-            if retired.exists():  # put the previous version back
-                retired.rename(target)
-            raise
-        _fsync_folder(target.parent)
-    except OSError as error:
-        raise _cannot_write(target, error) from None
+        yield staging  # an error of the caller's work passes through as it is
+        try:  # only the folder's own operations are reported as "cannot write"
+            os.chmod(staging, file_mode(folder=True))
+            if target.exists():
+                target.rename(retired)
+            try:
+                staging.rename(target)
+            except OSError:
+                if retired.exists():  # put the previous version back
+                    retired.rename(target)
+                raise
+            _fsync_folder(target.parent)
+        except OSError as error:
+            raise _cannot_write(target, error) from None
     finally:
         shutil.rmtree(staging, ignore_errors=True)
         shutil.rmtree(retired, ignore_errors=True)
@@ -156,7 +157,8 @@ def staged_folder(target: str | os.PathLike[str]) -> Iterator[Path]:
 def write_files(outputs: Mapping[Path, str | bytes]) -> None:
     """Write every file (text as UTF-8), creating their folders: all are staged first and
     renamed only when all are written, so none is left half-written. OutputError naming
-    the file that could not be written (and nothing of the others is put in place)."""
+    the file that could not be written; when writing fails, none is put in place (a rename
+    that fails leaves the files renamed before it in place)."""
     staged: list[StagedFile] = []
     try:
         for target, content in outputs.items():

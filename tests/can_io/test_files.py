@@ -12,6 +12,7 @@ import pytest
 from can_io.files import (
     PARTIAL_SUFFIX, OutputError, StagedFile, check_output_location, staged_folder, staged_path, write_file,
 )
+from can_io.errors import BusFaultError
 from can_io.nodes.frames import Frame
 from can_io.nodes.trace import TraceWriter
 
@@ -69,6 +70,15 @@ def test_a_staged_folder_replaces_the_old_one_only_when_complete(tmp_path: Path)
     with staged_folder(out) as folder:
         (folder / "second").write_text("2")
     assert [path.name for path in out.iterdir()] == ["second"] and [path.name for path in tmp_path.iterdir()] == ["run"]
+
+
+def test_an_error_of_the_work_in_a_staged_folder_is_not_called_a_write_error(tmp_path: Path) -> None:
+    """BusFaultError is an OSError: it must reach the caller as it is (exit 3, its own advice)."""
+    out = tmp_path / "run"
+    with pytest.raises(BusFaultError, match="vcan0 is gone"), staged_folder(out) as folder:
+        (folder / "half").write_text("1")
+        raise BusFaultError("vcan0 is gone")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_a_trace_is_kept_on_interruption_and_discarded_on_failure(tmp_path: Path) -> None:
