@@ -223,8 +223,8 @@ class Mailboxes:
 
     def rejected_counts(self) -> dict[str, int]:
         """Frames that reached no mailbox, by kind (:data:`REJECTED_KINDS`)."""
-        return {"error": self.error_frames, "remote": self.remote, "extended": self.extended, "fd": self.fd,
-                "unknown_id": self.unknown_id, "ignored": self.ignored}
+        return dict(zip(REJECTED_KINDS, (self.error_frames, self.remote, self.extended, self.fd, self.unknown_id,
+                                         self.ignored)))
 
     def latch(self, now_us: int) -> Snapshot:
         """Snapshot of all inputs at ``now_us`` for one ECU cycle."""
@@ -241,10 +241,8 @@ class Mailboxes:
             else:
                 age = ages[name] = box._age(now_us, received_us)
                 latched[name] = stored
-                if age <= box.timeout_us:
-                    fresh[name] = True
-                else:
-                    fresh[name] = False
+                is_fresh = fresh[name] = age <= box.timeout_us
+                if not is_fresh:
                     box.stale_latches += 1
             counters[name] = box.counter
         return Snapshot(now_us, latched, fresh, counters, ages, self._signal_names)
