@@ -2,7 +2,8 @@
 
 Each benchmark is a module of this package (``BENCHMARKS``: name -> module, one line)
 with ``add_arguments(parser)`` (its options, each with a default) and ``run(args) -> int``
-(prints its figures; 0, or 1 when a target it checks is not met). Only the chosen
+(prints its figures, the targets it checks as met or NOT met; its exit code is that of the run,
+non-zero only when the run itself failed, e.g. a real-time HIL run). Only the chosen
 benchmark's module is imported (``tools.commands``); ``ladder bench`` runs every one
 with its defaults. ``python -m tools.bench NAME`` is the same without the ``ladder``
 command (one process, one build: ``ladder bench cycle`` runs ``fixed-cycle`` so, with
@@ -19,6 +20,7 @@ import statistics
 import time
 from collections.abc import Callable
 
+from tools import argtypes
 from tools.commands import CommandTable, add_commands, load_command
 
 #: name -> (module, one-line help); each module prints its own figures.
@@ -52,16 +54,8 @@ def median_of(repeats: int, action: Callable[[], object]) -> float:
     return statistics.median(timings(repeats, action))
 
 
-def positive_count(text: str) -> int:
-    """A ``type=`` function for a repeat or size count: a whole number >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number >= 1")
-    return value
-
+#: a ``type=`` function for a repeat or size count: a whole number >= 1
+positive_count = argtypes.whole_number(1)
 
 def add_repeats(parser: argparse.ArgumentParser, default: int, what: str = "runs per figure (median)") -> None:
     """The ``--repeats N`` option every benchmark has (N >= 1)."""

@@ -32,6 +32,7 @@ from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil
 from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
+from tools import argtypes
 from tools.bench import add_repeats
 from tools.native.select import describe_builds
 
@@ -228,7 +229,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_repeats(parser, 5, "lock-step repeats")
     parser.add_argument("--breakdown", action="store_true", help="also where the lock-step run's time goes")
     parser.add_argument("--realtime", action="store_true", help="also the real-time run over udp_multicast")
-    parser.add_argument("--duration", type=float, default=60.0, metavar="S", help="real-time run length (default 60)")
+    parser.add_argument("--duration", type=argtypes.positive_seconds, default=60.0, metavar="S", help="real-time run length (default 60)")
     parser.add_argument("--skip-lockstep", action="store_true", help="no lock-step figures (with --realtime: that run only)")
 
 

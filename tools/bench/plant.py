@@ -14,6 +14,7 @@ from plant_emulator.lever import named_profile
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Plant, Telescope
 from plant_emulator.sensors import sample
+from tools import argtypes
 
 LATENCY_US = 1_000
 
@@ -58,7 +59,7 @@ def benchmark(params: PlantParams | None = None, simulated_s: float = 60.0) -> d
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per figure (default 60)")
+    parser.add_argument("--seconds", type=argtypes.positive_seconds, default=60.0, help="simulated seconds per figure (default 60)")
 
 
 def run(args: argparse.Namespace) -> int:

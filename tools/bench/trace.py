@@ -23,6 +23,7 @@ from pathlib import Path
 
 from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
+from tools import argtypes
 from tools.bench import add_repeats, median_of, positive_count, timings
 from tools.trace.analyse import analyse_trace, decode_trace
 from tools.trace.synth import synthetic_frames, write_candump
@@ -118,7 +119,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--cantools-frames", type=positive_count, default=100_000, metavar="N",
                         help="lines given to cantools decode (default 100000)")
     add_repeats(parser, 3, "runs per timing (median)")
-    parser.add_argument("--seed", type=int, default=1, help="seed of the generated trace (default 1)")
+    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the generated trace (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from can_io.nodes.hil import HilScenario, run_hil
 from can_io.nodes.trace import TraceWriter
+from tools import argtypes
 from tools.bench import add_repeats, median_of
 from tools.trace.analyse import decode_trace
 from tools.trace.control import control_report
@@ -50,7 +51,7 @@ def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds of the trace (default 60)")
+    parser.add_argument("--seconds", type=argtypes.positive_seconds, default=60.0, help="simulated seconds of the trace (default 60)")
     add_repeats(parser, 3, "runs per timing (median)")
 
 

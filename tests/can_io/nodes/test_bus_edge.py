@@ -27,7 +27,7 @@ from hypothesis import strategies as st
 from can_io.bus import open_bus
 from can_io.codec import load_codec
 from can_io.errors import BusFaultError
-from can_io.mailbox import receive_key
+from can_io.mailbox import REJECTED_KINDS, receive_key
 from can_io.contract import INPUT_NAMES
 from can_io.nodes.controller import VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
@@ -43,8 +43,9 @@ CODEC = load_codec()
 SCENARIO = HilScenario(lever="raise_full", duration_s=1.5)
 INJECT_FROM_US, INJECT_TO_US = 400_000, 1_400_000
 #: kinds a frame that is not data is counted as (ECU frame_counts keys), and the E2E rejections
-REJECTED = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
-UNKNOWN_BASE = 0x500  # 0x500..0x6FF: no DBC message
+REJECTED = (*REJECTED_KINDS, "dlc", "crc", "counter_repeat")
+#: 11-bit ids the DBC does not declare (neither a message nor the lock-step protocol's HILSIM frames)
+UNKNOWN_IDS = tuple(sorted(set(range(0x500, 0x700)) - CODEC.known_ids))
 INPUTS = INPUT_NAMES
 
 
@@ -93,7 +94,7 @@ class ControllerInjector:
         if kind == "fd":
             return receive_key(frame_id, fd=True), fresh
         if kind == "unknown_id":
-            return UNKNOWN_BASE + t_us % 0x200, fresh
+            return UNKNOWN_IDS[t_us % len(UNKNOWN_IDS)], fresh
         if kind == "ignored":
             return CODEC["ValveCommand"].frame_id, bytes(8)
         if kind == "dlc":
