@@ -17,10 +17,10 @@ $(STAMP): pyproject.toml
 # into build/native (tools/native/build.py, one manifest per package); a package runs its
 # sources instead whenever its build does not match them. The build's inputs come from the
 # group declarations (tools/native/groups.py) and the modules' imports.
-NATIVE_SOURCES := $(shell $(PYTHON) -m tools.native.build --sources)
+NATIVE_SOURCES := $(shell LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --sources)
 NATIVE := build/native/firmware_ref/fixed/native.json build/native/can_io/native.json
 $(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
-	$(BIN)/python -m tools.native.build
+	LADDER_INTERPRETED=1 $(BIN)/python -m tools.native.build
 
 run: $(NATIVE)
 	$(BIN)/ladder run
@@ -38,5 +38,5 @@ bench: $(NATIVE)
 	$(BIN)/ladder bench
 
 clean:
-	$(PYTHON) -m tools.native.build --clean
+	LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --clean
 	rm -rf $(VENV) out build *.egg-info

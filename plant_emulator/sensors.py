@@ -20,8 +20,6 @@ from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import TYPE_CHECKING, NamedTuple
 
-import numpy as np
-
 from plant_emulator.params import PlantParams
 
 if TYPE_CHECKING:
@@ -77,6 +75,8 @@ class SensorState:
     """
 
     def __init__(self, params: PlantParams, seed: int) -> None:
+        import numpy as np  # here, not at import: the lever profiles use this module's quantizer without numpy
+
         self.params = params
         self._generator = np.random.default_rng(seed)
         self._block: list[list[float]] = []

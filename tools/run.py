@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from can_io.files import check_output_location, staged_folder, write_file
+from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
 from tools.core import TABLES
@@ -47,7 +48,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg, 0..300 (default 300)")
     parser.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
                         help="lever profile: paper_raise_65_71 (default), raise_full, lower_full, ...")
-    parser.add_argument("--observer", choices=("mimo", "paper"), help="disturbance observer variant (default mimo)")
+    parser.add_argument("--observer", choices=OBSERVER_VARIANTS, help="disturbance observer variant (default mimo)")
     parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
     parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
     parser.add_argument("--tables", choices=TABLES,

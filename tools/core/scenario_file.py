@@ -41,6 +41,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, file_problem, load_toml, prefixed, validate
 from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
@@ -49,7 +50,6 @@ from tools.argtypes import MAX_SEED
 from tools.core import TABLES
 from tools.core.scenario import Scenario, with_changes
 
-_OBSERVERS = ("mimo", "paper")
 
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
@@ -62,7 +62,7 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "name": Field(str),
         "length_m": length,
         "payload_kg": payload,
-        "observer": Field(str, choices=_OBSERVERS),
+        "observer": Field(str, choices=OBSERVER_VARIANTS),
         "seed": Field(int, min=0, max=MAX_SEED),
         "stiffness_factor": Field(float, min=0.5, max=2.0),
         "duration_s": Field(float, min=0.0, max=3600.0, exclusive_min=True),
