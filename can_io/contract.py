@@ -142,7 +142,7 @@ DIAGNOSTICS: Final = (
 )
 INPUT_NAMES: Final = tuple(message.name for message in INPUT_MESSAGES)
 DIAGNOSTIC_MESSAGES: Final = tuple(dict.fromkeys(diagnostic.message for diagnostic in DIAGNOSTICS))
-#: EcuStatus signal of each fault code bit (FAULT_BITS), by bit
+#: EcuStatus signal -> the fault code bit it carries (FAULT_BITS)
 FAULT_SIGNALS: Final = {signal.signal: FAULT_BITS[signal.item] for signal in OUTPUT_SIGNALS
                         if signal.source == "fault_code"}
 

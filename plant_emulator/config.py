@@ -1,9 +1,9 @@
 """Schema-checked TOML loading shared by the plant parameters and the scenario files.
 
 A schema is a mapping of dotted key -> :class:`Field`. :func:`load_toml` refuses
-a file that cannot be read or is not UTF-8 text, syntax errors (with their line), unknown keys, wrong types (a bool is not an int; an
-int is accepted for a float), values out of range or not among the choices, and
-missing required keys, with a :class:`ConfigError` naming file, key and what is allowed:
+a file that cannot be read or is not UTF-8 text, syntax errors (with their line),
+unknown keys, wrong types (a bool is not an int; an int is accepted for a float),
+values out of range or not among the choices, and missing required keys, with a :class:`ConfigError` naming file, key and what is allowed:
 
     ladder.toml: beam.ei_base_Nm2 = -3 is out of range (must be > 0)
 

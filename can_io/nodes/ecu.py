@@ -34,7 +34,6 @@ from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
 from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
 from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
-from firmware_ref.period import TS_US  # noqa: F401 (re-exported: the nodes' cycle)
 
 NODE = "ECU"
 #: the values ``run_cycle`` computes per cycle, in this order, by their contract source

@@ -22,7 +22,7 @@ import can
 from can_io.codec import Codec, load_codec
 from can_io.errors import CanIoError
 from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle, default_cycle
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import (
     DEFAULT_ECU_OUTPUT_DELAY_US, BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep,
@@ -31,9 +31,10 @@ from can_io.nodes.plant import (
     DEFAULT_TIMING, SENT_MESSAGES, FrameFault, PlantNode, PlantTrajectory, TxTiming,
 )
 from can_io.nodes.sync import RemoteEcu
-from firmware_ref.design.controller import ControllerConfig, Mode
-from firmware_ref.design.observer import ObserverVariant
+from firmware_ref.design.choices import Mode, ObserverVariant
+from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule
+from firmware_ref.period import TS_US
 from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import scaled_params

@@ -36,8 +36,9 @@ import can
 from can_io.bus import FrameMessage
 from can_io.errors import LockstepError
 from can_io.mailbox import EXTENDED_FLAG
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
+from firmware_ref.period import TS_US
 
 #: "no further activation"
 NEVER: Final = 1 << 62

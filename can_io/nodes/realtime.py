@@ -33,10 +33,11 @@ from dataclasses import dataclass, field
 
 import can
 
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.plant import PlantNode
 from can_io.reception import BusErrors, message_key
+from firmware_ref.period import TS_US
 
 NS_PER_US = 1000
 #: frames taken from the receive queue after a deadline before the activation runs

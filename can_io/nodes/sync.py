@@ -45,11 +45,12 @@ import can
 from can_io.codec import SIMULATION_NODE, Codec
 from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.mailbox import EXTENDED_FLAG, ID_MASK
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
 from can_io.reception import BusErrors, message_key
+from firmware_ref.period import TS_US
 
 SYNC_ID = 0x6C0
 REPLY_ID = 0x6C1
@@ -273,6 +274,6 @@ def serve_lockstep_ecu(bus: can.BusABC, ecu: EcuNode, connect_timeout_s: float =
                 received_since_cycle += 1
                 served.received += 1
                 if on_frame is not None:
-                    on_frame(now_us, Frame(key & ID_MASK, data, message.is_extended_id))
+                    on_frame(now_us, Frame.from_message(message))
     served.end_us = now_us
     return served

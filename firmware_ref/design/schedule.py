@@ -20,7 +20,8 @@ from dataclasses import dataclass
 from types import ModuleType
 
 from firmware_ref.design.flatness import design_k3
-from firmware_ref.design.observer import OBSERVER_VARIANTS, ModalNumbers, ObserverVariant, design_discrete_observer
+from firmware_ref.design.choices import OBSERVER_VARIANTS, ObserverVariant
+from firmware_ref.design.observer import ModalNumbers, design_discrete_observer
 
 #: overtone model clamp (derived): above this the mode-1 model runs at this frequency,
 #: so it can be sampled at Ts = 10 ms (10 samples a period) and the schedule is

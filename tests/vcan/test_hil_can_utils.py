@@ -66,11 +66,12 @@ from can_io.bus import open_bus
 from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
 from can_io.nodes.ecu import NODE as ECU_NODE
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, run_hil
 from can_io.nodes.realtime import JitterReport, frozen_gc, run_ecu_realtime
 from can_io.nodes.trace import TraceWriter
+from firmware_ref.period import TS_US
 from tools.hil.common import ecu_lines
 from tools.trace.analyse import decode_trace
 from tools.trace.formats import TraceReader

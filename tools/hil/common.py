@@ -15,7 +15,7 @@ import can
 
 from can_io.bus import bus_config, bus_options_from_args, open_bus
 from can_io.codec import load_codec
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import STUFFING_CHOICES, BitTiming, Frame
 from can_io.nodes.hil import CONTROLLER_KINDS, MAX_DURATION_S, HilResult, HilScenario
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, describe_stats
@@ -24,6 +24,7 @@ from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
 from can_io.nodes.sync import DEFAULT_CONNECT_TIMEOUT_S
 from can_io.nodes.trace import WRITERS, TraceWriter, check_trace_path
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
+from firmware_ref.period import TS_US
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
 from tools.core import TABLES

@@ -44,10 +44,11 @@ from can_io.contract import DIAGNOSTIC_MESSAGES, INPUT_NAMES, outputs_of
 from can_io.e2e import COUNTER_MODULUS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Snapshot
 from can_io.nodes.controller import MODE_CODES, OBSERVER_CODES, FixedCycle
-from can_io.nodes.ecu import TS_US, EcuNode
+from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from firmware_ref.design.controller import ControllerConfig, Mode
 from firmware_ref.design.observer import ObserverVariant
+from firmware_ref.period import TS_US
 from tools.trace.analyse import Progress, decode_trace
 from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError

@@ -9,11 +9,11 @@ import pytest
 from can_io.codec import load_codec
 from can_io.contract import FAULT_SIGNALS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES
-from can_io.nodes.ecu import TS_US
 from can_io.nodes.frames import Frame
 from can_io.nodes.hil import HilResult, HilScenario, run_hil
 from can_io.nodes.plant import FrameFault
 from firmware_ref.fixed import state_machine as sm
+from firmware_ref.period import TS_US
 from plant_emulator.lever import LeverPoint, LeverProfile
 
 CODEC = load_codec()
