@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt as stopped:
         signum = stopped.signum if isinstance(stopped, interrupt.Interrupted) else signal.SIGINT
         print(f"ladder {args.verb}: interrupted by {interrupt.signal_name(signum)}", file=sys.stderr)
-        return 128 + signum
+        return interrupt.exit_code(signum)
 
 
 if __name__ == "__main__":

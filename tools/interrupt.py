@@ -37,10 +37,11 @@ class Interrupted(KeyboardInterrupt):
         super().__init__(signal_name(signum))
         self.signum = signum
 
-    @property
-    def exit_code(self) -> int:
-        """128 + the signal number: 130 for SIGINT, 143 for SIGTERM."""
-        return 128 + self.signum
+
+
+def exit_code(signum: int) -> int:
+    """The exit code of a run stopped by ``signum``: 128 + its number, 130 for SIGINT, 143 for SIGTERM."""
+    return 128 + signum
 
 
 def signal_name(signum: int) -> str:
@@ -49,13 +50,12 @@ def signal_name(signum: int) -> str:
 
 def _handle(signum: int, frame: FrameType | None) -> None:
     global _received
-    first = _received is None
-    if first:
+    if _received is None:
         _received = signum
-    if first and _stop is not None:
-        _stop.set()  # the run stops at its next activation and reports
-        return
-    raise Interrupted(_received if _received is not None else signum)
+        if _stop is not None:
+            _stop.set()  # the run stops at its next activation and reports
+            return
+    raise Interrupted(_received)
 
 
 @contextlib.contextmanager
@@ -74,11 +74,6 @@ def handling() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
-
-
-def received() -> int | None:
-    """The stop signal that arrived (None: none did)."""
-    return _received
 
 
 @contextlib.contextmanager
@@ -103,4 +98,4 @@ def finish(verb: str, kept: str) -> int:
     if _received is None:
         return 0
     print(f"ladder {verb}: interrupted by {signal_name(_received)}: {kept}", file=sys.stderr, flush=True)
-    return 128 + _received
+    return exit_code(_received)

@@ -54,6 +54,11 @@ def median_of(repeats: int, action: Callable[[], object]) -> float:
     return statistics.median(timings(repeats, action))
 
 
+def best_rate(count: int, repeats: int, action: Callable[[], object]) -> float:
+    """``count`` (frames, cycles, ...) per second of the fastest of ``repeats`` calls of ``action``."""
+    return count / min(timings(repeats, action))
+
+
 #: a ``type=`` function for a repeat or size count: a whole number >= 1
 positive_count = argtypes.whole_number(1)
 

@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import argparse
 import random
-from collections.abc import Callable
 
 from can_io.codec import Codec, load_codec
 from can_io.dbc import load_database
-from tools.bench import add_repeats, positive_count, timings
+from tools.bench import add_repeats, best_rate, positive_count
 
 
 def _frames(codec: Codec, count: int, seed: int) -> list[tuple[int, tuple[int, ...], int, bytes]]:
@@ -25,11 +24,6 @@ def _frames(codec: Codec, count: int, seed: int) -> list[tuple[int, tuple[int, .
         counter = index % 16
         frames.append((message.frame_id, values, counter, message.encode(values, counter)))
     return frames
-
-
-def _rate(run: Callable[[], None], count: int, repeats: int) -> float:
-    """Best frames per second over ``repeats`` runs of ``run`` (``count`` frames each)."""
-    return count / min(timings(repeats, run))
 
 
 def bench_codec(count: int = 20_000, repeats: int = 3, seed: int = 1) -> dict[str, float]:
@@ -63,10 +57,10 @@ def bench_codec(count: int = 20_000, repeats: int = 3, seed: int = 1) -> dict[st
             database.encode_message(frame_id, signals, scaling=False, strict=False)
 
     rates = {
-        "ours_decode": _rate(ours_decode, count, repeats),
-        "cantools_decode": _rate(cantools_decode, count, repeats),
-        "ours_encode": _rate(ours_encode, count, repeats),
-        "cantools_encode": _rate(cantools_encode, count, repeats),
+        "ours_decode": best_rate(count, repeats, ours_decode),
+        "cantools_decode": best_rate(count, repeats, cantools_decode),
+        "ours_encode": best_rate(count, repeats, ours_encode),
+        "cantools_encode": best_rate(count, repeats, cantools_encode),
     }
     print(f"raw CAN codec, {count} frames over {len(codec.messages)} messages, best of {repeats}:")
     for kind in ("decode", "encode"):

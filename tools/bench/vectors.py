@@ -11,20 +11,14 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-from collections.abc import Callable
 from pathlib import Path
 
-from tools.bench import add_repeats, positive_count, timings
+from tools.bench import add_repeats, best_rate, positive_count
 from tools.vectors.engine import verify
 from tools.vectors.format import Case, Provenance, read_case, write_case
 from tools.vectors.iir import ALPHA_1_HZ, IirLowpass
 from tools.vectors.protocol import Executable, run_case
 from tools.vectors.targets import TARGETS, build_c_harness
-
-
-def best_rate(cycles: int, repeats: int, action: Callable[[], object]) -> float:
-    """Cycles per second of the fastest of ``repeats`` calls of ``action``."""
-    return cycles / min(timings(repeats, action))
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -8,13 +8,11 @@ design controller (:class:`DesignLoop`, :func:`simulate`) and the fixed-point cy
 (:class:`FixedLoop`, :func:`simulate_fixed`) implement it. Both return numpy arrays
 with one entry per cycle (truth and controller signals at t_k, SI units).
 
-``ladder bench loop`` prints the speed (simulated s per wall s).
+``ladder bench loop`` (tools/bench/loop.py) prints its speed.
 """
 from __future__ import annotations
 
 import math
-import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -217,25 +215,3 @@ def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] |
     result = run_loop(scenario, FixedLoop(scenario, tamper, observe))
     assert isinstance(result, FixedRunResult)
     return result
-
-
-def bench_realtime(repeats: int = 5, scenario: Scenario | None = None) -> float:
-    """Print and return the median speed of the closed loop (simulated s per wall s).
-
-    Also prints simulated s per CPU s of this process, which does not count the time
-    other processes take the core away (the machine is shared).
-    """
-    scenario = scenario or Scenario()
-    simulated_s = simulate(scenario).t.size * TS_US * 1e-6  # also warms the caches
-    wall, cpu = [], []
-    for _ in range(repeats):
-        wall_start, cpu_start = time.perf_counter(), time.process_time()
-        simulate(scenario)
-        wall.append(simulated_s / (time.perf_counter() - wall_start))
-        cpu.append(simulated_s / max(time.process_time() - cpu_start, 1e-9))
-    speed = statistics.median(wall)
-    print(f"closed loop (plant + design controller, {scenario.mode}/{scenario.observer}, "
-          f"L = {scenario.length_m:g} m, {simulated_s:g} s simulated): {speed:.0f}x real time "
-          f"(median of {repeats}; min {min(wall):.0f}x, max {max(wall):.0f}x); "
-          f"{statistics.median(cpu):.0f}x per CPU second")
-    return speed

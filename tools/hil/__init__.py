@@ -124,7 +124,7 @@ class _Child:
         while (line := self.lines.get()) is not None:
             if not line.startswith("ladder ecu: ready"):
                 lines.append(line)
-        if code != 0 and not (self.interrupted and code == 128 + signal.SIGTERM):
+        if code != 0 and not (self.interrupted and code == interrupt.exit_code(signal.SIGTERM)):
             raise UserError(f"the ECU process failed (exit {code}); its error is printed above", 3)
         return lines
 

@@ -17,7 +17,7 @@ from can_io.bus import bus_config, bus_options_from_args, open_bus
 from can_io.codec import load_codec
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import STUFFING_CHOICES, BitTiming, Frame
-from can_io.nodes.hil import CONTROLLER_KINDS, MAX_DURATION_S, HilResult, HilScenario
+from can_io.nodes.hil import CONTROLLER_KINDS, HilResult, HilScenario
 from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, describe_stats
 from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, TxTiming, check_timing
 from can_io.nodes.realtime import DEFAULT_PRIORITY, JitterReport
@@ -35,9 +35,6 @@ if TYPE_CHECKING:
 
 PROGRESS_EVERY_S = 5.0
 DEFAULT_REALTIME_S = 60.0
-#: a run's duration, s: > 0 and at most a day (HilScenario's bound)
-duration_seconds = argtypes.finite_number(0.0, MAX_DURATION_S, "s", exclusive_low=True)
-
 
 # -- options ----------------------------------------------------------------------------
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
@@ -49,7 +46,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
                        help=f"lever profile, one of {', '.join(NAMED_PROFILES)} (default paper_raise_65_71)")
     group.add_argument("--start-angle", type=float, metavar="DEG", help="start angle (default: the profile's)")
-    group.add_argument("--duration", type=duration_seconds, metavar="S",
+    group.add_argument("--duration", type=argtypes.positive_seconds, metavar="S",
                        help="simulated (or, with --realtime, wall-clock) duration in s (default: the profile's)")
     group.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of sensor noise and frame jitter (default 0)")
     group.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")

@@ -12,13 +12,13 @@ import argparse
 from can_io.nodes.hil import make_ecu_node
 from can_io.nodes.realtime import run_ecu_realtime
 from can_io.nodes.sync import serve_lockstep_ecu
-from tools import interrupt
+from tools import argtypes, interrupt
 from tools.hil import common
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     common.add_controller_arguments(parser)
-    parser.add_argument("--duration", type=common.duration_seconds, default=common.DEFAULT_REALTIME_S, metavar="S",
+    parser.add_argument("--duration", type=argtypes.positive_seconds, default=common.DEFAULT_REALTIME_S, metavar="S",
                         help=f"with --realtime: how long to run (default {common.DEFAULT_REALTIME_S:g} s)")
     common.add_run_arguments(parser)
 

@@ -14,8 +14,9 @@ from pathlib import Path
 import can
 import pytest
 
+from can_io.files import PARTIAL_SUFFIX
+
 ROOT = Path(__file__).resolve().parents[3]
-READERS = {".log": can.CanutilsLogReader, ".asc": can.ASCReader, ".blf": can.BLFReader}
 KEPT = re.compile(r"interrupted by (SIG\w+): kept trace (\S+) \((\d+) frames\), report of the first ([\d.]+) s")
 
 
@@ -67,7 +68,7 @@ def _check_trace(folder: Path, trace: Path, stderr: str, signum: int) -> int:
     assert kept[0] == signal.Signals(signum).name and Path(kept[1]) == trace
     frames = int(kept[2])
     assert frames > 0 and float(kept[3]) > 0
-    with READERS[trace.suffix](str(trace)) as reader:
+    with can.LogReader(trace) as reader:  # the reader of the file's format
         messages = list(reader)
     assert len(messages) == frames and all(message.dlc == len(message.data) for message in messages)
     assert sorted(path.name for path in folder.iterdir()) == [trace.name]  # no .partial, no temporary
@@ -78,7 +79,7 @@ def _check_trace(folder: Path, trace: Path, stderr: str, signum: int) -> int:
 def test_realtime_hil_in_one_process_keeps_its_trace_and_report(tmp_path: Path, signum: int, suffix: str) -> None:
     trace = tmp_path / f"rt{suffix}"
     process = _start(["hil", "--realtime", "--duration", "30", "--rt-priority", "0", "--trace", str(trace)], tmp_path)
-    _wait_for_file(tmp_path, "*.partial")
+    _wait_for_file(tmp_path, "*" + PARTIAL_SUFFIX)
     time.sleep(1.5)
     stdout, stderr = _stop(process, signum)
     assert "ecu: " in stdout and "plant: " in stdout and "activations" in stdout  # the jitter report so far
@@ -89,7 +90,7 @@ def test_realtime_hil_in_one_process_keeps_its_trace_and_report(tmp_path: Path, 
 def test_lockstep_hil_stops_at_a_simulated_second_with_its_bus_figures(tmp_path: Path) -> None:
     trace = tmp_path / "ls.log"
     process = _start(["hil", "--duration", "3600", "--trace", str(trace)], tmp_path)
-    _wait_for_file(tmp_path, "*.partial")
+    _wait_for_file(tmp_path, "*" + PARTIAL_SUFFIX)
     time.sleep(1.5)
     stdout, stderr = _stop(process, signal.SIGTERM)
     figures = re.search(r"bus: (\d+) frames in (\d+) s simulated", stdout)
@@ -99,12 +100,12 @@ def test_lockstep_hil_stops_at_a_simulated_second_with_its_bus_figures(tmp_path:
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
-def test_realtime_hil_in_two_processes_stops_the_ecu_process_too(tmp_path: Path, signum: int) -> None:
+def test_realtime_hil_in_two_processes_stops_the_ecu_process_too(tmp_path: Path, signum: int, udp_port: int) -> None:
     trace = tmp_path / "two.log"
-    port = 43000 + os.getpid() % 1000 + (signum == signal.SIGINT)
+    port = udp_port
     process = _start(["hil", "-i", "udp_multicast", "--bus-kwargs", f"port={port}", "--realtime", "--duration", "30",
                       "--rt-priority", "0", "--trace", str(trace)], tmp_path)
-    _wait_for_file(tmp_path, "*.partial")
+    _wait_for_file(tmp_path, "*" + PARTIAL_SUFFIX)
     time.sleep(1.5)
     children = _children(process.pid)
     assert children, "the ECU process is not running"
@@ -115,8 +116,8 @@ def test_realtime_hil_in_two_processes_stops_the_ecu_process_too(tmp_path: Path,
     assert not any(_alive(pid) for pid in children)
 
 
-def test_the_ecu_process_ends_when_its_parent_is_killed(tmp_path: Path) -> None:
-    port = 44000 + os.getpid() % 1000
+def test_the_ecu_process_ends_when_its_parent_is_killed(tmp_path: Path, udp_port: int) -> None:
+    port = udp_port
     process = _start(["hil", "-i", "udp_multicast", "--bus-kwargs", f"port={port}", "--realtime", "--duration", "60",
                       "--rt-priority", "0"], tmp_path)
     deadline = time.monotonic() + 30
