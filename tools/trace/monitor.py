@@ -23,7 +23,7 @@ import numpy as np
 from can_io.codec import Codec
 from tools.trace.decode import TraceDecoder
 from tools.trace.frames import ChannelNames, block_from_messages
-from tools.trace.report import id_hex, number
+from tools.trace.report import frame_kinds_line, id_hex, number
 from tools.trace.stats import BusStatistics, BusSummary
 
 CLEAR_SCREEN = "\x1b[H\x1b[2J"
@@ -78,6 +78,7 @@ class BusMonitor:
         if summary.unknown_ids:
             lines.append("not in the DBC: " + ", ".join(f"{id_hex(u.frame_id, u.extended)}: {u.count:,}"
                                                         for u in summary.unknown_ids))
+        lines.append(frame_kinds_line(summary))
         return lines
 
     def status_line(self, elapsed_s: float) -> str:

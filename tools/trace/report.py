@@ -20,8 +20,15 @@ from typing import Any
 
 from tools.trace.analyse import TraceReport
 from tools.trace.control import ControlReport, MoveMetrics, SpectralPeak
+from tools.trace.stats import BusSummary
 
 SCHEMA = "ladder.trace.report/1"
+
+
+def frame_kinds_line(bus: BusSummary) -> str:
+    """Every frame by the kind the ECU's frame acceptance gives it (``FrameKinds``), one line."""
+    kinds = ", ".join(f"{kind} {count:,}" for kind, count in dataclasses.asdict(bus.frame_kinds).items())
+    return f"frame acceptance (as the ECU counts, docs/can.md): {kinds}"
 
 
 def id_hex(frame_id: int, extended: bool) -> str:
@@ -107,8 +114,7 @@ def report_text(report: TraceReport) -> str:
         lines.append(f"not in the DBC ({sum(u.count for u in bus.unknown_ids):,} frames): {listed}")
     else:
         lines.append("not in the DBC: none")
-    kinds = ", ".join(f"{kind} {count:,}" for kind, count in dataclasses.asdict(bus.frame_kinds).items())
-    lines.append(f"frame acceptance (as the ECU counts, docs/can.md): {kinds}")
+    lines.append(frame_kinds_line(bus))
     lines.append(f"bus load at {load.bitrate / 1000:g} kbit/s: {_percent(load.load_exact)} with exact bit stuffing, "
                  f"{_percent(load.load_unstuffed)} unstuffed, {_percent(load.load_worst_case)} worst-case stuffing "
                  f"(the DBC's cycles predict {_percent(load.dbc_unstuffed)} unstuffed, "

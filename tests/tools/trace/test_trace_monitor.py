@@ -56,6 +56,7 @@ def test_monitor_counts_rates_errors_and_latest_values(codec: Codec) -> None:
     assert len(status_lines) >= 3 and CLEAR_SCREEN not in text
     summary_part = text.split("summary\n", 1)[1]
     assert "HandLever" in summary_part and "0x7E0: 1" in summary_part
+    assert "frame acceptance (as the ECU counts, docs/can.md): error 0, remote 0, extended 0, fd 0, unknown_id 1," in summary_part
     last_length = [f for f in frames if f[1] == 0x300][-1]
     length_raw = codec.by_id[0x300].as_dict(codec.by_id[0x300].decode(last_length[2]).values)["LengthLoad_LadderLength"]
     assert f"LengthLoad_LadderLength {length_raw / 1000:.6g} m" in summary_part
