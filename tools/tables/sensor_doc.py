@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from can_io.codec import Codec, load_codec
+from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES
 from plant_emulator.beam import modal_set
 from plant_emulator.params import PlantParams, load_params
 from tools.tables.files import REGENERATE, marked
@@ -116,7 +117,10 @@ def render(codec: Codec | None = None, params: PlantParams | None = None) -> str
     microstrain_per_nm = sensors.strain_per_moment_microstrain_per_Nm
     full_cage = modal_set(params.beam, params.beam.length_max_m, params.beam.cage_mass_kg + params.beam.payload_max_kg, 2)
     per_mm = microstrain_per_nm * float(full_cage.sigma[0]) * 1e-3  # ustrain per mm of v_0
-    reference_lsb = actuator.rate_at_reference_deg_s / 32768  # deg/s per Valve_Command LSB at the reference angle
+    valve = codec["ValveCommand"]
+    valve_steps = valve.raw_ranges["Valve_Command"][1] + 1  # raw counts of a full command (2^15)
+    reference_lsb = actuator.rate_at_reference_deg_s / valve_steps  # deg/s per LSB at the reference angle
+    valve_timeout_ms = DEFAULT_TIMEOUT_CYCLES * valve.cycle_time_us / 1000
     return "\n".join([
         BEGIN,
         "## Sensor and actuator signals: scale, offset, range, sign",
@@ -138,7 +142,8 @@ def render(codec: Codec | None = None, params: PlantParams | None = None) -> str
         "- pitch rate (rad/s) = dphi_A + sum_i psi_i dv_i + bias: 1 deg/s per deg/s of raising rate,",
         "  plus the modal terms below.",
         "",
-        "The factors depend on length and load (cage 200 kg plus payload). Per metre of deflection",
+        f"The factors depend on length and load (cage {params.beam.cage_mass_kg:g} kg plus payload). Per metre "
+        "of deflection",
         "(of deflection rate for the gyro), at the lengths and payloads of the gain schedule's range:",
         "",
         *_modal_table(params),
@@ -159,8 +164,9 @@ def render(codec: Codec | None = None, params: PlantParams | None = None) -> str
         "",
         *_valve_table(params),
         "",
-        f"One LSB of `Valve_Command` asks for k_A / 32768 ({reference_lsb * 1000:.4f} millidegree/s at "
+        f"One LSB of `Valve_Command` asks for k_A / {valve_steps} ({reference_lsb * 1000:.4f} millidegree/s at "
         f"{actuator.reference_angle_deg:g} deg). The valve",
-        "amplifier closes (u = 0) when no valid ValveCommand arrived for 3 cycles (30 ms).",
+        f"amplifier closes (u = 0) when no valid ValveCommand arrived for {DEFAULT_TIMEOUT_CYCLES} cycles "
+        f"({valve_timeout_ms:g} ms).",
         END,
     ])

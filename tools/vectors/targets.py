@@ -12,13 +12,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import firmware_ref
+from tools.tables.files import GENERATED_DIR
 from tools.vectors import controller, iir
 from tools.vectors.format import Case, CycleSpec
 from tools.vectors.protocol import Executable, Implementation, ImplementationError
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
 #: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h
-C_INCLUDE_FLAGS = (f"-I{C_OPS_DIR}", f"-I{C_OPS_DIR.parent / 'generated'}")
+C_INCLUDE_FLAGS = (f"-I{C_OPS_DIR}", f"-I{GENERATED_DIR}")
 
 
 def makefile_flags(makefile: Path, variable: str) -> tuple[str, ...]:
