@@ -16,10 +16,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
+from tools.core import MAX_DURATION_S
+
 #: Largest seed (a scenario file's ``seed`` has the same bound).
 MAX_SEED = 2**63 - 1
-#: Longest time an option may give, s (one day: a run, a wait, a refresh).
-MAX_SECONDS = 24 * 3600.0
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -83,8 +83,8 @@ def finite_number(low: float | None = None, high: float | None = None, unit: str
 
 #: A seed: a whole number in 0..MAX_SEED.
 seed = whole_number(0, MAX_SEED)
-#: Seconds of a duration, timeout or refresh: > 0 and at most a day.
-positive_seconds = finite_number(0.0, MAX_SECONDS, "s", exclusive_low=True)
+#: Seconds of a duration, timeout or refresh: > 0 and at most a day (a scenario's longest run).
+positive_seconds = finite_number(0.0, MAX_DURATION_S, "s", exclusive_low=True)
 #: A bit rate in bit/s (> 0; the lock-step bus model checks its own range).
 bitrate = whole_number(1, None, "bit/s")
 

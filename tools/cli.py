@@ -28,7 +28,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "run": ("tools.run", "run the paper's experiment (or a scenario) uncontrolled and controlled"),
     "tables": ("tools.tables.cli", "generate or check every generated file: coefficient tables, C header, doc tables"),
     "bench": ("tools.bench", "print speed figures (simulated s per wall s, cycles per s)"),
-    "hil": ("tools.hil", "closed loop over CAN: plant and ECU nodes, lock-step or real time"),
+    "hil": ("tools.hil.closed_loop", "closed loop over CAN: plant and ECU nodes, lock-step or real time"),
     "ecu": ("tools.hil.ecu", "the ECU node alone on a CAN bus, facing an external plant"),
     "plant": ("tools.hil.plant", "the plant node alone on a CAN bus, driving an external ECU (HIL)"),
     "vectors": ("tools.vectors.cli", "generate bit-exact test vectors, verify an implementation against them"),

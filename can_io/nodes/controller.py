@@ -10,8 +10,8 @@ Two adapters:
 
 - :class:`FixedCycle`: the bit-exact fixed-point firmware cycle
   ``firmware_ref.fixed.cycle.step(state, inputs) -> (state, outputs)`` on raw
-  integers, with its state machine (INIT, STANDBY, ACTIVE, FAULT); the default
-  (:func:`default_cycle`).
+  integers, with its state machine (INIT, STANDBY, ACTIVE, FAULT); what the ECU
+  runs unless told otherwise.
 - :class:`DesignCycle`: the floating-point design controller behind a raw ->
   physical conversion (the DBC's factor and offset), the valve command rounded to
   Q15. It has no state machine of its own, so the adapter supplies a minimal one in
@@ -82,11 +82,6 @@ class ControllerCycle(Protocol):
     """One controller cycle on the latched inputs; pure apart from its own state."""
 
     def step(self, snapshot: Snapshot) -> CycleOutputs: ...
-
-
-def default_cycle(codec: Codec, config: ControllerConfig = ControllerConfig()) -> ControllerCycle:
-    """The controller cycle the ECU runs unless told otherwise: the fixed-point firmware cycle."""
-    return FixedCycle(codec, config)
 
 
 def to_raw(value: float, scale: float, low: int, high: int) -> int:

@@ -24,20 +24,19 @@ from __future__ import annotations
 import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Final, Literal, NamedTuple, TypeAlias
+from typing import Any, Final, NamedTuple, TypeAlias
 
 import can
 import numpy as np
 
 from can_io.bus import FrameMessage
+from can_io.defaults import STUFFING_CHOICES, Stuffing
 
 #: bits after the CRC that are never stuffed: CRC delimiter, ACK slot and delimiter, EOF (7), IFS (3)
 UNSTUFFED_TAIL_BITS: Final = 13
 CRC15_POLYNOMIAL: Final = 0x4599  # x^15 + x^14 + x^10 + x^8 + x^7 + x^4 + x^3 + 1
 CRC15_BITS: Final = 15
 STUFF_RUN: Final = 5
-Stuffing = Literal["exact", "worst", "none"]
-STUFFING_CHOICES: tuple[Stuffing, ...] = ("exact", "worst", "none")
 
 _Count: TypeAlias = Any  # an int, or a numpy array of one value per frame
 

@@ -34,6 +34,7 @@ from typing import Final, Protocol
 import can
 
 from can_io.bus import FrameMessage
+from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
 from can_io.errors import LockstepError
 from can_io.mailbox import EXTENDED_FLAG
 from can_io.nodes.ecu import EcuNode
@@ -43,7 +44,6 @@ from firmware_ref.period import TS_US
 #: "no further activation"
 NEVER: Final = 1 << 62
 #: default time from the ECU's latch until its frames are handed to the CAN controller (derived)
-DEFAULT_ECU_OUTPUT_DELAY_US: Final = 500
 DEFAULT_RECEIVE_TIMEOUT_S: Final = 5.0
 
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 
 import can
 
+from can_io.defaults import DEFAULT_PRIORITY
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.plant import PlantNode
@@ -45,7 +46,6 @@ DRAIN_LIMIT = 64
 #: a plant activation this late missed a whole cycle of the fastest sensors (5 ms)
 PLANT_LATE_US = 5_000
 #: SCHED_FIFO priority of the loops (1..99; 0: the default scheduler)
-DEFAULT_PRIORITY = 10
 
 
 @dataclass(frozen=True)

@@ -43,12 +43,13 @@ from dataclasses import dataclass, field
 import can
 
 from can_io.codec import SIMULATION_NODE, Codec
+from can_io.defaults import DEFAULT_CONNECT_TIMEOUT_S, DEFAULT_ECU_OUTPUT_DELAY_US
 from can_io.errors import LockstepError
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.mailbox import EXTENDED_FLAG, ID_MASK
-from can_io.nodes.lockstep import DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
+from can_io.nodes.lockstep import DEFAULT_RECEIVE_TIMEOUT_S, _check_delay
 from can_io.reception import BusErrors, message_key
 from firmware_ref.period import TS_US
 
@@ -57,7 +58,6 @@ REPLY_ID = 0x6C1
 #: the DBC's declaration of the protocol: message name -> id
 PROTOCOL_MESSAGES = {"HilSync": SYNC_ID, "HilReply": REPLY_ID}
 HELLO_INTERVAL_S = 0.2
-DEFAULT_CONNECT_TIMEOUT_S = 30.0
 MAX_STANDARD_ID = 0x7FF
 #: bytes of a HilSync and a HilReply frame
 SYNC_LENGTH = 8

@@ -20,6 +20,7 @@ from can_io.errors import CanIoError
 from can_io.files import OutputError, StagedFile, check_output_location
 from can_io.nodes.frames import Frame
 
+#: trace file suffix -> python-can's writer of that format (the same suffixes as can_io.defaults.TRACE_FORMATS)
 WRITERS: dict[str, type[can.io.generic.MessageWriter]] = {
     ".log": can.CanutilsLogWriter, ".asc": can.ASCWriter, ".blf": can.BLFWriter,
 }

@@ -9,7 +9,9 @@ import pytest
 from can_io.codec import load_codec
 from can_io.contract import DIAGNOSTICS, INPUT_MESSAGES, INPUT_NAMES, INPUT_SIGNALS, OUTPUT_SIGNALS
 from can_io.nodes.frames import BitTiming, Frame
-from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node
+from tools.core.nodes import make_ecu_node, make_plant_node
+from tools.core.scenario import Scenario, end_us
+from tools.errors import UserError
 from can_io.nodes.lockstep import EcuAtCycles, run_lockstep
 from can_io.nodes.plant import PlantTrajectory
 from firmware_ref.design.controller import ControlOutput, Measurements
@@ -64,7 +66,7 @@ def _dbc_with_moved_signals(tmp_path: Path) -> Path:
 def _run(codec_path: Path | None) -> tuple[PlantTrajectory, list[tuple[int, str, int | None, dict[str, int]]]]:
     """A short lock-step run on the DBC at ``codec_path``: the truth, and every frame decoded by signal name."""
     codec = load_codec(codec_path)
-    scenario = HilScenario(lever="raise_full", duration_s=1.5, jitter_us=300, seed=4)
+    scenario = Scenario(lever="raise_full", duration_s=1.5, jitter_us=300, seed=4)
     delivered: list[tuple[int, str, int | None, dict[str, int]]] = []
 
     def decode(t_us: int, frame: Frame) -> None:
@@ -73,7 +75,7 @@ def _run(codec_path: Path | None) -> tuple[PlantTrajectory, list[tuple[int, str,
         delivered.append((t_us, message.name, counter, message.as_dict(values)))
 
     plant = make_plant_node(scenario, codec)
-    run_lockstep([plant, EcuAtCycles(make_ecu_node(scenario, codec))], scenario.end_us(),
+    run_lockstep([plant, EcuAtCycles(make_ecu_node(scenario, codec))], end_us(scenario),
                  BitTiming(stuffing="worst"), on_delivery=decode)  # frame times independent of the bytes
     return plant.trajectory(), delivered
 
@@ -96,8 +98,8 @@ def test_a_dbc_lacking_a_contract_signal_is_refused_by_the_plant_node(tmp_path) 
     text = (REPO / "dbc" / "ladder.dbc").read_text()
     changed = tmp_path / "no_deadman.dbc"
     changed.write_text("".join(line for line in text.splitlines(keepends=True) if "Lever_Deadman" not in line))
-    with pytest.raises(ValueError, match=r"HandLever lacks the signals \['Lever_Deadman'\] .* can_io/contract.py"):
-        make_plant_node(HilScenario(duration_s=0.1), load_codec(changed))
+    with pytest.raises(UserError, match=r"HandLever lacks the signals \['Lever_Deadman'\] .* can_io/contract.py"):
+        make_plant_node(Scenario(duration_s=0.1), load_codec(changed))
 
 
 def test_the_ecu_reports_each_input_by_its_tag() -> None:

@@ -8,11 +8,9 @@ Without vcan0 such a test skips, with the reason; under ``make test-vcan`` or in
 """
 from __future__ import annotations
 
-import queue
 import random
 import shutil
 import subprocess
-import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
@@ -20,6 +18,7 @@ from pathlib import Path
 import can
 import pytest
 
+from tools.hil.child import LineProcess
 from tools.vcan.tier import CHANNEL, interface_problem, tier_required
 
 
@@ -105,51 +104,16 @@ def assert_same_frames() -> Callable[[Sequence[can.Message | None], Sequence[can
     return _assert_same_frames
 
 
-class ToolProcess:
+def _tool_process(command: list[str]) -> LineProcess:
     """A running can-utils program whose standard output is read line by line."""
-
-    def __init__(self, command: list[str]) -> None:
-        self.command = command
-        self.process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True
-        )
-        self._lines: queue.Queue[str | None] = queue.Queue()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.process.stdout is not None
-        for line in self.process.stdout:
-            self._lines.put(line.rstrip("\n"))
-        self._lines.put(None)
-
-    def read_line(self, timeout_s: float) -> str | None:
-        """Next line of output, or None once the program has ended or after ``timeout_s`` s."""
-        try:
-            return self._lines.get(timeout=timeout_s)
-        except queue.Empty:
-            return None
-
-    def stop(self) -> None:
-        """Terminate the program (if still running) and reap it."""
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
-        self._reader.join(timeout=5)
-        for stream in (self.process.stdout, self.process.stderr):
-            if stream is not None:
-                stream.close()
+    return LineProcess(command, stderr=subprocess.PIPE)
 
 
 class CanUtils:
     """Runs can-utils programs (cansend, candump, canplayer, ...) as independent peers."""
 
     def __init__(self) -> None:
-        self._running: list[ToolProcess] = []
+        self._running: list[LineProcess] = []
 
     @staticmethod
     def _resolve(tool: str) -> str:
@@ -166,9 +130,9 @@ class CanUtils:
             pytest.fail(f"{' '.join(command)} exited {done.returncode}: {done.stderr.strip()}", pytrace=False)
         return done
 
-    def start(self, tool: str, *args: str) -> ToolProcess:
+    def start(self, tool: str, *args: str) -> LineProcess:
         """Start ``tool args`` in the background; it is stopped at the end of the test."""
-        process = ToolProcess([self._resolve(tool), *args])
+        process = _tool_process([self._resolve(tool), *args])
         self._running.append(process)
         return process
 

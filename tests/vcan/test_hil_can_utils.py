@@ -68,11 +68,12 @@ from can_io.mailbox import Snapshot
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, run_hil
+from tools.core.nodes import HilResult, make_ecu_node, run_hil
+from tools.core.scenario import Scenario, end_us
 from can_io.nodes.realtime import JitterReport, frozen_gc, run_ecu_realtime
 from can_io.nodes.trace import TraceWriter
 from firmware_ref.period import TS_US
-from tools.hil.common import ecu_lines
+from tools.hil.output import ecu_lines
 from tools.trace.analyse import decode_trace
 from tools.trace.formats import TraceReader
 
@@ -82,8 +83,8 @@ REPO = Path(__file__).resolve().parents[2]
 DBC = REPO / "dbc" / "ladder.dbc"
 CANTOOLS = Path(sys.executable).with_name("cantools")
 #: the live run: the paper's move (lever full from 1.0 s), 200 us sensor jitter
-SCENARIO = HilScenario(duration_s=2.5, jitter_us=200, seed=5)
-CYCLES = SCENARIO.end_us() // TS_US
+SCENARIO = Scenario(duration_s=2.5, jitter_us=200, seed=5)
+CYCLES = end_us(SCENARIO) // TS_US
 ECU_MESSAGES = tuple(message.name for message in load_codec() if ECU_NODE in message.senders)
 ECU_IDS = frozenset(load_codec()[name].frame_id for name in ECU_MESSAGES)
 PROCESS_TIMEOUT_S = 300.0

@@ -13,10 +13,11 @@ import pytest
 
 from can_io.bus import open_bus
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilScenario, run_hil, run_plant_lockstep
+from tools.core.nodes import run_hil, run_plant_lockstep
+from tools.core.scenario import Scenario
 
 pytestmark = pytest.mark.vcan
-SCENARIO = HilScenario(duration_s=2.0, jitter_us=200, seed=5)
+SCENARIO = Scenario(duration_s=2.0, jitter_us=200, seed=5)
 
 
 @pytest.fixture(scope="module")

@@ -30,11 +30,8 @@ from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
 from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
 from can_io.nodes.frames import BitTiming, Frame
-from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, make_plant_node, run_hil
-from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
-from tools import argtypes
-from tools.bench import add_repeats
-from tools.native.select import describe_builds
+from tools.core.nodes import HilResult, make_ecu_node, make_plant_node, run_hil
+from tools.core.scenario import EcuAtCycles, Node, Scenario, ScriptedFrames, controller_config, end_us, from can_io.nodes.lockstep import BusTransport, from tools import argtypes, from tools.bench import add_repeats, from tools.native.select import describe_builds, run_lockstep
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
@@ -45,7 +42,7 @@ TRANSPORTS = ("memory", "virtual")
 def bench_lockstep(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> dict[str, float]:
     """Print and return the median lock-step speed (simulated s per wall s) per setup
     (``fixed/memory``, ``fixed/virtual``, ``design/memory``, ``design/virtual``)."""
-    scenarios = {controller: HilScenario(controller=controller, duration_s=duration_s) for controller in CONTROLLERS}
+    scenarios = {controller: Scenario(controller=controller, duration_s=duration_s) for controller in CONTROLLERS}
     for scenario in scenarios.values():
         run_hil(scenario)  # warm the caches (tables, plant discretizations, stuffing)
     figures: dict[str, list[float]] = {}
@@ -78,7 +75,7 @@ def bench_lockstep(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> di
     return speeds
 
 
-def _timed_run(scenario: HilScenario, transport: str, channel: str) -> tuple[HilResult, float]:
+def _timed_run(scenario: Scenario, transport: str, channel: str) -> tuple[HilResult, float]:
     if transport == "memory":
         start = time.perf_counter()
         result = run_hil(scenario)
@@ -89,11 +86,11 @@ def _timed_run(scenario: HilScenario, transport: str, channel: str) -> tuple[Hil
         return result, time.perf_counter() - start
 
 
-def _fixed_cycle_us(scenario: HilScenario) -> float:
+def _fixed_cycle_us(scenario: Scenario) -> float:
     """Wall time (us) a cycle of the fixed-point cycle (with its adapter), stepped again on
     the snapshots one closed-loop run latched."""
     history = run_hil(scenario, keep_history=True).ecu.history
-    cycle = FixedCycle(load_codec(), scenario.controller_config())
+    cycle = FixedCycle(load_codec(), controller_config(scenario))
     start = time.perf_counter()
     for record in history:
         cycle.step(record.snapshot)
@@ -160,12 +157,12 @@ def bench_breakdown(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> d
     scheduler on both nodes' recorded frames) with and without exact stuffing; the rest
     (what the parts leave, the calls between them); and python-can's virtual bus (the run
     over it minus the run in memory)."""
-    scenario = HilScenario(controller="fixed", duration_s=duration_s)
-    codec, end_us = load_codec(), scenario.end_us()
+    scenario = Scenario(controller="fixed", duration_s=duration_s)
+    codec, end = load_codec(), end_us(scenario)
     plant, ecu = _Recorded(make_plant_node(scenario, codec)), make_ecu_node(scenario, codec)
     ecu.controller = cycle = _RecordedCycle(ecu.controller)
     ecu_node = _Recorded(EcuAtCycles(ecu))
-    run_lockstep([plant, ecu_node], end_us)
+    run_lockstep([plant, ecu_node], end)
 
     def ecu_replayed() -> EcuAtCycles:
         node = make_ecu_node(scenario, codec)
@@ -176,18 +173,18 @@ def bench_breakdown(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> d
         with open_bus("virtual", f"bench-breakdown-{os.getpid()}") as plant_side, \
                 open_bus("virtual", f"bench-breakdown-{os.getpid()}") as ecu_side:
             transport = BusTransport((plant_side, ecu_side), [0, 1])
-            run_lockstep([make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end_us,
+            run_lockstep([make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end,
                          transport=transport)
 
     parts: dict[str, Callable[[], object]] = {
         "whole run in memory": lambda: run_lockstep(
-            [make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end_us),
-        "cycle replayed": lambda: run_lockstep([make_plant_node(scenario, codec), ecu_replayed()], end_us),
+            [make_plant_node(scenario, codec), EcuAtCycles(make_ecu_node(scenario, codec))], end),
+        "cycle replayed": lambda: run_lockstep([make_plant_node(scenario, codec), ecu_replayed()], end),
         "plant node": lambda: _drive(make_plant_node(scenario, codec), plant.calls),
         "ECU node": lambda: _drive(ecu_replayed(), ecu_node.calls),
-        "bus model": lambda: run_lockstep([ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end_us),
+        "bus model": lambda: run_lockstep([ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end),
         "bus model, no stuffing": lambda: run_lockstep(
-            [ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end_us, BitTiming(stuffing="none")),
+            [ScriptedFrames(plant.handed), ScriptedFrames(ecu_node.handed)], end, BitTiming(stuffing="none")),
         "whole run over virtual": over_virtual,
     }
     best = dict.fromkeys(parts, float("inf"))
@@ -195,7 +192,7 @@ def bench_breakdown(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> d
         for name, run in parts.items():
             start = time.thread_time()
             run()
-            best[name] = min(best[name], (time.thread_time() - start) * 1e9 / end_us)
+            best[name] = min(best[name], (time.thread_time() - start) * 1e9 / end)
     whole, unstuffed = best["whole run in memory"], best["bus model, no stuffing"]
     parts = {
         "fixed-point cycle (compiled or not) and adapter": whole - best["cycle replayed"],

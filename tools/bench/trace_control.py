@@ -14,7 +14,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from can_io.nodes.hil import HilScenario, run_hil
+from tools.core.nodes import run_hil
+from tools.core.scenario import Scenario
 from can_io.nodes.trace import TraceWriter
 from tools import argtypes
 from tools.bench import add_repeats, median_of
@@ -30,7 +31,7 @@ def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
         trace = Path(folder) / "hil.log"
         start = time.perf_counter()
         with TraceWriter(trace) as writer:
-            run_hil(HilScenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
+            run_hil(Scenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
         figures = {"record_s": time.perf_counter() - start, "frames": float(writer.frames)}
         report = control_report(decode_trace(trace))
         figures["control_s"] = median_of(repeats, lambda: control_report(decode_trace(trace)))

@@ -1,4 +1,10 @@
-"""The one closed-loop scenario and what it stands for: the plant, the lever, the tables.
+"""The one closed-loop scenario and what it stands for: the plant, the lever, the controller and its tables, the bus.
+
+Every run is described by a :class:`Scenario`: the loop without a bus
+(``tools.core.loop``), the lock-step and real-time runs over CAN (``tools.core.nodes``),
+``ladder run``, ``ladder hil|ecu|plant`` and the scenario files. The bus fields (frame
+timing, faults, injected frames, the ECU's output delay, the bit timing) matter only on a
+bus; ``latency_us`` only without one.
 
 ``--params FILE`` means one thing everywhere: the plant of FILE and, unless the scenario
 says ``tables = "committed"``, the controller's tables generated from FILE. Without a
@@ -10,40 +16,53 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
+from can_io.nodes.frames import BitTiming, Frame
+from can_io.nodes.plant import FrameFault, TxTiming
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
+from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.period import TS_US
 from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import PlantParams, scaled_params
 from plant_emulator.plant import Disturbance, Plant
-from tools.core import TABLES, Tables
+from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES, ControllerKind, Tables
 from tools.errors import UserError
-
 
 
 @dataclass(frozen=True)
 class Scenario:
     """One closed-loop run.
 
-    lever: a LeverProfile or the name of one (plant_emulator.lever.NAMED_PROFILES);
-    start_angle_deg / duration_s: None takes the profile's suggestion (or 60 deg) and
-    its duration. stiffness_factor multiplies the plant's EI and base spring;
-    mass_factor its ladder mass and tip mass (cage + payload; the load cell still
-    reads the nominal payload): frequencies scale by sqrt(stiffness/mass), the mode
-    shapes (and so the sensors' sensitivities psi, sigma/stiffness) stay. The
-    controller's tables stay nominal. params_path: plant parameter file (None: the
-    default); tables: ``params`` (generated from params_path; the committed ones
-    without it) or ``committed``. latency_us: t_k to the valve's new command (us).
+    The plant: length_m, payload_kg, params_path (plant parameter file; None: the
+    default), stiffness_factor (multiplies EI and the base spring) and mass_factor (the
+    ladder mass and the tip mass, cage + payload; the load cell still reads the nominal
+    payload): frequencies scale by sqrt(stiffness/mass), the mode shapes (and so the
+    sensors' sensitivities) stay; seed (sensor noise, frame jitter); disturbances.
+    The operator: lever, a LeverProfile or the name of one
+    (plant_emulator.lever.NAMED_PROFILES); start_angle_deg / duration_s: None takes the
+    profile's suggestion (or 60 deg) and its duration.
+    The controller: controller (``fixed``: the firmware cycle, ``design``: the float
+    design controller), mode, observer, fixed_k3 (a design study option); tables:
+    ``params`` (generated from params_path; the committed ones without it) or
+    ``committed``.
+    Without a bus: latency_us, t_k to the valve's new command (us).
+    On a bus: timing (message -> TxTiming; defaults can_io.nodes.plant.DEFAULT_TIMING),
+    jitter_us (replaces every sensor message's jitter), faults (frame faults of the
+    sensor nodes), injected ((time us, frame) from a third node), ecu_output_delay_us
+    (latch to hand-over of the ECU's frames), bit_timing (the lock-step bus model).
     """
 
     length_m: float = 53.2
     payload_kg: float = 300.0
     lever: LeverProfile | str = "paper_raise_65_71"
+    controller: ControllerKind = "fixed"
     mode: Mode = "full"
     observer: ObserverVariant = "mimo"
     seed: int = 0
@@ -56,6 +75,12 @@ class Scenario:
     latency_us: int = 1000
     params_path: Path | None = None
     tables: Tables = "params"
+    timing: Mapping[str, TxTiming] = field(default_factory=dict)
+    jitter_us: int | None = None
+    faults: tuple[FrameFault, ...] = ()
+    injected: tuple[tuple[int, Frame], ...] = ()
+    ecu_output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US
+    bit_timing: BitTiming = BitTiming()
 
     @property
     def tables_from_params(self) -> bool:
@@ -74,6 +99,8 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
     def fail(message: str) -> None:
         raise UserError(f"scenario: {message}")
 
+    if scenario.controller not in CONTROLLER_KINDS:
+        fail(f"controller {scenario.controller!r} is unknown; use one of {', '.join(CONTROLLER_KINDS)}")
     if scenario.mode not in MODES:
         fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(MODES)}")
     if scenario.observer not in OBSERVER_VARIANTS:
@@ -91,8 +118,8 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
     except ValueError as error:
         fail(str(error))
     duration_s = scenario.duration_s if scenario.duration_s is not None else profile.duration_us * 1e-6
-    if not (math.isfinite(duration_s) and 0.0 < duration_s <= 3600.0):
-        fail(f"duration_s = {duration_s!r} must be in (0, 3600] s")
+    if not (math.isfinite(duration_s) and 0.0 < duration_s <= MAX_DURATION_S):
+        fail(f"duration_s = {duration_s!r} must be in (0, {MAX_DURATION_S:g}] s")
     start = scenario.start_angle_deg
     if start is None:
         start = profile.start_angle_deg if profile.start_angle_deg is not None else 60.0
@@ -153,3 +180,16 @@ def refuse_tables_from_params(scenario: Scenario, where: str = "scenario") -> No
             f"fixed_schedule.py), not tables generated from {scenario.params_path.name}: pass --tables committed "
             f"(after `ladder tables generate --params {scenario.params_path}` those are its tables) or run the "
             "design controller (--controller design)")
+
+
+def end_us(scenario: Scenario) -> int:
+    """The simulated end of the run (us): a whole number of 10 ms cycles."""
+    return resolve(scenario)[2] * TS_US
+
+
+def controller_config(scenario: Scenario) -> ControllerConfig:
+    """The design controller's configuration (mode, observer, fixed_k3); UserError when it is not one."""
+    try:
+        return ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3)
+    except ValueError as error:
+        raise UserError(f"scenario: {error}") from None

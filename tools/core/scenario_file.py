@@ -5,9 +5,12 @@ Keys (all optional except where a built-in default would not do)::
     name = "paper"                  # label used in reports
     length_m = 53.2                 # ladder length, within the parameter file's range
     payload_kg = 300.0              # cage payload, 0 .. the parameter file's maximum
+    controller = "fixed"            # fixed | design: the ECU of ladder hil (ladder run runs both)
+    mode = "full"                   # off | feedforward | full (ladder run compares all three)
     observer = "mimo"               # mimo | paper
     seed = 0
     stiffness_factor = 1.0          # plant stiffness relative to the controller's tables
+    mass_factor = 1.0               # ladder and tip mass relative to the controller's tables
     duration_s = 20.0               # default: the lever profile's
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
@@ -41,13 +44,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from firmware_ref.design.choices import OBSERVER_VARIANTS
+from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, file_problem, load_toml, prefixed, validate
 from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from tools.argtypes import MAX_SEED
-from tools.core import TABLES
+from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
 from tools.core.scenario import Scenario, with_changes
 
 
@@ -62,10 +65,13 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "name": Field(str),
         "length_m": length,
         "payload_kg": payload,
+        "controller": Field(str, choices=CONTROLLER_KINDS),
+        "mode": Field(str, choices=MODES),
         "observer": Field(str, choices=OBSERVER_VARIANTS),
         "seed": Field(int, min=0, max=MAX_SEED),
         "stiffness_factor": Field(float, min=0.5, max=2.0),
-        "duration_s": Field(float, min=0.0, max=3600.0, exclusive_min=True),
+        "mass_factor": Field(float, min=0.5, max=2.0),
+        "duration_s": Field(float, min=0.0, max=MAX_DURATION_S, exclusive_min=True),
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
         "tables": Field(str, choices=TABLES),
@@ -151,10 +157,13 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         length_m=_given(values, "length_m", defaults.length_m),
         payload_kg=_given(values, "payload_kg", defaults.payload_kg),
         lever=lever if lever is not None else defaults.lever,
+        controller=_given(values, "controller", defaults.controller),
+        mode=_given(values, "mode", defaults.mode),
         observer=_given(values, "observer", defaults.observer),
         seed=_given(values, "seed", defaults.seed),
         disturbances=tuple(disturbances),
         stiffness_factor=_given(values, "stiffness_factor", defaults.stiffness_factor),
+        mass_factor=_given(values, "mass_factor", defaults.mass_factor),
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,

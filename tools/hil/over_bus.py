@@ -1,7 +1,7 @@
 """The closed loop of ``ladder run`` over the CAN bus: plant node and fixed-point ECU node
 in lock-step on python-can's virtual bus, traced, and checked against the direct run.
 
-:func:`run_over_bus` runs a ``ladder run`` scenario twice through ``can_io.nodes.hil.
+:func:`run_over_bus` runs a ``ladder run`` scenario twice through ``tools.core.nodes.
 run_hil``: over the virtual bus with the trace written to ``trace.log`` (candump) and
 in memory (the direct, no-bus lock-step run), and compares the two trajectories to the
 bit. :func:`bus_line` is the line ``ladder run`` prints.
@@ -12,16 +12,14 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from can_io.bus import open_bus
-from can_io.nodes.hil import ControllerKind, HilScenario, run_hil
-from tools.hil.common import lockstep_trace, scenario_fields
-
-if TYPE_CHECKING:
-    from tools.core.scenario import Scenario
+from tools.core import ControllerKind
+from tools.core.nodes import run_hil
+from tools.core.scenario import Scenario, with_changes
+from tools.hil.output import lockstep_trace
 
 TRACE_NAME = "trace.log"
 
@@ -46,7 +44,7 @@ def run_over_bus(scenario: Scenario, out: Path) -> BusRun:
     a parameter file the ECU runs the design controller on them (the fixed-point cycle
     runs the tables compiled into it)."""
     controller: ControllerKind = "design" if scenario.tables_from_params else "fixed"
-    hil = HilScenario(**scenario_fields(scenario, scenario.tables_from_params), controller=controller, mode="full")
+    hil = with_changes(scenario, controller=controller, mode="full")
     out.mkdir(parents=True, exist_ok=True)
     trace = out / TRACE_NAME
     channel = f"ladder-run-{os.getpid()}"

@@ -10,7 +10,8 @@ from can_io.codec import load_codec
 from can_io.contract import FAULT_SIGNALS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilResult, HilScenario, run_hil
+from tools.core.nodes import HilResult, run_hil
+from tools.core.scenario import Scenario
 from can_io.nodes.plant import FrameFault
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.period import TS_US
@@ -18,13 +19,13 @@ from plant_emulator.lever import LeverPoint, LeverProfile
 
 CODEC = load_codec()
 FAULT_AT_US = 2_000_000
-MOVE = HilScenario(lever="raise_full", duration_s=3.5)
+MOVE = Scenario(lever="raise_full", duration_s=3.5)
 STATE = sm.MODE_NAMES
 
 
 def run(**changes) -> tuple[HilResult, list[tuple[int, Frame]]]:
     delivered: list[tuple[int, Frame]] = []
-    scenario = HilScenario(**{**MOVE.__dict__, **changes})
+    scenario = Scenario(**{**MOVE.__dict__, **changes})
     return run_hil(scenario, on_delivery=lambda t, frame: delivered.append((t, frame)), keep_history=True), delivered
 
 

@@ -32,7 +32,8 @@ from can_io.contract import INPUT_NAMES
 from can_io.nodes.controller import VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
+from tools.core.nodes import make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
+from tools.core.scenario import Scenario, end_us
 from can_io.nodes.lockstep import EcuAtCycles, ScriptedFrames, run_lockstep
 from can_io.nodes.realtime import run_ecu_realtime, run_hil_realtime
 from can_io.nodes.sync import ServedRun, serve_lockstep_ecu
@@ -40,7 +41,7 @@ from can_io.reception import BusErrors
 from firmware_ref.fixed import state_machine as sm
 
 CODEC = load_codec()
-SCENARIO = HilScenario(lever="raise_full", duration_s=1.5)
+SCENARIO = Scenario(lever="raise_full", duration_s=1.5)
 INJECT_FROM_US, INJECT_TO_US = 400_000, 1_400_000
 #: kinds a frame that is not data is counted as (ECU frame_counts keys), and the E2E rejections
 REJECTED = (*REJECTED_KINDS, "dlc", "crc", "counter_repeat")
@@ -112,7 +113,7 @@ def run(script: Sequence[tuple[int, str, str, bool]] = (),
     nodes = [plant, EcuAtCycles(ecu), injector]
     if bus_frames:
         nodes.append(ScriptedFrames(bus_frames))
-    run_lockstep(nodes, SCENARIO.end_us())
+    run_lockstep(nodes, end_us(SCENARIO))
     return ecu, plant, injector
 
 
@@ -229,7 +230,7 @@ def test_over_udp_multicast_every_kind_is_counted_and_garbage_datagrams_do_not_e
 def test_the_lockstep_ecu_counts_garbage_datagrams_and_the_run_stays_the_memory_run(udp_port) -> None:
     """`ladder ecu` (serve_lockstep_ecu) waiting for its plant gets malformed datagrams: it counts them
     and carries on; the lock-step run that follows is the in-memory run to the bit."""
-    scenario = HilScenario(duration_s=0.5)
+    scenario = Scenario(duration_s=0.5)
     served: list[ServedRun] = []
     ecu = make_ecu_node(scenario, CODEC)
     with open_bus("udp_multicast", port=udp_port) as ecu_bus:
@@ -293,13 +294,13 @@ def test_a_bus_broken_longer_than_the_timeouts_ends_in_fault_with_the_valve_ramp
     """From 1.2 s of a real-time run every receive and send of the ECU's bus fails (socketcan's
     CanOperationError with ENETDOWN) for 0.6 s: the ECU keeps its 10 ms cycles, counts the errors,
     its inputs go stale, the state machine reaches FAULT and the valve command ramps to 0."""
-    scenario = HilScenario(lever="raise_full", duration_s=2.5)
+    scenario = Scenario(lever="raise_full", duration_s=2.5)
     plant, ecu = make_plant_node(scenario, CODEC), make_ecu_node(scenario, CODEC, keep_history=True)
     plant_bus, ecu_bus = bus_pair("virtual")
     start = time.monotonic() + 0.05  # run_hil_realtime starts its clock 50 ms after the call
     broken = BrokenBus(ecu_bus, can.CanOperationError("Failed to receive: Network is down", errno.ENETDOWN),
                        (start + 1.2, start + 1.8))
-    result = run_hil_realtime(plant, ecu, (plant_bus, broken), scenario.end_us() / 1e6)  # type: ignore[arg-type]
+    result = run_hil_realtime(plant, ecu, (plant_bus, broken), end_us(scenario) / 1e6)  # type: ignore[arg-type]
     assert result.ecu.activations == ecu.cycle == 250
     assert broken.failures > 0 and result.ecu.bus_errors.counts["receive CanOperationError ENETDOWN"] == broken.failures
     assert result.ecu.bus_errors.counts["send CanOperationError ENETDOWN"] > 0

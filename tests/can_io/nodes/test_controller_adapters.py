@@ -8,7 +8,7 @@ import pytest
 from can_io.codec import load_codec
 from can_io.contract import DIAGNOSTICS
 from can_io.mailbox import Mailboxes
-from can_io.nodes.controller import DesignCycle, FixedCycle, default_cycle
+from can_io.nodes.controller import DesignCycle, FixedCycle
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed.qformats import QFORMATS
@@ -25,10 +25,6 @@ def latched(boxes: Mailboxes, t_us: int, counter: int, values=AT_REST, skip: tup
         if name not in skip:
             boxes.receive(CODEC[name].frame_id, CODEC[name].encode(raw, counter), t_us)
     return boxes.latch(t_us)
-
-
-def test_the_fixed_cycle_is_the_default() -> None:
-    assert isinstance(default_cycle(CODEC), FixedCycle)
 
 
 @pytest.mark.parametrize("diagnostic", DIAGNOSTICS, ids=lambda diagnostic: diagnostic.signal)

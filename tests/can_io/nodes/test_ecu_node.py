@@ -11,7 +11,7 @@ from can_io.codec import load_codec
 from can_io.contract import FAULT_SIGNALS
 from can_io.e2e import E2EStatus
 from can_io.mailbox import Snapshot, receive_key
-from can_io.nodes.controller import CycleOutputs, default_cycle
+from can_io.nodes.controller import CycleOutputs, FixedCycle
 from can_io.nodes.ecu import EcuNode
 from firmware_ref.fixed import state_machine as sm
 
@@ -132,7 +132,7 @@ def test_each_kind_of_bad_frame_is_counted() -> None:
 @given(st.lists(st.tuples(st.sampled_from([0x100, 0x101, 0x108, 0x110, 0x300, 0x0A0, 0x7FF, 0x1ABCDEF]),
                           st.binary(min_size=0, max_size=8)), max_size=40))
 def test_no_frame_content_crashes_the_ecu(frames: list[tuple[int, bytes]]) -> None:
-    ecu = EcuNode(CODEC, default_cycle(CODEC))
+    ecu = EcuNode(CODEC, FixedCycle(CODEC))
     for t_us, (frame_id, data) in enumerate(frames):
         ecu.receive(frame_id, data, t_us * 100)
         if t_us % 10 == 9:

@@ -13,13 +13,14 @@ from can_io.codec import load_codec
 from can_io.mailbox import receive_key
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
-from can_io.nodes.hil import HilScenario, run_hil, run_plant_lockstep
-from can_io.nodes.controller import default_cycle
+from tools.core.nodes import run_hil, run_plant_lockstep
+from tools.core.scenario import Scenario
+from can_io.nodes.controller import FixedCycle
 from can_io.nodes.lockstep import EcuAtCycles, LockstepError, ScriptedFrames, run_lockstep
 from can_io.nodes.plant import TxTiming
 
 TIMING = BitTiming()
-SCENARIO = HilScenario(duration_s=3.0, jitter_us=300, seed=3)
+SCENARIO = Scenario(duration_s=3.0, jitter_us=300, seed=3)
 
 
 class Listener:
@@ -64,7 +65,7 @@ def test_a_busy_bus_delays_and_a_later_urgent_frame_overtakes() -> None:
 def test_a_frame_ending_at_the_latch_is_latched() -> None:
     codec = load_codec()
     gyro = Frame(0x100, codec["TipGyro"].encode([42], 5))
-    ecu = EcuNode(codec, default_cycle(codec), keep_history=True)
+    ecu = EcuNode(codec, FixedCycle(codec), keep_history=True)
     hand_over = 10_000 - TIMING.duration_us(gyro)
     run_lockstep([ScriptedFrames([(hand_over, gyro)]), EcuAtCycles(ecu)], 20_001)
     first, second = ecu.history[1].snapshot, ecu.history[2].snapshot
@@ -72,7 +73,7 @@ def test_a_frame_ending_at_the_latch_is_latched() -> None:
     assert second.fresh["TipGyro"] is True
 
 
-def _run(buses=None, scenario: HilScenario = SCENARIO):
+def _run(buses=None, scenario: Scenario = SCENARIO):
     delivered: list[tuple[int, Frame]] = []
     result = run_hil(scenario, buses, on_delivery=lambda t, frame: delivered.append((t, frame)))
     return result, delivered
@@ -114,8 +115,8 @@ def test_ecu_in_another_process_is_the_memory_run_to_the_bit(in_memory, udp_port
 
 
 def test_the_seed_decides_the_run() -> None:
-    short = HilScenario(duration_s=1.0, jitter_us=300)
-    first, again, other = (run_hil(HilScenario(**{**short.__dict__, "seed": seed})) for seed in (1, 1, 2))
+    short = Scenario(duration_s=1.0, jitter_us=300)
+    first, again, other = (run_hil(Scenario(**{**short.__dict__, "seed": seed})) for seed in (1, 1, 2))
     assert first.trajectory.identical(again.trajectory)
     assert not np.array_equal(first.trajectory.v, other.trajectory.v)
 
@@ -132,7 +133,7 @@ def test_jittered_frames_leave_within_their_jitter(in_memory) -> None:
 
 def test_phases_place_the_sampling_instants() -> None:
     delivered: list[tuple[int, Frame]] = []
-    scenario = HilScenario(duration_s=0.5, timing={"TipGyro": TxTiming(1_500), "HandLever": TxTiming(2_000)})
+    scenario = Scenario(duration_s=0.5, timing={"TipGyro": TxTiming(1_500), "HandLever": TxTiming(2_000)})
     run_hil(scenario, on_delivery=lambda t, frame: delivered.append((t, frame)))
     gyro = {t % 10_000 for t, frame in delivered if frame.frame_id == 0x100}
     lever = {t % 10_000 for t, frame in delivered if frame.frame_id == 0x110}
@@ -141,4 +142,4 @@ def test_phases_place_the_sampling_instants() -> None:
 
 def test_a_missing_ecu_process_is_a_clear_error(udp_port) -> None:
     with open_bus("udp_multicast", port=udp_port) as bus, pytest.raises(LockstepError, match="start `ladder ecu`"):
-        run_plant_lockstep(HilScenario(duration_s=0.1), bus, connect_timeout_s=0.3)
+        run_plant_lockstep(Scenario(duration_s=0.1), bus, connect_timeout_s=0.3)

@@ -7,7 +7,8 @@ from hypothesis import strategies as st
 
 from can_io.codec import load_codec
 from can_io.contract import INPUT_SIGNALS
-from can_io.nodes.hil import HilScenario, make_plant_node
+from tools.core.nodes import make_plant_node
+from tools.core.scenario import Scenario, end_us
 from can_io.nodes.plant import TxTiming
 from plant_emulator.params import load_params
 from plant_emulator.plant import Plant, TipForce
@@ -45,12 +46,12 @@ def test_frames_carry_the_sample_of_their_instant_and_instants_share_one() -> No
     at its sampling instant, one sample per distinct instant, in time order."""
     timing = {"TipGyro": TxTiming(1_000), "StrainGauge": TxTiming(3_500), "AngleEncoder": TxTiming(3_500),
               "LengthLoad": TxTiming(6_000), "HandLever": TxTiming(8_000)}
-    scenario = HilScenario(duration_s=0.3, timing=timing, seed=5)
+    scenario = Scenario(duration_s=0.3, timing=timing, seed=5)
     node = make_plant_node(scenario, CODEC)
     reference = make_plant_node(scenario, CODEC).plant  # the same plant, sampled with sample()
     sent: list[tuple[int, int, bytes]] = []
     t_us = node.next_activation()
-    while t_us < scenario.end_us():
+    while t_us < end_us(scenario):
         sent += [(t_us, frame.frame_id, frame.data) for _, frame in node.activate(t_us)]
         t_us = node.next_activation()
     by_instant: dict[int, dict[str, int]] = {}

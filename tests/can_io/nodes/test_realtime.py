@@ -9,9 +9,10 @@ import pytest
 
 from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
-from can_io.nodes.controller import CycleOutputs, default_cycle
+from can_io.nodes.controller import CycleOutputs, FixedCycle
 from can_io.nodes.ecu import EcuNode
-from can_io.nodes.hil import HilScenario, make_ecu_node, make_plant_node
+from tools.core.nodes import make_ecu_node, make_plant_node
+from tools.core.scenario import Scenario
 from can_io.nodes.realtime import percentile, realtime_scheduling, run_ecu_realtime, run_hil_realtime
 
 CODEC = load_codec()
@@ -21,7 +22,7 @@ class SlowOnce:
     """The firmware cycle, but cycle ``slow_cycle`` takes ``delay_s`` longer."""
 
     def __init__(self, slow_cycle: int, delay_s: float) -> None:
-        self.inner = default_cycle(CODEC)
+        self.inner = FixedCycle(CODEC)
         self.slow_cycle, self.delay_s, self.calls = slow_cycle, delay_s, 0
 
     def step(self, snapshot: Snapshot) -> CycleOutputs:
@@ -51,7 +52,7 @@ def test_a_late_cycle_runs_late_is_counted_and_the_grid_does_not_drift(bus_pair)
 
 
 def test_both_nodes_on_the_wall_clock_run_every_cycle(bus_pair) -> None:
-    scenario = HilScenario(duration_s=2.0)
+    scenario = Scenario(duration_s=2.0)
     plant, ecu = make_plant_node(scenario), make_ecu_node(scenario)
     result = run_hil_realtime(plant, ecu, bus_pair("virtual"), 2.0)
     assert result.ecu.activations == ecu.cycle == 200
@@ -68,7 +69,7 @@ def test_a_failing_node_stops_the_other(bus_pair) -> None:
         def step(self, snapshot: Snapshot) -> CycleOutputs:
             raise RuntimeError("controller bug")
 
-    scenario = HilScenario(duration_s=5.0)
+    scenario = Scenario(duration_s=5.0)
     start = time.monotonic()
     with pytest.raises(RuntimeError, match="controller bug"):
         run_hil_realtime(make_plant_node(scenario), EcuNode(CODEC, Broken()), bus_pair("virtual"), 5.0)
@@ -98,6 +99,6 @@ def test_the_loop_asks_for_sched_fifo_reports_what_it_got_and_restores_the_polic
         assert "not permitted" in scheduling and inside == before[0]
     with realtime_scheduling(0) as scheduling:
         assert scheduling == "SCHED_OTHER" and os.sched_getscheduler(0) == before[0]
-    report = run_ecu_realtime(EcuNode(CODEC, default_cycle(CODEC)), bus_pair("virtual")[0], duration_s=0.05,
+    report = run_ecu_realtime(EcuNode(CODEC, FixedCycle(CODEC)), bus_pair("virtual")[0], duration_s=0.05,
                               priority=0)
     assert report.scheduling == "SCHED_OTHER" and report.lines()[0].endswith("; SCHED_OTHER")

@@ -8,9 +8,11 @@ from pathlib import Path
 import can
 import pytest
 
+from can_io.defaults import TRACE_FORMATS
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilScenario, run_hil
-from can_io.nodes.trace import TraceError, TraceWriter
+from tools.core.nodes import run_hil
+from tools.core.scenario import Scenario
+from can_io.nodes.trace import WRITERS, TraceError, TraceWriter
 
 REPO = Path(__file__).resolve().parents[3]
 CANTOOLS = Path(sys.executable).with_name("cantools")
@@ -28,7 +30,7 @@ def traced_run(tmp_path_factory: pytest.TempPathFactory):
         for writer in writers:
             writer.record(t_us * 1e-6, frame)
 
-    result = run_hil(HilScenario(duration_s=1.0, jitter_us=100), on_delivery=record)
+    result = run_hil(Scenario(duration_s=1.0, jitter_us=100), on_delivery=record)
     for writer in writers:
         writer.close()
     return folder, sent, result
@@ -71,3 +73,7 @@ def test_unwritable_traces_are_clear_errors(tmp_path: Path, name: str, problem: 
     with pytest.raises(TraceError, match=problem) as caught:
         TraceWriter(tmp_path / name)
     assert caught.value.exit_code == 2
+
+
+def test_the_formats_the_options_list_are_the_formats_written() -> None:
+    assert list(TRACE_FORMATS) == list(WRITERS)

@@ -5,11 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from can_io.nodes.hil import HilScenario, make_plant_node
+from can_io.codec import load_codec
+from can_io.nodes.controller import DesignCycle, FixedCycle
 from firmware_ref.design.schedule import load_default
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.cli import main
 from tools.core.loop import simulate, simulate_fixed
+from tools.core.nodes import make_controller, make_plant_node
 from tools.core.scenario import Scenario, design_schedule, make_plant, model_params, with_changes
 from tools.core.scenario_file import load_scenario
 from tools.errors import UserError
@@ -48,7 +50,7 @@ def test_the_fixed_point_runner_runs_another_plant_only_against_its_compiled_tab
 
 def test_the_hil_plant_node_and_the_loop_apply_the_study_factors_alike():
     study = dict(length_m=40.0, payload_kg=200.0, stiffness_factor=1.3, mass_factor=0.8, start_angle_deg=50.0)
-    node = make_plant_node(HilScenario(**study))
+    node = make_plant_node(Scenario(**study))
     loop = make_plant(Scenario(**study), 50.0)
     nominal = make_plant(Scenario(length_m=40.0, payload_kg=200.0), 50.0)
     np.testing.assert_array_equal(node.plant.modes.freq_hz, loop.modes.freq_hz)
@@ -71,3 +73,11 @@ def test_ladder_hil_refuses_tables_from_params_the_fixed_point_ecu_cannot_run(he
     assert "--params" in error and "--tables committed" in error and "Traceback" not in error
     assert main(["hil", "--params", str(heavier), "--tables", "committed", "--duration", "0.05"]) == 0
     assert main(["hil", "--params", str(heavier), "--controller", "design", "--duration", "0.05"]) == 0
+
+
+def test_the_ecu_runs_the_fixed_point_cycle_unless_the_scenario_asks_for_the_design():
+    codec = load_codec()
+    assert isinstance(make_controller(Scenario(), codec), FixedCycle)
+    assert isinstance(make_controller(Scenario(controller="design"), codec), DesignCycle)
+    with pytest.raises(UserError, match="controller 'default' is unknown"):
+        make_controller(Scenario(controller="default"), codec)  # type: ignore[arg-type]

@@ -10,7 +10,7 @@ import can
 import pytest
 
 from tools import cli
-from tools.hil.common import Progress
+from tools.hil.output import Progress
 
 
 def ladder(*argv: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:

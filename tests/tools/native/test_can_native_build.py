@@ -20,11 +20,12 @@ import pytest
 
 import tools.native.select as generic
 from can_io.bus import open_bus
-from can_io.nodes.hil import HilResult, HilScenario, run_hil
+from tools.core.nodes import HilResult, run_hil
+from tools.core.scenario import Scenario
 from tools.native.groups import GROUPS as DECLARED
 
 REPO = Path(__file__).resolve().parents[3]
-SCENARIO = HilScenario(controller="fixed", duration_s=2.0)
+SCENARIO = Scenario(controller="fixed", duration_s=2.0)
 GROUPS = tuple(DECLARED.values())
 
 

@@ -12,7 +12,8 @@ import tempfile
 from pathlib import Path
 
 from can_io.codec import Codec
-from can_io.nodes.hil import HilResult, HilScenario, run_hil
+from tools.core.nodes import HilResult, run_hil
+from tools.core.scenario import Scenario
 from can_io.nodes.trace import TraceWriter
 from tools.trace.synth import candump_line
 
@@ -29,10 +30,10 @@ def _folder() -> Path:
 
 @functools.cache
 def hil_run(name: str, suffix: str = ".log", **scenario: object) -> tuple[Path, HilResult]:
-    """The trace (``name + suffix``) and result of ``HilScenario(**scenario)`` run in lock-step in memory."""
+    """The trace (``name + suffix``) and result of ``Scenario(**scenario)`` run in lock-step in memory."""
     path = _folder() / f"{name}{suffix}"
     with TraceWriter(path) as writer:
-        result = run_hil(HilScenario(**scenario), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
+        result = run_hil(Scenario(**scenario), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
     return path, result
 
 

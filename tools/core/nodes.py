@@ -1,0 +1,111 @@
+"""A scenario's nodes on the bus, and its lock-step runs (docs/hil.md).
+
+:func:`make_plant_node` and :func:`make_ecu_node` build the two nodes of a
+:class:`~tools.core.scenario.Scenario`; :func:`run_hil` runs both in one process, in
+memory (``buses=None``) or over a python-can bus, and :func:`run_plant_lockstep` runs the
+plant against an ECU in another process (``can_io.nodes.sync``). All of them give the
+same trajectory to the bit for the same scenario; the real-time loops
+(``can_io.nodes.realtime``) take the same nodes.
+"""
+from __future__ import annotations
+
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+
+from can_io.codec import Codec, load_codec
+from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle
+from can_io.nodes.ecu import EcuNode
+from can_io.nodes.frames import Frame
+from can_io.nodes.lockstep import BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
+from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTrajectory, TxTiming
+from can_io.nodes.sync import RemoteEcu
+from tools.core.scenario import (
+    Scenario, controller_config, design_schedule, end_us, make_plant, refuse_tables_from_params, resolve,
+)
+from tools.errors import UserError
+
+
+@dataclass(frozen=True, eq=False)
+class HilResult:
+    """A run's truth (``trajectory``), the bus statistics, and the nodes (for their counters)."""
+
+    trajectory: PlantTrajectory
+    bus: BusStats
+    plant: PlantNode
+    ecu: EcuNode | None
+
+
+def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
+    """The scenario's controller cycle with its tables (UserError when it cannot run them)."""
+    config = controller_config(scenario)
+    if scenario.controller == "design":
+        return DesignCycle(codec, config, design_schedule(scenario))
+    resolve(scenario)  # an unknown controller kind is named before the tables are
+    refuse_tables_from_params(scenario, "--params")
+    return FixedCycle(codec, config)
+
+
+def make_ecu_node(scenario: Scenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:
+    """The ECU node with the scenario's controller."""
+    codec = codec or load_codec()
+    return EcuNode(codec, make_controller(scenario, codec), keep_history=keep_history)
+
+
+def make_plant_node(scenario: Scenario, codec: Codec | None = None) -> PlantNode:
+    """The plant node of the scenario: the plant at rest at the start angle, the lever
+    profile, the frame timing and faults."""
+    codec = codec or load_codec()
+    profile, start_angle_deg, _ = resolve(scenario)
+    timing = dict(scenario.timing)
+    if scenario.jitter_us is not None:
+        for name in SENT_MESSAGES:
+            timing[name] = TxTiming(timing.get(name, DEFAULT_TIMING[name]).phase_us, scenario.jitter_us)
+    plant = make_plant(scenario, start_angle_deg)
+    try:
+        return PlantNode(plant, profile, codec, timing, scenario.seed, scenario.faults)
+    except ValueError as error:
+        raise UserError(f"scenario: {error}") from None
+
+
+def _nodes(scenario: Scenario, plant: PlantNode, ecu: Node) -> list[Node]:
+    nodes: list[Node] = [plant, ecu]
+    if scenario.injected:
+        nodes.append(ScriptedFrames(scenario.injected))
+    return nodes
+
+
+def run_hil(scenario: Scenario, buses: tuple[can.BusABC, can.BusABC] | None = None,
+            on_delivery: Callable[[int, Frame], None] | None = None,
+            progress: Callable[[int], None] | None = None, keep_history: bool = False,
+            stop: threading.Event | None = None) -> HilResult:
+    """Plant and ECU in lock-step in this process: in memory, or over ``buses``
+    (the plant's side, the ECU's side; injected frames come from the plant's side);
+    ``stop`` ends it early (``run_lockstep``)."""
+    codec = load_codec()
+    plant = make_plant_node(scenario, codec)
+    ecu = make_ecu_node(scenario, codec, keep_history)
+    nodes = _nodes(scenario, plant, EcuAtCycles(ecu, output_delay_us=scenario.ecu_output_delay_us))
+    transport = None if buses is None else BusTransport(buses, [0, 1, 0][:len(nodes)])
+    stats = run_lockstep(nodes, end_us(scenario), scenario.bit_timing, transport, on_delivery, progress, stop)
+    return HilResult(plant.trajectory(), stats, plant, ecu)
+
+
+def run_plant_lockstep(scenario: Scenario, bus: can.BusABC, connect_timeout_s: float = 30.0,
+                       on_delivery: Callable[[int, Frame], None] | None = None,
+                       progress: Callable[[int], None] | None = None,
+                       stop: threading.Event | None = None) -> HilResult:
+    """The plant (time master) against an ECU served in another process on ``bus``;
+    ``stop`` ends it early, and the ECU process with it (END)."""
+    codec = load_codec()
+    plant = make_plant_node(scenario, codec)
+    remote = RemoteEcu(bus, codec, output_delay_us=scenario.ecu_output_delay_us)
+    remote.connect(connect_timeout_s)
+    try:
+        stats = run_lockstep(_nodes(scenario, plant, remote), end_us(scenario), scenario.bit_timing, None,
+                             on_delivery, progress, stop)
+    finally:
+        remote.close()
+    return HilResult(plant.trajectory(), stats, plant, None)

@@ -1,0 +1,146 @@
+"""What `ladder hil|ecu|plant` write and print: traces, progress and the report lines."""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import can
+
+from can_io.bus import bus_options_from_args, open_bus
+from can_io.codec import load_codec
+from can_io.nodes.ecu import EcuNode
+from can_io.nodes.frames import Frame
+from can_io.nodes.lockstep import describe_stats
+from can_io.nodes.realtime import JitterReport
+from can_io.nodes.trace import TraceWriter
+from tools import interrupt
+from tools.core.nodes import HilResult
+from tools.core.scenario import Scenario, end_us, resolve
+
+PROGRESS_EVERY_S = 5.0
+
+
+@contextlib.contextmanager
+def lockstep_trace(path: Path | None) -> Iterator[tuple[TraceWriter | None, Callable[[int, Frame], None] | None]]:
+    """(writer, on_delivery) recording frames at their simulated reception times."""
+    if path is None:
+        yield None, None
+        return
+    with TraceWriter(path) as writer:
+        yield writer, lambda t_us, frame: writer.record(t_us * 1e-6, frame)
+
+
+@contextlib.contextmanager
+def bus_tap(path: Path | None, args: argparse.Namespace) -> Iterator[TraceWriter | None]:
+    """A trace of everything on the bus as a listener sees it (real-time runs)."""
+    if path is None:
+        yield None
+        return
+    with TraceWriter(path) as writer, open_bus(**bus_options_from_args(args)) as tap:
+        notifier = can.Notifier(tap, [writer], timeout=0.05)
+        try:
+            yield writer
+            time.sleep(0.2)  # frames still in flight reach the tap
+        finally:
+            notifier.stop()
+
+
+@contextlib.contextmanager
+def wall_clock(duration_s: float, stop: threading.Event) -> Iterator[Callable[[], float]]:
+    """The wall time a real-time run covered (s), callable after the block: ``duration_s``,
+    or the time until it ended when ``stop`` ended it early."""
+    start = time.monotonic()
+    ended: list[float] = []
+    try:
+        yield lambda: ended[0]
+    finally:
+        ended.append(min(duration_s, time.monotonic() - start) if stop.is_set() else duration_s)
+
+
+class Progress:
+    """Prints simulated progress to stderr at most every ``every_s`` of wall time."""
+
+    def __init__(self, verb: str, end_us: int, every_s: float = PROGRESS_EVERY_S) -> None:
+        self.verb = verb
+        self.end_us = end_us
+        self.every_s = every_s
+        self.start = self.last = time.monotonic()
+
+    def __call__(self, t_us: int) -> None:
+        now = time.monotonic()
+        if now - self.last >= self.every_s:
+            self.last = now
+            print(f"ladder {self.verb}: {t_us / 1e6:.0f} / {self.end_us / 1e6:g} s simulated "
+                  f"({t_us / 1e6 / (now - self.start):.0f}x real time)", file=sys.stderr, flush=True)
+
+
+def scenario_line(name: str, scenario: Scenario) -> str:
+    profile = resolve(scenario)[0]
+    return (f"  scenario {name}: L = {scenario.length_m:g} m, payload {scenario.payload_kg:g} kg, "
+            f"lever {profile.name}, seed {scenario.seed}, {end_us(scenario) / 1e6:g} s")
+
+
+def ecu_lines(ecu: EcuNode) -> list[str]:
+    counts = ecu.frame_counts()
+    controller = type(ecu.controller).__name__
+    state = getattr(ecu.controller, "state", None)
+    return [
+        f"  ECU ({controller}): {ecu.cycle} cycles{f', final state {state}' if state else ''}",
+        "  ECU received: " + ", ".join(f"{kind} {count}" for kind, count in counts.items()),
+    ]
+
+
+def result_lines(result: HilResult) -> list[str]:
+    lines = ["  " + line for line in describe_stats(result.bus, {m.frame_id: m.name for m in load_codec()})]
+    if result.ecu is not None:
+        lines += ecu_lines(result.ecu)
+    return lines + plant_lines(result.plant.trajectory(), result.plant.valve_closures)
+
+
+def plant_lines(trajectory: Any, valve_closures: int) -> list[str]:
+    if not len(trajectory):
+        return ["  plant: nothing recorded"]
+    peak = float(max(abs(trajectory.v.min()), abs(trajectory.v.max())))
+    return [f"  plant: peak tip deflection {peak * 1000:.1f} mm, final angle {math.degrees(trajectory.phi[-1]):.3f} deg, "
+            f"valve closed for want of a command {valve_closures} times"]
+
+
+def jitter_lines(*reports: JitterReport) -> list[str]:
+    return ["  " + line for report in reports for line in report.lines()]
+
+
+def trace_line(writer: TraceWriter | None) -> list[str]:
+    return [] if writer is None else [f"  trace: {writer.path} ({writer.frames} frames)"]
+
+
+def kept(writer: TraceWriter | None, covered_s: float) -> str:
+    """What an interrupted run kept (``tools.interrupt.finish``): its trace and the time
+    its report covers (s, simulated or wall clock)."""
+    trace = "no trace" if writer is None else f"kept trace {writer.path} ({writer.frames} frames)"
+    return f"{trace}, report of the first {covered_s:.2f} s"
+
+
+def print_report(verb: str, realtime: bool, over: str, name: str, scenario: Scenario,
+                 outcome: tuple[list[str], TraceWriter | None, float], started: float) -> int:
+    """Print the report of a run that began at ``started`` (time.perf_counter) and ended with
+    ``outcome`` (report lines, trace, time covered in s); the verb's exit code."""
+    lines, writer, covered_s = outcome
+    print(run_line(verb, realtime, over, round(covered_s * 1e6), time.perf_counter() - started))
+    print(scenario_line(name, scenario))
+    print("\n".join(lines + trace_line(writer)))
+    return interrupt.finish(verb, kept(writer, covered_s))
+
+
+def run_line(verb: str, realtime: bool, over: str, end_us: int, wall_s: float) -> str:
+    """The first report line: how the run went and how fast."""
+    if realtime:
+        return f"ladder {verb}: real time over {over}: {end_us / 1e6:g} s ({wall_s:.2f} s wall with start and stop)"
+    return (f"ladder {verb}: lock-step over {over}: {end_us / 1e6:g} s simulated in {wall_s:.2f} s wall "
+            f"({end_us / 1e6 / wall_s:.1f}x real time)")

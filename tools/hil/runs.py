@@ -1,0 +1,73 @@
+"""The three ways `ladder hil` runs (tools/hil/closed_loop.py): both nodes in this process in
+lock-step or on the wall clock, or the ECU in a second process (`ladder ecu`)."""
+from __future__ import annotations
+
+import argparse
+import threading
+
+from can_io.codec import load_codec
+from can_io.nodes.realtime import run_hil_realtime, run_plant_realtime
+from can_io.nodes.trace import TraceWriter
+from tools.core.nodes import make_controller, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
+from tools.core.scenario import Scenario, end_us
+from tools.hil import output, setup
+from tools.hil.child import LadderProcess
+
+VERB = "hil"
+CHILD_READY_TIMEOUT_S = 60.0
+
+#: what a run path returns: report lines, its trace, the time its report covers (s)
+Outcome = tuple[list[str], TraceWriter | None, float]
+
+
+def one_process_lockstep(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
+    with setup.opened_buses(args, 2) as buses, output.lockstep_trace(args.trace) as (writer, on_delivery):
+        result = run_hil(scenario, (buses[0], buses[1]), on_delivery, output.Progress(VERB, end_us(scenario)),
+                         stop=stop)
+    return output.result_lines(result), writer, result.bus.end_us / 1e6
+
+
+def one_process_realtime(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
+    plant, ecu = make_plant_node(scenario), make_ecu_node(scenario)
+    duration_s = end_us(scenario) / 1e6
+    with setup.opened_buses(args, 2) as buses, output.bus_tap(args.trace, args) as writer, \
+            output.wall_clock(duration_s, stop) as covered:
+        result = run_hil_realtime(plant, ecu, (buses[0], buses[1]), duration_s, args.rt_priority, stop)
+    lines = (output.jitter_lines(result.ecu, result.plant) + output.ecu_lines(ecu)
+             + output.plant_lines(plant.trajectory(), plant.valve_closures))
+    return lines, writer, covered()
+
+
+def two_processes(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
+    make_plant_node(scenario)  # refuses a bad scenario, and
+    make_controller(scenario, load_codec())  # a controller that cannot run, before the ECU process starts
+    argv = setup.ecu_argv(args, scenario)
+    if args.realtime:
+        argv += ["--realtime", "--duration", repr(end_us(scenario) / 1e6), "--rt-priority", str(args.rt_priority)]
+    child = LadderProcess(argv)
+    try:
+        child.wait_ready("ladder ecu: ready", CHILD_READY_TIMEOUT_S)
+        lines, writer, covered_s = plant_side(VERB, args, scenario, stop)
+        if args.realtime and stop.is_set():
+            child.interrupt()  # a stopped lock-step run ends the ECU process by its END
+        return lines + child.finish(), writer, covered_s
+    finally:
+        child.stop()
+
+
+def plant_side(verb: str, args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
+    """The plant node alone on the bus of ``args``, facing an ECU elsewhere: on the wall
+    clock, or in lock-step as the ECU's time master (`ladder plant`, and the plant's
+    process of a two-process `ladder hil`)."""
+    end = end_us(scenario)
+    with setup.opened_buses(args, 1) as (bus,):
+        if args.realtime:
+            plant = make_plant_node(scenario)
+            with output.bus_tap(args.trace, args) as writer, output.wall_clock(end / 1e6, stop) as covered:
+                report = run_plant_realtime(plant, bus, end / 1e6, stop=stop, priority=args.rt_priority)
+            return (output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures),
+                    writer, covered())
+        with output.lockstep_trace(args.trace) as (writer, on_delivery):
+            result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery,
+                                        output.Progress(verb, end), stop)
+        return output.result_lines(result), writer, result.bus.end_us / 1e6
