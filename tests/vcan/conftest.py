@@ -18,7 +18,7 @@ from pathlib import Path
 import can
 import pytest
 
-from tools.hil.child import LineProcess
+from tools.hil.child import LineProcess, end_process
 from tools.vcan.tier import CHANNEL, interface_problem, tier_required
 
 
@@ -214,13 +214,7 @@ class CandumpLog:
 
     def stop(self) -> None:
         """Terminate candump (if still running), reap it and close the file."""
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+        end_process(self.process)
         if self.process.stderr is not None:
             self.process.stderr.close()
         self._output.close()

@@ -19,6 +19,17 @@ CHILD_EXIT_TIMEOUT_S = 30.0
 PR_SET_PDEATHSIG = 1
 
 
+def end_process(process: subprocess.Popen, timeout_s: float = 5.0) -> None:
+    """Terminate ``process`` if it still runs, kill it after ``timeout_s`` s, and reap it."""
+    if process.poll() is None:
+        process.terminate()
+    try:
+        process.wait(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
+
+
 class LineProcess:
     """A running program whose standard output a thread reads into a queue of lines
     (None once it has ended); ``popen`` goes to ``subprocess.Popen``."""
@@ -44,14 +55,8 @@ class LineProcess:
             return None
 
     def stop(self) -> None:
-        """Terminate the program (if still running; killed after 5 s), reap it, close its pipes."""
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+        """Terminate the program (if still running), reap it, close its pipes."""
+        end_process(self.process)
         self._reader.join(timeout=5)
         for stream in (self.process.stdout, self.process.stderr):
             if stream is not None:

@@ -9,7 +9,6 @@ clock and reports cycle jitter and overruns. Prints the bus, ECU and plant figur
 from __future__ import annotations
 
 import argparse
-import time
 
 from tools.hil import options
 
@@ -22,22 +21,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools import interrupt  # the buses, nodes and reports load when the verb runs, not for --help
-    from tools.hil import output, runs, setup
+    from tools.hil import runs  # the buses, nodes and reports load when the verb runs, not for --help
 
-    setup.check_run_arguments(args)
-    name, scenario = setup.scenario_from_args(args)
-    interface = setup.interface_of(args)
-    two_processes = interface == "udp_multicast"
-    over = f"{interface} ({'two processes' if two_processes else 'one process'})"
-    start = time.perf_counter()
-    with interrupt.stoppable() as stop:
-        if two_processes:
-            outcome = runs.two_processes(args, scenario, stop)
-        elif args.realtime:
-            outcome = runs.one_process_realtime(args, scenario, stop)
-        else:
-            outcome = runs.one_process_lockstep(args, scenario, stop)
-    return output.print_report(runs.VERB, args.realtime, over, name, scenario, outcome, start)
-
-
+    return runs.run_and_report("hil", args, runs.hil, runs.hil_over)

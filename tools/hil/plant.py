@@ -8,12 +8,8 @@ valve commands applied as they arrive, then the jitter report.
 from __future__ import annotations
 
 import argparse
-import time
 
 from tools.hil import options
-
-VERB = "plant"
-
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     options.add_scenario_arguments(parser)
@@ -22,13 +18,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tools import interrupt  # the bus and the node load when the verb runs, not for --help
-    from tools.hil import output, runs, setup
+    from tools.hil import runs  # the bus and the node load when the verb runs, not for --help
 
-    setup.check_run_arguments(args)
-    name, scenario = setup.scenario_from_args(args)
-    interface = setup.interface_of(args)
-    start = time.perf_counter()
-    with interrupt.stoppable() as stop:
-        outcome = runs.plant_side(VERB, args, scenario, stop)
-    return output.print_report(VERB, args.realtime, interface, name, scenario, outcome, start)
+    return runs.run_and_report("plant", args, runs.plant_side)
