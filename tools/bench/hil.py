@@ -30,8 +30,12 @@ from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
 from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
 from can_io.nodes.frames import BitTiming, Frame
+from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
+from tools import argtypes
+from tools.bench import add_repeats
 from tools.core.nodes import HilResult, make_ecu_node, make_plant_node, run_hil
-from tools.core.scenario import EcuAtCycles, Node, Scenario, ScriptedFrames, controller_config, end_us, from can_io.nodes.lockstep import BusTransport, from tools import argtypes, from tools.bench import add_repeats, from tools.native.select import describe_builds, run_lockstep
+from tools.core.scenario import Scenario, controller_config, end_us
+from tools.native.select import describe_builds
 
 LOCKSTEP_SECONDS = 20.0
 TARGET_SPEED = 50.0  # issue 4: lock-step over the virtual bus, fixed-point ECU
