@@ -6,10 +6,7 @@ import argparse
 import statistics
 import time
 
-from firmware_ref.period import TS_US
 from tools.bench import add_repeats
-from tools.core.loop import simulate
-from tools.core.scenario import Scenario
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +24,10 @@ def bench_realtime(repeats: int = 5) -> float:
     Also prints simulated s per CPU s of this process, which does not count the time
     other processes take the core away (the machine is shared).
     """
+    from firmware_ref.period import TS_US  # the plant and the controller load when it runs, not for --help
+    from tools.core.loop import simulate
+    from tools.core.scenario import Scenario
+
     scenario = Scenario()
     simulated_s = simulate(scenario).t.size * TS_US * 1e-6  # also warms the caches
     wall, cpu = [], []
