@@ -31,8 +31,9 @@ class TraceError(CanIoError):
 
 
 def check_trace_path(path: str | os.PathLike[str]) -> type[can.io.generic.MessageWriter]:
-    """The writer class for ``path``; TraceError for an unknown suffix, a missing folder or
-    a location that cannot be written (``can_io.files.check_output_location``)."""
+    """The writer class for ``path``; TraceError for an unknown suffix or a location that
+    cannot be written (``can_io.files.check_output_location``). A missing folder is no
+    mistake: the writer creates it."""
     path = Path(path)
     writer_class = WRITERS.get(path.suffix.lower())
     if writer_class is None:
@@ -41,8 +42,6 @@ def check_trace_path(path: str | os.PathLike[str]) -> type[can.io.generic.Messag
         check_output_location(path, "trace")
     except OutputError as error:
         raise TraceError(str(error)) from None
-    if not path.parent.is_dir():
-        raise TraceError(f"trace {path}: folder {path.parent} does not exist; create it or choose another path")
     return writer_class
 
 
@@ -58,6 +57,11 @@ class TraceWriter(can.Listener):
         writer_class = check_trace_path(self.path)
         folder = self.path.parent
         self.channel = channel
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+        except OSError as error:
+            raise TraceError(f"trace {self.path}: cannot create folder {folder} ({error.strerror}); "
+                             "choose a writable folder") from None
         try:
             self._staged = StagedFile(self.path)
         except OutputError as error:

@@ -68,8 +68,9 @@ def test_a_failed_run_leaves_no_trace_and_keeps_the_old_one(tmp_path: Path) -> N
     assert [path.name for path in tmp_path.iterdir()] == ["keep.log"]
 
 
-@pytest.mark.parametrize(("name", "problem"), [("trace.mf5", "unknown format"), ("missing/trace.log", "does not exist")])
+@pytest.mark.parametrize(("name", "problem"), [("trace.mf5", "unknown format"), ("a_file/trace.log", "is a file")])
 def test_unwritable_traces_are_clear_errors(tmp_path: Path, name: str, problem: str) -> None:
+    (tmp_path / "a_file").write_text("")
     with pytest.raises(TraceError, match=problem) as caught:
         TraceWriter(tmp_path / name)
     assert caught.value.exit_code == 2
@@ -77,3 +78,10 @@ def test_unwritable_traces_are_clear_errors(tmp_path: Path, name: str, problem: 
 
 def test_the_formats_the_options_list_are_the_formats_written() -> None:
     assert list(TRACE_FORMATS) == list(WRITERS)
+
+
+def test_a_trace_in_a_missing_folder_creates_it(tmp_path: Path) -> None:
+    target = tmp_path / "out" / "runs" / "hil.log"
+    with TraceWriter(target) as writer:
+        writer.record(0.0, Frame(0x100, bytes(4)))
+    assert len(list(can.LogReader(target))) == 1

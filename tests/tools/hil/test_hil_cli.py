@@ -23,7 +23,7 @@ def frames_reported(output: str) -> int:
 
 
 def test_hil_lockstep_run_with_trace(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    trace = tmp_path / "run.blf"
+    trace = tmp_path / "out" / "run.blf"  # the folder is created, as the README's example needs
     assert cli.main(["hil", "--duration", "1", "--jitter-us", "50", "-c", "cli-test", "--trace", str(trace)]) == 0
     out = capsys.readouterr().out
     assert "lock-step over virtual (one process)" in out and "FixedCycle): 100 cycles" in out
@@ -53,7 +53,7 @@ def test_hil_real_time_prints_the_jitter_report(capsys: pytest.CaptureFixture[st
     (["hil", "--length", "99"], 2, "--length: length_m = 99.0 is out of range (must be in [12, 53.2])"),
     (["hil", "--jitter-us", "12000"], 2, "jitter 12000 us must be an integer in 0..9999"),
     (["hil", "--phase", "Gyro=1"], 2, "--phase 'Gyro=1': give MESSAGE=US"),
-    (["hil", "--trace", "/nonexistent/folder/t.log"], 2, "folder /nonexistent/folder does not exist"),
+    (["hil", "--trace", "/proc/t.log"], 2, "is on a kernel file system"),
     (["hil", "--controller", "fixed", "-b", "5000"], 2, "bus model: bit rate 5000"),
     (["ecu", "-i", "udp_multicast", "--bus-kwargs", "port={port}", "--connect-timeout", "0.3"], 3,
      "no lock-step plant started within 0.3 s"),
