@@ -25,7 +25,7 @@ from tools.errors import user_facing
 
 #: verb -> (module, one-line help)
 VERBS: dict[str, tuple[str, str]] = {
-    "run": ("tools.run", "run the paper's experiment (or a scenario) uncontrolled and controlled"),
+    "run": ("tools.run.cli", "run the paper's experiment (or a scenario) uncontrolled and controlled"),
     "tables": ("tools.tables.cli", "generate or check every generated file: coefficient tables, C header, doc tables"),
     "bench": ("tools.bench", "print speed figures (simulated s per wall s, cycles per s)"),
     "hil": ("tools.hil", "closed loop over CAN: plant and ECU nodes, lock-step or real time"),

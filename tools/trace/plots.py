@@ -1,33 +1,22 @@
 """Paper-style figures from traces: cage angle (Fig. 7), sway (Fig. 8), sensor spectra (Fig. 2).
 
 Each function takes one or more labelled :class:`~tools.trace.control.ControlReport` and
-returns PNG bytes (rendered in memory, so the caller writes every output of a command
-at once, atomically). Times in s from each trace's first frame; deflections in m.
+returns PNG bytes (tools/figures.py draws the layouts shared with ``ladder run``; the
+caller writes every output of a command at once, atomically). Times in s from each
+trace's first frame; deflections in m.
 """
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 
-from tools.plots import amplitude_spectrum  # also selects matplotlib's Agg backend
+from tools.figures import Line, amplitude_spectrum, finish_axis, lines_figure, panels_figure, png_bytes
 
-import matplotlib.pyplot as plt  # noqa: E402  (after the backend is chosen)
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt  # noqa: E402  (after tools.figures has chosen the backend)
 
 from tools.trace.control import ControlReport, Series, uniform  # noqa: E402
 
 Labelled = Sequence[tuple[str, ControlReport]]
 SPECTRUM_MAX_HZ = 4.0
-
-
-def png_bytes(figure: plt.Figure) -> bytes:
-    """``figure`` as PNG (closed afterwards)."""
-    buffer = io.BytesIO()
-    try:
-        figure.savefig(buffer, format="png", dpi=110)
-    finally:
-        plt.close(figure)
-    return buffer.getvalue()
 
 
 def _length_title(reports: Labelled) -> str:
@@ -36,45 +25,28 @@ def _length_title(reports: Labelled) -> str:
 
 
 def figure_cage_angle(reports: Labelled) -> bytes:
-    """Fig. 7: the cage angle phi_A + v/L against the reference z1_ref, one panel a trace."""
-    figure, axes = plt.subplots(len(reports), 1, sharex=True, figsize=(8, 2.6 * len(reports)), squeeze=False)
-    for axis, (label, report) in zip(axes[:, 0], reports):
-        shown = []
-        for series, style, name in ((report.signals.z1_ref_deg, "--", "reference z1_ref (EcuDiagReference)"),
-                                    (report.cage_angle_deg, "-", "cage angle phi_A + v/L")):
-            if series is not None and len(series.t):
-                axis.plot(series.t, series.value, style, label=name)
-                shown.append(np.percentile(series.value, (0.5, 99.5)))
-        if shown:  # the ECU's reference reads 0 until it has anchored: keep such outliers off the scale
-            low, high = np.min(shown), np.max(shown)
-            margin = 0.1 * (high - low) or 0.5
-            axis.set_ylim(low - margin, high + margin)
-        axis.set_ylabel("deg")
-        axis.set_title(label, fontsize=10)
-        axis.grid(True, alpha=0.3)
-        axis.legend(loc="lower right", fontsize=8)
-    axes[-1, 0].set_xlabel("time from the trace's start (s)")
-    figure.suptitle(f"Cage angle from the trace, {_length_title(reports)} (cf. paper Fig. 7)")
-    figure.tight_layout()
-    return png_bytes(figure)
+    """Fig. 7: the cage angle phi_A + v/L against the reference z1_ref, one panel a trace; the
+    ECU's reference reads 0 until it has anchored: the y range leaves such outliers out."""
+    panels = []
+    for label, report in reports:
+        lines = [Line(series.t, series.value, name, style) for series, style, name in
+                 ((report.signals.z1_ref_deg, "--", "reference z1_ref (EcuDiagReference)"),
+                  (report.cage_angle_deg, "-", "cage angle phi_A + v/L"))
+                 if series is not None and len(series.t)]
+        panels.append((label, lines))
+    return panels_figure(panels, "time from the trace's start (s)", "deg",
+                         f"Cage angle from the trace, {_length_title(reports)} (cf. paper Fig. 7)", robust_limits=True)
 
 
 def figure_sway(reports: Labelled) -> bytes:
     """Fig. 8: the sway v of every trace on one axis, the moves' reference stops marked."""
-    figure, axis = plt.subplots(figsize=(8, 3.6))
-    for label, report in reports:
-        line, = axis.plot(report.sway.t, report.sway.value, linewidth=1.0,
-                          label=f"{label} ({'v0_hat' if report.sway_source == 'v0_hat' else 'strain gauge'})")
-        for metrics in report.moves:
-            if metrics.move.stop_s is not None and metrics.move.detected_by != "none":
-                axis.axvline(metrics.move.stop_s, color=line.get_color(), linestyle=":", linewidth=0.8)
-    axis.set_xlabel("time from the trace's start (s); dotted: the reference stops")
-    axis.set_ylabel("tip deflection v (m)")
-    axis.grid(True, alpha=0.3)
-    axis.legend(fontsize=8)
-    axis.set_title(f"Sway from the trace, {_length_title(reports)} (cf. paper Fig. 8)")
-    figure.tight_layout()
-    return png_bytes(figure)
+    lines = [Line(report.sway.t, report.sway.value,
+                  f"{label} ({'v0_hat' if report.sway_source == 'v0_hat' else 'strain gauge'})", width=1.0,
+                  marks=[metrics.move.stop_s for metrics in report.moves
+                         if metrics.move.stop_s is not None and metrics.move.detected_by != "none"])
+             for label, report in reports]
+    return lines_figure(lines, "time from the trace's start (s); dotted: the reference stops", "tip deflection v (m)",
+                        f"Sway from the trace, {_length_title(reports)} (cf. paper Fig. 8)")
 
 
 def figure_spectrum(reports: Labelled) -> bytes:
@@ -96,11 +68,8 @@ def figure_spectrum(reports: Labelled) -> bytes:
                 axis.axvline(frequency, color="grey", linestyle=":", linewidth=1)
                 axis.annotate(f"{name} {frequency:.3f} Hz (schedule)", (frequency, 0.92), fontsize=8,
                               xycoords=("data", "axes fraction"), ha="left")
-        axis.set_ylabel(f"amplitude ({unit})")
         axis.set_title(title, fontsize=10)
-        axis.grid(True, which="both", alpha=0.3)
-        if axis.lines:
-            axis.legend(fontsize=8, loc="upper right")
+        finish_axis(axis, f"amplitude ({unit})", legend_loc="upper right", which="both")
     axes[-1].set_xlabel("frequency (Hz)")
     figure.suptitle(f"Sensor spectra over the trace, {_length_title(reports)} (cf. paper Fig. 2)")
     figure.tight_layout()

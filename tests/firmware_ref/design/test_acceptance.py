@@ -11,7 +11,7 @@ from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from plant_emulator.beam import modal_set
 from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
-from tools import experiments
+from tools.run import experiments
 from tools.core import metrics
 from tools.core.loop import simulate
 from tools.core.scenario import Scenario, with_changes

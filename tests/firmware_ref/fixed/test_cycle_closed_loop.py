@@ -2,7 +2,7 @@
 
 Same scenarios, plant, seed and timing (tools/core/loop.py: one loop, two controller adapters):
 the tip deflection and the observer's v0 estimate stay within 1 mm of the design run,
-and the acceptance figures of tools/core/metrics.py and tools/experiments.py agree. The
+and the acceptance figures of tools/core/metrics.py and tools/run/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so
 the design's lever-idle tip push is run with the deadman held. Figures print with -rP.
 """
@@ -19,7 +19,7 @@ from firmware_ref.fixed.cycle import initial_state, step
 from plant_emulator.beam import modal_set
 from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
-from tools import experiments
+from tools.run import experiments
 from tools.bench import fixed_cycle as bench_fixed_cycle
 from tools.core import metrics
 from tools.core.loop import simulate, simulate_fixed

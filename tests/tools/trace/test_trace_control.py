@@ -16,7 +16,7 @@ from plant_emulator.lever import LeverPoint, LeverProfile
 from test_trace_control_support import PAPER_MOVE_S, hil_run, hil_trace, read_candump, write_frames
 from tools import cli
 from tools.core import metrics
-from tools.experiments import DEFAULT_PUSH
+from tools.run.experiments import DEFAULT_PUSH
 from tools.trace.analyse import decode_trace
 from tools.trace.control import (
     REFERENCE_SETTLE_S, Series, TraceSignals, control_report, detect_moves, free_decay, schedule_modes,

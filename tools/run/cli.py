@@ -21,7 +21,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from can_io.files import check_output_location, staged_folder, write_file
+from can_io.files import check_output_location, staged_folder, write_file, write_files
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes
@@ -95,7 +95,7 @@ def main(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
-    from tools import experiments, plots
+    from tools.run import experiments, plots
     from tools.hil.over_bus import bus_line, run_over_bus
     from tools.trace.outputs import write_trace_report
 
@@ -109,14 +109,16 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
     written = [_write_json(staging / METRICS_NAME, scenario, checks)]
     if not args.no_plots:
         runs = move.runs
-        written += [
-            plots.plot_cage_angle([("uncontrolled (mode off)", runs["off"]), ("controlled (full)", runs["full"])],
-                                  staging / "fig7_cage_angle.png"),
-            plots.plot_tip_deflection([("uncontrolled", runs["off"]), ("feedforward only", runs["feedforward"]),
-                                       ("controlled", runs["full"])], staging / "fig8_tip_deflection.png"),
-            plots.plot_observer(observer.runs["mimo"] if observer else runs["full"], staging / "fig6_observer.png"),
-            plots.plot_spectrum(spectrum, staging / "fig2_spectrum.png"),
-        ]
+        figures = {
+            staging / "fig7_cage_angle.png": plots.plot_cage_angle(
+                [("uncontrolled (mode off)", runs["off"]), ("controlled (full)", runs["full"])]),
+            staging / "fig8_tip_deflection.png": plots.plot_tip_deflection(
+                [("uncontrolled", runs["off"]), ("feedforward only", runs["feedforward"]), ("controlled", runs["full"])]),
+            staging / "fig6_observer.png": plots.plot_observer(observer.runs["mimo"] if observer else runs["full"]),
+            staging / "fig2_spectrum.png": plots.plot_spectrum(spectrum),
+        }
+        write_files(figures)
+        written += list(figures)
     _progress("the controlled move over the CAN bus")
     bus = run_over_bus(scenario, staging)
     print("\n" + bus_line(bus, move.peak["off"]))
