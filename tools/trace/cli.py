@@ -12,17 +12,45 @@ a live bus.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from tools import argtypes, interrupt
 from tools.trace.choices import SWAY_SOURCES
 
+if TYPE_CHECKING:
+    from tools.trace.outputs import ReportOutput
+
 PROGRESS_AFTER_S = 1.0
 PROGRESS_EVERY_S = 0.5
+
+
+#: options several sub-commands share: option -> add_argument keywords ("{what}": what the command writes)
+SHARED_OPTIONS: dict[str, dict[str, object]] = {
+    "--dbc": {"metavar": "PATH", "help": "DBC of the bus (default: dbc/ladder.dbc)"},
+    "--channel": {"metavar": "NAME", "help": "channel to analyse in a multi-channel trace"},
+    "--json": {"metavar": "OUT", "help": "also write {what} as JSON to OUT ('-': print JSON only)"},
+    "--html": {"metavar": "FILE", "help": "also write {what} as one self-contained HTML page with the figures"},
+    "--sway-source": {"choices": SWAY_SOURCES, "default": "auto",
+                      "help": "sway signal: the ECU's v0_hat (EcuDiagObserver), the strain gauge as deflection, "
+                              "or auto: v0_hat when present (default)"},
+    "--quiet": {"action": "store_true", "help": "no progress messages on stderr"},
+}
+
+
+def _add_shared(parser: argparse.ArgumentParser, what: str, *options: str) -> None:
+    """Add each of ``options`` (keys of :data:`SHARED_OPTIONS`) to ``parser``; ``what`` the
+    command writes fills their help."""
+    for option in options:
+        keywords = dict(SHARED_OPTIONS[option])
+        keywords["help"] = str(keywords["help"]).format(what=what)
+        parser.add_argument(option, **keywords)  # type: ignore[arg-type]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,10 +62,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     "gaps, alive-counter repeats/skips, CRC and DLC errors), frames not in the DBC, and the bus "
                     "load (unstuffed, exact and worst-case bit stuffing). Times in ms.")
     report.add_argument("trace", metavar="TRACE", help="trace file: candump -L .log, .asc, .blf, .trc, .csv (or .gz)")
-    report.add_argument("--dbc", metavar="PATH", help="DBC of the bus (default: dbc/ladder.dbc)")
-    report.add_argument("--json", metavar="OUT", help="also write the report as JSON to OUT ('-': print JSON only)")
     report.add_argument("--out", metavar="DIR", help="write TRACE-NAME.report.txt and .report.json into DIR")
-    report.add_argument("--channel", metavar="NAME", help="channel to analyse in a multi-channel trace")
     report.add_argument("--bitrate", metavar="BIT_S", type=argtypes.bitrate,
                         help="bus bitrate in bit/s (default: the DBC's Baudrate)")
     control = report.add_mutually_exclusive_group()
@@ -47,9 +72,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                               "the signals it needs")
     control.add_argument("--no-control", dest="control", action="store_const", const=False,
                          help="bus statistics only")
-    report.add_argument("--html", metavar="FILE", help="also write one self-contained HTML page with the figures")
-    _add_sway_source(report)
-    report.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
+    _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
     report.set_defaults(_trace_main=_report)
 
     compare = commands.add_parser(
@@ -60,10 +83,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     compare.add_argument("traces", metavar="TRACE", nargs=2, help="the two traces, A then B")
     compare.add_argument("--labels", metavar="LABEL", nargs=2, help="names of A and B (default: the file names)")
     compare.add_argument("--out", metavar="DIR", help="write compare.txt, compare.json and the PNG figures into DIR")
-    compare.add_argument("--json", metavar="OUT", help="also write the comparison as JSON to OUT ('-': JSON only)")
-    compare.add_argument("--html", metavar="FILE", help="also write one self-contained HTML page")
-    _add_trace_options(compare)
-    _add_sway_source(compare)
+    _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
     compare.set_defaults(_trace_main=_compare)
 
     replay = commands.add_parser(
@@ -80,8 +100,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     replay.add_argument("--observer", choices=OBSERVER_VARIANTS,
                         help="the observer variant the ECU must have run (default: Status_Observer of the trace; "
                              "another value than the trace's is refused)")
-    replay.add_argument("--json", metavar="OUT", help="also write the outcome as JSON to OUT ('-': JSON only)")
-    _add_trace_options(replay)
+    _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--quiet")
     replay.set_defaults(_trace_main=_replay)
 
     monitor = commands.add_parser(
@@ -90,7 +109,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                     "alive-counter repeats and skips, CRC and DLC errors and the latest decoded values, redrawn "
                     "in place on a terminal (a status line per refresh otherwise); the table again on exit "
                     "(Ctrl-C or --duration).")
-    monitor.add_argument("--dbc", metavar="PATH", help="DBC of the bus (default: dbc/ladder.dbc)")
+    _add_shared(monitor, "", "--dbc")
     monitor.add_argument("--duration", metavar="S", type=argtypes.positive_seconds,
                          help="stop after S seconds (default: Ctrl-C)")
     monitor.add_argument("--refresh", metavar="S", type=argtypes.positive_seconds, default=0.5,
@@ -99,24 +118,34 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     monitor.set_defaults(_trace_main=_monitor)
 
 
-def _add_trace_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--dbc", metavar="PATH", help="DBC of the bus (default: dbc/ladder.dbc)")
-    parser.add_argument("--channel", metavar="NAME", help="channel to analyse in a multi-channel trace")
-    parser.add_argument("--quiet", action="store_true", help="no progress messages on stderr")
-
-
-def _add_sway_source(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--sway-source", choices=SWAY_SOURCES, default="auto",
-                        help="sway signal: the ECU's v0_hat (EcuDiagObserver), the strain gauge as deflection, "
-                             "or auto: v0_hat when present (default)")
-
-
 def main(args: argparse.Namespace) -> int:
     return int(args._trace_main(args))
 
 
-def _progress(args: argparse.Namespace, name: str) -> _Progress | None:
-    return None if args.quiet else _Progress(name)
+@contextlib.contextmanager
+def _progress(args: argparse.Namespace, name: str) -> Iterator[_Progress | None]:
+    """The progress display of reading ``name`` (None with --quiet), closed when the read ends."""
+    progress = None if args.quiet else _Progress(name)
+    try:
+        yield progress
+    finally:
+        if progress is not None:
+            progress.close()
+
+
+def _file(value: str | None) -> Path | None:
+    """The file an output option names (None: not asked for)."""
+    return Path(value) if value else None
+
+
+def _json_file(args: argparse.Namespace) -> Path | None:
+    """The file ``--json`` names (None: not asked for, or ``-``: JSON on stdout instead of the text)."""
+    return _file(args.json) if args.json != "-" else None
+
+
+def _print(args: argparse.Namespace, output: ReportOutput) -> None:
+    """The text of ``output`` on stdout, or its JSON document with ``--json -``."""
+    sys.stdout.write(json.dumps(output.document, indent=2) + "\n" if args.json == "-" else output.text)
 
 
 def _report(args: argparse.Namespace) -> int:
@@ -124,20 +153,15 @@ def _report(args: argparse.Namespace) -> int:
     from tools.trace.outputs import check_out_folder, trace_report, trace_report_files
 
     control = args.control
-    out = Path(args.out) if args.out else None
+    out = _file(args.out)
     if out is not None:
         check_out_folder(out)
-    progress = _progress(args, Path(args.trace).name)
-    try:
+    with _progress(args, Path(args.trace).name) as progress:
         output = trace_report(args.trace, dbc=args.dbc, channel=args.channel, bitrate=args.bitrate, control=control,
                               figures=control is not False and (out is not None or args.html is not None),
                               sway_source=args.sway_source, progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
-    json_path = Path(args.json) if args.json and args.json != "-" else None
-    write_files(trace_report_files(output, args.trace, out, json_path, Path(args.html) if args.html else None))
-    sys.stdout.write(json.dumps(output.document, indent=2) + "\n" if args.json == "-" else output.text)
+    write_files(trace_report_files(output, args.trace, out, _json_file(args), _file(args.html)))
+    _print(args, output)
     return 0
 
 
@@ -146,22 +170,17 @@ def _compare(args: argparse.Namespace) -> int:
     from tools.trace.compare import compare_output, compare_traces, default_labels
     from tools.trace.outputs import check_out_folder, report_files
 
-    out = Path(args.out) if args.out else None
+    out = _file(args.out)
     if out is not None:
         check_out_folder(out)
     paths = (args.traces[0], args.traces[1])
     labels = tuple(args.labels) if args.labels else default_labels(paths)
-    progress = _progress(args, " and ".join(Path(path).name for path in paths))
-    try:
+    with _progress(args, " and ".join(Path(path).name for path in paths)) as progress:
         comparison = compare_traces(paths, labels, args.dbc, args.channel, args.sway_source, progress)
-    finally:
-        if progress is not None:
-            progress.close()
     output = compare_output(comparison, figures=out is not None or args.html is not None)
-    json_path = Path(args.json) if args.json and args.json != "-" else None
-    write_files(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out, json_path,
-                             Path(args.html) if args.html else None))
-    sys.stdout.write(json.dumps(output.document, indent=2) + "\n" if args.json == "-" else output.text)
+    write_files(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out,
+                             _json_file(args), _file(args.html)))
+    _print(args, output)
     return 0
 
 
@@ -169,16 +188,13 @@ def _replay(args: argparse.Namespace) -> int:
     from can_io.files import write_files
     from tools.trace.replay import replay_json, replay_text, replay_trace
 
-    progress = _progress(args, Path(args.trace).name)
-    try:
+    with _progress(args, Path(args.trace).name) as progress:
         result = replay_trace(args.trace, args.dbc, channel=args.channel, mode=args.mode, observer=args.observer,
                               progress=progress)
-    finally:
-        if progress is not None:
-            progress.close()
     encoded = json.dumps(replay_json(result), indent=2) + "\n"
-    if args.json and args.json != "-":
-        write_files({Path(args.json): encoded})
+    json_path = _json_file(args)
+    if json_path is not None:
+        write_files({json_path: encoded})
     sys.stdout.write(encoded if args.json == "-" else replay_text(result))
     return 0 if result.passed else 1
 
