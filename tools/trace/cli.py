@@ -16,7 +16,7 @@ import contextlib
 import json
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -53,11 +53,19 @@ def _add_shared(parser: argparse.ArgumentParser, what: str, *options: str) -> No
         parser.add_argument(option, **keywords)  # type: ignore[arg-type]
 
 
+def _subcommand(commands: argparse._SubParsersAction, name: str, main: Callable[[argparse.Namespace], int],
+                help: str, description: str) -> argparse.ArgumentParser:
+    """Add the sub-command ``name`` to ``commands``; ``main`` runs it (``args._trace_main``)."""
+    parser: argparse.ArgumentParser = commands.add_parser(name, help=help, description=description)
+    parser.set_defaults(_trace_main=main)
+    return parser
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The `trace` sub-commands: report, compare, replay, monitor."""
     commands = parser.add_subparsers(dest="trace_command", metavar="SUBCOMMAND", required=True)
-    report = commands.add_parser(
-        "report", help="per-message statistics and bus load of a trace",
+    report = _subcommand(
+        commands, "report", _report, help="per-message statistics and bus load of a trace",
         description="Per-message statistics (count, cycle time mean/min/max, p99 jitter against GenMsgCycleTime, "
                     "gaps, alive-counter repeats/skips, CRC and DLC errors), frames not in the DBC, and the bus "
                     "load (unstuffed, exact and worst-case bit stuffing). Times in ms.")
@@ -73,10 +81,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     control.add_argument("--no-control", dest="control", action="store_const", const=False,
                          help="bus statistics only")
     _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
-    report.set_defaults(_trace_main=_report)
 
-    compare = commands.add_parser(
-        "compare", help="control metrics of two traces side by side (A, B, B/A) with overlaid figures",
+    compare = _subcommand(
+        commands, "compare", _compare, help="control metrics of two traces side by side (A, B, B/A) with overlaid figures",
         description="Every control metric of two traces (e.g. uncontrolled vs controlled, firmware v1 vs v2) "
                     "with A, B and the ratio B/A, and the paper's Fig. 7 and 8 (and the sensor spectra) "
                     "overlaying both.")
@@ -84,10 +91,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     compare.add_argument("--labels", metavar="LABEL", nargs=2, help="names of A and B (default: the file names)")
     compare.add_argument("--out", metavar="DIR", help="write compare.txt, compare.json and the PNG figures into DIR")
     _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
-    compare.set_defaults(_trace_main=_compare)
 
-    replay = commands.add_parser(
-        "replay", help="replay the ECU's recorded inputs through the fixed-point reference, compare bit for bit",
+    replay = _subcommand(
+        commands, "replay", _replay, help="replay the ECU's recorded inputs through the fixed-point reference, compare bit for bit",
         description="For every ECU cycle of the trace, rebuild the inputs the ECU latched (the input frames "
                     "named by ValveCommand's latched alive counters, the freshness of EcuStatus), run the "
                     "fixed-point firmware cycle with the control law and observer variant the EcuStatus frames "
@@ -101,10 +107,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the observer variant the ECU must have run (default: Status_Observer of the trace; "
                              "another value than the trace's is refused)")
     _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--quiet")
-    replay.set_defaults(_trace_main=_replay)
 
-    monitor = commands.add_parser(
-        "monitor", help="watch a live bus: rates, jitter, counter and CRC errors, latest values",
+    monitor = _subcommand(
+        commands, "monitor", _monitor, help="watch a live bus: rates, jitter, counter and CRC errors, latest values",
         description="Per DBC message: frames, rate, mean cycle time, p99 jitter against GenMsgCycleTime, gaps, "
                     "alive-counter repeats and skips, CRC and DLC errors and the latest decoded values, redrawn "
                     "in place on a terminal (a status line per refresh otherwise); the table again on exit "
@@ -115,7 +120,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     monitor.add_argument("--refresh", metavar="S", type=argtypes.positive_seconds, default=0.5,
                          help="seconds between redraws (default 0.5)")
     argtypes.add_bus_arguments(monitor)
-    monitor.set_defaults(_trace_main=_monitor)
 
 
 def main(args: argparse.Namespace) -> int:
