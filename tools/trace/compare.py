@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from tools.trace.analyse import Progress, decode_trace
-from tools.trace.control import ControlReport, SpectralPeak, SwaySource, control_report
+from tools.trace.choices import SwaySource
+from tools.trace.control import ControlReport, SpectralPeak, control_report
 from tools.trace.outputs import ReportOutput
 from tools.trace.report import SWAY_SOURCE_TEXT, control_json, finite, move_row, number
 

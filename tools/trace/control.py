@@ -1,15 +1,12 @@
 """Control metrics of a decoded ladder trace: moves, sway, damping, settling, tracking delay, spectra.
 
 Input: the columns of :func:`tools.trace.analyse.decode_trace` (frames with a good CRC
-only). Times are seconds from the trace's first decoded frame. Definitions
+only), as the physical signals of :mod:`tools.trace.signals`. Times are seconds from
+the trace's first decoded frame. Definitions
 (docs/trace.md, "Control metrics"; the run metrics of docs/controller.md where they
 exist, written here for arrays):
 
-- *sway* v (m): the strain gauge converted to tip deflection with the gain schedule's
-  ``strain_to_deflection`` at the latest LengthLoad frame (held), or the ECU's
-  observer estimate v0_hat (EcuDiagObserver). ``auto``: v0_hat when the trace has it.
-- *T0* = 1/f0, f0 from the schedule (``inv_w0_sq``) at the trace's median length and
-  load; f1 from the schedule's mode-1 model (its ZOH block, clamped at 10 Hz).
+- *sway* v and *T0*, f0, f1: see :mod:`tools.trace.signals`.
 - a *move*: a run of HandLever frames with the lever active (position non-zero, deadman
   pressed); runs are merged while the reference has not stopped in between. Without
   HandLever frames, a run of EcuDiagReference/EcuDiagControl frames not at rest.
@@ -54,12 +51,14 @@ from typing import Literal
 
 import numpy as np
 
-from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from firmware_ref.design.trajectory import TS_S, WINDOWS
 from tools.core.metrics import crossing_time, settling_time_of, spectral_peaks
 from tools.trace.choices import SwaySource
 from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError
+from tools.trace.signals import (
+    ScheduleModes, Series, TraceSignals, cage_angle_deg, choose_sway, schedule_modes, trace_signals, uniform,
+)
 
 #: settling: |v| stays below this share of the window's largest sway
 SETTLE_FRACTION = 0.10
@@ -72,116 +71,6 @@ SMOOTHING_PERIODS = 0.25
 HALF_CYCLE_PERIODS = (0.25, 0.75)
 #: without reference diagnostics the reference stops this long after the lever's release (s)
 REFERENCE_SETTLE_S = sum(WINDOWS) * TS_S
-
-
-@dataclass(frozen=True, eq=False)
-class Series:
-    """Samples of one signal: ``t`` (s from the trace's start) and ``value`` (float64)."""
-
-    t: np.ndarray
-    value: np.ndarray
-
-    def window(self, start_s: float, end_s: float) -> Series:
-        """The samples in [start_s, end_s]."""
-        keep = (self.t >= start_s) & (self.t <= end_s)
-        return Series(self.t[keep], self.value[keep])
-
-    def at(self, t_s: np.ndarray | float) -> np.ndarray:
-        """Linear interpolation at ``t_s`` (held beyond the ends)."""
-        return np.interp(t_s, self.t, self.value)
-
-
-@dataclass(frozen=True)
-class ScheduleModes:
-    """The gain schedule's fundamental and overtone (Hz) and strain gain (m per microstrain)
-    at one length and load; derived values (firmware_ref/generated/design_schedule.py)."""
-
-    f0_hz: float
-    f1_hz: float
-    strain_to_deflection: float
-
-
-def schedule_modes(length_m: float, payload_kg: float) -> ScheduleModes:
-    """f0 from ``inv_w0_sq``, f1 from the eigenvalues z of the mode-1 ZOH block (|ln z| / Ts)."""
-    schedule = load_default()
-    coefficient = dict(zip(SHARED_COEFFICIENTS, schedule.coefficients(length_m, payload_kg, "mimo")))
-    block = np.array([[coefficient["ad22"], coefficient["ad23"]], [coefficient["ad32"], coefficient["ad33"]]])
-    omega1 = float(np.abs(np.log(np.linalg.eigvals(block).astype(complex))).max()) / schedule.ts_s
-    return ScheduleModes(f0_hz=1.0 / (2.0 * math.pi * math.sqrt(coefficient["inv_w0_sq"])),
-                         f1_hz=omega1 / (2.0 * math.pi), strain_to_deflection=coefficient["strain_to_deflection"])
-
-
-@dataclass(frozen=True, eq=False)
-class TraceSignals:
-    """The physical signals of one trace the control metrics use (None: not in the trace).
-
-    lever_active (1.0/0.0), angle_deg (encoder), strain_m (strain gauge as deflection),
-    v0_hat_m, gyro_deg_s, strain_microstrain, z1_ref_deg, reference_at_rest (1.0/0.0,
-    from z2_ref and z3_ref); length_m / payload_kg: medians over the LengthLoad frames.
-    """
-
-    duration_s: float
-    length_m: float | None
-    payload_kg: float | None
-    lever_active: Series | None
-    angle_deg: Series | None
-    strain_microstrain: Series | None
-    strain_m: Series | None
-    v0_hat_m: Series | None
-    gyro_deg_s: Series | None
-    z1_ref_deg: Series | None
-    reference_at_rest: Series | None
-
-
-def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None) -> TraceSignals:
-    """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin."""
-    present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
-    if not present:
-        raise TraceError("no frame of the trace passes its CRC: nothing to measure", path)
-    origin = min(float(message.timestamp[message.crc_ok][0]) for message in present.values())
-    end = max(float(message.timestamp[message.crc_ok][-1]) for message in present.values())
-
-    def series(message: str, signal: str, raw: bool = False) -> Series | None:
-        found = present.get(message)
-        if found is None or signal not in found.raw:
-            return None
-        good = found.crc_ok
-        values = (found.raw if raw else found.physical)[signal][good]
-        return Series(found.timestamp[good] - origin, values.astype(np.float64))
-
-    lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
-    length_m = float(np.median(lengths.value)) if lengths is not None else None
-    payload_kg = float(np.median(loads.value)) if loads is not None else None
-    strain = series("StrainGauge", "Strain_BaseStrain")
-    strain_m = None
-    if strain is not None and lengths is not None and loads is not None:
-        strain_m = Series(strain.t, strain.value * _held_strain_gain(strain.t, lengths, loads))
-    position, deadman = series("HandLever", "Lever_Position", raw=True), series("HandLever", "Lever_Deadman", raw=True)
-    lever_active = None
-    if position is not None and deadman is not None:
-        lever_active = Series(position.t, ((position.value != 0) & (deadman.value == 1)).astype(np.float64))
-    z2 = series("EcuDiagReference", "DiagRef_Z2Ref", raw=True)
-    z3 = series("EcuDiagControl", "DiagCtl_Z3Ref", raw=True)
-    at_rest = None
-    if z2 is not None:
-        still = z2.value == 0
-        if z3 is not None:
-            still &= np.round(z3.at(z2.t)) == 0
-        at_rest = Series(z2.t, still.astype(np.float64))
-    return TraceSignals(
-        duration_s=end - origin, length_m=length_m, payload_kg=payload_kg, lever_active=lever_active,
-        angle_deg=series("AngleEncoder", "Encoder_RaiseAngle"), strain_microstrain=strain, strain_m=strain_m,
-        v0_hat_m=series("EcuDiagObserver", "DiagObs_V0Hat"), gyro_deg_s=series("TipGyro", "Gyro_PitchRate"),
-        z1_ref_deg=series("EcuDiagReference", "DiagRef_Z1Ref"), reference_at_rest=at_rest,
-    )
-
-
-def _held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
-    """strain_to_deflection at the latest LengthLoad frame of each time (the first before it)."""
-    latest = np.maximum(np.searchsorted(lengths.t, t, side="right") - 1, 0)
-    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value))[latest], axis=0, return_inverse=True)
-    gains = np.array([schedule_modes(length, load).strain_to_deflection for length, load in pairs])
-    return gains[inverse.ravel()]
 
 
 @dataclass(frozen=True)
@@ -328,14 +217,6 @@ def _move_size(move: Move, signals: TraceSignals) -> float | None:
     return float(reference.at(move.stop_s if move.stop_s is not None else move.end_s) - reference.at(move.start_s))
 
 
-def cage_angle_deg(signals: TraceSignals, sway: Series) -> Series | None:
-    """phi_A + v/L (deg) at the encoder's frames; None without encoder or length."""
-    if signals.angle_deg is None or not signals.length_m:
-        return None
-    angle = signals.angle_deg
-    return Series(angle.t, angle.value + np.degrees(sway.at(angle.t) / signals.length_m))
-
-
 def _tracking_delay(move: Move, sway: Series, signals: TraceSignals) -> float | None:
     cage, reference = cage_angle_deg(signals, sway), signals.z1_ref_deg
     if cage is None or reference is None or move.stop_s is None:
@@ -356,13 +237,6 @@ class SpectralPeak:
     expected_hz: float
     frequency_hz: float
     amplitude: float
-
-
-def uniform(series: Series) -> tuple[np.ndarray, float]:
-    """``series`` resampled linearly to its median sample interval: (values, interval s)."""
-    step = float(np.median(np.diff(series.t)))
-    grid = np.arange(series.t[0], series.t[-1], step)
-    return series.at(grid), step
 
 
 def peaks_near(series: Series | None, expected_hz: tuple[float, ...]) -> list[SpectralPeak | None] | None:
@@ -404,20 +278,6 @@ class ControlReport:
     @property
     def cage_angle_deg(self) -> Series | None:
         return cage_angle_deg(self.signals, self.sway)
-
-
-def choose_sway(signals: TraceSignals, source: SwaySource,
-                path: str | None = None) -> tuple[Literal["strain", "v0_hat"], Series]:
-    """The sway series of ``source`` (``auto``: v0_hat when present, else the strain gauge)."""
-    available = {"v0_hat": signals.v0_hat_m, "strain": signals.strain_m}
-    order = ("v0_hat", "strain") if source == "auto" else (source,)
-    for name in order:
-        if available[name] is not None and len(available[name].t) >= 2:
-            return name, available[name]  # type: ignore[return-value]
-    needs = {"v0_hat": "EcuDiagObserver frames (the ECU's v0_hat)",
-             "strain": "StrainGauge and LengthLoad frames (strain and the length for its conversion)"}
-    raise TraceError("the control metrics need a sway signal: " + " or ".join(needs[name] for name in order)
-                     + "; this trace has none" + ("" if source == "auto" else "; try --sway-source auto"), path)
 
 
 def control_report(columns: Mapping[str, DecodedMessage], sway_source: SwaySource = "auto",

@@ -16,7 +16,8 @@ from typing import Any
 
 from can_io.files import check_output_location, write_files
 from tools.trace.analyse import Progress, analyse_trace, decode_trace
-from tools.trace.control import SwaySource, control_report
+from tools.trace.choices import SwaySource
+from tools.trace.control import control_report
 from tools.trace.errors import TraceError
 from tools.trace.report import control_json, control_text, report_json, report_text
 

@@ -13,7 +13,8 @@ from tools.figures import Line, amplitude_spectrum, finish_axis, lines_figure, p
 
 import matplotlib.pyplot as plt  # noqa: E402  (after tools.figures has chosen the backend)
 
-from tools.trace.control import ControlReport, Series, uniform  # noqa: E402
+from tools.trace.control import ControlReport  # noqa: E402
+from tools.trace.signals import Series, uniform  # noqa: E402
 
 Labelled = Sequence[tuple[str, ControlReport]]
 SPECTRUM_MAX_HZ = 4.0

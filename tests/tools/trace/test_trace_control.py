@@ -18,12 +18,10 @@ from tools import cli
 from tools.core import metrics
 from tools.run.experiments import DEFAULT_PUSH
 from tools.trace.analyse import decode_trace
-from tools.trace.control import (
-    REFERENCE_SETTLE_S, Series, TraceSignals, control_report, detect_moves, free_decay, schedule_modes,
-    settling_time_s,
-)
+from tools.trace.control import REFERENCE_SETTLE_S, control_report, detect_moves, free_decay, settling_time_s
 from tools.trace.outputs import write_trace_report
 from tools.trace.report import CONTROL_SCHEMA
+from tools.trace.signals import Series, TraceSignals, schedule_modes
 
 CONTROL_KEYS = {"schema", "sway_source", "length_m", "payload_kg", "f0_schedule_hz", "f1_schedule_hz", "period0_s",
                 "spectrum", "moves", "notes"}
