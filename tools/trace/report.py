@@ -20,7 +20,7 @@ from typing import Any
 
 from tools.trace.analyse import TraceReport
 from tools.trace.control import ControlReport, MoveMetrics, SpectralPeak
-from tools.trace.stats import BusSummary
+from tools.trace.stats import CENSUS_COUNTS, BusSummary
 
 SCHEMA = "ladder.trace.report/1"
 
@@ -49,13 +49,7 @@ def report_json(report: TraceReport) -> dict[str, Any]:
             "size_bytes": report.size_bytes,
             "channel": report.channel,
             "channels": list(report.channels),
-            "frames": bus.frames,
-            "error_frames": bus.error_frames,
-            "remote_frames": bus.remote_frames,
-            "fd_frames": bus.fd_frames,
-            "timestamps_backwards": bus.timestamps_backwards,
-            "first_timestamp_s": bus.first_timestamp_s,
-            "last_timestamp_s": bus.last_timestamp_s,
+            **{name: getattr(bus, name) for name in CENSUS_COUNTS},
             "duration_s": load.duration_s,
         },
         "dbc": {"path": report.dbc_path, "bitrate_bit_s": load.bitrate},

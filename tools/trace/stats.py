@@ -23,6 +23,12 @@ from tools.trace.frames import FrameBlock
 
 GAP_CYCLES = 1.5
 JITTER_PERCENTILE = 99
+#: the fields of :class:`MessageStats` that are counts, kept by each message's accumulator under the same names
+MESSAGE_COUNTS = ("count", "remote_frames", "gaps", "frames_lost_in_gaps", "counter_repeats", "counter_skips",
+                  "frames_lost_by_counter", "crc_errors", "dlc_errors")
+#: the fields of :class:`BusSummary` that :class:`FrameCensus` counts, under the same names
+CENSUS_COUNTS = ("frames", "error_frames", "remote_frames", "fd_frames", "timestamps_backwards", "first_timestamp_s",
+                 "last_timestamp_s")
 
 
 @dataclass(frozen=True)
@@ -157,8 +163,9 @@ class _MessageAccumulator:
     def __init__(self, codec: MessageCodec) -> None:
         self.codec = codec
         self.cycle_us = codec.cycle_time_us
-        self.count = self.remote = self.crc_errors = self.dlc_errors = 0
-        self.gaps = self.lost_in_gaps = self.repeats = self.skips = self.lost_by_counter = 0
+        self.count = self.remote_frames = self.crc_errors = self.dlc_errors = 0
+        self.gaps = self.frames_lost_in_gaps = self.counter_repeats = self.counter_skips = 0
+        self.frames_lost_by_counter = 0
         self.first_us: int | None = None
         self.last_us: int | None = None
         self.min_us: int | None = None
@@ -167,7 +174,7 @@ class _MessageAccumulator:
         self.jitter = _Histogram()
 
     def add(self, piece: MessageSlice) -> None:
-        self.remote += piece.remote
+        self.remote_frames += piece.remote
         times = piece.time_us
         if len(times):
             self._add_times(times)
@@ -177,10 +184,10 @@ class _MessageAccumulator:
         if len(counters):
             previous = counters[:1] - 1 if self.last_counter is None else np.array([self.last_counter])
             jumps = np.diff(np.concatenate((previous, counters))) % COUNTER_MODULUS
-            self.repeats += int(np.count_nonzero(jumps == 0))
+            self.counter_repeats += int(np.count_nonzero(jumps == 0))
             skipped = jumps[jumps > 1]
-            self.skips += len(skipped)
-            self.lost_by_counter += int((skipped - 1).sum())
+            self.counter_skips += len(skipped)
+            self.frames_lost_by_counter += int((skipped - 1).sum())
             self.last_counter = int(counters[-1])
 
     def _add_times(self, times: np.ndarray) -> None:
@@ -200,47 +207,39 @@ class _MessageAccumulator:
         gap = intervals > GAP_CYCLES * cycle
         lost = (2 * intervals[gap] + cycle) // (2 * cycle) - 1
         self.gaps += int(np.count_nonzero(gap))
-        self.lost_in_gaps += int(lost.sum())
+        self.frames_lost_in_gaps += int(lost.sum())
         self.jitter.add(np.abs(intervals[~gap & (intervals >= 0)] - cycle))
 
     def result(self) -> MessageStats:
         codec = self.codec
         intervals = self.count - 1
         p99_us = self.jitter.percentile(JITTER_PERCENTILE)
+        mean_us = (self.last_us - self.first_us) / intervals if intervals > 0 else None
         return MessageStats(
-            name=codec.name,
-            frame_id=codec.frame_id,
-            extended=codec.is_extended_frame,
-            length=codec.length,
-            cycle_time_ms=self.cycle_us / 1000,
-            count=self.count,
-            remote_frames=self.remote,
-            cycle_mean_ms=(self.last_us - self.first_us) / intervals / 1000 if intervals > 0 else None,
-            cycle_min_ms=self.min_us / 1000 if intervals > 0 else None,
-            cycle_max_ms=self.max_us / 1000 if intervals > 0 else None,
-            jitter_p99_ms=p99_us / 1000 if p99_us is not None else None,
-            gaps=self.gaps,
-            frames_lost_in_gaps=self.lost_in_gaps,
-            counter_repeats=self.repeats,
-            counter_skips=self.skips,
-            frames_lost_by_counter=self.lost_by_counter,
-            crc_errors=self.crc_errors,
-            dlc_errors=self.dlc_errors,
+            name=codec.name, frame_id=codec.frame_id, extended=codec.is_extended_frame, length=codec.length,
+            cycle_time_ms=self.cycle_us / 1000, cycle_mean_ms=_ms(mean_us), cycle_min_ms=_ms(self.min_us),
+            cycle_max_ms=_ms(self.max_us), jitter_p99_ms=_ms(p99_us),
+            **{name: getattr(self, name) for name in MESSAGE_COUNTS},
         )
+
+
+def _ms(microseconds: float | None) -> float | None:
+    """``microseconds`` in ms (None stays None)."""
+    return microseconds / 1000 if microseconds is not None else None
 
 
 class FrameCensus:
     """Frame counts of a trace (cheap): kinds, IDs not in the DBC, DBC frames, time span."""
 
     def __init__(self) -> None:
-        self.frames = self.error_frames = self.remote_frames = self.fd_frames = self.backwards = 0
+        self.frames = self.error_frames = self.remote_frames = self.fd_frames = self.timestamps_backwards = 0
         self.not_data = {"extended": 0, "fd": 0, "unknown_id": 0, "simulation": 0}  # FrameKinds of no message
         self.known_frames = self.known_right_length = 0
         self.unknown: dict[tuple[int, bool], int] = {}
         self.first_us: int | None = None
         self.last_us: int | None = None
-        self.first_s: float | None = None
-        self.last_s: float | None = None
+        self.first_timestamp_s: float | None = None
+        self.last_timestamp_s: float | None = None
 
     def add(self, block: FrameBlock, index: np.ndarray, slices: list[MessageSlice | None]) -> None:
         """One block, with its message index and slices from :class:`~tools.trace.decode.TraceDecoder`."""
@@ -248,10 +247,10 @@ class FrameCensus:
             return
         times = block.time_us
         previous = times[:1] if self.last_us is None else np.array([self.last_us])
-        self.backwards += int(np.count_nonzero(np.diff(np.concatenate((previous, times))) < 0))
+        self.timestamps_backwards += int(np.count_nonzero(np.diff(np.concatenate((previous, times))) < 0))
         if self.first_us is None:
-            self.first_us, self.first_s = int(times[0]), float(block.timestamp[0])
-        self.last_us, self.last_s = int(times[-1]), float(block.timestamp[-1])
+            self.first_us, self.first_timestamp_s = int(times[0]), float(block.timestamp[0])
+        self.last_us, self.last_timestamp_s = int(times[-1]), float(block.timestamp[-1])
         self.frames += len(block)
         self.error_frames += int(np.count_nonzero(block.is_error))
         self.remote_frames += int(np.count_nonzero(block.is_remote))
@@ -319,25 +318,13 @@ class BusStatistics:
 
         messages = tuple(accumulator.result() for accumulator in self._messages)
         bus_load = BusLoad(
-            bitrate=self.bitrate,
-            duration_s=census.duration_s,
-            bits_unstuffed=self.bits["unstuffed"],
-            bits_worst_case=self.bits["worst_case"],
-            bits_exact=self.bits["exact"],
-            load_unstuffed=load(self.bits["unstuffed"]),
-            load_worst_case=load(self.bits["worst_case"]),
-            load_exact=load(self.bits["exact"]),
-            dbc_unstuffed=float(predicted(unstuffed_bits)),
-            dbc_worst_case=float(predicted(worst_case_bits)),
+            bitrate=self.bitrate, duration_s=census.duration_s,
+            **{f"bits_{stuffing}": bits for stuffing, bits in self.bits.items()},
+            **{f"load_{stuffing}": load(bits) for stuffing, bits in self.bits.items()},
+            dbc_unstuffed=float(predicted(unstuffed_bits)), dbc_worst_case=float(predicted(worst_case_bits)),
         )
         return BusSummary(
-            frames=census.frames,
-            error_frames=census.error_frames,
-            remote_frames=census.remote_frames,
-            fd_frames=census.fd_frames,
-            timestamps_backwards=census.backwards,
-            first_timestamp_s=census.first_s,
-            last_timestamp_s=census.last_s,
+            **{name: getattr(census, name) for name in CENSUS_COUNTS},
             messages=messages,
             unknown_ids=census.unknown_ids(),
             bus_load=bus_load,
