@@ -124,7 +124,7 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
     print("\n" + bus_line(bus, move.peak["off"]))
     written.append(bus.trace)
     if not args.no_plots:
-        written += write_trace_report(bus.trace, staging, html=True)
+        written += write_trace_report(bus.trace, staging, html=True, shown_as=str(out / bus.trace.name))
     print(f"\nwrote {len(written)} files to {out}/: " + ", ".join(path.name for path in written))
     failed = [check.label for check in checks if check.passed is False]
     if not bus.identical:

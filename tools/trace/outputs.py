@@ -8,6 +8,7 @@ does both for ``ladder run`` (its own trace, everything on).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from dataclasses import dataclass, field
@@ -41,11 +42,14 @@ class ReportOutput:
 def trace_report(trace: str | os.PathLike[str], *, dbc: str | os.PathLike[str] | None = None,
                  channel: str | None = None, bitrate: int | None = None, control: bool | None = False,
                  figures: bool = False, sway_source: SwaySource = "auto",
-                 progress: Progress | None = None) -> ReportOutput:
+                 progress: Progress | None = None, shown_as: str | None = None) -> ReportOutput:
     """Bus statistics of ``trace`` and the control section (a second, decoding pass) with
     ``control`` True, or with None (auto) where the trace has the signals it needs (else
-    a note says why it is left out); with ``figures`` its PNG figures too."""
+    a note says why it is left out); with ``figures`` its PNG figures too. The report
+    names the trace ``shown_as`` (default: its path as read)."""
     report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress)
+    if shown_as is not None:
+        report = dataclasses.replace(report, path=shown_as)
     bus_text, document = report_text(report), report_json(report)
     if control is False:
         return ReportOutput(bus_text, document, sections={"Bus": bus_text})
@@ -103,12 +107,13 @@ def report_html(title: str, output: ReportOutput) -> str:
 
 
 def write_trace_report(trace_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
-                       html: bool = True) -> list[Path]:
+                       html: bool = True, shown_as: str | None = None) -> list[Path]:
     """Write the full report of ``trace_path`` (bus and control sections, figures, and with
-    ``html`` the single-file page) into ``out_dir``; returns the paths written."""
+    ``html`` the single-file page) into ``out_dir``, naming the trace ``shown_as`` (default:
+    ``trace_path``; ``ladder run`` names where its staged folder goes); returns the paths written."""
     folder = Path(out_dir)
     check_out_folder(folder, "report folder")
-    output = trace_report(trace_path, control=True, figures=True)
+    output = trace_report(trace_path, control=True, figures=True, shown_as=shown_as)
     html_path = folder / f"{Path(trace_path).name}.report.html" if html else None
     files = trace_report_files(output, trace_path, folder, html_path=html_path)
     write_files(files)

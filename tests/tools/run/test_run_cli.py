@@ -67,6 +67,9 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     assert "trajectory identical to the direct lock-step run, bit for bit" in line
     assert float(line.split("peak |v| ")[1].split("%")[0]) < 35.0  # the paper's bound, over the bus too
     assert (out / "trace.log.report.html").read_text().startswith("<!DOCTYPE html>")
+    # the report names the trace where it ends up, not the staging folder it was written in
+    assert (out / "trace.log.report.txt").read_text().split("\n", 1)[0].split()[1] == str(out / "trace.log")
+    assert json.loads((out / "trace.log.report.json").read_text())["trace"]["path"] == str(out / "trace.log")
     assert not list(out.glob("*.tmp")) and not list(out.glob(".*"))
 
 
