@@ -3,6 +3,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-#: where the control metrics take the sway from: auto (the strain gauge, else the ECU's v0_hat), or one of them
+#: where the control metrics take the sway from: auto (the ECU's v0_hat when the trace has it, else the strain
+#: gauge), or one of them
 SwaySource = Literal["auto", "strain", "v0_hat"]
 SWAY_SOURCES: tuple[SwaySource, ...] = ("auto", "strain", "v0_hat")

@@ -14,7 +14,7 @@ from typing import Any
 
 from tools.trace.analyse import Progress, decode_trace
 from tools.trace.choices import SwaySource
-from tools.trace.control import ControlReport, SpectralPeak, control_report
+from tools.trace.control import SETTLE_FRACTION, ControlReport, SpectralPeak, control_report
 from tools.trace.outputs import ReportOutput
 from tools.trace.report import SWAY_SOURCE_TEXT, control_json, finite, move_row, number
 
@@ -25,7 +25,7 @@ MOVE_METRICS = (
     ("peak_during_m", "peak |v| during the move", "m"),
     ("peak_after_m", "peak |v| after the reference stops", "m"),
     ("first_swing_m", "first swing (one T0 from the start)", "m"),
-    ("settling_periods", "settling below 10 % of the largest sway", "T0"),
+    ("settling_periods", f"settling below {100 * SETTLE_FRACTION:g} % of the largest sway", "T0"),
     ("damping_ratio", "damping ratio (log decrement)", ""),
     ("tracking_delay_s", "tracking delay behind z1_ref", "s"),
 )

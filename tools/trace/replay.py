@@ -159,10 +159,7 @@ def _cycle_rows(valve: DecodedMessage, status: DecodedMessage, path: str) -> tup
         raise TraceError(f"ValveCommand of ECU cycle {k + 1} missing or repeated after t = "
                          f"{valve.timestamp[jumps[0]]:.6f} s (next frame says cycle {cycles[jumps[0] + 1]}): "
                          "replay needs every cycle's frame; record the whole bus without filters", path)
-    status_cycles = _unwrap(status.raw["Status_EcuCycle"], 16)
-    status_rows = np.full(len(cycles), -1, np.int64)
-    inside = (status_cycles >= 0) & (status_cycles < len(cycles))
-    status_rows[status_cycles[inside][::-1]] = np.flatnonzero(inside)[::-1]  # the first frame of a cycle
+    status_rows = _first_rows(_unwrap(status.raw["Status_EcuCycle"], 16), len(cycles))
     missing = np.flatnonzero(status_rows < 0)
     if missing.size:
         raise TraceError(f"no EcuStatus frame of ECU cycle {missing[0]} (ValveCommand at t = "
@@ -201,10 +198,14 @@ def _diagnostic_rows(columns: DecodedMessage, valve_times: np.ndarray, count: in
     """Row of each cycle's diagnostic frame (-1: none), by alive counter next to the latest ValveCommand."""
     latest = np.maximum(np.searchsorted(valve_times, columns.timestamp, side="right") - 1, 0)
     offset = (columns.counter - latest) % COUNTER_MODULUS
-    cycles = latest + np.where(offset > COUNTER_MODULUS // 2, offset - COUNTER_MODULUS, offset)
+    return _first_rows(latest + np.where(offset > COUNTER_MODULUS // 2, offset - COUNTER_MODULUS, offset), count)
+
+
+def _first_rows(cycles: np.ndarray, count: int) -> np.ndarray:
+    """Row of the first frame of each cycle 0..count-1 (-1: none), from every frame's cycle number."""
     rows = np.full(count, -1, np.int64)
     inside = (cycles >= 0) & (cycles < count)
-    rows[cycles[inside][::-1]] = np.flatnonzero(inside)[::-1]
+    rows[cycles[inside][::-1]] = np.flatnonzero(inside)[::-1]  # assigned last to first: the first frame stays
     return rows
 
 

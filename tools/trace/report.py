@@ -19,7 +19,7 @@ import math
 from typing import Any
 
 from tools.trace.analyse import TraceReport
-from tools.trace.control import ControlReport, MoveMetrics, SpectralPeak
+from tools.trace.control import SETTLE_FRACTION, ControlReport, MoveMetrics, SpectralPeak
 from tools.trace.stats import CENSUS_COUNTS, BusSummary
 
 SCHEMA = "ladder.trace.report/1"
@@ -61,25 +61,26 @@ def report_json(report: TraceReport) -> dict[str, Any]:
     }
 
 
+def number(value: float | None, decimals: int = 3) -> str:
+    """``value`` with ``decimals`` decimals, "-" when absent or not finite."""
+    return "-" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
+
+
 _COLUMNS = (
     ("ID", 11, lambda m: id_hex(m.frame_id, m.extended)),
     ("message", 17, lambda m: m.name),
     ("frames", 9, lambda m: f"{m.count:,}"),
-    ("cycle", 6, lambda m: _ms(m.cycle_time_ms, 1)),
-    ("mean", 8, lambda m: _ms(m.cycle_mean_ms)),
-    ("min", 8, lambda m: _ms(m.cycle_min_ms)),
-    ("max", 8, lambda m: _ms(m.cycle_max_ms)),
-    ("p99 jit", 8, lambda m: _ms(m.jitter_p99_ms)),
+    ("cycle", 6, lambda m: number(m.cycle_time_ms, 1)),
+    ("mean", 8, lambda m: number(m.cycle_mean_ms)),
+    ("min", 8, lambda m: number(m.cycle_min_ms)),
+    ("max", 8, lambda m: number(m.cycle_max_ms)),
+    ("p99 jit", 8, lambda m: number(m.jitter_p99_ms)),
     ("gaps(lost)", 11, lambda m: f"{m.gaps}({m.frames_lost_in_gaps})"),
     ("ctr rep", 7, lambda m: str(m.counter_repeats)),
     ("skip(lost)", 11, lambda m: f"{m.counter_skips}({m.frames_lost_by_counter})"),
     ("CRC", 5, lambda m: str(m.crc_errors)),
     ("DLC", 5, lambda m: str(m.dlc_errors)),
 )
-
-
-def _ms(value: float | None, decimals: int = 3) -> str:
-    return "-" if value is None else f"{value:.{decimals}f}"
 
 
 def _percent(value: float | None) -> str:
@@ -175,11 +176,6 @@ def control_json(report: ControlReport) -> dict[str, Any]:
     }
 
 
-def number(value: float | None, decimals: int = 3) -> str:
-    """``value`` with ``decimals`` decimals, "-" when absent or not finite."""
-    return "-" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
-
-
 _MOVE_COLUMNS = (
     ("move", 4, lambda i, m: str(i)),
     ("by", 9, lambda i, m: m.move.detected_by),
@@ -215,8 +211,9 @@ def control_text(report: ControlReport) -> str:
         _aligned([title for title, _, _ in _MOVE_COLUMNS], _MOVE_COLUMNS),
         *(_aligned([cell(i, m) for _, _, cell in _MOVE_COLUMNS], _MOVE_COLUMNS)
           for i, m in enumerate(report.moves, 1)),
-        "(settle: from the largest sway until below 10 % of it, '-' not within the window; damping: log "
-        "decrement after the stop, '-' under two extrema; delay: cage angle behind z1_ref at half the move)",
+        f"(settle: from the largest sway until below {100 * SETTLE_FRACTION:g} % of it, '-' not within the window; "
+        "damping: log decrement after the stop, '-' under two extrema; delay: cage angle behind z1_ref at half the "
+        "move)",
         *(f"note: {note}" for note in report.notes),
     ]
     return "\n".join(lines) + "\n"
