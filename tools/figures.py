@@ -80,23 +80,28 @@ def lines_figure(lines: Sequence[Line], xlabel: str, ylabel: str, title: str) ->
 def panels_figure(panels: Sequence[tuple[str, Sequence[Line]]], xlabel: str, ylabel: str, title: str,
                   robust_limits: bool = False) -> bytes:
     """Fig. 7 layout: one panel a (title, lines), on a shared time axis. With
-    ``robust_limits`` each panel's y range spans its lines' 0.5-99.5 percentiles (plus a
-    10 % margin), so that a few outlying samples do not flatten the rest."""
+    ``robust_limits`` each panel's y range is :func:`robust_range` of its lines."""
     figure, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(8, 2.6 * len(panels)), squeeze=False)
     for axis, (panel_title, lines) in zip(axes[:, 0], panels):
         for line in lines:
             _draw(axis, line)
         if robust_limits and lines:
-            bounds = [np.percentile(line.value, (0.5, 99.5)) for line in lines]
-            low, high = np.min(bounds), np.max(bounds)
-            margin = 0.1 * (high - low) or 0.5
-            axis.set_ylim(low - margin, high + margin)
+            axis.set_ylim(*robust_range(lines))
         axis.set_title(panel_title, fontsize=10)
         finish_axis(axis, ylabel, legend_loc="lower right")
     axes[-1, 0].set_xlabel(xlabel)
     figure.suptitle(title)
     figure.tight_layout()
     return png_bytes(figure)
+
+
+def robust_range(lines: Sequence[Line]) -> tuple[float, float]:
+    """A y range over the 0.5-99.5 percentiles of every line's values, plus a 10 % margin
+    (0.5 when they are flat), so that a few outlying samples do not flatten the rest."""
+    bounds = [np.percentile(line.value, (0.5, 99.5)) for line in lines]
+    low, high = np.min(bounds), np.max(bounds)
+    margin = 0.1 * (high - low) or 0.5
+    return low - margin, high + margin
 
 
 def amplitude_spectrum(signal: np.ndarray, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
