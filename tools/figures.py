@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, Literal
 
 import matplotlib
 
@@ -22,6 +23,8 @@ import numpy as np  # noqa: E402
 PNG_DPI = 110
 LEGEND_FONT_SIZE = 8
 GRID_ALPHA = 0.3
+#: where the layouts put a legend
+LegendPlace = Literal["best", "upper right", "lower right"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +52,8 @@ def png_bytes(figure: plt.Figure) -> bytes:
     return buffer.getvalue()
 
 
-def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: str = "best", which: str = "major") -> None:
+def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: LegendPlace = "best",
+                which: Literal["major", "minor", "both"] = "major") -> None:
     """The common dress of an axis: its y label, a light grid (of ``which`` ticks) and a
     small legend at ``legend_loc`` (none when the axis has no line)."""
     axis.set_ylabel(ylabel)
@@ -59,7 +63,8 @@ def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: str = "best", which: st
 
 
 def _draw(axis: plt.Axes, line: Line) -> None:
-    style = {name: value for name, value in (("linewidth", line.width), ("color", line.color)) if value is not None}
+    style: dict[str, Any] = {name: value for name, value in (("linewidth", line.width), ("color", line.color))
+                             if value is not None}
     drawn, = axis.plot(line.t, line.value, line.style, label=line.label, **style)
     for mark_s in line.marks:
         axis.axvline(mark_s, color=drawn.get_color(), linestyle=":", linewidth=0.8)

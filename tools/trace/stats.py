@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -317,10 +318,10 @@ class BusStatistics:
             return sum(bits(m.is_extended_frame, m.length) * 1e6 / m.cycle_time_us for m in self.codec) / self.bitrate
 
         messages = tuple(accumulator.result() for accumulator in self._messages)
+        by_stuffing: dict[str, Any] = {f"bits_{stuffing}": bits for stuffing, bits in self.bits.items()}
+        by_stuffing.update({f"load_{stuffing}": load(bits) for stuffing, bits in self.bits.items()})
         bus_load = BusLoad(
-            bitrate=self.bitrate, duration_s=census.duration_s,
-            **{f"bits_{stuffing}": bits for stuffing, bits in self.bits.items()},
-            **{f"load_{stuffing}": load(bits) for stuffing, bits in self.bits.items()},
+            bitrate=self.bitrate, duration_s=census.duration_s, **by_stuffing,
             dbc_unstuffed=float(predicted(unstuffed_bits)), dbc_worst_case=float(predicted(worst_case_bits)),
         )
         return BusSummary(
