@@ -6,5 +6,9 @@
   (:class:`tools.trace.frames.FrameBlock`); the fast candump reader is
   :mod:`tools.trace.candump`;
 - :mod:`tools.trace.bitstuff`: CRC-15, exact and worst-case frame lengths;
-- :mod:`tools.trace.report`: text table and JSON. See ``docs/trace.md``.
+- :mod:`tools.trace.report`: text table and JSON;
+- :mod:`tools.trace.signals` (the physical signals and the sway of a decoded trace) and
+  :mod:`tools.trace.control` (the control metrics), :mod:`tools.trace.plots` (figures),
+  :mod:`tools.trace.compare`, :mod:`tools.trace.replay`, :mod:`tools.trace.monitor`;
+  the verb is :mod:`tools.trace.cli`. See ``docs/trace.md``.
 """

@@ -8,13 +8,6 @@ import can
 import numpy as np
 
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
-from tools.trace.synth import candump_line
-
-
-def write_candump_frames(path: Path, frames: Iterable[tuple[int, int, bytes]], channel: str = "vcan0") -> Path:
-    """(time us, standard id, payload) -> candump log."""
-    path.write_text("".join(candump_line(t, frame_id, data, channel) for t, frame_id, data in frames))
-    return path
 
 
 def write_with_python_can(path: Path, messages: list[can.Message]) -> Path:
