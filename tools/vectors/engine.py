@@ -6,10 +6,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from tools.vectors.format import (
-    Case, Column, CycleSpec, Provenance, VectorCase, VectorFormatError, read_case, write_case,
-)
+from tools.vectors.format import VectorCase, read_case, write_case
 from tools.vectors.protocol import Executable, Implementation, label, run_case
+from tools.vectors.spec import Case, Column, CycleSpec, Provenance, VectorFormatError
 
 
 def generate(cases: Sequence[Case], implementation: Implementation | Executable,

@@ -14,10 +14,10 @@ import sys
 from collections.abc import Iterable
 from typing import TextIO
 
-from tools.vectors.format import CycleSpec, RowError, format_row, parse_row, range_error
 from tools.vectors.protocol import (
     DONE, END, ERROR, READY, RESET, Implementation, checked_outputs,
 )
+from tools.vectors.spec import CycleSpec, RowError, format_row, parse_row, range_error
 from tools.vectors.targets import TARGETS
 
 _PARAMETER = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)=(-?[0-9]+)")

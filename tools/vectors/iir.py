@@ -14,7 +14,7 @@ from collections.abc import Mapping
 
 from firmware_ref.fixed.ops import SatCounter, mac, sat, shl_sat, shr_round, sub_sat
 from firmware_ref.period import TS_US
-from tools.vectors.format import Case, Column, CycleSpec
+from tools.vectors.spec import Case, Column, CycleSpec
 
 VERSION = "1"
 GUARD_BITS = 8  # state Q23 = input Q15 << 8

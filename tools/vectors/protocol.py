@@ -25,7 +25,7 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import IO, Protocol
 
-from tools.vectors.format import Case, CycleSpec, RowError, format_row, parse_row
+from tools.vectors.spec import Case, CycleSpec, RowError, format_row, parse_row
 
 RESET, READY, END, DONE, ERROR = "RESET", "READY", "END", "DONE", "ERROR"
 _STDERR_TAIL_CHARS = 2000

@@ -14,8 +14,8 @@ from pathlib import Path
 import firmware_ref
 from tools.tables.files import GENERATED_DIR
 from tools.vectors import controller, iir
-from tools.vectors.format import Case, CycleSpec
 from tools.vectors.protocol import Executable, Implementation, ImplementationError
+from tools.vectors.spec import Case, CycleSpec
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
 #: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h

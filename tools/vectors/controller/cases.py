@@ -1,0 +1,189 @@
+"""The controller's vector cases (``cases(seed)``, listed in docs/c_twin.md): closed-loop
+runs of the plant emulator with the Python fixed-point cycle (tools/core/loop.py),
+recorded as the raw inputs the cycle saw, with scripted changes on top (script.py) for
+faults, schedule breakpoints and saturation. The seed sets the plant's sensor noise;
+same seed, same bytes."""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from firmware_ref.fixed.cycle import Inputs
+from tools.vectors.controller.script import (
+    Change, Episode, Event, Script, cycle_time_s, episode_blocks, held_steps, lever_move, lever_profile,
+    schedule_walk, set_to, step_from_previous, toward,
+)
+from tools.vectors.spec import Case
+
+@dataclass(frozen=True)
+class _Run:
+    """A case: a closed-loop scenario (tools.core.scenario.Scenario's fields but the seed),
+    optionally with scripted changes."""
+
+    name: str
+    description: str
+    scenario: Mapping[str, object]
+    events: tuple[Event, ...] = ()
+
+    def case(self, seed: int) -> Case:
+        from tools.core.loop import LAWS, OBSERVERS, simulate_fixed
+        from tools.core.scenario import Scenario
+
+        scenario = Scenario(**self.scenario, seed=seed)
+        script = Script(self.events)
+        recorded: list[tuple[int, ...]] = []
+
+        def record(k: int, actual: Inputs) -> Inputs:
+            inputs = script(k, actual)
+            recorded.append(tuple(inputs))
+            return inputs
+
+        simulate_fixed(scenario, tamper=record)
+        return Case(self.name, self.description,
+                    {"law": LAWS[scenario.mode], "observer": OBSERVERS[scenario.observer]}, recorded)
+
+
+def _stale(name: str, cycles: int) -> tuple[int, int, Change]:
+    """The frame ``name`` not fresh for ``cycles`` cycles from +30 (fault if > 3)."""
+    return (30, 29 + cycles, set_to(**{f"{name}_fresh": 0}))
+
+
+def _fault_stale() -> _Run:
+    frames = ("lever", "angle", "strain", "gyro", "length_load")
+    episodes = [Episode(((10, 12, set_to(**{f"{frame}_fresh": 0})),  # 3 cycles: held, no fault
+                          _stale(frame, 5)), 1.0 if index % 2 == 0 else -1.0)
+                for index, frame in enumerate(frames)]
+    episodes += [
+        # a second cause while in FAULT joins fault_code; a stale frame during the
+        # recovery count restarts it
+        Episode((_stale("gyro", 6), (33, 40, set_to(strain_fresh=0)), (60, 64, set_to(angle_fresh=0)))),
+        Episode((_stale("strain", 4),), 0.0),  # in STANDBY
+    ]
+    points, events, cycles = episode_blocks(episodes)
+    power_up = [Event(0, 5, set_to(length_load_fresh=0)), Event(0, 2, set_to(lever_fresh=0)),
+                Event(3, 8, set_to(gyro_fresh=0))]  # INIT with causes: estimators restart
+    return _Run("fault_stale", "every frame stale below the limit (3 cycles, held) and beyond it (fault), "
+                "during a move; a second cause in FAULT, a stale frame during recovery, a fault in STANDBY; "
+                "frames missing at power-up (INIT); recovery to STANDBY after each",
+                dict(length_m=53.2, payload_kg=300.0, lever=lever_profile(points, "fault_stale"),
+                     start_angle_deg=60.0, duration_s=cycle_time_s(cycles)), tuple(power_up + events))
+
+
+def _fault_range() -> _Run:
+    episodes = [
+        Episode(((10, 10, set_to(lever=1000)), (30, 31, set_to(lever=1001)))),
+        Episode(((10, 10, set_to(lever=-1000)), (30, 31, set_to(lever=-1001))), -1.0),
+        Episode(((10, 10, set_to(strain=300_000)), (11, 11, set_to(strain=-300_000)), (30, 30, set_to(strain=300_001)))),
+        Episode(((30, 30, set_to(strain=-300_001)),), 0.0),  # in STANDBY
+        Episode(((10, 10, set_to(gyro=30_000)), (11, 11, set_to(gyro=-30_000)), (30, 31, set_to(gyro=30_001)))),
+        Episode(((30, 30, set_to(gyro=-30_001)),), -1.0),
+        Episode(((5, 29, toward("angle", 78_000, 400)), (30, 30, set_to(angle=78_001)),
+                  (31, 60, toward("angle", None, 400)))),
+        Episode(((10, 24, toward("length", 56_000, 200)), (25, 30, set_to(length=56_000)),
+                  (31, 31, set_to(length=56_001)), (32, 60, toward("length", None, 200))), -1.0),
+        Episode(((10, 29, toward("load", 5_000, 1000)), (30, 31, set_to(load=5_001)),
+                  (32, 60, toward("load", None, 1000)))),
+    ]
+    points, events, cycles = episode_blocks(episodes)
+    return _Run("fault_range", "every input at its plausible limit (no fault) and one LSB beyond it (fault), "
+                "during a move or in STANDBY; angle, length and load ramped there below the jump limits; "
+                "recovery after each",
+                dict(length_m=53.2, payload_kg=250.0, lever=lever_profile(points, "fault_range"),
+                     start_angle_deg=70.0, duration_s=cycle_time_s(cycles)), tuple(events))
+
+
+def _fault_jump() -> _Run:
+    episodes = [
+        Episode(((10, 10, step_from_previous("angle", 500)), (11, 29, toward("angle", None, 400)),
+                  (30, 30, step_from_previous("angle", 501)), (31, 60, toward("angle", None, 400)))),
+        Episode(((10, 10, step_from_previous("angle", -500)), (11, 29, toward("angle", None, 400)),
+                  (30, 30, step_from_previous("angle", -501)), (31, 60, toward("angle", None, 400))), -1.0),
+        Episode(((10, 10, step_from_previous("length", 250)), (11, 29, toward("length", None, 200)),
+                  (30, 30, step_from_previous("length", 251)), (31, 60, toward("length", None, 200)))),
+        Episode(((10, 10, step_from_previous("length", -250)), (11, 29, toward("length", None, 200)),
+                  (30, 30, step_from_previous("length", -251)), (31, 60, toward("length", None, 200))), -1.0),
+        Episode(((5, 9, toward("load", 500, 1000)), (10, 10, step_from_previous("load", 4000)),
+                  (11, 24, toward("load", 700, 1000)), (25, 29, set_to(load=700)),
+                  (30, 30, step_from_previous("load", 4001)), (31, 60, toward("load", None, 1000)))),
+        Episode(((5, 9, toward("load", 4900, 1000)), (10, 10, step_from_previous("load", -4000)),
+                  (11, 24, toward("load", 4800, 1000)), (25, 29, set_to(load=4800)),
+                  (30, 30, step_from_previous("load", -4001)), (31, 60, toward("load", None, 1000))), -1.0),
+        Episode(((5, 30, toward("angle", -15_001, 400)), (31, 60, toward("angle", None, 400)))),
+    ]
+    points, events, cycles = episode_blocks(episodes)
+    return _Run("fault_jump", "angle, length and load jumping by exactly their limit (no fault) and one more "
+                "(fault), both ways; the angle ramped below its plausible range from -7 deg; recovery after each",
+                dict(length_m=40.0, payload_kg=200.0, lever=lever_profile(points, "fault_jump"),
+                     start_angle_deg=-7.0, duration_s=cycle_time_s(cycles)), tuple(events))
+
+
+def _saturation() -> _Run:
+    episodes = [
+        Episode(((30, 39, set_to(strain=(1 << 23) - 1)), (40, 49, set_to(strain=-(1 << 23))),
+                  (50, 59, set_to(gyro=(1 << 15) - 1)), (60, 69, set_to(gyro=-(1 << 15))))),
+        Episode(((30, 30, set_to(lever=-(1 << 15))), (31, 31, set_to(lever=(1 << 15) - 1)),
+                  (32, 36, set_to(angle=(1 << 19) - 1)), (37, 41, set_to(angle=-(1 << 19))),
+                  (42, 46, set_to(length=0, load=(1 << 16) - 1)), (47, 51, set_to(length=(1 << 16) - 1, load=0)))),
+    ]
+    points, events, cycles = episode_blocks(episodes, 250)
+    return _Run("saturation", "extreme raw words during a move: strain at both ends of its word "
+                "(strain_deflection saturates every cycle), gyro at both ends, then lever, angle, length and "
+                "load at their word limits (schedule clamped); recovery after each",
+                dict(length_m=53.2, payload_kg=300.0, lever=lever_profile(points, "saturation"),
+                     start_angle_deg=60.0, duration_s=cycle_time_s(cycles)), tuple(events))
+
+
+def _runs() -> list[_Run]:
+    from plant_emulator.plant import LoadStep, Telescope
+
+    grid_length_mm = 30_000
+    walk, walk_cycles = schedule_walk(grid_length_mm)
+    grid = dict(length_m=grid_length_mm / 1000, payload_kg=100.0, start_angle_deg=50.0, duration_s=cycle_time_s(walk_cycles),
+                lever=lever_profile([(0.0, 0.0, False), (0.5, 0.0, False), (0.5, 0.0, True)], "rest_pressed"))
+    both_ways = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (4.0, -1.0, True), (7.0, 0.0, True),
+                        (12.0, 0.0, True)])
+    return [
+        _Run("paper_move_53m", "the paper's move 65 -> 71 deg at 53.2 m, 300 kg: full law, MIMO observer",
+             dict(duration_s=12.0)),
+        _Run("paper_observer_40m", "full lever up for 6 s at 40 m, 100 kg: full law, the paper's observer",
+             dict(length_m=40.0, payload_kg=100.0, observer="paper", start_angle_deg=40.0,
+                  lever=lever_move(1.0, 7.0, 1.0, 9.0, "up_6s"))),
+        _Run("feedforward_30m", "full lever down for 5 s at 30 m, empty cage: feedforward only",
+             dict(length_m=30.0, payload_kg=0.0, mode="feedforward", start_angle_deg=60.0,
+                  lever=lever_move(1.0, 6.0, -1.0, 8.0, "down_5s"))),
+        _Run("law_off_20m", "half lever up for 3 s at 20 m: law off (the lever's command, ramped)",
+             dict(length_m=20.0, payload_kg=150.0, mode="off", start_angle_deg=30.0,
+                  lever=lever_move(1.0, 4.0, 0.5, 6.0, "half_up_3s"))),
+        _Run("end_stop_upper", "full lever up from 72 deg at 53.2 m: the reference stops at the window's upper edge",
+             dict(start_angle_deg=72.0, lever=lever_move(1.0, 8.0, 1.0, 8.0, "up_7s"))),
+        _Run("end_stop_lower", "full lever down from -9 deg at 12 m (overtone above Nyquist): the reference stops "
+                               "at the window's lower edge",
+             dict(length_m=12.0, payload_kg=0.0, start_angle_deg=-9.0, lever=lever_move(1.0, 8.0, -1.0, 8.0, "down_7s"))),
+        _Run("end_stop_upper_law_off", "full lever up from 72.5 deg, law off: the command stops at the window's edge",
+             dict(mode="off", start_angle_deg=72.5, lever=lever_move(1.0, 6.0, 0.9, 6.0, "up_5s"))),
+        _Run("full_lever_both_ways", "full lever up for 3 s, straight to full down for 3 s, at 35 m: "
+                                     "acceleration-limited reversal",
+             dict(length_m=35.0, payload_kg=300.0, start_angle_deg=45.0, lever=lever_profile(both_ways, "both_ways"))),
+        _Run("deadman_release", "full lever up at 45 m; the deadman released mid-move (valve ramps to 0, STANDBY) "
+                                "and pressed again with the lever still full (ACTIVE, reference from rest)",
+             dict(length_m=45.0, payload_kg=200.0, start_angle_deg=40.0,
+                  lever=lever_move(1.0, 8.0, 1.0, 11.0, "deadman", release_s=3.0, press_s=5.0))),
+        _Run("telescope_and_load", "the ladder extends 36 -> 46 m at 5 m/s while the lever moves (five length "
+                                   "breakpoints crossed), then the payload steps 0 -> 300 kg",
+             dict(length_m=36.0, payload_kg=0.0, start_angle_deg=50.0, lever=lever_move(1.0, 4.0, 1.0, 8.0, "up_3s"),
+                  disturbances=(Telescope(1_000_000, 46.0, 5.0), LoadStep(5_000_000, 300.0)))),
+        _Run("schedule_grid_mimo", "length at every schedule breakpoint, 1 mm either side, half-way, below and "
+                                   "beyond the grid; load at, between and beyond its breakpoints (MIMO tables)",
+             grid, tuple(walk)),
+        _Run("schedule_grid_paper", "the same walk through the grid with the paper observer's tables",
+             {**grid, "observer": "paper"}, tuple(walk)),
+        _fault_stale(),
+        _fault_range(),
+        _fault_jump(),
+        _saturation(),
+    ]
+
+
+def cases(seed: int) -> list[Case]:
+    """The controller's vector cases (docs/c_twin.md); ``seed`` seeds every plant's noise."""
+    return [run.case(seed) for run in _runs()]
