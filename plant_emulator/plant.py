@@ -9,85 +9,34 @@ being the tip deflections of the bending modes (positive towards increasing phi_
 
 Over each sub-step r and F_tip are held and the linear part is integrated exactly
 (zero-order hold through the matrix exponential, cached per sub-step length and matrices
-for all plants, applied by :func:`zoh_step` in plain float arithmetic: the state is a
-list of Python floats, as numpy's per-call overhead exceeds the arithmetic of 6-8
-states). The nonlinear parts are evaluated at sub-step boundaries: k_A(phi), the rate
-clip, the end stops (angle clamped, rate zeroed, the modes take the matching impulse
+for all plants, applied in plain float arithmetic: zoh.py). The nonlinear parts are
+evaluated at sub-step boundaries: k_A(phi), the rate clip, the end stops (angle clamped, rate zeroed, the modes take the matching impulse
 dv_i += -kappa_i w_i^2 dphi_A, each arrival counted), the ladder length during
 telescoping, and the tip force (at the sub-step's midpoint). Sub-steps end at most every
 ``max_substep_us`` and at every disturbance event, so runs are reproducible to the bit.
 
 F_tip is the sum of the scheduled tip forces and the weight of the payload added since
 the start, -(payload - initial payload) g cos(phi_A): the initial state is the tared,
-deflection-free equilibrium.
+deflection-free equilibrium. The disturbances (tip forces, load steps, telescoping) are
+the dataclasses of disturbances.py.
 """
 from __future__ import annotations
 
-import functools
 import heapq
 import math
 import operator
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from plant_emulator.beam import ModalSet, modal_set
+from plant_emulator.disturbances import Disturbance, LoadStep, Telescope, TipForce
 from plant_emulator.params import PlantParams
 from plant_emulator.sensors import SensorState
+from plant_emulator.zoh import DISCRETIZATION_CACHE_SIZE, ZohStep, shared_zoh_step
 
 GRAVITY_M_S2 = 9.80665
 DEFAULT_MAX_SUBSTEP_US = 10_000
 DEFAULT_LENGTH_QUANTUM_M = 0.05
-DISCRETIZATION_CACHE_SIZE = 512
-#: x(t + dt) from (x, r, F_tip): the ZOH step of one sub-step length and modal set
-ZohStep = Callable[[Sequence[float], float, float], list[float]]
-#: ZOH steps of all plants by (A, B, sub-step length in us), at most DISCRETIZATION_CACHE_SIZE:
-#: a plant built again (the same run repeated, uncontrolled then controlled) finds its steps
-_SHARED_STEPS: dict[tuple[bytes, bytes, int], ZohStep] = {}
-
-
-@dataclass(frozen=True)
-class TipForce:
-    """A force at the tip (N, positive towards increasing phi_A) from ``start_us`` on.
-
-    ``shape`` "rectangle" holds ``peak_n`` for ``duration_us``; "one_minus_cosine" is a
-    gust 0.5 peak (1 - cos(2 pi (t - start)/duration)).
-    """
-
-    start_us: int
-    duration_us: int
-    peak_n: float
-    shape: Literal["rectangle", "one_minus_cosine"] = "rectangle"
-
-    def force_n(self, t_us: float) -> float:
-        elapsed = t_us - self.start_us
-        if not 0 <= elapsed < self.duration_us:
-            return 0.0
-        if self.shape == "rectangle":
-            return self.peak_n
-        return 0.5 * self.peak_n * (1.0 - math.cos(2.0 * math.pi * elapsed / self.duration_us))
-
-
-@dataclass(frozen=True)
-class LoadStep:
-    """The payload in the cage becomes ``payload_kg`` at ``at_us`` (people stepping in/out)."""
-
-    at_us: int
-    payload_kg: float
-
-
-@dataclass(frozen=True)
-class Telescope:
-    """From ``start_us`` the ladder extends or retracts to ``target_length_m`` at ``rate_m_s``."""
-
-    start_us: int
-    target_length_m: float
-    rate_m_s: float = 0.5
-
-
-Disturbance = TipForce | LoadStep | Telescope
 
 
 class Plant:
@@ -284,15 +233,9 @@ class Plant:
         self._sigma, self._psi = tuple(self.modes.sigma.tolist()), tuple(self.modes.psi.tolist())
 
     def _discretization(self, dt_us: int) -> ZohStep:
-        """The ZOH step over ``dt_us`` for the current modal set, from the shared cache or
-        computed (a function of the matrices alone, so every plant may share it)."""
-        a, b = self.continuous_matrices()
-        key = (a.tobytes(), b.tobytes(), dt_us)
-        step = _SHARED_STEPS.get(key)
-        if step is None:
-            if len(_SHARED_STEPS) >= DISCRETIZATION_CACHE_SIZE:
-                _SHARED_STEPS.clear()
-            step = _SHARED_STEPS[key] = zoh_step(zoh_discretization((a, b), dt_us * 1e-6))
+        """The ZOH step over ``dt_us`` for the current modal set (zoh.py's shared cache),
+        kept in this plant's own cache of the current modal set."""
+        step = shared_zoh_step(self.continuous_matrices(), dt_us)
         if len(self._steps) >= DISCRETIZATION_CACHE_SIZE:
             self._steps.clear()
         self._steps[dt_us] = step
@@ -387,42 +330,3 @@ class Plant:
         beam = self.params.beam
         if not 0.0 <= payload_kg <= beam.payload_max_kg:
             raise ValueError(f"{what} {payload_kg!r} kg is outside [0, {beam.payload_max_kg:g}] kg")
-
-
-def zoh_discretization(matrices: tuple[np.ndarray, np.ndarray], dt_s: float) -> np.ndarray:
-    """[Ad | Bd] of the exact zero-order-hold discretization over ``dt_s`` seconds."""
-    a, b = matrices
-    states, inputs = b.shape
-    augmented = np.zeros((states + inputs, states + inputs))
-    augmented[:states, :states] = a
-    augmented[:states, states:] = b
-    import scipy.linalg  # only when a plant is built: not paid by verbs that never simulate
-
-    return scipy.linalg.expm(augmented * dt_s)[:states]
-
-
-def zoh_step(matrix: np.ndarray) -> ZohStep:
-    """The step x -> Ad x + Bd [r, F_tip] of ``matrix`` = [Ad | Bd] as a function of
-    (state, rate, force) that returns the new state as a list: the compiled function of
-    the matrix's pattern of nonzero entries (:func:`_compiled_step`) bound to its entries."""
-    rows = matrix.tolist()
-    pattern = tuple(tuple(entry != 0.0 for entry in row) for row in rows)
-    return functools.partial(_compiled_step(pattern), tuple(entry for row in rows for entry in row if entry != 0.0))
-
-
-@functools.lru_cache(maxsize=64)
-def _compiled_step(pattern: tuple[tuple[bool, ...], ...]) -> Callable[..., list[float]]:
-    """``step(entries, state, rate, force)`` for the nonzero ``entries`` (row by row) of a
-    matrix with this pattern, as plain float arithmetic (exact zeros left out). Compiled
-    once per pattern: every sub-step length and modal set of a plant shares it."""
-    states = len(pattern)
-    names = [*(f"x{i}" for i in range(states)), "rate", "force"]
-    count = sum(map(sum, pattern))
-    entries = iter(range(count))
-    sums = [" + ".join(f"c{next(entries)} * {name}" for present, name in zip(row, names) if present) or "0.0"
-            for row in pattern]
-    source = (f"def step(c, x, rate, force):\n    {''.join(f'c{i}, ' for i in range(count))}= c\n"
-              f"    {''.join(f'{name}, ' for name in names[:states])}= x\n    return [{', '.join(sums)}]\n")
-    namespace: dict[str, Callable[..., list[float]]] = {}
-    exec(compile(source, "<plant_emulator.plant zoh_step>", "exec"), namespace)
-    return namespace["step"]

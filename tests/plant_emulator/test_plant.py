@@ -9,11 +9,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-import plant_emulator.plant as plant_module
+import plant_emulator.zoh as zoh_module
 from plant_emulator.beam import modal_set
+from plant_emulator.disturbances import LoadStep, Telescope, TipForce
 from plant_emulator.lever import named_profile
 from plant_emulator.params import load_params
-from plant_emulator.plant import GRAVITY_M_S2, LoadStep, Plant, Telescope, TipForce
+from plant_emulator.plant import GRAVITY_M_S2, Plant
 
 PARAMS = load_params()
 RATE_MAX = math.radians(3.0)
@@ -200,7 +201,7 @@ def test_dynamics_are_deterministic_to_the_bit(monkeypatch):
             plant.advance(1_000 + k % 3)
             plant.advance(9_000 - k % 3)
         return plant.state
-    monkeypatch.setattr(plant_module, "_SHARED_STEPS", {})
+    monkeypatch.setattr(zoh_module, "_SHARED_STEPS", {})
     cold = run()  # computes every discretization; the runs after it find them in the shared cache
     stiffer = run(load_params(overrides={"beam.stiffness_scale": 1.1}))
     np.testing.assert_array_equal(run(), cold)

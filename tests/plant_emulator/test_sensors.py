@@ -9,8 +9,9 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 import plant_emulator.sensors as sensors_module
+from plant_emulator.disturbances import TipForce
 from plant_emulator.params import load_params
-from plant_emulator.plant import Plant, TipForce
+from plant_emulator.plant import Plant
 from plant_emulator.sensors import RAW_RANGES, sample, sample_raw, to_raw
 
 QUIET = load_params(overrides={f"noise.{key}": 0.0 for key in

@@ -134,7 +134,7 @@ def _saturation() -> _Run:
 
 
 def _runs() -> list[_Run]:
-    from plant_emulator.plant import LoadStep, Telescope
+    from plant_emulator.disturbances import LoadStep, Telescope
 
     grid_length_mm = 30_000
     walk, walk_cycles = schedule_walk(grid_length_mm)
