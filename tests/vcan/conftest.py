@@ -1,4 +1,5 @@
-"""Fixtures of the real-SocketCAN tier: vcan0 buses, can-utils peers, candump recordings.
+"""Fixtures of the real-SocketCAN tier: vcan0 buses, can-utils peers, candump recordings,
+the live HIL run the can-utils tests compare against.
 
 Any test that uses ``vcan_channel`` (directly or through ``vcan0``, ``vcan_bus_factory``,
 ``can_utils`` or ``candump_log``) is marked ``vcan`` automatically, so ``make test`` (-m "not vcan")
@@ -19,7 +20,12 @@ from pathlib import Path
 
 import can
 import pytest
+from hil_support import SCENARIO, LiveRun
 
+from can_io.bus import open_bus
+from can_io.nodes.frames import Frame
+from can_io.nodes.hil import run_hil
+from can_io.nodes.trace import TraceWriter
 from tools.vcan.tier import CHANNEL, interface_problem, tier_required
 
 
@@ -132,17 +138,22 @@ class ToolProcess:
 
     def stop(self) -> None:
         """Terminate the program (if still running) and reap it."""
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+        _end(self.process)
         self._reader.join(timeout=5)
         for stream in (self.process.stdout, self.process.stderr):
             if stream is not None:
                 stream.close()
+
+
+def _end(process: subprocess.Popen[str]) -> None:
+    """Terminate ``process`` if it still runs and reap it; killed if it takes over 5 s."""
+    if process.poll() is None:
+        process.terminate()
+    try:
+        process.wait(timeout=5)
+    except subprocess.TimeoutExpired:
+        process.kill()
+        process.wait()
 
 
 class CanUtils:
@@ -250,13 +261,7 @@ class CandumpLog:
 
     def stop(self) -> None:
         """Terminate candump (if still running), reap it and close the file."""
-        if self.process.poll() is None:
-            self.process.terminate()
-        try:
-            self.process.wait(timeout=5)
-        except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
+        _end(self.process)
         if self.process.stderr is not None:
             self.process.stderr.close()
         self._output.close()
@@ -283,3 +288,22 @@ def candump_log(vcan_channel: str) -> Iterator[Callable[[Path], CandumpLog]]:
     for recorder in started:
         recorder.stop()
 
+
+@pytest.fixture(scope="session")
+def live_run(vcan_channel: str, tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
+    """``SCENARIO`` (hil_support.py) in lock-step, plant and ECU in this process on two
+    vcan0 sockets, its trace written by a TraceWriter, while candump -L records vcan0;
+    once a session, for the test files that compare against it."""
+    folder = tmp_path_factory.mktemp("live")
+    delivered: list[Frame] = []
+    with CandumpLog(vcan_channel, folder / "candump_raw.log") as candump:
+        with open_bus("socketcan", vcan_channel) as plant_side, open_bus("socketcan", vcan_channel) as ecu_side, \
+                TraceWriter(folder / "hil_trace.log") as trace:
+            def record(t_us: int, frame: Frame) -> None:
+                delivered.append(frame)
+                trace.record(t_us * 1e-6, frame)
+
+            result = run_hil(SCENARIO, (plant_side, ecu_side), record, keep_history=True)
+        candump.wait_for(len(delivered))
+        recorded = candump.save(folder / "candump.log")
+    return LiveRun(trace.path, recorded, delivered, result)

@@ -6,14 +6,11 @@ is required and vcan0 is missing.
 """
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import pytest
+from lockstep_support import recorded_run, run_against_ecu_process, same_run
 
 from can_io.bus import open_bus
-from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilScenario, run_hil, run_plant_lockstep
+from can_io.nodes.hil import HilScenario
 
 pytestmark = pytest.mark.vcan
 SCENARIO = HilScenario(duration_s=2.0, jitter_us=200, seed=5)
@@ -21,28 +18,16 @@ SCENARIO = HilScenario(duration_s=2.0, jitter_us=200, seed=5)
 
 @pytest.fixture(scope="module")
 def in_memory():
-    delivered: list[tuple[int, Frame]] = []
-    return run_hil(SCENARIO, on_delivery=lambda t, frame: delivered.append((t, frame))), delivered
+    return recorded_run(SCENARIO)
 
 
 def test_one_process_over_vcan_is_the_memory_run_to_the_bit(vcan_channel: str, in_memory) -> None:
-    delivered: list[tuple[int, Frame]] = []
     with open_bus("socketcan", vcan_channel) as plant_side, open_bus("socketcan", vcan_channel) as ecu_side:
-        result = run_hil(SCENARIO, (plant_side, ecu_side), lambda t, frame: delivered.append((t, frame)))
-    assert result.trajectory.identical(in_memory[0].trajectory) and delivered == in_memory[1]
+        over_vcan = recorded_run(SCENARIO, (plant_side, ecu_side))
+    assert same_run(over_vcan, in_memory)
 
 
 def test_ecu_process_on_vcan_is_the_memory_run_to_the_bit(vcan_channel: str, in_memory) -> None:
-    ecu = subprocess.Popen([sys.executable, "-m", "tools.cli", "ecu", "-i", "socketcan", "-c", vcan_channel,
-                            "--connect-timeout", "120"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        delivered: list[tuple[int, Frame]] = []
-        with open_bus("socketcan", vcan_channel) as bus:
-            result = run_plant_lockstep(SCENARIO, bus, 120.0, lambda t, frame: delivered.append((t, frame)))
-        _, err = ecu.communicate(timeout=60)
-    finally:
-        if ecu.poll() is None:
-            ecu.kill()
-            ecu.wait()
-    assert ecu.returncode == 0, err
-    assert result.trajectory.identical(in_memory[0].trajectory) and delivered == in_memory[1]
+    run, _ = run_against_ecu_process(SCENARIO, ["-i", "socketcan", "-c", vcan_channel],
+                                     lambda: open_bus("socketcan", vcan_channel), 120, 60)
+    assert same_run(run, in_memory)

@@ -2,11 +2,9 @@
 bit over every transport (memory, virtual bus, udp_multicast in one and in two processes)."""
 from __future__ import annotations
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from lockstep_support import recorded_run, run_against_ecu_process, same_run
 
 from can_io.bus import open_bus
 from can_io.codec import load_codec
@@ -72,44 +70,26 @@ def test_a_frame_ending_at_the_latch_is_latched() -> None:
     assert second.fresh["TipGyro"] is True
 
 
-def _run(buses=None, scenario: HilScenario = SCENARIO):
-    delivered: list[tuple[int, Frame]] = []
-    result = run_hil(scenario, buses, on_delivery=lambda t, frame: delivered.append((t, frame)))
-    return result, delivered
-
-
 @pytest.fixture(scope="module")
 def in_memory():
-    return _run()
+    return recorded_run(SCENARIO)
 
 
 def test_virtual_bus_run_is_the_memory_run_to_the_bit(in_memory, bus_pair) -> None:
-    result, delivered = _run(bus_pair("virtual"))
-    assert result.trajectory.identical(in_memory[0].trajectory)
-    assert delivered == in_memory[1]
+    virtual = recorded_run(SCENARIO, bus_pair("virtual"))
+    assert same_run(virtual, in_memory)
+    result = virtual[0]
     assert len(result.trajectory) == 300 and result.ecu.frame_counts()["accepted"] == 1230  # 41 input frames a 100 ms
 
 
 def test_udp_multicast_in_one_process_is_the_memory_run_to_the_bit(in_memory, bus_pair, udp_port) -> None:
-    result, delivered = _run(bus_pair("udp_multicast", port=udp_port))
-    assert result.trajectory.identical(in_memory[0].trajectory) and delivered == in_memory[1]
+    assert same_run(recorded_run(SCENARIO, bus_pair("udp_multicast", port=udp_port)), in_memory)
 
 
 def test_ecu_in_another_process_is_the_memory_run_to_the_bit(in_memory, udp_port) -> None:
-    ecu = subprocess.Popen([sys.executable, "-m", "tools.cli", "ecu", "-i", "udp_multicast",
-                            "--bus-kwargs", f"port={udp_port}", "--connect-timeout", "60"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        delivered: list[tuple[int, Frame]] = []
-        with open_bus("udp_multicast", port=udp_port) as bus:
-            result = run_plant_lockstep(SCENARIO, bus, 60.0, lambda t, frame: delivered.append((t, frame)))
-        out, err = ecu.communicate(timeout=30)
-    finally:
-        if ecu.poll() is None:
-            ecu.kill()
-            ecu.wait()
-    assert ecu.returncode == 0, err
-    assert result.trajectory.identical(in_memory[0].trajectory) and delivered == in_memory[1]
+    run, out = run_against_ecu_process(SCENARIO, ["-i", "udp_multicast", "--bus-kwargs", f"port={udp_port}"],
+                                       lambda: open_bus("udp_multicast", port=udp_port), 60, 30)
+    assert same_run(run, in_memory)
     assert "300 cycles" in out
 
 

@@ -1,167 +1,68 @@
-"""HIL over vcan0 with can-utils as the peers (issue 4, section 5); docs/vcan.md lists them.
+"""canplayer as a peer: the ECU reacts to a replayed plant side as it did live (issue 4,
+section 5; docs/vcan.md).
 
-- ``candump -L`` records a lock-step HIL run on vcan0 (plant and ECU nodes in this
-  process, one socket each) while the run writes its own trace (TraceWriter, as
-  ``ladder hil --trace``): python-can's reader and the project's trace reader and
-  decoder read the same frames (ids, data, order) from both, and ``cantools decode``
-  names every frame of candump's log as the trace's.
-- ``canplayer -I log vcan0=can0`` replays the plant-side frames of that trace while an
-  ECU node runs its cycles on vcan0; it must react as it did live. Why and how:
+``canplayer -I log vcan0=can0`` replays the plant-side frames of the live run's trace
+(the ``live_run`` fixture) while an ECU node runs its cycles on vcan0; it must react as
+it did live. Why and how:
 
-  * *Bus time, not Python time.* Under the VM's software emulation the ECU's Python
-    needs more CPU than one emulated core has (measured: its sends fell 0.9-8.8 s behind),
-    so a cycle that latched whatever Python had read by then would latch by scheduling
-    luck. The ECU here latches by the kernel's receive time stamps instead (an MCU whose
-    CAN controller stamps reception): cycle k takes the frames stamped before
-    origin + k * 10 ms, whenever Python gets to it. Only canplayer's timing on vcan0 is
-    left; it runs under SCHED_FIFO where permitted.
-  * *Aligned grid.* The log holds a start frame (canplayer's time base, which it may
-    send late), 20 markers 10 ms apart from ``MARKER_S``, then the plant frames at their
-    live times + ``LEAD_S``. The median of the markers' kernel stamp minus log time is
-    the log's origin; the latches sit ``latch_window_us`` after live's, mid-way in the
-    quietest stretch between plant frames around any live latch, so a frame may come
-    that margin early or late (about 4 ms with 10 ms sensor cycles) before a cycle
-    latches another frame than live did.
-  * *Exact, every cycle:* the ECU received the trace's plant frames, intact and in
-    order, at the stamps candump recorded (to the microsecond), counted nothing bad,
-    and its frames on vcan0 are, cycle for cycle, those of a lock-step ECU node fed the
-    same receptions: the wall clock changed when it sent, not what.
-  * *Exact where comparable:* every cycle before the first frame that reached vcan0 on
-    the other side of a latch than in the live run latched live's snapshot (values,
-    fresh flags, alive counters), and until the first cycle that latched otherwise its
-    five frames are live's byte for byte, valve commands included (the controller is
-    deterministic in its latched inputs). Measured in the VM: the whole run, or up to a
-    stall of the emulator (a frame 4.5-33 ms late) in a loaded one.
-  * *With an allowance, after that:* while the ECU's state machine is in live's state,
-    its valve commands stay within ``VALVE_ALLOWANCE`` of live's; a stall past an
-    input's timeout may fault it, and the comparison ends there.
-  ``ladder trace replay`` is not used on this recording: it pairs each ValveCommand with
-  the frames before it on the bus, which a lagging ECU's late sends break.
-- ``cansend`` injects single bad frames (wrong CRC, repeated and skipped alive
-  counter, short DLC, unknown id) and ``cangen`` bounded bursts into an ECU running
-  ``run_ecu_realtime`` (the loop of ``ladder ecu --realtime``) on vcan0: its report
-  (the lines ``ladder ecu`` prints) counts each kind, equal to what an ECU node fed
-  candump's recording counts, and it keeps cycling.
+* *Bus time, not Python time.* Under the VM's software emulation the ECU's Python
+  needs more CPU than one emulated core has (measured: its sends fell 0.9-8.8 s behind),
+  so a cycle that latched whatever Python had read by then would latch by scheduling
+  luck. The ECU here latches by the kernel's receive time stamps instead (an MCU whose
+  CAN controller stamps reception): cycle k takes the frames stamped before
+  origin + k * 10 ms, whenever Python gets to it. Only canplayer's timing on vcan0 is
+  left; it runs under SCHED_FIFO where permitted.
+* *Aligned grid.* The log holds a start frame (canplayer's time base, which it may
+  send late), 20 markers 10 ms apart from ``MARKER_S``, then the plant frames at their
+  live times + ``LEAD_S``. The median of the markers' kernel stamp minus log time is
+  the log's origin; the latches sit ``latch_window_us`` after live's, mid-way in the
+  quietest stretch between plant frames around any live latch, so a frame may come
+  that margin early or late (about 4 ms with 10 ms sensor cycles) before a cycle
+  latches another frame than live did.
+* *Exact, every cycle:* the ECU received the trace's plant frames, intact and in
+  order, at the stamps candump recorded (to the microsecond), counted nothing bad,
+  and its frames on vcan0 are, cycle for cycle, those of a lock-step ECU node fed the
+  same receptions: the wall clock changed when it sent, not what.
+* *Exact where comparable:* every cycle before the first frame that reached vcan0 on
+  the other side of a latch than in the live run latched live's snapshot (values,
+  fresh flags, alive counters), and until the first cycle that latched otherwise its
+  five frames are live's byte for byte, valve commands included (the controller is
+  deterministic in its latched inputs). Measured in the VM: the whole run, or up to a
+  stall of the emulator (a frame 4.5-33 ms late) in a loaded one.
+* *With an allowance, after that:* while the ECU's state machine is in live's state,
+  its valve commands stay within ``VALVE_ALLOWANCE`` of live's; a stall past an
+  input's timeout may fault it, and the comparison ends there.
+``ladder trace replay`` is not used on this recording: it pairs each ValveCommand with
+the frames before it on the bus, which a lagging ECU's late sends break.
 """
 from __future__ import annotations
 
 import bisect
 import os
-import re
-import socket
 import statistics
 import subprocess
-import sys
-import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import can
-import numpy as np
 import pytest
+from hil_support import (
+    CYCLES, ECU_IDS, SCENARIO, LiveRun, enlarge_receive_buffer, python_can_frames,
+)
 
 from can_io.bus import open_bus
-from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
-from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilResult, HilScenario, make_ecu_node, run_hil
-from can_io.nodes.realtime import JitterReport, frozen_gc, run_ecu_realtime
+from can_io.nodes.hil import make_ecu_node
+from can_io.nodes.realtime import frozen_gc
 from can_io.nodes.trace import TraceWriter
 from firmware_ref.period import TS_US
-from tools.hil.common import ecu_lines
-from tools.trace.analyse import decode_trace
-from tools.trace.formats import TraceReader
 
 pytestmark = pytest.mark.vcan
 
-REPO = Path(__file__).resolve().parents[2]
-DBC = REPO / "dbc" / "ladder.dbc"
-CANTOOLS = Path(sys.executable).with_name("cantools")
-#: the live run: the paper's move (lever full from 1.0 s), 200 us sensor jitter
-SCENARIO = HilScenario(duration_s=2.5, jitter_us=200, seed=5)
-CYCLES = SCENARIO.end_us() // TS_US
-ECU_MESSAGES = tuple(message.name for message in load_codec() if ECU_NODE in message.senders)
-ECU_IDS = frozenset(load_codec()[name].frame_id for name in ECU_MESSAGES)
-PROCESS_TIMEOUT_S = 300.0
-#: the ECU socket's receive queue: holds seconds of traffic while the ECU's Python lags
-ECU_RECEIVE_BUFFER_BYTES = 8 << 20
-SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux; Python's socket module lacks it
-RecordedFrame = tuple[int, bool, bytes]
-
-
-@dataclass(frozen=True)
-class LiveRun:
-    """The live HIL run over vcan0: its own trace, candump's log of it (probes removed),
-    the frames it delivered and the run (its ECU's latches of every cycle)."""
-
-    trace: Path
-    candump: Path
-    delivered: list[Frame]
-    result: HilResult
-
-
-@pytest.fixture(scope="module")
-def live_run(vcan_channel: str, candump_log, tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
-    """``SCENARIO`` in lock-step, plant and ECU in this process on two vcan0 sockets, its
-    trace written by a TraceWriter, while candump -L records vcan0."""
-    folder = tmp_path_factory.mktemp("live")
-    delivered: list[Frame] = []
-    with candump_log(folder / "candump_raw.log") as candump:
-        with open_bus("socketcan", vcan_channel) as plant_side, open_bus("socketcan", vcan_channel) as ecu_side, \
-                TraceWriter(folder / "hil_trace.log") as trace:
-            def record(t_us: int, frame: Frame) -> None:
-                delivered.append(frame)
-                trace.record(t_us * 1e-6, frame)
-
-            result = run_hil(SCENARIO, (plant_side, ecu_side), record, keep_history=True)
-        candump.wait_for(len(delivered))
-        recorded = candump.save(folder / "candump.log")
-    return LiveRun(trace.path, recorded, delivered, result)
-
-
-def python_can_frames(path: Path) -> list[RecordedFrame]:
-    return [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in can.CanutilsLogReader(path)]
-
-
-def project_frames(path: Path) -> list[RecordedFrame]:
-    with TraceReader(path) as reader:
-        return [(int(frame_id), bool(extended), bytes(data[:length]))
-                for block in reader.blocks()
-                for frame_id, extended, length, data in zip(block.arbitration_id, block.is_extended, block.dlc,
-                                                            block.data)]
-
-
-def test_candump_log_of_a_hil_run_holds_the_runs_own_trace(live_run: LiveRun) -> None:
-    ours = python_can_frames(live_run.trace)
-    assert ours == [(frame.frame_id, frame.extended, frame.data) for frame in live_run.delivered]
-    assert python_can_frames(live_run.candump) == ours
-    assert project_frames(live_run.candump) == project_frames(live_run.trace) == ours
-    assert {m.channel for m in can.CanutilsLogReader(live_run.candump)} == {"vcan0"}
-    assert [frame_id for frame_id, _, _ in ours].count(load_codec()["ValveCommand"].frame_id) == CYCLES
-    columns_of_candump, columns_of_trace = decode_trace(live_run.candump), decode_trace(live_run.trace)
-    for name, theirs in columns_of_candump.items():
-        ours_decoded = columns_of_trace[name]
-        assert theirs.crc_ok.all() and np.array_equal(theirs.counter, ours_decoded.counter), name
-        assert all(np.array_equal(theirs.raw[signal], ours_decoded.raw[signal]) for signal in theirs.raw), name
-
-
-def test_cantools_decode_names_every_frame_of_candumps_log(live_run: LiveRun) -> None:
-    with open(live_run.candump, "rb") as log:
-        done = subprocess.run([str(CANTOOLS), "decode", str(DBC)], stdin=log, capture_output=True, text=True,
-                              timeout=PROCESS_TIMEOUT_S, check=True)
-    decoded = [line for line in done.stdout.splitlines() if line.startswith("(")]
-    assert len(decoded) == len(live_run.delivered) and "Unknown" not in done.stdout
-    codec = load_codec()
-    expected = [codec.by_id[frame.frame_id].name for frame in live_run.delivered]
-    assert re.findall(r"::\s*(\w+)\(", done.stdout) == expected
-    assert set(expected) == {message.name for message in codec}
-
-
-# -- canplayer: the ECU reacts to the replayed plant side as it did live ---------------------------
 #: the replayed log: a start frame at 0 s (canplayer takes its time base there and may
 #: send it late), markers every 10 ms from MARKER_S (sent on canplayer's schedule, like
 #: every later frame), the plant frames from LEAD_S on; the id is neither a DBC one nor the
@@ -300,18 +201,6 @@ def same_latch(replayed: Snapshot, live: Snapshot) -> bool:
     return (replayed.values, replayed.fresh, replayed.counters) == (live.values, live.fresh, live.counters)
 
 
-def enlarge_receive_buffer(bus: can.BusABC) -> int:
-    """Give ``bus``'s socket a receive queue of ``ECU_RECEIVE_BUFFER_BYTES`` (beyond the
-    system's limit where permitted), so no frame is dropped while Python lags; the size
-    the kernel granted (bytes)."""
-    raw = bus.socket
-    try:
-        raw.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, ECU_RECEIVE_BUFFER_BYTES)
-    except PermissionError:
-        raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, ECU_RECEIVE_BUFFER_BYTES)
-    return raw.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
-
-
 def give_priority(process: subprocess.Popen) -> bool:
     """Run ``process`` under SCHED_FIFO (its sends on time although the ECU loads the CPU);
     False where this user may not."""
@@ -419,103 +308,3 @@ def test_canplayer_replay_makes_the_ecu_react_as_it_did_live(
           f"({moving} nonzero valve commands; first frame off its side in cycle {off_side}); {sum(same)} cycles "
           f"latched the same in all; valve commands at most {worst} (Q15) off live's in the {alike} cycles "
           f"in live's state; {timing}")
-
-
-# -- cansend and cangen: bad frames into a running ECU ---------------------------------------------
-#: the ECU's run is stopped once it has cycled past the injection; this bounds it
-ECU_RUN_S = 120.0
-CYCLES_AFTER_INJECTION = 3
-BURST_FRAMES = 200
-
-
-def cansend_argument(frame_id: int, data: bytes) -> str:
-    return f"{frame_id:03X}#{data.hex().upper()}"
-
-
-def reported_counts(lines: Sequence[str]) -> dict[str, int]:
-    """The frame counts of the ECU report line ``ECU received: accepted N, dlc N, ...``."""
-    found = [line for line in lines if "ECU received:" in line]
-    assert len(found) == 1, f"no single 'ECU received' line in the report: {lines}"
-    pairs = (item.rsplit(" ", 1) for item in found[0].split("ECU received:")[1].split(","))
-    return {kind.strip(): int(count) for kind, count in pairs}
-
-
-def counted_offline(recorded: Sequence[RecordedFrame]) -> dict[str, int]:
-    """What an ECU node fed the recorded frames (its own left out) counts."""
-    ecu = make_ecu_node(SCENARIO)
-    for t_us, (frame_id, _, data) in enumerate(recorded):
-        if frame_id not in ECU_IDS:
-            ecu.receive(frame_id, data, t_us)
-    return ecu.frame_counts()
-
-
-def test_a_running_ecu_counts_every_bad_frame_from_cansend_and_cangen(
-        vcan_channel: str, can_utils, candump_log, tmp_path: Path) -> None:
-    codec = load_codec()
-    gyro, strain, lever, valve = codec["TipGyro"], codec["StrainGauge"], codec["HandLever"], codec["ValveCommand"]
-    good = [gyro.encode([1234], counter) for counter in range(4)]
-    crc_byte = gyro.e2e.crc_byte
-    wrong_crc = good[3][:crc_byte] + bytes([good[3][crc_byte] ^ 0x5A]) + good[3][crc_byte + 1:]
-    singles = [
-        (gyro.frame_id, good[0]),        # accepted
-        (gyro.frame_id, good[0]),        # the same alive counter again: counter_repeat
-        (gyro.frame_id, good[2]),        # one counter skipped: accepted, counter_skip, frames_lost 1
-        (gyro.frame_id, wrong_crc),      # crc
-        (gyro.frame_id, good[1][:-1]),   # one byte short: dlc
-        (0x123, bytes.fromhex("DEADBEEF")),  # unknown_id
-    ]
-    bursts = [  # cangen, BURST_FRAMES random payloads each, 1 ms apart
-        ("-I", "7FF", "-L", "8"),                                # unknown id
-        ("-I", f"{strain.frame_id:X}", "-L", "8"),               # 8 bytes for 5: dlc
-        ("-I", f"{lever.frame_id:X}", "-L", str(lever.length)),  # right length: the CRC decides
-    ]
-    recording = candump_log(tmp_path / "injection_raw.log")
-    ecu = make_ecu_node(SCENARIO)
-    stop = threading.Event()
-    outcome: list[JitterReport | BaseException] = []
-    status_filter = [{"can_id": codec["EcuStatus"].frame_id, "can_mask": 0x7FF, "extended": False}]
-    with open_bus("socketcan", vcan_channel) as ecu_bus, \
-            can.Bus(interface="socketcan", channel=vcan_channel, can_filters=status_filter) as watch:
-        enlarge_receive_buffer(ecu_bus)
-
-        def run_ecu() -> None:
-            try:
-                outcome.append(run_ecu_realtime(ecu, ecu_bus, ECU_RUN_S, stop=stop))
-            except BaseException as error:  # noqa: BLE001 - the test reports it
-                outcome.append(error)
-
-        runner = threading.Thread(target=run_ecu, name="ecu-realtime", daemon=True)
-        runner.start()
-        assert watch.recv(timeout=60.0) is not None, "the ECU sent no EcuStatus within 60 s"
-        injection_start = time.monotonic()
-        for frame_id, data in singles:
-            can_utils.run("cansend", vcan_channel, cansend_argument(frame_id, data))
-        for burst in bursts:
-            can_utils.run("cangen", vcan_channel, *burst, "-D", "r", "-g", "1", "-n", str(BURST_FRAMES))
-        injection_s, injected_until = time.monotonic() - injection_start, time.time()
-        statuses_after = 0
-        while statuses_after < CYCLES_AFTER_INJECTION and runner.is_alive():
-            status = watch.recv(timeout=10.0)
-            assert status is not None, "the ECU stopped sending EcuStatus during the injection"
-            statuses_after += status.timestamp > injected_until
-        stop.set()
-        runner.join(timeout=PROCESS_TIMEOUT_S)
-    assert not runner.is_alive() and isinstance(outcome[0], JitterReport), f"the ECU did not end its run: {outcome}"
-    recorded = python_can_frames(recording.save(tmp_path / "injection.log"))
-    report = ecu_lines(ecu)  # what `ladder ecu` prints at its end
-
-    counts = reported_counts(report)
-    # stale counts the running ECU's latches; the node fed the log offline runs no cycle
-    live, offline = ({kind: count for kind, count in found.items() if kind != "stale"}
-                     for found in (counts, counted_offline(recorded)))
-    assert live == offline, "the running ECU counted otherwise than its node fed candump's log"
-    assert counts["dlc"] == 1 + BURST_FRAMES and counts["unknown_id"] == 1 + BURST_FRAMES and counts["ignored"] == 0
-    assert counts["accepted"] + counts["crc"] + counts["counter_repeat"] == 4 + BURST_FRAMES, counts
-    assert min(counts[kind] for kind in ("crc", "counter_repeat", "counter_skip", "frames_lost")) >= 1, counts
-    # it kept cycling after the last injected frame, and latched the last good gyro frame
-    last_injected = max(index for index, (frame_id, _, _) in enumerate(recorded) if frame_id not in ECU_IDS)
-    after = [data for frame_id, _, data in recorded[last_injected:] if frame_id == valve.frame_id]
-    assert len(after) >= CYCLES_AFTER_INJECTION, f"{len(after)} ECU cycles after the injection"
-    assert valve.decode(after[-1]).values[valve.signal_names.index("Valve_LatchedGyroCounter")] == 2
-    print(f"\ninjection: {len(singles)} cansend frames and {len(bursts)} cangen bursts of {BURST_FRAMES} in "
-          f"{injection_s:.2f} s; the ECU counted {counts}; {outcome[0].lines()[0]}")

@@ -1,0 +1,58 @@
+"""What the HIL-with-can-utils tests share (issue 4, section 5; docs/vcan.md): the live
+run's scenario and record (the ``live_run`` fixture of tests/vcan/conftest.py records it
+once a session), the ECU's frame ids, the frames of a candump log as python-can reads
+them, and the large receive queue of a socket whose reader may lag.
+"""
+from __future__ import annotations
+
+import socket
+from dataclasses import dataclass
+from pathlib import Path
+
+import can
+
+from can_io.codec import load_codec
+from can_io.nodes.ecu import NODE as ECU_NODE
+from can_io.nodes.frames import Frame
+from can_io.nodes.hil import HilResult, HilScenario
+from firmware_ref.period import TS_US
+
+#: the live run: the paper's move (lever full from 1.0 s), 200 us sensor jitter
+SCENARIO = HilScenario(duration_s=2.5, jitter_us=200, seed=5)
+CYCLES = SCENARIO.end_us() // TS_US
+ECU_MESSAGES = tuple(message.name for message in load_codec() if ECU_NODE in message.senders)
+ECU_IDS = frozenset(load_codec()[name].frame_id for name in ECU_MESSAGES)
+PROCESS_TIMEOUT_S = 300.0
+#: the ECU socket's receive queue: holds seconds of traffic while the ECU's Python lags
+ECU_RECEIVE_BUFFER_BYTES = 8 << 20
+SO_RCVBUFFORCE = getattr(socket, "SO_RCVBUFFORCE", 33)  # Linux; Python's socket module lacks it
+RecordedFrame = tuple[int, bool, bytes]
+
+
+@dataclass(frozen=True)
+class LiveRun:
+    """The live HIL run over vcan0: its own trace, candump's log of it (probes removed),
+    the frames it delivered and the run (its ECU's latches of every cycle)."""
+
+    trace: Path
+    candump: Path
+    delivered: list[Frame]
+    result: HilResult
+
+
+def python_can_frames(path: Path) -> list[RecordedFrame]:
+    return [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in can.CanutilsLogReader(path)]
+
+
+
+def enlarge_receive_buffer(bus: can.BusABC) -> int:
+    """Give ``bus``'s socket a receive queue of ``ECU_RECEIVE_BUFFER_BYTES`` (beyond the
+    system's limit where permitted), so no frame is dropped while Python lags; the size
+    the kernel granted (bytes)."""
+    raw = bus.socket
+    try:
+        raw.setsockopt(socket.SOL_SOCKET, SO_RCVBUFFORCE, ECU_RECEIVE_BUFFER_BYTES)
+    except PermissionError:
+        raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, ECU_RECEIVE_BUFFER_BYTES)
+    return raw.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF)
+
