@@ -6,12 +6,13 @@ import json
 import shlex
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 
 import tools.cli
-from vectors_support import double_command, require_gcc
+from vectors_support import double_command, edit_manifest, require_gcc
 
 
 @pytest.fixture
@@ -121,27 +122,17 @@ def test_usage_errors_exit_2(ladder, generated: Path, tmp_path: Path, args: list
     assert code == 2 and fragment in err
 
 
-def test_unregistered_generator_exits_2(ladder, generated: Path, tmp_path: Path) -> None:
-    case = tmp_path / "ties"
-    case.mkdir()
-    for name in ("inputs.hex", "outputs.hex"):
-        (case / name).write_bytes((generated / "ties" / name).read_bytes())
-    manifest = json.loads((generated / "ties" / "manifest.json").read_text())
-    manifest["generator"]["name"] = "someone_else"
-    (case / "manifest.json").write_text(json.dumps(manifest))
+def test_unregistered_generator_exits_2(ladder, case_copy: Callable[[str], Path]) -> None:
+    case = case_copy("ties")
+    edit_manifest(lambda manifest: manifest["generator"].update(name="someone_else"))(case)
     code, _, err = ladder("verify", case, "--implementation", "python")
     assert code == 2
     assert "made by generator 'someone_else', which is not a registered target" in err
 
 
-def test_stale_spec_exits_2(ladder, generated: Path, tmp_path: Path) -> None:
-    case = tmp_path / "ties"
-    case.mkdir()
-    for name in ("inputs.hex", "outputs.hex"):
-        (case / name).write_bytes((generated / "ties" / name).read_bytes())
-    manifest = json.loads((generated / "ties" / "manifest.json").read_text())
-    manifest["rounding"] = "an older rule"
-    (case / "manifest.json").write_text(json.dumps(manifest))
+def test_stale_spec_exits_2(ladder, case_copy: Callable[[str], Path]) -> None:
+    case = case_copy("ties")
+    edit_manifest(lambda manifest: manifest.update(rounding="an older rule"))(case)
     code, _, err = ladder("verify", case, "--implementation", "c")
     assert code == 2 and "differ from target 'iir_lowpass'" in err and "regenerate" in err
 

@@ -18,6 +18,7 @@ from tools.vectors import (
 )
 from tools.vectors.format import find_cases
 from tools.vectors.targets import Target
+from vectors_support import edit_manifest
 
 PROVENANCE = Provenance(generator="unit", version="0.1", seed=(1 << 63) - 1)
 
@@ -196,25 +197,22 @@ def test_a_foreign_folder_is_not_replaced(tmp_path: Path) -> None:
 
 # --- corruption: each kind refused with its own message ----------------------------
 
-def edit_lines(path: Path, edit: Callable[[list[str]], list[str]]) -> None:
-    path.write_text("".join(edit(path.read_text().splitlines(keepends=True))))
+def edit_lines(file_name: str, edit: Callable[[list[str]], list[str]]) -> Callable[[Path], None]:
+    """``corrupt(folder)``: the lines (with their ends) of the folder's ``file_name`` changed by ``edit``."""
+    def corrupt(folder: Path) -> None:
+        path = folder / file_name
+        path.write_text("".join(edit(path.read_text().splitlines(keepends=True))))
+    return corrupt
 
 
-def replace_field(line_no: int, column: int, field: str) -> Callable[[list[str]], list[str]]:
+def replace_field(file_name: str, line_no: int, column: int, field: str) -> Callable[[Path], None]:
+    """``corrupt(folder)``: field ``column`` of line ``line_no`` of ``file_name`` set to ``field``."""
     def edit(lines: list[str]) -> list[str]:
         fields = lines[line_no - 1].split()
         fields[column] = field
         lines[line_no - 1] = " ".join(fields) + "\n"
         return lines
-    return edit
-
-
-def edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
-    def corrupt(folder: Path) -> None:
-        manifest = json.loads((folder / "manifest.json").read_text())
-        edit(manifest)
-        (folder / "manifest.json").write_text(json.dumps(manifest))
-    return corrupt
+    return edit_lines(file_name, edit)
 
 
 def truncate_last_row(folder: Path) -> None:
@@ -224,36 +222,30 @@ def truncate_last_row(folder: Path) -> None:
 
 
 # (corruption of the 'step_1hz' case: 620 cycles, columns x | y state saturations)
+#: (file, line, column, new field, the problem named after "FILE: line N (cycle N - 2): ")
+FIELD_CORRUPTIONS = [
+    ("outputs.hex", 5, 2, "0 0", r"4 fields, expected 3 \(y state saturations\); regenerate"),
+    ("outputs.hex", 7, 0, "00000", r"column 'y': field '00000' has 5 hex digits, expected 4 \(int16\); regenerate"),
+    ("inputs.hex", 9, 0, "00G0", r"column 'x': field '00G0' is not hexadecimal"),
+    ("outputs.hex", 4, 1, "00800000",
+     r"column 'state': value 8388608 \(0x00800000\) is outside the declared range -8388608\.\.8388607"),
+    ("inputs.hex", 3, 0, "00\u00e9", r"byte 0xC3 is not ASCII"),
+]
 CORRUPTIONS = {
-    "hash mismatch": (lambda f: edit_lines(f / "inputs.hex", replace_field(30, 0, "4001")),
+    "hash mismatch": (replace_field("inputs.hex", 30, 0, "4001"),
                       r"inputs\.hex: SHA-256 [0-9a-f]{64} differs from the manifest's; the "
                       r"file was changed after generation; regenerate"),
     "truncated row": (truncate_last_row,
                       r"outputs\.hex: line 621 \(cycle 619\): truncated row: 2 fields, "
                       r"expected 3 \(y state saturations\), and no line end"),
-    "missing rows": (lambda f: edit_lines(f / "outputs.hex", lambda lines: lines[:-5]),
+    "missing rows": (edit_lines("outputs.hex", lambda lines: lines[:-5]),
                      r"outputs\.hex: 615 rows, the manifest says 620 cycles \(file "
                      r"truncated or extended\); regenerate"),
-    "extra field": (lambda f: edit_lines(f / "outputs.hex", replace_field(5, 2, "0 0")),
-                    r"outputs\.hex: line 5 \(cycle 3\): 4 fields, expected 3 "
-                    r"\(y state saturations\); regenerate"),
-    "wide field": (lambda f: edit_lines(f / "outputs.hex", replace_field(7, 0, "00000")),
-                   r"outputs\.hex: line 7 \(cycle 5\): column 'y': field '00000' has 5 hex "
-                   r"digits, expected 4 \(int16\); regenerate"),
-    "not hex": (lambda f: edit_lines(f / "inputs.hex", replace_field(9, 0, "00G0")),
-                r"inputs\.hex: line 9 \(cycle 7\): column 'x': field '00G0' is not "
-                r"hexadecimal"),
-    "out of range": (lambda f: edit_lines(f / "outputs.hex", replace_field(4, 1, "00800000")),
-                     r"outputs\.hex: line 4 \(cycle 2\): column 'state': value 8388608 "
-                     r"\(0x00800000\) is outside the declared range -8388608\.\.8388607"),
-    "CR LF": (lambda f: edit_lines(f / "inputs.hex", lambda ls: [l.replace("\n", "\r\n")
-                                                                 for l in ls]),
+    "CR LF": (edit_lines("inputs.hex", lambda ls: [l.replace("\n", "\r\n") for l in ls]),
               r"inputs\.hex: line 2 \(cycle 0\): Windows line end \(CR LF\)"),
-    "header": (lambda f: edit_lines(f / "outputs.hex", lambda ls: ["# y s saturations\n"] + ls[1:]),
+    "header": (edit_lines("outputs.hex", lambda ls: ["# y s saturations\n"] + ls[1:]),
                r"outputs\.hex: line 1 \(header\): header '# y s saturations', expected "
                r"'# y state saturations'"),
-    "not ASCII": (lambda f: edit_lines(f / "inputs.hex", replace_field(3, 0, "00\u00e9")),
-                  r"inputs\.hex: line 3 \(cycle 1\): byte 0xC3 is not ASCII"),
     "unknown schema version": (edit_manifest(lambda m: m.update(schema_version=2)),
                                r"manifest\.json: schema version 2 is not supported \(this "
                                r"tool reads version 1\); regenerate"),
@@ -282,14 +274,27 @@ CORRUPTIONS = {
 }
 
 
+def assert_refused(folder: Path, message: str) -> None:
+    """Reading ``folder`` fails with a message matching ``message`` that names the folder."""
+    with pytest.raises(VectorFormatError, match=message) as raised:
+        read_case(folder)
+    assert str(folder) in str(raised.value)
+
+
 @pytest.mark.parametrize("kind", sorted(CORRUPTIONS))
 def test_corruption_is_refused(kind: str, case_copy: Callable[[str], Path]) -> None:
     folder = case_copy("step_1hz")
     corrupt, message = CORRUPTIONS[kind]
     corrupt(folder)
-    with pytest.raises(VectorFormatError, match=message) as raised:
-        read_case(folder)
-    assert str(folder) in str(raised.value)
+    assert_refused(folder, message)
+
+
+@pytest.mark.parametrize(("file_name", "line_no", "column", "field", "problem"), FIELD_CORRUPTIONS)
+def test_a_bad_field_is_refused_naming_its_line_and_cycle(file_name: str, line_no: int, column: int, field: str,
+                                                           problem: str, case_copy: Callable[[str], Path]) -> None:
+    folder = case_copy("step_1hz")
+    replace_field(file_name, line_no, column, field)(folder)
+    assert_refused(folder, re.escape(f"{file_name}: line {line_no} (cycle {line_no - 2}): ") + problem)
 
 
 def test_find_cases(iir_vectors: list[Path], tmp_path: Path) -> None:

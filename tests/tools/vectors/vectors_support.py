@@ -1,11 +1,13 @@
 """Support of the vector tests: doubles of the example low-pass (tools/vectors/iir.py),
 served over the harness protocol when run as a script
-(``python vectors_support.py ties_to_even|commented``), and the gcc requirement."""
+(``python vectors_support.py ties_to_even|commented``), the gcc requirement, and a case
+folder's manifest edited in place."""
 from __future__ import annotations
 
+import json
 import shutil
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from fractions import Fraction
 from pathlib import Path
 
@@ -43,6 +45,16 @@ def require_gcc() -> None:
 def double_command(kind: str) -> list[str]:
     """The command line that serves the double ``kind`` over the protocol."""
     return [sys.executable, str(Path(__file__).resolve()), kind]
+
+
+def edit_manifest(edit: Callable[[dict], None]) -> Callable[[Path], None]:
+    """``corrupt(folder)``: the case folder's manifest.json read, changed by ``edit`` and
+    written back (compact JSON; the data files and their hashes stay)."""
+    def corrupt(folder: Path) -> None:
+        manifest = json.loads((folder / "manifest.json").read_text())
+        edit(manifest)
+        (folder / "manifest.json").write_text(json.dumps(manifest))
+    return corrupt
 
 
 class CommentingWriter:
