@@ -106,38 +106,42 @@ class LeverProfile:
 
 
 def _us(t_s: float) -> int:
+    """``t_s`` seconds as whole microseconds, rounded half up."""
     return math.floor(t_s * 1e6 + 0.5)
 
 
-def _profile(name: str, points_s: Sequence[tuple[float, float, bool]], duration_s: float,
-             start_angle_deg: float | None, description: str) -> LeverProfile:
+def profile_from_seconds(name: str, points_s: Sequence[tuple[float, float, bool]], duration_s: float | None = None,
+                         start_angle_deg: float | None = None, description: str = "") -> LeverProfile:
+    """A profile through ``points_s`` (t in s, position -1..1, deadman), ``duration_s``
+    long (s; None: until the last breakpoint); times rounded to whole microseconds."""
     points = [LeverPoint(_us(t), position, deadman) for t, position, deadman in points_s]
-    return LeverProfile(name, points, _us(duration_s), start_angle_deg, description)
+    return LeverProfile(name, points, None if duration_s is None else _us(duration_s), start_angle_deg, description)
 
 
 def _paper_raise_65_71() -> LeverProfile:
     hold_s = math.floor(6.0 / CRUISE_RATE_DEG_S * 100.0 + 0.5) / 100.0
-    return _profile("paper_raise_65_71",
-                    [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.0, 1.0, True),
-                     (1.0 + hold_s, 1.0, True), (1.0 + hold_s, 0.0, True)],
-                    20.0, 65.0, "full lever for 2 s from rest at 65 deg: 6 deg at 3 deg/s (L = 53.2 m)")
+    return profile_from_seconds("paper_raise_65_71",
+                                [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.0, 1.0, True),
+                                 (1.0 + hold_s, 1.0, True), (1.0 + hold_s, 0.0, True)],
+                                20.0, 65.0, f"full lever for {hold_s:g} s from rest at 65 deg: 6 deg at "
+                                f"{CRUISE_RATE_DEG_S:g} deg/s (L = 53.2 m)")
 
 
 def _full_move(name: str, sign: float, start_angle_deg: float) -> Callable[[], LeverProfile]:
     def build() -> LeverProfile:
-        return _profile(name,
-                        [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.2, sign, True),
-                         (11.2, sign, True), (11.4, 0.0, True)],
-                        25.0, start_angle_deg, f"full lever {'up' if sign > 0 else 'down'} for 10 s")
+        return profile_from_seconds(name,
+                                    [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.2, sign, True),
+                                     (11.2, sign, True), (11.4, 0.0, True)],
+                                    25.0, start_angle_deg, f"full lever {'up' if sign > 0 else 'down'} for 10 s")
     return build
 
 
 def _idle() -> LeverProfile:
-    return _profile("idle", [(0.0, 0.0, False)], 10.0, None, "lever at rest, deadman released")
+    return profile_from_seconds("idle", [(0.0, 0.0, False)], 10.0, None, "lever at rest, deadman released")
 
 
 def _hold() -> LeverProfile:
-    return _profile("hold", [(0.0, 0.0, True)], 10.0, None, "lever at rest, deadman pressed")
+    return profile_from_seconds("hold", [(0.0, 0.0, True)], 10.0, None, "lever at rest, deadman pressed")
 
 
 def overtone_burst(f1_hz: float, start_angle_deg: float = 40.0, cycles: int = 12, taper: int = 4,

@@ -34,8 +34,11 @@ RAW_RANGES: Mapping[str, tuple[int, int]] = MappingProxyType({
     "length": (0, 2**16 - 1),
     "load": (0, 2**16 - 1),
 })
+#: samples' worth of normals drawn at once
 _NOISE_BLOCK = 1024
-_CHANNELS = ("angle", "strain", "gyro", "gyro_walk", "length", "load")
+#: the standard normals one sample draws, in ``next_normals()`` order: one per channel and
+#: the gyro bias's random walk
+_NORMAL_STREAMS = ("angle", "strain", "gyro", "gyro_walk", "length", "load")
 
 
 def quantize(value: float, step: float, low: int, high: int) -> int:
@@ -107,7 +110,7 @@ class SensorState:
         """One standard normal per channel (angle, strain, gyro, gyro_walk, length, load)."""
         if self._row == len(self._block):
             # Python floats: arithmetic on numpy scalars would cost more than the draw
-            self._block = self._generator.standard_normal((_NOISE_BLOCK, len(_CHANNELS))).tolist()
+            self._block = self._generator.standard_normal((_NOISE_BLOCK, len(_NORMAL_STREAMS))).tolist()
             self._row = 0
         self._row += 1
         return self._block[self._row - 1]

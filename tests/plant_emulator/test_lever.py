@@ -9,12 +9,19 @@ from hypothesis import strategies as st
 
 from plant_emulator.config import ConfigError, Field, load_toml, prefixed
 from plant_emulator.lever import (CRUISE_RATE_DEG_S, LEVER_POSITION_STEP, LEVER_SCHEMA, NAMED_PROFILES, LeverPoint,
-                                  LeverProfile, lever_profile_from_config, named_profile)
+                                  LeverProfile, lever_profile_from_config, named_profile, profile_from_seconds)
 from plant_emulator.sensors import to_raw
 
 
 def lever_integral_s(profile: LeverProfile, step_us: int = 1_000) -> float:
     return sum(profile.at(t).position for t in range(0, profile.duration_us, step_us)) * step_us * 1e-6
+
+
+def test_a_profile_in_seconds_rounds_half_up_to_microseconds_and_ends_at_its_last_breakpoint():
+    profile = profile_from_seconds("p", [(0.0, 0.0, False), (2.5e-6, 0.5, True), (1.25, 0.5, True)])
+    assert [point.t_us for point in profile.points] == [0, 3, 1_250_000]  # 2.5 us: up, not to even
+    assert profile.duration_us == 1_250_000
+    assert profile_from_seconds("p", [(0.0, 0.0, True)], 2.0, 40.0, "d").duration_us == 2_000_000
 
 
 def test_position_is_linear_between_breakpoints_and_steps_at_repeated_times():

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from tools.vectors.format import VectorCase, read_case, write_case
 from tools.vectors.protocol import Executable, Implementation, label, run_case
-from tools.vectors.spec import Case, Column, CycleSpec, Provenance, VectorFormatError
+from tools.vectors.spec import Case, Column, CycleSpec, Provenance, VectorFormatError, repeated
 
 
 def generate(cases: Sequence[Case], implementation: Implementation | Executable,
@@ -18,8 +18,7 @@ def generate(cases: Sequence[Case], implementation: Implementation | Executable,
     ``out_dir``; returns their paths. All cases run before the first is written, and
     each folder is written atomically, so an error leaves no partial case behind.
     Same arguments, same bytes (no time stamps)."""
-    names = [case.name for case in cases]
-    duplicates = sorted({name for name in names if names.count(name) > 1})
+    duplicates = repeated([case.name for case in cases])
     if duplicates:
         raise VectorFormatError(f"case names {duplicates} appear more than once; each "
                                 "case needs its own folder")

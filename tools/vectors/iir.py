@@ -4,8 +4,8 @@
 ``alpha`` in Q15 (0..32767, a case parameter), the state in Q23 (int32, 8 guard bits)
 and the output ``y`` in Q15 (int16), written only with the operators of
 ``firmware_ref.fixed.ops``. Its C twin is the cycle in ``tools/vectors/harness_example.c``.
-It stands in for the controller until the fixed-point cycle exists: the machinery does
-not care what the cycle computes.
+The machinery's own tests and docs/vectors.md run on it: small and fast, and proof that
+the machinery does not care what the cycle computes.
 """
 from __future__ import annotations
 

@@ -142,8 +142,7 @@ class CycleSpec:
 
     def __post_init__(self) -> None:
         for group in ("inputs", "outputs", "parameters"):
-            names = [column.name for column in getattr(self, group)]
-            duplicates = sorted({name for name in names if names.count(name) > 1})
+            duplicates = repeated([column.name for column in getattr(self, group)])
             if duplicates:
                 raise ValueError(f"{group}: column names {duplicates} appear more than once")
         if not self.inputs or not self.outputs:
@@ -171,6 +170,11 @@ class Provenance:
     generator: str
     version: str
     seed: int
+
+
+def repeated(names: Sequence[str]) -> list[str]:
+    """The names that occur more than once in ``names``, sorted."""
+    return sorted({name for name in names if names.count(name) > 1})
 
 
 def format_row(columns: Sequence[Column], values: Sequence[int]) -> str:

@@ -59,8 +59,8 @@ TARGETS: dict[str, Target] = {
 
 def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)) -> Path:
     """Compiles a harness with gcc, strict C99 plus ``flags``, against fxp_ops.h and the
-    generated tables;
-    returns the executable. Raises ImplementationError when gcc is missing or fails."""
+    generated tables; returns the executable. Raises ImplementationError when gcc is
+    missing or fails."""
     gcc = shutil.which("gcc")
     if gcc is None:
         raise ImplementationError("gcc not found on PATH: '--implementation c' compiles "

@@ -15,6 +15,7 @@ from tools.vectors.controller.script import (
 )
 from tools.vectors.spec import Case
 
+
 @dataclass(frozen=True)
 class _Run:
     """A case: a closed-loop scenario (tools.core.scenario.Scenario's fields but the seed),

@@ -58,6 +58,7 @@ class Script:
         self.previous: Inputs | None = None
 
     def __call__(self, k: int, actual: Inputs) -> Inputs:
+        """The inputs cycle ``k`` is given, from the plant's ``actual`` ones."""
         current = actual
         for event in self.events:
             if event.first <= k <= event.last:
@@ -82,7 +83,7 @@ LEAD_CYCLES = 60  # deadman released: INIT -> STANDBY before the first episode
 
 
 def episode_blocks(episodes: Sequence[Episode], block_cycles: int = BLOCK_CYCLES
-              ) -> tuple[list[tuple[float, float, bool]], list[Event], int]:
+                   ) -> tuple[list[tuple[float, float, bool]], list[Event], int]:
     """Lever breakpoints (t_s, position, deadman), events and the cycle count."""
     points = [(0.0, 0.0, False)]
     events: list[Event] = []
@@ -110,14 +111,13 @@ def held_steps(points: Sequence[tuple[float, float, bool]]) -> list[tuple[float,
 
 def lever_profile(points: Sequence[tuple[float, float, bool]], name: str, duration_s: float | None = None) -> LeverProfile:
     """A lever profile through ``points`` (t_s, position, deadman)."""
-    from plant_emulator.lever import LeverPoint, LeverProfile
+    from plant_emulator.lever import profile_from_seconds
 
-    return LeverProfile(name, [LeverPoint(round(t_s * 1e6), position, deadman) for t_s, position, deadman in points],
-                        None if duration_s is None else round(duration_s * 1e6))
+    return profile_from_seconds(name, points, duration_s)
 
 
 def lever_move(t_on: float, t_off: float, position: float, duration_s: float, name: str,
-          release_s: float | None = None, press_s: float | None = None) -> LeverProfile:
+               release_s: float | None = None, press_s: float | None = None) -> LeverProfile:
     """Deadman pressed from 0.5 s, the lever at ``position`` from ``t_on`` to ``t_off``;
     optionally the deadman released at ``release_s`` and pressed again at ``press_s``."""
     points = [(0.0, 0.0, False), (0.5, 0.0, True), (t_on, position, True), (t_off, 0.0, True)]
