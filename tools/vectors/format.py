@@ -218,9 +218,9 @@ def _read_rows(folder: Path, manifest: Manifest, group: str, columns: tuple[Colu
             raise fail(line_no, str(error)) from None
         if truncated:
             raise fail(line_no, "truncated row: no line end at the end of the file")
-        error = range_error(columns, values)
-        if error:
-            raise fail(line_no, str(error))
+        out_of_range = range_error(columns, values)
+        if out_of_range:
+            raise fail(line_no, str(out_of_range))
         rows.append(values)
     if len(rows) != cycles:
         raise VectorFormatError(f"{path}: {len(rows)} rows, the manifest says {cycles} "

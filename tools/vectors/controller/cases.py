@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 from firmware_ref.fixed.cycle import Inputs
 from tools.vectors.controller.script import (
@@ -23,7 +24,7 @@ class _Run:
 
     name: str
     description: str
-    scenario: Mapping[str, object]
+    scenario: Mapping[str, Any]  # keyword arguments of Scenario
     events: tuple[Event, ...] = ()
 
     def case(self, seed: int) -> Case:
