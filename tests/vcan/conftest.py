@@ -17,16 +17,15 @@ import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import can
 import pytest
-from hil_support import SCENARIO, LiveRun
 
-from can_io.bus import open_bus
-from can_io.nodes.frames import Frame
-from can_io.nodes.hil import run_hil
-from can_io.nodes.trace import TraceWriter
 from tools.vcan.tier import CHANNEL, interface_problem, tier_required
+
+if TYPE_CHECKING:
+    from hil_support import LiveRun
 
 
 def _unavailable(reason: str) -> None:
@@ -291,19 +290,10 @@ def candump_log(vcan_channel: str) -> Iterator[Callable[[Path], CandumpLog]]:
 
 @pytest.fixture(scope="session")
 def live_run(vcan_channel: str, tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
-    """``SCENARIO`` (hil_support.py) in lock-step, plant and ECU in this process on two
-    vcan0 sockets, its trace written by a TraceWriter, while candump -L records vcan0;
-    once a session, for the test files that compare against it."""
-    folder = tmp_path_factory.mktemp("live")
-    delivered: list[Frame] = []
-    with CandumpLog(vcan_channel, folder / "candump_raw.log") as candump:
-        with open_bus("socketcan", vcan_channel) as plant_side, open_bus("socketcan", vcan_channel) as ecu_side, \
-                TraceWriter(folder / "hil_trace.log") as trace:
-            def record(t_us: int, frame: Frame) -> None:
-                delivered.append(frame)
-                trace.record(t_us * 1e-6, frame)
+    """The live HIL run (hil_support.record_live_run) while candump -L records vcan0; once
+    a session, for the test files that compare against it."""
+    from hil_support import record_live_run  # not at the top: test_tier.py runs this file alone
 
-            result = run_hil(SCENARIO, (plant_side, ecu_side), record, keep_history=True)
-        candump.wait_for(len(delivered))
-        recorded = candump.save(folder / "candump.log")
-    return LiveRun(trace.path, recorded, delivered, result)
+    folder = tmp_path_factory.mktemp("live")
+    with CandumpLog(vcan_channel, folder / "candump_raw.log") as candump:
+        return record_live_run(vcan_channel, candump, folder)

@@ -1,7 +1,7 @@
 """What the HIL-with-can-utils tests share (issue 4, section 5; docs/vcan.md): the live
-run's scenario and record (the ``live_run`` fixture of tests/vcan/conftest.py records it
-once a session), the ECU's frame ids, the frames of a candump log as python-can reads
-them, and the large receive queue of a socket whose reader may lag.
+run (its scenario, its recording; the ``live_run`` fixture of tests/vcan/conftest.py
+records it once a session), the ECU's frame ids, the frames of a candump log as
+python-can reads them, and the large receive queue of a socket whose reader may lag.
 """
 from __future__ import annotations
 
@@ -9,12 +9,16 @@ import socket
 from dataclasses import dataclass
 from pathlib import Path
 
+from typing import Protocol
+
 import can
 
+from can_io.bus import open_bus
 from can_io.codec import load_codec
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.frames import Frame
-from can_io.nodes.hil import HilResult, HilScenario
+from can_io.nodes.hil import HilResult, HilScenario, run_hil
+from can_io.nodes.trace import TraceWriter
 from firmware_ref.period import TS_US
 
 #: the live run: the paper's move (lever full from 1.0 s), 200 us sensor jitter
@@ -38,6 +42,30 @@ class LiveRun:
     candump: Path
     delivered: list[Frame]
     result: HilResult
+
+
+class CandumpRecording(Protocol):
+    """What the live run needs of a running ``candump -L`` (tests/vcan/conftest.py's CandumpLog)."""
+
+    def wait_for(self, count: int, timeout_s: float = 30.0) -> list[str]: ...
+
+    def save(self, path: Path) -> Path: ...
+
+
+def record_live_run(vcan_channel: str, candump: CandumpRecording, folder: Path) -> LiveRun:
+    """``SCENARIO`` in lock-step, plant and ECU in this process on two vcan0 sockets, its
+    trace written by a TraceWriter into ``folder``, while ``candump`` records vcan0."""
+    delivered: list[Frame] = []
+    with open_bus("socketcan", vcan_channel) as plant_side, open_bus("socketcan", vcan_channel) as ecu_side, \
+            TraceWriter(folder / "hil_trace.log") as trace:
+        def record(t_us: int, frame: Frame) -> None:
+            delivered.append(frame)
+            trace.record(t_us * 1e-6, frame)
+
+        result = run_hil(SCENARIO, (plant_side, ecu_side), record, keep_history=True)
+    candump.wait_for(len(delivered))
+    recorded = candump.save(folder / "candump.log")
+    return LiveRun(trace.path, recorded, delivered, result)
 
 
 def python_can_frames(path: Path) -> list[RecordedFrame]:
