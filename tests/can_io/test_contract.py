@@ -9,15 +9,15 @@ import pytest
 from can_io.codec import load_codec
 from can_io.contract import DIAGNOSTICS, INPUT_MESSAGES, INPUT_NAMES, INPUT_SIGNALS, OUTPUT_SIGNALS
 from can_io.nodes.frames import BitTiming, Frame
-from tools.core.nodes import make_ecu_node, make_plant_node
-from tools.core.scenario import Scenario, end_us
-from tools.errors import UserError
 from can_io.nodes.lockstep import EcuAtCycles, run_lockstep
 from can_io.nodes.plant import PlantTrajectory
 from firmware_ref.design.controller import ControlOutput, Measurements
 from firmware_ref.fixed import cycle
 from plant_emulator.lever import LeverState
 from plant_emulator.sensors import CHANNELS
+from tools.core.nodes import make_ecu_node, make_plant_node
+from tools.core.scenario import Scenario, end_us
+from tools.errors import UserError
 
 REPO = Path(__file__).resolve().parents[2]
 CODEC = load_codec()

@@ -1,4 +1,5 @@
-"""Fixtures of the real-SocketCAN tier: vcan0 buses, can-utils peers, candump recordings.
+"""Fixtures of the real-SocketCAN tier: vcan0 buses, can-utils peers, candump recordings,
+the live HIL run the can-utils tests compare against.
 
 Any test that uses ``vcan_channel`` (directly or through ``vcan0``, ``vcan_bus_factory``,
 ``can_utils`` or ``candump_log``) is marked ``vcan`` automatically, so ``make test`` (-m "not vcan")
@@ -14,12 +15,16 @@ import subprocess
 import time
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import can
 import pytest
 
 from tools.hil.child import LineProcess, end_process
 from tools.vcan.tier import CHANNEL, interface_problem, tier_required
+
+if TYPE_CHECKING:
+    from hil_support import LiveRun
 
 
 def _unavailable(reason: str) -> None:
@@ -241,3 +246,13 @@ def candump_log(vcan_channel: str) -> Iterator[Callable[[Path], CandumpLog]]:
     for recorder in started:
         recorder.stop()
 
+
+@pytest.fixture(scope="session")
+def live_run(vcan_channel: str, tmp_path_factory: pytest.TempPathFactory) -> LiveRun:
+    """The live HIL run (hil_support.record_live_run) while candump -L records vcan0; once
+    a session, for the test files that compare against it."""
+    from hil_support import record_live_run  # not at the top: test_tier.py runs this file alone
+
+    folder = tmp_path_factory.mktemp("live")
+    with CandumpLog(vcan_channel, folder / "candump_raw.log") as candump:
+        return record_live_run(vcan_channel, candump, folder)

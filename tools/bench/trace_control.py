@@ -14,11 +14,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from tools.core.nodes import run_hil
-from tools.core.scenario import Scenario
 from can_io.nodes.trace import TraceWriter
 from tools import argtypes
 from tools.bench import add_repeats, median_of
+from tools.core.nodes import run_hil
+from tools.core.scenario import Scenario
 from tools.trace.analyse import decode_trace
 from tools.trace.control import control_report
 from tools.trace.plots import all_figures

@@ -11,9 +11,9 @@ from collections.abc import Callable
 from can_io.codec import load_codec
 from can_io.nodes.realtime import run_hil_realtime, run_plant_realtime
 from can_io.nodes.trace import TraceWriter
+from tools import interrupt
 from tools.core.nodes import make_controller, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
 from tools.core.scenario import Scenario, end_us
-from tools import interrupt
 from tools.hil import output, setup
 from tools.hil.child import LadderProcess
 

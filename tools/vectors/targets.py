@@ -14,8 +14,8 @@ from pathlib import Path
 import firmware_ref
 from tools.tables.files import GENERATED_DIR
 from tools.vectors import controller, iir
-from tools.vectors.format import Case, CycleSpec
 from tools.vectors.protocol import Executable, Implementation, ImplementationError
+from tools.vectors.spec import Case, CycleSpec
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
 #: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h
@@ -59,8 +59,8 @@ TARGETS: dict[str, Target] = {
 
 def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)) -> Path:
     """Compiles a harness with gcc, strict C99 plus ``flags``, against fxp_ops.h and the
-    generated tables;
-    returns the executable. Raises ImplementationError when gcc is missing or fails."""
+    generated tables; returns the executable. Raises ImplementationError when gcc is
+    missing or fails."""
     gcc = shutil.which("gcc")
     if gcc is None:
         raise ImplementationError("gcc not found on PATH: '--implementation c' compiles "

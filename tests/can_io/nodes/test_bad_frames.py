@@ -10,12 +10,12 @@ from can_io.codec import load_codec
 from can_io.contract import FAULT_SIGNALS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES
 from can_io.nodes.frames import Frame
-from tools.core.nodes import HilResult, run_hil
-from tools.core.scenario import Scenario
 from can_io.nodes.plant import FrameFault
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.period import TS_US
 from plant_emulator.lever import LeverPoint, LeverProfile
+from tools.core.nodes import HilResult, run_hil
+from tools.core.scenario import Scenario
 
 CODEC = load_codec()
 FAULT_AT_US = 2_000_000

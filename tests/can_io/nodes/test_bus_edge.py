@@ -26,19 +26,19 @@ from hypothesis import strategies as st
 
 from can_io.bus import open_bus
 from can_io.codec import load_codec
+from can_io.contract import INPUT_NAMES
 from can_io.errors import BusFaultError
 from can_io.mailbox import REJECTED_KINDS, receive_key
-from can_io.contract import INPUT_NAMES
 from can_io.nodes.controller import VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from tools.core.nodes import make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
-from tools.core.scenario import Scenario, end_us
 from can_io.nodes.lockstep import EcuAtCycles, ScriptedFrames, run_lockstep
 from can_io.nodes.realtime import run_ecu_realtime, run_hil_realtime
 from can_io.nodes.sync import ServedRun, serve_lockstep_ecu
 from can_io.reception import BusErrors
 from firmware_ref.fixed import state_machine as sm
+from tools.core.nodes import make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
+from tools.core.scenario import Scenario, end_us
 
 CODEC = load_codec()
 SCENARIO = Scenario(lever="raise_full", duration_s=1.5)

@@ -7,12 +7,12 @@ from hypothesis import strategies as st
 
 from can_io.codec import load_codec
 from can_io.contract import INPUT_SIGNALS
-from tools.core.nodes import make_plant_node
-from tools.core.scenario import Scenario, end_us
 from can_io.nodes.plant import TxTiming
 from plant_emulator.params import load_params
 from plant_emulator.plant import Plant, TipForce
 from plant_emulator.sensors import CHANNELS, sample, sample_raw
+from tools.core.nodes import make_plant_node
+from tools.core.scenario import Scenario, end_us
 
 CODEC = load_codec()
 #: the sensor channel each sensor signal carries, by the bus contract

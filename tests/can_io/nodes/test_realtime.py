@@ -11,9 +11,9 @@ from can_io.codec import load_codec
 from can_io.mailbox import Snapshot
 from can_io.nodes.controller import CycleOutputs, FixedCycle
 from can_io.nodes.ecu import EcuNode
+from can_io.nodes.realtime import percentile, realtime_scheduling, run_ecu_realtime, run_hil_realtime
 from tools.core.nodes import make_ecu_node, make_plant_node
 from tools.core.scenario import Scenario
-from can_io.nodes.realtime import percentile, realtime_scheduling, run_ecu_realtime, run_hil_realtime
 
 CODEC = load_codec()
 

@@ -10,9 +10,9 @@ import pytest
 
 from can_io.defaults import TRACE_FORMATS
 from can_io.nodes.frames import Frame
+from can_io.nodes.trace import WRITERS, TraceError, TraceWriter
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario
-from can_io.nodes.trace import WRITERS, TraceError, TraceWriter
 
 REPO = Path(__file__).resolve().parents[3]
 CANTOOLS = Path(sys.executable).with_name("cantools")

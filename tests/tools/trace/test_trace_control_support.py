@@ -12,9 +12,9 @@ import tempfile
 from pathlib import Path
 
 from can_io.codec import Codec
+from can_io.nodes.trace import TraceWriter
 from tools.core.nodes import HilResult, run_hil
 from tools.core.scenario import Scenario
-from can_io.nodes.trace import TraceWriter
 from tools.trace.synth import candump_line
 
 #: the paper's move (53.2 m, full cage, 65 -> 71 deg), its profile's 20 s: the reference stops at 5.56 s
