@@ -75,7 +75,7 @@ class Scenario:
     latency_us: int = 1000
     params_path: Path | None = None
     tables: Tables = "params"
-    timing: Mapping[str, TxTiming] = field(default_factory=dict)
+    timing: Mapping[str, TxTiming] = field(default_factory=dict, hash=False)  # hashable, as a cache key
     jitter_us: int | None = None
     faults: tuple[FrameFault, ...] = ()
     injected: tuple[tuple[int, Frame], ...] = ()
