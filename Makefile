@@ -26,13 +26,23 @@ run: $(NATIVE)
 	$(BIN)/ladder run
 
 test: $(NATIVE)
-	$(BIN)/python -m pytest -q -m "not vcan"
+	$(BIN)/python -m pytest -q -m "not vcan and not browser"
 
 # Real-SocketCAN tier (tests/vcan) on vcan0: this kernel's if it can have one, else a
 # QEMU VM booted once through virtme-ng (docs/vcan.md). Options: VCAN_ARGS="--cpus 2 -- -k candump".
 .PHONY: test-vcan
 test-vcan: $(NATIVE)
 	$(BIN)/python -m tools.vcan $(VCAN_ARGS)
+
+# Browser tier (tests/browser): HTML pages rendered by headless Chromium, checked for external
+# references, cut-off lines, undecoded images and console errors. browser-deps installs Debian's
+# chromium and chromium-driver (apt-get, as root; a no-op when present); test-browser runs it too.
+.PHONY: browser-deps test-browser
+browser-deps:
+	bash tools/browser/install.sh
+
+test-browser: $(NATIVE)
+	$(BIN)/python -m tools.browser $(BROWSER_ARGS)
 
 bench: $(NATIVE)
 	$(BIN)/ladder bench

@@ -25,18 +25,19 @@ from pathlib import Path
 from typing import IO
 
 from can_io.files import write_file
+from tools import testtier
 from tools.errors import UserError
 
 CHANNEL = "vcan0"
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = testtier.REPO_ROOT
+TEST_DIR = "tests/vcan"
 INSTALL_SCRIPT = REPO_ROOT / "tools" / "vcan" / "install.sh"
 RUN_DIR_PARENT = REPO_ROOT / "build" / "vcan"
 #: environment variable that makes the vcan fixtures fail instead of skip
 REQUIRED_ENV = "LADDER_VCAN_REQUIRED"
 ARPHRD_CAN = 280
 IFF_UP = 0x1
-PYTEST_NO_TESTS_COLLECTED = 5
-EXIT_FAILED, EXIT_ENVIRONMENT = 1, 3
+EXIT_ENVIRONMENT = 3
 SBIN_PATH = "/usr/local/sbin:/usr/sbin:/sbin"
 
 
@@ -51,15 +52,9 @@ class VcanUnavailable(TierError):
     """This machine cannot have vcan (prerequisites missing): ``--mode auto`` skips outside CI."""
 
 
-def _env_flag(name: str, environ: dict[str, str] | None = None) -> bool:
-    """True when the environment variable is set to a true value (1, true, yes)."""
-    value = (os.environ if environ is None else environ).get(name, "")
-    return value.strip().lower() in {"1", "true", "yes"}
-
-
 def tier_required(environ: dict[str, str] | None = None) -> bool:
     """True when the tier must run, not skip: in CI (CI=true) or under ``make test-vcan``."""
-    return _env_flag("CI", environ) or _env_flag(REQUIRED_ENV, environ)
+    return testtier.tier_required(REQUIRED_ENV, environ)
 
 
 def interface_problem(channel: str = CHANNEL, sys_class_net: Path = Path("/sys/class/net")) -> str | None:
@@ -127,21 +122,13 @@ def find_vcan_kernel(boot_dir: Path = Path("/boot"), modules_dir: Path = Path("/
 
 def pytest_verdict(pytest_exit: int) -> int:
     """The tier's exit code for pytest's: nothing collected (5) is a failure."""
-    if pytest_exit == PYTEST_NO_TESTS_COLLECTED:
-        print(
-            "test-vcan: FAILED: pytest collected no vcan test in tests/vcan; "
-            "a tier test must use the vcan0 (or vcan_channel) fixture or be marked @pytest.mark.vcan",
-            file=sys.stderr,
-        )
-        return EXIT_FAILED
-    return pytest_exit
+    hint = "a tier test must use the vcan0 (or vcan_channel) fixture or be marked @pytest.mark.vcan"
+    return testtier.pytest_verdict("vcan", TEST_DIR, pytest_exit, hint)
 
 
 def run_pytest_here(pytest_args: list[str]) -> int:
     """Run the vcan tests in this kernel (vcan0 must be up); return pytest's exit code."""
-    env = {**os.environ, REQUIRED_ENV: "1"}
-    command = [sys.executable, "-m", "pytest", "-m", "vcan", "--durations=5", "tests/vcan", *pytest_args]
-    return subprocess.run(command, cwd=REPO_ROOT, env=env, check=False).returncode
+    return testtier.run_pytest("vcan", TEST_DIR, REQUIRED_ENV, pytest_args)
 
 
 def guest_command(report_file: Path, pytest_args: list[str]) -> str:

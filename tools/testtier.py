@@ -1,0 +1,42 @@
+"""What the test tiers outside ``make test`` share (``make test-vcan``, ``make test-browser``).
+
+A tier is a pytest marker with its tests in one folder. It must run, not skip, in CI
+(``CI=true``) or when its own variable (``LADDER_VCAN_REQUIRED``, ``LADDER_BROWSER_REQUIRED``)
+is set; pytest collecting nothing (exit 5) is a failure with a message, never a pass.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+PYTEST_NO_TESTS_COLLECTED = 5
+EXIT_FAILED = 1
+
+
+def env_flag(name: str, environ: dict[str, str] | None = None) -> bool:
+    """True when the environment variable is set to a true value (1, true, yes)."""
+    value = (os.environ if environ is None else environ).get(name, "")
+    return value.strip().lower() in {"1", "true", "yes"}
+
+
+def tier_required(required_env: str, environ: dict[str, str] | None = None) -> bool:
+    """True when a tier must run, not skip: in CI (CI=true) or when ``required_env`` is set."""
+    return env_flag("CI", environ) or env_flag(required_env, environ)
+
+
+def pytest_verdict(tier: str, test_dir: str, pytest_exit: int, hint: str) -> int:
+    """The tier's exit code for pytest's: nothing collected (5) is a failure, ``hint`` says why."""
+    if pytest_exit == PYTEST_NO_TESTS_COLLECTED:
+        print(f"test-{tier}: FAILED: pytest collected no {tier} test in {test_dir}; {hint}", file=sys.stderr)
+        return EXIT_FAILED
+    return pytest_exit
+
+
+def run_pytest(marker: str, test_dir: str, required_env: str, pytest_args: list[str]) -> int:
+    """``pytest -m marker test_dir pytest_args`` in the repository with ``required_env=1``; its exit code."""
+    env = {**os.environ, required_env: "1"}
+    command = [sys.executable, "-m", "pytest", "-m", marker, "--durations=5", test_dir, *pytest_args]
+    return subprocess.run(command, cwd=REPO_ROOT, env=env, check=False).returncode
