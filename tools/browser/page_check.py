@@ -86,7 +86,8 @@ def chromium_session() -> Iterator[webdriver.Chrome]:
         try:
             driver = webdriver.Chrome(options=options, service=Service(executable_path=str(chromedriver)))
         except WebDriverException as error:
-            raise BrowserUnavailable(f"{chromium} did not start under {chromedriver}: {error.msg}") from None
+            first_line = (error.msg or type(error).__name__).strip().splitlines()[0]
+            raise BrowserUnavailable(f"{chromium} did not start under {chromedriver}: {first_line}") from None
         try:
             driver.execute_cdp_cmd("Network.enable", {})
             driver.execute_cdp_cmd("Network.setBlockedURLs", {"urls": list(BLOCKED_URLS)})
