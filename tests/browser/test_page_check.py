@@ -55,6 +55,8 @@ BAD_PAGES = [
      {"external_references": 'src="http://example.com/x.png"', "requests_out": "http://example.com/x.png"}),
     ("external_css", '<p class="bg">text</p>', ".bg{background:url(https://example.com/bg.png)}",
      {"external_references": "url(https://example.com/bg.png)", "requests_out": "https://example.com/bg.png"}),
+    ("script_request", "<script>fetch('https://example.com/data.json').catch(() => {})</script>", "",
+     {"requests_out": "https://example.com/data.json"}),  # no attribute names it: only the network log can tell
     ("external_link", '<a href="https://example.com/">elsewhere</a>', "",
      {"external_references": 'href="https://example.com/"'}),
     ("relative_file", '<img alt="x" src="figure.png">', "",
