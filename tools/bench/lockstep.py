@@ -13,7 +13,7 @@ from can_io.mailbox import Snapshot
 from can_io.nodes.controller import ControllerCycle, CycleOutputs, FixedCycle
 from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
-from tools.core.nodes import HilResult, make_ecu_node, make_plant_node, run_hil
+from tools.core.nodes import HilResult, bit_timing, make_ecu_node, make_plant_node, run_hil
 from tools.core.scenario import Scenario, controller_config, end_us
 from tools.native.select import describe_builds
 
@@ -42,7 +42,7 @@ def bench_lockstep(repeats: int = 5, duration_s: float = LOCKSTEP_SECONDS) -> di
     speeds = {label: statistics.median(values) for label, values in figures.items()}
     print(f"builds: {describe_builds()}")
     print(f"lock-step, paper run ({duration_s:g} s simulated, {frames / duration_s:.0f} frames a simulated s, "
-          f"{scenarios['fixed'].bit_timing.bitrate // 1000} kbit/s bus model); median of {repeats}, setups in turn:")
+          f"{bit_timing(scenarios['fixed']).bitrate // 1000} kbit/s bus model); median of {repeats}, setups in turn:")
     for label, values in figures.items():
         controller, transport = label.split("/")
         print(f"  {CONTROLLERS[controller]:<18} {transport:<8} {speeds[label]:5.1f}x real time "

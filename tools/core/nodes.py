@@ -18,7 +18,7 @@ import can
 from can_io.codec import Codec, load_codec
 from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle
 from can_io.nodes.ecu import EcuNode
-from can_io.nodes.frames import Frame
+from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
 from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTrajectory, TxTiming
 from can_io.nodes.sync import RemoteEcu
@@ -70,6 +70,11 @@ def make_plant_node(scenario: Scenario, codec: Codec | None = None) -> PlantNode
         raise UserError(f"scenario: {error}") from None
 
 
+def bit_timing(scenario: Scenario) -> BitTiming:
+    """The lock-step bus model's bit timing: the scenario's, else 500 kbit/s with exact stuffing."""
+    return scenario.bit_timing or BitTiming()
+
+
 def _nodes(scenario: Scenario, plant: PlantNode, ecu: Node) -> list[Node]:
     nodes: list[Node] = [plant, ecu]
     if scenario.injected:
@@ -89,7 +94,7 @@ def run_hil(scenario: Scenario, buses: tuple[can.BusABC, can.BusABC] | None = No
     ecu = make_ecu_node(scenario, codec, keep_history)
     nodes = _nodes(scenario, plant, EcuAtCycles(ecu, output_delay_us=scenario.ecu_output_delay_us))
     transport = None if buses is None else BusTransport(buses, [0, 1, 0][:len(nodes)])
-    stats = run_lockstep(nodes, end_us(scenario), scenario.bit_timing, transport, on_delivery, progress, stop)
+    stats = run_lockstep(nodes, end_us(scenario), bit_timing(scenario), transport, on_delivery, progress, stop)
     return HilResult(plant.trajectory(), stats, plant, ecu)
 
 
@@ -104,7 +109,7 @@ def run_plant_lockstep(scenario: Scenario, bus: can.BusABC, connect_timeout_s: f
     remote = RemoteEcu(bus, codec, output_delay_us=scenario.ecu_output_delay_us)
     remote.connect(connect_timeout_s)
     try:
-        stats = run_lockstep(_nodes(scenario, plant, remote), end_us(scenario), scenario.bit_timing, None,
+        stats = run_lockstep(_nodes(scenario, plant, remote), end_us(scenario), bit_timing(scenario), None,
                              on_delivery, progress, stop)
     finally:
         remote.close()

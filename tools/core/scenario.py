@@ -19,11 +19,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
-from can_io.nodes.frames import BitTiming, Frame
-from can_io.nodes.plant import FrameFault, TxTiming
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
@@ -35,6 +33,9 @@ from plant_emulator.plant import Disturbance, Plant
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES, ControllerKind, Tables
 from tools.errors import UserError
 
+if TYPE_CHECKING:  # the bus fields' types: the loop without a bus imports no bus
+    from can_io.nodes.frames import BitTiming, Frame
+    from can_io.nodes.plant import FrameFault, TxTiming
 
 @dataclass(frozen=True)
 class Scenario:
@@ -56,7 +57,8 @@ class Scenario:
     On a bus: timing (message -> TxTiming; defaults can_io.nodes.plant.DEFAULT_TIMING),
     jitter_us (replaces every sensor message's jitter), faults (frame faults of the
     sensor nodes), injected ((time us, frame) from a third node), ecu_output_delay_us
-    (latch to hand-over of the ECU's frames), bit_timing (the lock-step bus model).
+    (latch to hand-over of the ECU's frames), bit_timing (the lock-step bus model; None:
+    500 kbit/s, exact stuffing).
     """
 
     length_m: float = 53.2
@@ -80,7 +82,7 @@ class Scenario:
     faults: tuple[FrameFault, ...] = ()
     injected: tuple[tuple[int, Frame], ...] = ()
     ecu_output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US
-    bit_timing: BitTiming = BitTiming()
+    bit_timing: BitTiming | None = None
 
     @property
     def tables_from_params(self) -> bool:
