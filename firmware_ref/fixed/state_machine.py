@@ -26,7 +26,7 @@ from firmware_ref.fixed.ops import SatCounter, sub_sat
 from firmware_ref.fixed.qformats import QFORMATS
 
 if TYPE_CHECKING:
-    from firmware_ref.fixed.cycle import State
+    from firmware_ref.fixed.state import State
 
 INIT: Final = 0
 STANDBY: Final = 1

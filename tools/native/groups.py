@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from tools.native.select import CompiledGroup
 
-FIXED = CompiledGroup("firmware_ref.fixed", modules=("ops", "state_machine", "cycle"))
+FIXED = CompiledGroup("firmware_ref.fixed", modules=("ops", "state_machine", "calibration", "state", "cycle"))
 CAN_IO = CompiledGroup("can_io", modules=("e2e", "mailbox", "contract", "nodes.frames", "nodes.controller",
                                           "nodes.ecu", "nodes.plant", "nodes.lockstep"))
 #: package -> its group

@@ -25,7 +25,8 @@ CYCLE_FUNCTIONS = {
 OPS = {name for name, value in vars(ops).items() if inspect.isroutine(value) and not name.startswith("_")}
 ARITHMETIC = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow, ast.LShift, ast.RShift,
               ast.MatMult)
-ALLOWED_MODULES = {"__future__", "dataclasses", "typing", "firmware_ref.fixed", "firmware_ref.fixed.cycle",
+ALLOWED_MODULES = {"__future__", "dataclasses", "typing", "firmware_ref.fixed", "firmware_ref.fixed.calibration",
+                   "firmware_ref.fixed.cycle", "firmware_ref.fixed.state",
                    "firmware_ref.fixed.ops", "firmware_ref.fixed.qformats", "firmware_ref.generated"}
 
 

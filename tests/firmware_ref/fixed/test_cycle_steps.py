@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from firmware_ref.design.controller import ControllerConfig, DesignController, Measurements
 from firmware_ref.fixed import cycle
+from firmware_ref.fixed.calibration import DEFAULT
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.cycle import Inputs, initial_state, make_inputs, schedule_coefficients, state_values, step
 from firmware_ref.fixed.ops import SatCounter
@@ -67,7 +68,7 @@ def test_initial_state_refuses_unknown_configurations(law: int, observer: int, m
 def test_state_values_follow_the_q_format_table_and_fit_their_words() -> None:
     cached = {f"sched_{entry.name}" for entry in COEFFICIENTS}
     table = {entry.name for entry in STATES} - cached - {"saturations", "div_by_zero"}
-    assert table == {field.name for field in dataclasses.fields(cycle.State)} - {"coef", "counter"}
+    assert table == {field.name for field in dataclasses.fields(cycle.State)} - {"coef", "counter", "calibration"}
     state = active_state(lever=700)
     values = state_values(state)
     assert len(values) == sum(entry.count for entry in STATES)
@@ -191,7 +192,8 @@ def test_length_outside_the_grid_is_clamped_and_reported() -> None:
     counter = SatCounter()
     _, outputs = run([STEADY._replace(length=11_000)] * 12)
     assert outputs[-1].schedule_clamped == 1 and outputs[-1].mode == sm.STANDBY
-    assert schedule_coefficients(counter, 11_000, 1_000, 0) == schedule_coefficients(counter, 12_000, 1_000, 0)
+    assert schedule_coefficients(counter, 11_000, 1_000, 0, DEFAULT) == schedule_coefficients(counter, 12_000, 1_000, 0,
+                                                                                              DEFAULT)
     _, outputs = run([STEADY] * 12)
     assert outputs[-1].schedule_clamped == 0
 

@@ -17,6 +17,7 @@ import pytest
 
 from firmware_ref.design.schedule import load_default
 from firmware_ref.fixed import qformats
+from firmware_ref.fixed.calibration import DEFAULT
 from firmware_ref.fixed.cycle import OBSERVER_MIMO, OBSERVER_PAPER, schedule_coefficients
 from firmware_ref.fixed.ops import SatCounter
 from firmware_ref.fixed.qformats import COEFFICIENTS, NODE_COEFFICIENTS, QFORMATS
@@ -92,7 +93,7 @@ def test_every_node_value_is_the_design_value_to_half_an_lsb() -> None:
     for i in range(n_length):
         for j in range(fixed_schedule.LOAD_AXIS[2]):
             length, load = origin + (i << shift), j << fixed_schedule.LOAD_AXIS[1]
-            quantized = schedule_coefficients(counter, length, load, OBSERVER_MIMO)
+            quantized = schedule_coefficients(counter, length, load, OBSERVER_MIMO, DEFAULT)
             design = schedule.coefficients(length / 1000.0, load / 10.0, "mimo")
             for name, raw, value in zip(NAMES, quantized, design):
                 lsb = 2.0 ** -QFORMATS[name].fraction_length
@@ -128,7 +129,7 @@ def spectral_radius(ad: np.ndarray, m: np.ndarray, c: np.ndarray) -> np.ndarray:
 def test_quantized_interpolated_observer_is_stable_with_margin_on_a_dense_grid(observer: int) -> None:
     counter = SatCounter()
     points = [(length, load) for length in range(10_001, 57_000, 97) for load in range(0, 4_200, 173)]
-    quantized = [schedule_coefficients(counter, length, load, observer) for length, load in points]
+    quantized = [schedule_coefficients(counter, length, load, observer, DEFAULT) for length, load in points]
     radius = spectral_radius(*observer_matrices(quantized))
     schedule = load_default()
     variant = fixed_schedule.OBSERVERS[observer]
