@@ -12,6 +12,8 @@ from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.calibration import DEFAULT, Calibration
 from firmware_ref.fixed.cycle import Outputs, initial_state, make_inputs, state_values, step
 from firmware_ref.generated import fixed_schedule
+from plant_emulator.params import scaled_params
+from tools.tables import design, fixed
 
 STEADY = make_inputs(lever=0, deadman=0, angle=40_000, strain=0, gyro=0, length=30_000, load=1_000)
 #: INIT -> STANDBY, deadman -> ACTIVE, then the lever raised for 1.5 s
@@ -83,3 +85,14 @@ def test_inconsistent_tables_are_refused_naming_the_table(changes: dict[str, Any
         Calibration.from_tables(tables_with(**changes))
     assert str(refused.value).startswith("fixed-point calibration from changed_schedule: ")
     assert "ladder tables generate" in str(refused.value)
+
+
+def test_tables_built_from_another_plant_run_the_cycle_on_that_plant() -> None:
+    """The path of ``--params FILE``: design tables, then fixed-point tables, then a calibration."""
+    params = scaled_params(stiffness_factor=1.3)
+    tables = fixed.build(design.build(params, "stiffer plant"), "stiffer plant")
+    stiffer = Calibration.from_tables(tables)
+    assert stiffer.nodes != DEFAULT.nodes and stiffer.ka == DEFAULT.ka
+    committed, other = drive(DEFAULT), drive(stiffer)
+    assert [out.z1_ref for out in other] == [out.z1_ref for out in committed]
+    assert [out.u_ff for out in other] != [out.u_ff for out in committed]
