@@ -1,6 +1,6 @@
 # The C twin of the fixed-point cycle and its vector harness (docs/c_twin.md).
 #
-#   make -C firmware_ref/c              harness linked from ladder_cycle.o (-O2), a sanitized one and a
+#   make -C firmware_ref/c              harness linked from the cycle's objects (-O2), a sanitized one and a
 #                                       portable one (-DFXP_PORTABLE: fxp_ops.h without compiler builtins)
 #   make -C firmware_ref/c verify VECTORS=DIR     the three harnesses against vector case folders
 #   make -C firmware_ref/c clean
@@ -13,26 +13,29 @@ STRICT = -std=c99 -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion
 SANITIZE = -O1 -g -fsanitize=undefined,address -fno-sanitize-recover=all
 GENERATED = ../generated
 INCLUDE = -I$(GENERATED)
-HEADERS = fxp_ops.h ladder_cycle.h $(GENERATED)/ladder_tables.h
+HEADERS = fxp_ops.h ladder_cycle.h ladder_cycle_private.h $(GENERATED)/ladder_tables.h
+#: the C twin of the cycle: what a firmware build compiles (ladder_harness.c includes them)
+CYCLE_SOURCES = ladder_cycle.c ladder_state_machine.c
+CYCLE_OBJECTS = $(CYCLE_SOURCES:%.c=$(BUILD)/%.o)
 
 .PHONY: all verify clean
 
 all: $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized $(BUILD)/ladder_harness_portable
 
-$(BUILD)/ladder_cycle.o: ladder_cycle.c $(HEADERS)
+$(BUILD)/%.o: %.c $(HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(INCLUDE) -O2 -c ladder_cycle.c -o $@
+	$(CC) $(STRICT) $(INCLUDE) -O2 -c $< -o $@
 
-# as a firmware build links its own ladder_cycle.o
-$(BUILD)/ladder_harness: ladder_harness.c $(BUILD)/ladder_cycle.o $(HEADERS)
-	$(CC) $(STRICT) $(INCLUDE) -O2 -DLADDER_HARNESS_LINKED ladder_harness.c $(BUILD)/ladder_cycle.o -o $@
+# as a firmware build links its own objects of the cycle
+$(BUILD)/ladder_harness: ladder_harness.c $(CYCLE_OBJECTS) $(HEADERS)
+	$(CC) $(STRICT) $(INCLUDE) -O2 -DLADDER_HARNESS_LINKED ladder_harness.c $(CYCLE_OBJECTS) -o $@
 
-# one translation unit (the harness includes ladder_cycle.c), as `ladder vectors --implementation c` builds it
-$(BUILD)/ladder_harness_sanitized: ladder_harness.c ladder_cycle.c $(HEADERS)
+# one translation unit (the harness includes the cycle's sources), as `ladder vectors --implementation c` builds it
+$(BUILD)/ladder_harness_sanitized: ladder_harness.c $(CYCLE_SOURCES) $(HEADERS)
 	mkdir -p $(BUILD)
 	$(CC) $(STRICT) $(INCLUDE) $(SANITIZE) ladder_harness.c -o $@
 
-$(BUILD)/ladder_harness_portable: ladder_harness.c ladder_cycle.c $(HEADERS)
+$(BUILD)/ladder_harness_portable: ladder_harness.c $(CYCLE_SOURCES) $(HEADERS)
 	mkdir -p $(BUILD)
 	$(CC) $(STRICT) $(INCLUDE) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
 
@@ -43,5 +46,5 @@ verify: all
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_portable
 
 clean:
-	rm -f $(BUILD)/ladder_cycle.o $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized \
+	rm -f $(CYCLE_OBJECTS) $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized \
 		$(BUILD)/ladder_harness_portable

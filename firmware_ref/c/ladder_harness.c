@@ -9,8 +9,9 @@
  * manifest order), cycle_reset and cycle_step; the protocol is vectors_harness.h.
  *
  * For your own firmware build: keep this file, compile it with -DLADDER_HARNESS_LINKED
- * and link your build of ladder_cycle.c (the default includes ladder_cycle.c, so that
- * one gcc call on this file builds the whole harness), then run
+ * and link your build of the cycle's sources (CYCLE_SOURCES in the Makefile: ladder_cycle.c
+ * and ladder_state_machine.c; the default includes them, so that one gcc call on this
+ * file builds the whole harness), then run
  * `ladder vectors verify DIR --implementation ./ladder_harness`.
  *
  * Benchmark mode: `ladder_harness --bench REPEATS LAW OBSERVER < inputs.hex` reads a
@@ -29,6 +30,7 @@
 #include "vectors_harness.h"
 #ifndef LADDER_HARNESS_LINKED
 #include "ladder_cycle.c"
+#include "ladder_state_machine.c"
 #endif
 
 

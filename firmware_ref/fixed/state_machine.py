@@ -79,51 +79,35 @@ RESET_REFERENCE: Final = 2  # reference back to rest at the current angle
 
 STALE_CAP: Final = STALE_LIMIT_CYCLES + 1
 _VALID_CAP: Final = RECOVERY_CYCLES if RECOVERY_CYCLES > INIT_CYCLES else INIT_CYCLES
-_ANGLE_JUMP_MIN: Final = -ANGLE_JUMP_MDEG
-_LENGTH_JUMP_MIN: Final = -LENGTH_JUMP_MM
-_LOAD_JUMP_MIN: Final = -LOAD_JUMP_RAW
-# plausible ranges (qformats.INPUTS), as scalars: compared faster than tuple items
-(_LEVER_MIN, _LEVER_MAX), (_ANGLE_MIN, _ANGLE_MAX), (_STRAIN_MIN, _STRAIN_MAX), (_GYRO_MIN, _GYRO_MAX), \
-    (_LENGTH_MIN, _LENGTH_MAX), (_LOAD_MIN, _LOAD_MAX) = [
-        (QFORMATS[name].minimum, QFORMATS[name].maximum)
-        for name in ("lever", "angle", "strain", "gyro", "length", "load")]
+#: per fault bit: the range (low, high) its checked value must stay in. Stale counts at
+#: most STALE_LIMIT_CYCLES, the latched inputs in their plausible ranges (qformats.INPUTS),
+#: the changes of angle, length and load since the previous cycle at most their *_JUMP
+_ALLOWED: Final = {
+    **{f"{frame}_stale": (0, STALE_LIMIT_CYCLES) for frame in ("lever", "angle", "strain", "gyro", "length_load")},
+    **{f"{name}_range": (QFORMATS[name].minimum, QFORMATS[name].maximum)
+       for name in ("lever", "angle", "strain", "gyro", "length", "load")},
+    "angle_jump": (-ANGLE_JUMP_MDEG, ANGLE_JUMP_MDEG), "length_jump": (-LENGTH_JUMP_MM, LENGTH_JUMP_MM),
+    "load_jump": (-LOAD_JUMP_RAW, LOAD_JUMP_RAW),
+}
+#: (low, high, bit) in FAULT_BITS order (as scalars: compared faster than a dict look-up)
+_LIMITS: Final[tuple[tuple[int, int, int], ...]] = tuple((_ALLOWED[name][0], _ALLOWED[name][1], bit)
+                                                         for name, bit in FAULT_BITS.items())
+N_FAULT_BITS: Final = len(_LIMITS)
 
 
 def fault_causes(st: SatCounter, s: State) -> int:
-    """Fault bits of this cycle's latched inputs (stale, out of range, jumping)."""
+    """Fault bits of this cycle's latched inputs (stale, out of range, jumping): the
+    bit of each checked value outside its range (``_LIMITS``, FAULT_BITS order)."""
+    checked = (s.lever_stale, s.angle_stale, s.strain_stale, s.gyro_stale, s.length_load_stale,
+               s.lever, s.angle, s.strain, s.gyro, s.length, s.load,
+               sub_sat(st, s.angle, s.prev_angle, 32), sub_sat(st, s.length, s.prev_length, 32),
+               sub_sat(st, s.load, s.prev_load, 32))
     causes = 0
-    if s.lever_stale > STALE_LIMIT_CYCLES:
-        causes |= LEVER_STALE
-    if s.angle_stale > STALE_LIMIT_CYCLES:
-        causes |= ANGLE_STALE
-    if s.strain_stale > STALE_LIMIT_CYCLES:
-        causes |= STRAIN_STALE
-    if s.gyro_stale > STALE_LIMIT_CYCLES:
-        causes |= GYRO_STALE
-    if s.length_load_stale > STALE_LIMIT_CYCLES:
-        causes |= LENGTH_LOAD_STALE
-    lever, angle, strain, gyro, length, load = s.lever, s.angle, s.strain, s.gyro, s.length, s.load
-    if lever < _LEVER_MIN or lever > _LEVER_MAX:
-        causes |= LEVER_RANGE
-    if angle < _ANGLE_MIN or angle > _ANGLE_MAX:
-        causes |= ANGLE_RANGE
-    if strain < _STRAIN_MIN or strain > _STRAIN_MAX:
-        causes |= STRAIN_RANGE
-    if gyro < _GYRO_MIN or gyro > _GYRO_MAX:
-        causes |= GYRO_RANGE
-    if length < _LENGTH_MIN or length > _LENGTH_MAX:
-        causes |= LENGTH_RANGE
-    if load < _LOAD_MIN or load > _LOAD_MAX:
-        causes |= LOAD_RANGE
-    change = sub_sat(st, angle, s.prev_angle, 32)
-    if change < _ANGLE_JUMP_MIN or change > ANGLE_JUMP_MDEG:
-        causes |= ANGLE_JUMP
-    change = sub_sat(st, length, s.prev_length, 32)
-    if change < _LENGTH_JUMP_MIN or change > LENGTH_JUMP_MM:
-        causes |= LENGTH_JUMP
-    change = sub_sat(st, load, s.prev_load, 32)
-    if change < _LOAD_JUMP_MIN or change > LOAD_JUMP_RAW:
-        causes |= LOAD_JUMP
+    for k in range(N_FAULT_BITS):
+        low, high, bit = _LIMITS[k]
+        value = checked[k]
+        if value < low or value > high:
+            causes |= bit
     return causes
 
 

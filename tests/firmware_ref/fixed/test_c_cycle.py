@@ -1,4 +1,5 @@
-"""The C twin of the fixed-point cycle (firmware_ref/c/ladder_cycle.c) against the Python cycle.
+"""The C twin of the fixed-point cycle (firmware_ref/c/ladder_cycle.c, ladder_state_machine.c) against the
+Python cycle.
 
 The harness (firmware_ref/c/ladder_harness.c) is built with gcc, strict C99 flags, once
 plain -O2 and once with -fsanitize=undefined,address, and driven over the vector line
@@ -30,10 +31,11 @@ from tools.vectors.controller import SPEC, ControllerCycle
 from tools.vectors.engine import first_divergence
 from tools.vectors.format import Case, format_row
 from tools.vectors.protocol import Executable, run_case
-from tools.vectors.targets import C_INCLUDE_FLAGS, STRICT_C99, build_c_harness
+from tools.vectors.targets import C_INCLUDE_FLAGS, STRICT_C99, build_c_harness, makefile_flags
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 HARNESS = C_DIR / "ladder_harness.c"
+CYCLE_SOURCES = makefile_flags(C_DIR / "Makefile", "CYCLE_SOURCES")
 SANITIZE = ("-O1", "-g", "-fsanitize=undefined,address", "-fno-sanitize-recover=all")
 BUILDS = {"O2": ("-O2",), "sanitized": SANITIZE}
 FIELDS = tuple(column.name for column in SPEC.inputs)
@@ -74,15 +76,17 @@ def clean_row(lever: int = 0, deadman: int = 1, angle: int = 65_000) -> tuple[in
 # --- builds and the harness --------------------------------------------------------------
 
 def test_the_cycle_builds_with_the_brief_flags_and_linked_separately(tmp_path: Path) -> None:
-    """ladder_cycle.c alone with the strict flags (a superset of the brief's -std=c99 -Wall
-    -Wextra -Werror -pedantic), and the harness as a firmware team builds it:
-    -DLADDER_HARNESS_LINKED plus the cycle."""
+    """Each source of the cycle (CYCLE_SOURCES of the Makefile) alone with the strict flags
+    (a superset of the brief's -std=c99 -Wall -Wextra -Werror -pedantic), and the harness
+    as a firmware team builds it: -DLADDER_HARNESS_LINKED plus the cycle's objects."""
     compiler = gcc()
-    subprocess.run([compiler, *STRICT_C99, "-O2", *C_INCLUDE_FLAGS, "-c",
-                    str(C_DIR / "ladder_cycle.c"), "-o", str(tmp_path / "ladder_cycle.o")], check=True)
+    objects = [tmp_path / Path(source).with_suffix(".o").name for source in CYCLE_SOURCES]
+    for source, target in zip(CYCLE_SOURCES, objects):
+        subprocess.run([compiler, *STRICT_C99, "-O2", *C_INCLUDE_FLAGS, "-c", str(C_DIR / source), "-o", str(target)],
+                       check=True)
     linked = tmp_path / "linked_harness"
     subprocess.run([compiler, *STRICT_C99, "-O2", "-DLADDER_HARNESS_LINKED", *C_INCLUDE_FLAGS, str(HARNESS),
-                    str(C_DIR / "ladder_cycle.c"), "-o", str(linked)], check=True)
+                    *map(str, objects), "-o", str(linked)], check=True)
     case = Case("linked", "power-up, a move, a fault", {"law": 2, "observer": 0},
                 [clean_row(0, 0)] * 20 + [clean_row(1000)] * 200 + [clean_row(1000, angle=70_000)] * 5)
     with Executable([str(linked)]) as process:
