@@ -23,7 +23,11 @@ static void anchor(ladder_state_t *s, fxp_counter_t *st, int32_t angle_q8);
 
 int ladder_initial_state(ladder_state_t *s, int law, int observer)
 {
-    static const ladder_state_t power_up; /* all zero */
+    /* cycle.State's defaults: the rest all zero */
+    static const ladder_state_t power_up = {
+        .mode = INIT, .pending = RESTART_ESTIMATORS, .lever_stale = STALE_CAP, .angle_stale = STALE_CAP,
+        .strain_stale = STALE_CAP, .gyro_stale = STALE_CAP, .length_load_stale = STALE_CAP,
+        .sched_length = -1, .sched_load = -1, .idle_cycles = AT_REST_CYCLES};
     if (law != LADDER_LAW_OFF && law != LADDER_LAW_FEEDFORWARD && law != LADDER_LAW_FULL) {
         return -1;
     }
@@ -33,16 +37,6 @@ int ladder_initial_state(ladder_state_t *s, int law, int observer)
     *s = power_up;
     s->law = (uint8_t)law;
     s->observer = (uint8_t)observer;
-    s->mode = INIT;
-    s->pending = RESTART_ESTIMATORS;
-    s->lever_stale = STALE_CAP;
-    s->angle_stale = STALE_CAP;
-    s->strain_stale = STALE_CAP;
-    s->gyro_stale = STALE_CAP;
-    s->length_load_stale = STALE_CAP;
-    s->sched_length = -1;
-    s->sched_load = -1;
-    s->idle_cycles = AT_REST_CYCLES;
     return 0;
 }
 
@@ -341,26 +335,10 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->prev_angle = angle;
     s->prev_length = length;
     s->prev_load = load;
-    out->valve = (int16_t)valve;
-    out->mode = s->mode;
-    out->fault_code = s->fault_code;
-    out->causes = causes;
-    out->schedule_clamped = s->schedule_clamped;
-    out->saturated = st->saturations != saturations_before ? 1 : 0;
-    out->saturations = st->saturations;
-    out->div_by_zero = st->div_by_zero;
-    out->u_ff = u_ff;
-    out->u_fb = u_fb;
-    out->z1_ref = z1_ref;
-    out->z2_ref = z2_ref;
-    out->z3_ref = z3_ref;
-    out->z4_ref = z4_ref;
-    out->nu_ref = nu_ref;
-    out->reference_at_rest = at_rest ? 1 : 0;
-    out->v0_hat = v0;
-    out->v1_hat = v1;
-    out->offset_hat = offset;
-    out->strain_deflection = strain_deflection;
+    *out = (ladder_outputs_t){
+        (int16_t)valve, s->mode, s->fault_code, causes, s->schedule_clamped,
+        st->saturations != saturations_before ? 1 : 0, st->saturations, st->div_by_zero, u_ff, u_fb,
+        z1_ref, z2_ref, z3_ref, z4_ref, nu_ref, at_rest ? 1 : 0, v0, v1, offset, strain_deflection};
 }
 
 /* Actuator model at the encoder angle and at rest, observer at zero, jump checks

@@ -23,13 +23,17 @@
 
 #define MAX_TABLE 32
 #define MAX_ARGS (4 + MAX_TABLE)
-#define VARIADIC (-1) /* n_args of interp_table: 4 + its n */
 
+/* Argument kinds, one letter an argument (the op's preconditions on each): l int64,
+ * i int32, b bits 1..32, s shift 0..63, f fraction length 0..30, n breakpoints
+ * 2..INT32_MAX, u uint32. */
 typedef struct {
     const char *name;
-    int n_args; /* or VARIADIC */
-    /* Checks the preconditions, writes the results, returns how many (-1: bad args). */
-    int (*run)(fxp_counter_t *st, const int64_t *arg, int64_t *out);
+    const char *kinds;
+    int variadic; /* interp_table: after its kinds, n = arg[3] then n int32 table entries */
+    /* Checks the preconditions beyond the kinds, writes the results, returns how many
+     * (-1: bad args). */
+    int (*run)(fxp_counter_t *st, const int64_t *a, int64_t *out);
 } op_t;
 
 static int in_range(int64_t value, int64_t lo, int64_t hi)
@@ -37,305 +41,134 @@ static int in_range(int64_t value, int64_t lo, int64_t hi)
     return lo <= value && value <= hi;
 }
 
-static int is_int32(int64_t value)
+/* Whether every argument fits its kind (one letter of kinds an argument). */
+static int args_fit(const char *kinds, const int64_t *a)
 {
-    return in_range(value, INT32_MIN, INT32_MAX);
-}
-
-static int is_bits(int64_t value)
-{
-    return in_range(value, 1, 32);
-}
-
-static int is_shift(int64_t value)
-{
-    return in_range(value, 0, 63);
-}
-
-static int run_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_bits(arg[1])) {
-        return -1;
+    static const struct {
+        char kind;
+        int64_t lo, hi;
+    } ranges[] = {{'l', INT64_MIN, INT64_MAX}, {'i', INT32_MIN, INT32_MAX}, {'b', 1, 32}, {'s', 0, 63},
+                  {'f', 0, 30}, {'n', 2, INT32_MAX}, {'u', 0, UINT32_MAX}};
+    size_t k, r;
+    for (k = 0; kinds[k] != '\0'; ++k) {
+        for (r = 0; ranges[r].kind != kinds[k]; ++r) {
+        }
+        if (!in_range(a[k], ranges[r].lo, ranges[r].hi)) {
+            return 0;
+        }
     }
-    out[0] = fxp_sat(st, arg[0], (int)arg[1]);
     return 1;
 }
 
-static int run_sat_unsigned(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_bits(arg[1])) {
-        return -1;
-    }
-    out[0] = fxp_sat_unsigned(st, arg[0], (int)arg[1]);
-    return 1;
-}
+#define I32(k) ((int32_t)a[k])
+#define INT(k) ((int)a[k])
 
-static int run_shr_floor(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+/* the ops whose preconditions are their arguments' kinds: X(name, kinds, call on a[]) */
+#define SIMPLE_OPS(X) \
+    X(sat, "lb", fxp_sat(st, a[0], INT(1))) \
+    X(sat_unsigned, "lb", fxp_sat_unsigned(st, a[0], INT(1))) \
+    X(shr_floor, "ls", fxp_shr_floor(a[0], INT(1))) \
+    X(shr_round, "ls", fxp_shr_round(a[0], INT(1))) \
+    X(shl_sat, "lsb", fxp_shl_sat(st, a[0], INT(1), INT(2))) \
+    X(mul_requant, "iisb", fxp_mul_requant(st, I32(0), I32(1), INT(2), INT(3))) \
+    X(mac, "lii", fxp_mac(st, a[0], I32(1), I32(2))) \
+    X(add_sat, "iib", fxp_add_sat(st, I32(0), I32(1), INT(2))) \
+    X(sub_sat, "iib", fxp_sub_sat(st, I32(0), I32(1), INT(2))) \
+    X(neg_sat, "ib", fxp_neg_sat(st, I32(0), INT(1))) \
+    X(abs_sat, "ib", fxp_abs_sat(st, I32(0), INT(1))) \
+    X(div_trunc, "llb", fxp_div_trunc(st, a[0], a[1], INT(2))) \
+    X(mac2, "liiii", fxp_mac2(st, a[0], I32(1), I32(2), I32(3), I32(4))) \
+    X(mac3, "liiiiii", fxp_mac3(st, a[0], I32(1), I32(2), I32(3), I32(4), I32(5), I32(6))) \
+    X(requant, "lsb", fxp_requant(st, a[0], INT(1), INT(2))) \
+    X(dot2_requant, "iiiisb", fxp_dot2_requant(st, I32(0), I32(1), I32(2), I32(3), INT(4), INT(5))) \
+    X(dot3_requant, "iiiiiisb", fxp_dot3_requant(st, I32(0), I32(1), I32(2), I32(3), I32(4), I32(5), INT(6), \
+                                                 INT(7)))
+
+#define DEFINE_RUN(name, kinds, call) \
+    static int run_##name(fxp_counter_t *st, const int64_t *a, int64_t *out) \
+    { \
+        (void)st; \
+        out[0] = (call); \
+        return 1; \
+    }
+SIMPLE_OPS(DEFINE_RUN)
+#undef DEFINE_RUN
+
+static int run_clamp(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
     (void)st;
-    if (!is_shift(arg[1])) {
+    if (a[1] > a[2]) {
         return -1;
     }
-    out[0] = fxp_shr_floor(arg[0], (int)arg[1]);
+    out[0] = fxp_clamp(a[0], a[1], a[2]);
     return 1;
 }
 
-static int run_shr_round(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+static int run_interp(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
     (void)st;
-    if (!is_shift(arg[1])) {
+    if (!in_range(a[2], 0, INT64_C(1) << a[3])) {
         return -1;
     }
-    out[0] = fxp_shr_round(arg[0], (int)arg[1]);
+    out[0] = fxp_interp(I32(0), I32(1), I32(2), INT(3));
     return 1;
 }
 
-static int run_shl_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_shift(arg[1]) || !is_bits(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_shl_sat(st, arg[0], (int)arg[1], (int)arg[2]);
-    return 1;
-}
-
-static int run_mul_requant(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[0]) || !is_int32(arg[1]) || !is_shift(arg[2]) || !is_bits(arg[3])) {
-        return -1;
-    }
-    out[0] = fxp_mul_requant(st, (int32_t)arg[0], (int32_t)arg[1], (int)arg[2], (int)arg[3]);
-    return 1;
-}
-
-static int run_mac(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[1]) || !is_int32(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_mac(st, arg[0], (int32_t)arg[1], (int32_t)arg[2]);
-    return 1;
-}
-
-static int run_add_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[0]) || !is_int32(arg[1]) || !is_bits(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_add_sat(st, (int32_t)arg[0], (int32_t)arg[1], (int)arg[2]);
-    return 1;
-}
-
-static int run_sub_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[0]) || !is_int32(arg[1]) || !is_bits(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_sub_sat(st, (int32_t)arg[0], (int32_t)arg[1], (int)arg[2]);
-    return 1;
-}
-
-static int run_neg_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[0]) || !is_bits(arg[1])) {
-        return -1;
-    }
-    out[0] = fxp_neg_sat(st, (int32_t)arg[0], (int)arg[1]);
-    return 1;
-}
-
-static int run_abs_sat(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_int32(arg[0]) || !is_bits(arg[1])) {
-        return -1;
-    }
-    out[0] = fxp_abs_sat(st, (int32_t)arg[0], (int)arg[1]);
-    return 1;
-}
-
-static int run_div_trunc(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_bits(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_div_trunc(st, arg[0], arg[1], (int)arg[2]);
-    return 1;
-}
-
-static int run_clamp(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    (void)st;
-    if (arg[1] > arg[2]) {
-        return -1;
-    }
-    out[0] = fxp_clamp(arg[0], arg[1], arg[2]);
-    return 1;
-}
-
-static int run_interp(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    (void)st;
-    if (!is_int32(arg[0]) || !is_int32(arg[1]) || !in_range(arg[3], 0, 30)
-        || !in_range(arg[2], 0, INT64_C(1) << arg[3])) {
-        return -1;
-    }
-    out[0] = fxp_interp((int32_t)arg[0], (int32_t)arg[1], (int32_t)arg[2], (int)arg[3]);
-    return 1;
-}
-
-static int run_locate_breakpoint(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+static int run_locate_breakpoint(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
     fxp_breakpoint_t bp;
     (void)st;
-    if (!is_int32(arg[0]) || !in_range(arg[1], 0, 30) || !in_range(arg[2], 2, INT32_MAX)) {
-        return -1;
-    }
-    bp = fxp_locate_breakpoint((int32_t)arg[0], (int)arg[1], (int32_t)arg[2]);
+    bp = fxp_locate_breakpoint(I32(0), INT(1), I32(2));
     out[0] = bp.index;
     out[1] = bp.frac;
     return 2;
 }
 
-static int run_mac2(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+static int run_interp2(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
-    int i;
-    for (i = 1; i < 5; ++i) {
-        if (!is_int32(arg[i])) {
-            return -1;
-        }
-    }
-    out[0] = fxp_mac2(st, arg[0], (int32_t)arg[1], (int32_t)arg[2], (int32_t)arg[3], (int32_t)arg[4]);
-    return 1;
-}
-
-static int run_mac3(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    int i;
-    for (i = 1; i < 7; ++i) {
-        if (!is_int32(arg[i])) {
-            return -1;
-        }
-    }
-    out[0] = fxp_mac3(st, arg[0], (int32_t)arg[1], (int32_t)arg[2], (int32_t)arg[3], (int32_t)arg[4],
-                      (int32_t)arg[5], (int32_t)arg[6]);
-    return 1;
-}
-
-static int run_requant(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    if (!is_shift(arg[1]) || !is_bits(arg[2])) {
-        return -1;
-    }
-    out[0] = fxp_requant(st, arg[0], (int)arg[1], (int)arg[2]);
-    return 1;
-}
-
-static int run_dot2_requant(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    int i;
-    for (i = 0; i < 4; ++i) {
-        if (!is_int32(arg[i])) {
-            return -1;
-        }
-    }
-    if (!is_shift(arg[4]) || !is_bits(arg[5])) {
-        return -1;
-    }
-    out[0] = fxp_dot2_requant(st, (int32_t)arg[0], (int32_t)arg[1], (int32_t)arg[2], (int32_t)arg[3], (int)arg[4],
-                              (int)arg[5]);
-    return 1;
-}
-
-static int run_dot3_requant(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    int i;
-    for (i = 0; i < 6; ++i) {
-        if (!is_int32(arg[i])) {
-            return -1;
-        }
-    }
-    if (!is_shift(arg[6]) || !is_bits(arg[7])) {
-        return -1;
-    }
-    out[0] = fxp_dot3_requant(st, (int32_t)arg[0], (int32_t)arg[1], (int32_t)arg[2], (int32_t)arg[3],
-                              (int32_t)arg[4], (int32_t)arg[5], (int)arg[6], (int)arg[7]);
-    return 1;
-}
-
-static int run_interp2(fxp_counter_t *st, const int64_t *arg, int64_t *out)
-{
-    int i;
     (void)st;
-    for (i = 0; i < 4; ++i) {
-        if (!is_int32(arg[i])) {
-            return -1;
-        }
-    }
-    if (!in_range(arg[5], 0, 30) || !in_range(arg[4], 0, INT64_C(1) << arg[5]) || !in_range(arg[7], 0, 30)
-        || !in_range(arg[6], 0, INT64_C(1) << arg[7])) {
+    if (!in_range(a[4], 0, INT64_C(1) << a[5]) || !in_range(a[6], 0, INT64_C(1) << a[7])) {
         return -1;
     }
-    out[0] = fxp_interp2((int32_t)arg[0], (int32_t)arg[1], (int32_t)arg[2], (int32_t)arg[3], (int32_t)arg[4],
-                         (int)arg[5], (int32_t)arg[6], (int)arg[7]);
+    out[0] = fxp_interp2(I32(0), I32(1), I32(2), I32(3), I32(4), INT(5), I32(6), INT(7));
     return 1;
 }
 
 /* x origin shift n t0 ... t(n-1); main has checked that n + 4 arguments were given */
-static int run_interp_table(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+static int run_interp_table(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
     int32_t table[MAX_TABLE];
     int i;
-    if (!is_int32(arg[0]) || !is_int32(arg[1]) || !in_range(arg[2], 0, 30)) {
-        return -1;
-    }
-    for (i = 0; i < (int)arg[3]; ++i) {
-        if (!is_int32(arg[4 + i])) {
+    for (i = 0; i < (int)a[3]; ++i) {
+        if (!in_range(a[4 + i], INT32_MIN, INT32_MAX)) {
             return -1;
         }
-        table[i] = (int32_t)arg[4 + i];
+        table[i] = I32(4 + i);
     }
-    out[0] = fxp_interp_table(st, table, (int32_t)arg[3], (int32_t)arg[0], (int32_t)arg[1], (int)arg[2]);
+    out[0] = fxp_interp_table(st, table, I32(3), I32(0), I32(1), INT(2));
     return 1;
 }
 
-static int run_set_counter(fxp_counter_t *st, const int64_t *arg, int64_t *out)
+static int run_set_counter(fxp_counter_t *st, const int64_t *a, int64_t *out)
 {
     (void)out;
-    if (!in_range(arg[0], 0, UINT32_MAX) || !in_range(arg[1], 0, UINT32_MAX)
-        || !in_range(arg[2], 0, UINT32_MAX)) {
-        return -1;
-    }
-    st->saturations = (uint32_t)arg[0];
-    st->div_by_zero = (uint32_t)arg[1];
-    st->acc_overflow = (uint32_t)arg[2];
+    st->saturations = (uint32_t)a[0];
+    st->div_by_zero = (uint32_t)a[1];
+    st->acc_overflow = (uint32_t)a[2];
     return 0; /* no result, only the counter */
 }
 
+#define SIMPLE_ENTRY(name, kinds, call) {#name, kinds, 0, run_##name},
 static const op_t OPS[] = {
-    {"sat", 2, run_sat},
-    {"sat_unsigned", 2, run_sat_unsigned},
-    {"shr_floor", 2, run_shr_floor},
-    {"shr_round", 2, run_shr_round},
-    {"shl_sat", 3, run_shl_sat},
-    {"mul_requant", 4, run_mul_requant},
-    {"mac", 3, run_mac},
-    {"add_sat", 3, run_add_sat},
-    {"sub_sat", 3, run_sub_sat},
-    {"neg_sat", 2, run_neg_sat},
-    {"abs_sat", 2, run_abs_sat},
-    {"div_trunc", 3, run_div_trunc},
-    {"clamp", 3, run_clamp},
-    {"interp", 4, run_interp},
-    {"locate_breakpoint", 3, run_locate_breakpoint},
-    {"mac2", 5, run_mac2},
-    {"mac3", 7, run_mac3},
-    {"requant", 3, run_requant},
-    {"dot2_requant", 6, run_dot2_requant},
-    {"dot3_requant", 8, run_dot3_requant},
-    {"interp2", 8, run_interp2},
-    {"interp_table", VARIADIC, run_interp_table},
-    {"set_counter", 3, run_set_counter},
+    SIMPLE_OPS(SIMPLE_ENTRY)
+    {"clamp", "lll", 0, run_clamp},
+    {"interp", "iilf", 0, run_interp},
+    {"locate_breakpoint", "ifn", 0, run_locate_breakpoint},
+    {"interp2", "iiiilflf", 0, run_interp2},
+    {"interp_table", "iif", 1, run_interp_table},
+    {"set_counter", "uuu", 0, run_set_counter},
 };
+#undef SIMPLE_ENTRY
 
 static const op_t *find_op(const char *name)
 {
@@ -392,11 +225,11 @@ int main(void)
                 return fail(line_no, "not an int64", copy);
             }
         }
-        if (op->n_args == VARIADIC ? n_args < 4 || !in_range(arg[3], 2, MAX_TABLE) || n_args != 4 + arg[3]
-                                   : n_args != op->n_args) {
+        if (op->variadic ? n_args < 4 || !in_range(arg[3], 2, MAX_TABLE) || n_args != 4 + arg[3]
+                         : n_args != (int)strlen(op->kinds)) {
             return fail(line_no, "wrong number of arguments", copy);
         }
-        n_out = op->run(&st, arg, out);
+        n_out = args_fit(op->kinds, arg) ? op->run(&st, arg, out) : -1;
         if (n_out < 0) {
             return fail(line_no, "arguments outside the preconditions", copy);
         }
