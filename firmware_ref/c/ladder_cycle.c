@@ -17,6 +17,7 @@
 
 /* --- the cycle ----------------------------------------------------------------------- */
 
+static uint8_t stale_cycles(uint8_t fresh, uint8_t stale);
 static void restart_estimators(ladder_state_t *s, int32_t angle_q8);
 static void reset_reference(ladder_state_t *s, int32_t angle_q8);
 static void anchor(ladder_state_t *s, fxp_counter_t *st, int32_t angle_q8);
@@ -79,49 +80,37 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     int32_t strain_to_deflection, gyro_to_rate, c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41;
     int32_t ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3;
 
-    /* 1. latch inputs */
+    /* 1. latch inputs: a fresh frame's values are taken, a stale one's held */
     if (inputs->lever_fresh) {
         s->lever = inputs->lever;
         s->deadman = inputs->deadman;
-        s->lever_stale = 0;
-    } else if (s->lever_stale < STALE_CAP) {
-        ++s->lever_stale;
     }
     if (inputs->angle_fresh) {
         angle = inputs->angle;
         s->angle = angle;
-        s->angle_stale = 0;
     } else {
         angle = s->angle;
-        if (s->angle_stale < STALE_CAP) {
-            ++s->angle_stale;
-        }
     }
     if (inputs->strain_fresh) {
         s->strain = inputs->strain;
-        s->strain_stale = 0;
-    } else if (s->strain_stale < STALE_CAP) {
-        ++s->strain_stale;
     }
     if (inputs->gyro_fresh) {
         s->gyro = inputs->gyro;
-        s->gyro_stale = 0;
-    } else if (s->gyro_stale < STALE_CAP) {
-        ++s->gyro_stale;
     }
     if (inputs->length_load_fresh) {
         length = inputs->length;
         load = inputs->load;
         s->length = length;
         s->load = load;
-        s->length_load_stale = 0;
     } else {
         length = s->length;
         load = s->load;
-        if (s->length_load_stale < STALE_CAP) {
-            ++s->length_load_stale;
-        }
     }
+    s->lever_stale = stale_cycles(inputs->lever_fresh, s->lever_stale);
+    s->angle_stale = stale_cycles(inputs->angle_fresh, s->angle_stale);
+    s->strain_stale = stale_cycles(inputs->strain_fresh, s->strain_stale);
+    s->gyro_stale = stale_cycles(inputs->gyro_fresh, s->gyro_stale);
+    s->length_load_stale = stale_cycles(inputs->length_load_fresh, s->length_load_stale);
 
     /* 2. schedule, and the restarts the state machine asked for */
     if (length != s->sched_length || load != s->sched_load) {
@@ -339,6 +328,18 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         (int16_t)valve, s->mode, s->fault_code, causes, s->schedule_clamped,
         st->saturations != saturations_before ? 1 : 0, st->saturations, st->div_by_zero, u_ff, u_fb,
         z1_ref, z2_ref, z3_ref, z4_ref, nu_ref, at_rest ? 1 : 0, v0, v1, offset, strain_deflection};
+}
+
+/* Consecutive cycles without a fresh frame after this one (capped at STALE_CAP). */
+static uint8_t stale_cycles(uint8_t fresh, uint8_t stale)
+{
+    if (fresh) {
+        return 0;
+    }
+    if (stale < STALE_CAP) {
+        ++stale;
+    }
+    return stale;
 }
 
 /* Actuator model at the encoder angle and at rest, observer at zero, jump checks

@@ -173,31 +173,26 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
     (lever, deadman, angle, strain, gyro, length, load,
      lever_fresh, angle_fresh, strain_fresh, gyro_fresh, length_load_fresh) = inputs
 
-    # 1. latch inputs
+    # 1. latch inputs: a fresh frame's values are taken, a stale one's held
     if lever_fresh:
-        s.lever, s.deadman, s.lever_stale = lever, deadman, 0
-    elif s.lever_stale < STALE_CAP:
-        s.lever_stale += 1
+        s.lever, s.deadman = lever, deadman
     if angle_fresh:
-        s.angle, s.angle_stale = angle, 0
+        s.angle = angle
     else:
         angle = s.angle
-        if s.angle_stale < STALE_CAP:
-            s.angle_stale += 1
     if strain_fresh:
-        s.strain, s.strain_stale = strain, 0
-    elif s.strain_stale < STALE_CAP:
-        s.strain_stale += 1
+        s.strain = strain
     if gyro_fresh:
-        s.gyro, s.gyro_stale = gyro, 0
-    elif s.gyro_stale < STALE_CAP:
-        s.gyro_stale += 1
+        s.gyro = gyro
     if length_load_fresh:
-        s.length, s.load, s.length_load_stale = length, load, 0
+        s.length, s.load = length, load
     else:
         length, load = s.length, s.load
-        if s.length_load_stale < STALE_CAP:
-            s.length_load_stale += 1
+    s.lever_stale = _stale_cycles(lever_fresh, s.lever_stale)
+    s.angle_stale = _stale_cycles(angle_fresh, s.angle_stale)
+    s.strain_stale = _stale_cycles(strain_fresh, s.strain_stale)
+    s.gyro_stale = _stale_cycles(gyro_fresh, s.gyro_stale)
+    s.length_load_stale = _stale_cycles(length_load_fresh, s.length_load_stale)
 
     # 2. schedule, and the restarts the state machine asked for
     if length != s.sched_length or load != s.sched_load:
@@ -352,6 +347,15 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
         st.saturations, st.div_by_zero, u_ff, u_fb, z1_ref, z2_ref, z3_ref, z4_ref, nu_ref, 1 if at_rest else 0,
         v0, v1, offset, strain_deflection,
     )
+
+
+def _stale_cycles(fresh: int, stale: int) -> int:
+    """Consecutive cycles without a fresh frame after this one (capped at STALE_CAP)."""
+    if fresh:
+        return 0
+    if stale < STALE_CAP:
+        stale += 1
+    return stale
 
 
 def _restart_estimators(s: State, angle_q8: int) -> None:

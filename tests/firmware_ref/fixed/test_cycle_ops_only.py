@@ -19,7 +19,7 @@ from tools.native.groups import FIXED
 
 #: the functions that run every cycle (or on its restarts), in their module
 CYCLE_FUNCTIONS = {
-    cycle: ("step", "schedule_coefficients", "_restart_estimators", "_reset_reference", "_anchor"),
+    cycle: ("step", "schedule_coefficients", "_stale_cycles", "_restart_estimators", "_reset_reference", "_anchor"),
     state_machine: ("fault_causes", "advance"),
 }
 OPS = {name for name, value in vars(ops).items() if inspect.isroutine(value) and not name.startswith("_")}
