@@ -46,6 +46,19 @@
     X(length, 16, 0, _) X(load, 16, 0, _) X(lever_fresh, 1, 0, _) X(angle_fresh, 1, 0, _) \
     X(strain_fresh, 1, 0, _) X(gyro_fresh, 1, 0, _) X(length_load_fresh, 1, 0, _)
 
+/* the scheduled coefficients in LADDER_COEF_ order (qformats.COEFFICIENTS): C(X, name, NAME) */
+#define COEFFICIENTS(C, X) \
+    C(X, inv_w0_sq, INV_W0_SQ) C(X, kappa0, KAPPA0) C(X, inv_l_eff, INV_L_EFF) C(X, k3, K3) \
+    C(X, strain_to_deflection, STRAIN_TO_DEFLECTION) C(X, gyro_to_rate, GYRO_TO_RATE) \
+    C(X, ad00, AD00) C(X, ad01, AD01) C(X, ad10, AD10) C(X, ad11, AD11) C(X, ad22, AD22) C(X, ad23, AD23) \
+    C(X, ad32, AD32) C(X, ad33, AD33) C(X, bd0, BD0) C(X, bd1, BD1) C(X, bd2, BD2) C(X, bd3, BD3) \
+    C(X, c_sigma, C_SIGMA) C(X, c_psi, C_PSI) \
+    C(X, m00, M00) C(X, m01, M01) C(X, m10, M10) C(X, m11, M11) C(X, m20, M20) C(X, m21, M21) C(X, m30, M30) \
+    C(X, m31, M31) C(X, m40, M40) C(X, m41, M41) C(X, fb_gain, FB_GAIN)
+
+/* a scheduled coefficient's column: state word sched_<name>, the cycle's coef entry */
+#define SCHED_COLUMN(X, name, NAME) X(sched_##name, 32, 1, s->coef[LADDER_COEF_##NAME])
+
 #define OUTPUT_COLUMNS(X) \
     X(valve, 16, 1, o->valve) X(mode, 2, 0, o->mode) X(fault_code, 16, 0, o->fault_code) \
     X(causes, 16, 0, o->causes) X(schedule_clamped, 1, 0, o->schedule_clamped) \
@@ -64,24 +77,7 @@
     X(length_load_stale, 8, 0, s->length_load_stale) X(prev_angle, 20, 1, s->prev_angle) \
     X(prev_length, 16, 0, s->prev_length) X(prev_load, 16, 0, s->prev_load) \
     X(sched_length, 32, 1, s->sched_length) X(sched_load, 32, 1, s->sched_load) \
-    X(sched_inv_w0_sq, 32, 1, s->coef[LADDER_COEF_INV_W0_SQ]) \
-    X(sched_kappa0, 32, 1, s->coef[LADDER_COEF_KAPPA0]) \
-    X(sched_inv_l_eff, 32, 1, s->coef[LADDER_COEF_INV_L_EFF]) X(sched_k3, 32, 1, s->coef[LADDER_COEF_K3]) \
-    X(sched_strain_to_deflection, 32, 1, s->coef[LADDER_COEF_STRAIN_TO_DEFLECTION]) \
-    X(sched_gyro_to_rate, 32, 1, s->coef[LADDER_COEF_GYRO_TO_RATE]) \
-    X(sched_ad00, 32, 1, s->coef[LADDER_COEF_AD00]) X(sched_ad01, 32, 1, s->coef[LADDER_COEF_AD01]) \
-    X(sched_ad10, 32, 1, s->coef[LADDER_COEF_AD10]) X(sched_ad11, 32, 1, s->coef[LADDER_COEF_AD11]) \
-    X(sched_ad22, 32, 1, s->coef[LADDER_COEF_AD22]) X(sched_ad23, 32, 1, s->coef[LADDER_COEF_AD23]) \
-    X(sched_ad32, 32, 1, s->coef[LADDER_COEF_AD32]) X(sched_ad33, 32, 1, s->coef[LADDER_COEF_AD33]) \
-    X(sched_bd0, 32, 1, s->coef[LADDER_COEF_BD0]) X(sched_bd1, 32, 1, s->coef[LADDER_COEF_BD1]) \
-    X(sched_bd2, 32, 1, s->coef[LADDER_COEF_BD2]) X(sched_bd3, 32, 1, s->coef[LADDER_COEF_BD3]) \
-    X(sched_c_sigma, 32, 1, s->coef[LADDER_COEF_C_SIGMA]) X(sched_c_psi, 32, 1, s->coef[LADDER_COEF_C_PSI]) \
-    X(sched_m00, 32, 1, s->coef[LADDER_COEF_M00]) X(sched_m01, 32, 1, s->coef[LADDER_COEF_M01]) \
-    X(sched_m10, 32, 1, s->coef[LADDER_COEF_M10]) X(sched_m11, 32, 1, s->coef[LADDER_COEF_M11]) \
-    X(sched_m20, 32, 1, s->coef[LADDER_COEF_M20]) X(sched_m21, 32, 1, s->coef[LADDER_COEF_M21]) \
-    X(sched_m30, 32, 1, s->coef[LADDER_COEF_M30]) X(sched_m31, 32, 1, s->coef[LADDER_COEF_M31]) \
-    X(sched_m40, 32, 1, s->coef[LADDER_COEF_M40]) X(sched_m41, 32, 1, s->coef[LADDER_COEF_M41]) \
-    X(sched_fb_gain, 32, 1, s->coef[LADDER_COEF_FB_GAIN]) \
+    COEFFICIENTS(SCHED_COLUMN, X) \
     X(phi_m, 32, 1, s->phi_m) X(dphi_m, 32, 1, s->dphi_m) X(v0, 32, 1, s->v0) X(dv0, 32, 1, s->dv0) \
     X(v1, 32, 1, s->v1) X(dv1, 32, 1, s->dv1) X(offset, 32, 1, s->offset) \
     X(history_newest, 16, 1, s->history[s->head]) X(head, 8, 0, s->head) \

@@ -97,8 +97,14 @@ def test_the_cycle_builds_with_the_brief_flags_and_linked_separately(tmp_path: P
 def test_the_harness_columns_are_the_targets() -> None:
     source = HARNESS.read_text(encoding="ascii")
 
+    coefficients = re.search(r"#define COEFFICIENTS\(C, X\)(.*?)\n\n", source, re.S).group(1)
+    bits, sign = re.search(r"#define SCHED_COLUMN\(X, name, NAME\) X\(sched_##name, (\d+), ([01]),", source).groups()
+    sched_columns = " ".join(f"X(sched_{name}, {bits}, {sign}, _)"
+                             for name in re.findall(r"C\(X, (\w+), \w+\)", coefficients))
+
     def table(macro: str) -> list[tuple[str, int, bool]]:
         body = re.search(rf"#define {macro}\(X\)(.*?)\n\n", source, re.S).group(1)
+        body = body.replace("COEFFICIENTS(SCHED_COLUMN, X)", sched_columns)  # as SCHED_COLUMN expands it
         return [(name, int(bits), sign == "1") for name, bits, sign in re.findall(r"X\((\w+), (\d+), ([01]),", body)]
 
     for macro, columns in (("PARAM_COLUMNS", SPEC.parameters), ("INPUT_COLUMNS", SPEC.inputs),
