@@ -41,10 +41,12 @@
     X(law, 2, 0, _) \
     X(observer, 1, 0, _)
 
+/* inputs: X(name, word length, signed, its C type in ladder_inputs_t) */
 #define INPUT_COLUMNS(X) \
-    X(lever, 16, 1, _) X(deadman, 1, 0, _) X(angle, 20, 1, _) X(strain, 24, 1, _) X(gyro, 16, 1, _) \
-    X(length, 16, 0, _) X(load, 16, 0, _) X(lever_fresh, 1, 0, _) X(angle_fresh, 1, 0, _) \
-    X(strain_fresh, 1, 0, _) X(gyro_fresh, 1, 0, _) X(length_load_fresh, 1, 0, _)
+    X(lever, 16, 1, int16_t) X(deadman, 1, 0, uint8_t) X(angle, 20, 1, int32_t) X(strain, 24, 1, int32_t) \
+    X(gyro, 16, 1, int16_t) X(length, 16, 0, uint16_t) X(load, 16, 0, uint16_t) X(lever_fresh, 1, 0, uint8_t) \
+    X(angle_fresh, 1, 0, uint8_t) X(strain_fresh, 1, 0, uint8_t) X(gyro_fresh, 1, 0, uint8_t) \
+    X(length_load_fresh, 1, 0, uint8_t)
 
 /* the scheduled coefficients in LADDER_COEF_ order (qformats.COEFFICIENTS): C(X, name, NAME) */
 #define COEFFICIENTS(C, X) \
@@ -117,18 +119,10 @@ static int cycle_reset(void *state, const int64_t *param)
 static ladder_inputs_t cycle_inputs(const int64_t *in)
 {
     ladder_inputs_t inputs;
-    inputs.lever = (int16_t)in[0];
-    inputs.deadman = (uint8_t)in[1];
-    inputs.angle = (int32_t)in[2];
-    inputs.strain = (int32_t)in[3];
-    inputs.gyro = (int16_t)in[4];
-    inputs.length = (uint16_t)in[5];
-    inputs.load = (uint16_t)in[6];
-    inputs.lever_fresh = (uint8_t)in[7];
-    inputs.angle_fresh = (uint8_t)in[8];
-    inputs.strain_fresh = (uint8_t)in[9];
-    inputs.gyro_fresh = (uint8_t)in[10];
-    inputs.length_load_fresh = (uint8_t)in[11];
+    int i = 0;
+#define INPUT_FIELD(name, bits, is_signed, type) inputs.name = (type)in[i++];
+    INPUT_COLUMNS(INPUT_FIELD)
+#undef INPUT_FIELD
     return inputs;
 }
 

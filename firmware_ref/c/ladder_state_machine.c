@@ -7,8 +7,7 @@
 
 /* per fault bit (state_machine._LIMITS, the LADDER_SM_* bits in order): the range its
  * checked value must stay in */
-#define N_FAULT_BITS 14
-static const int32_t fault_limits[N_FAULT_BITS][3] = {
+static const int32_t fault_limits[][3] = {
     {0, STALE_LIMIT_CYCLES, LADDER_SM_LEVER_STALE}, {0, STALE_LIMIT_CYCLES, LADDER_SM_ANGLE_STALE},
     {0, STALE_LIMIT_CYCLES, LADDER_SM_STRAIN_STALE}, {0, STALE_LIMIT_CYCLES, LADDER_SM_GYRO_STALE},
     {0, STALE_LIMIT_CYCLES, LADDER_SM_LENGTH_LOAD_STALE},
@@ -22,6 +21,7 @@ static const int32_t fault_limits[N_FAULT_BITS][3] = {
     {LENGTH_JUMP_MIN, LADDER_SM_LENGTH_JUMP_MM, LADDER_SM_LENGTH_JUMP},
     {LOAD_JUMP_MIN, LADDER_SM_LOAD_JUMP_RAW, LADDER_SM_LOAD_JUMP},
 };
+#define N_FAULT_BITS ((int)(sizeof fault_limits / sizeof fault_limits[0]))
 
 /* Fault bits of this cycle's latched inputs (stale, out of range, jumping): the bit of
  * each checked value outside its range (fault_limits). */

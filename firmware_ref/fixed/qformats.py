@@ -87,8 +87,23 @@ def _entry(group: str, name: str, word: int, fraction: int, unit: str, descripti
     return QFormat(name, group, signed, word, fraction, low, high, unit, description, count)
 
 
-def _flag(group: str, name: str, description: str) -> QFormat:
-    return _entry(group, name, 1, 0, "1", description, signed=False)
+def _flag(name: str, description: str) -> tuple[Any, ...]:
+    """The row of a one-bit unsigned flag (for :func:`_table`)."""
+    return name, 1, 0, "1", description, None, {"signed": False}
+
+
+def _table(group: str, rows: tuple[tuple[Any, ...] | QFormat, ...]) -> tuple[QFormat, ...]:
+    """The entries of one group, a row each: the arguments of :func:`_entry` after the
+    group, ``(name, word, fraction, unit, description[, physical][, {keyword: value}])``,
+    or an entry made already (a kept input or output)."""
+    entries = []
+    for row in rows:
+        if isinstance(row, QFormat):
+            entries.append(row)
+            continue
+        options = row[-1] if isinstance(row[-1], dict) else {}
+        entries.append(_entry(group, *row[:len(row) - 1 if options else len(row)], **options))
+    return tuple(entries)
 
 
 # --- fixed-point families (derived sizing; headroom over the operating range) -------------
@@ -101,82 +116,82 @@ VALVE_Q = 15         # valve word on the bus: 1 = full valve
 RING_SIZE = 256      # trajectory history: power of two, indices wrap with a mask
 
 # --- inputs: raw bus integers (ranges: plausible, derived) ---------------------------------
-INPUTS = (
-    _entry(INPUT, "lever", 16, 0, "0.001 full lever", "hand lever position, +1000 = full raise", (-1000, 1000)),
-    _flag(INPUT, "deadman", "deadman switch, 1 = pressed"),
-    _entry(INPUT, "angle", 20, 0, "mdeg", "raising angle phi_A (encoder); end stops -12..75 deg +-3 deg",
-           (-15000, 78000)),
-    _entry(INPUT, "strain", 24, 0, "0.01 microstrain", "base bending strain, +-3000 microstrain plausible",
-           (-300000, 300000)),
-    _entry(INPUT, "gyro", 16, 0, "mdeg/s", "tip pitch rate", (-30000, 30000)),
-    _entry(INPUT, "length", 16, 0, "mm", "extended ladder length L", (10000, 56000), signed=False),
-    _entry(INPUT, "load", 16, 0, "0.1 kg", "payload in the cage", (0, 5000), signed=False),
-    _flag(INPUT, "lever_fresh", "a valid HandLever frame within its timeout (lever and deadman)"),
-    _flag(INPUT, "angle_fresh", "a valid AngleEncoder frame within its timeout"),
-    _flag(INPUT, "strain_fresh", "a valid StrainGauge frame within its timeout"),
-    _flag(INPUT, "gyro_fresh", "a valid TipGyro frame within its timeout"),
-    _flag(INPUT, "length_load_fresh", "a valid LengthLoad frame within its timeout (length and load)"),
-)
+INPUTS = _table(INPUT, (
+    ("lever", 16, 0, "0.001 full lever", "hand lever position, +1000 = full raise", (-1000, 1000)),
+    _flag("deadman", "deadman switch, 1 = pressed"),
+    ("angle", 20, 0, "mdeg", "raising angle phi_A (encoder); end stops -12..75 deg +-3 deg",
+     (-15000, 78000)),
+    ("strain", 24, 0, "0.01 microstrain", "base bending strain, +-3000 microstrain plausible",
+     (-300000, 300000)),
+    ("gyro", 16, 0, "mdeg/s", "tip pitch rate", (-30000, 30000)),
+    ("length", 16, 0, "mm", "extended ladder length L", (10000, 56000), {"signed": False}),
+    ("load", 16, 0, "0.1 kg", "payload in the cage", (0, 5000), {"signed": False}),
+    _flag("lever_fresh", "a valid HandLever frame within its timeout (lever and deadman)"),
+    _flag("angle_fresh", "a valid AngleEncoder frame within its timeout"),
+    _flag("strain_fresh", "a valid StrainGauge frame within its timeout"),
+    _flag("gyro_fresh", "a valid TipGyro frame within its timeout"),
+    _flag("length_load_fresh", "a valid LengthLoad frame within its timeout (length and load)"),
+))
 
 # --- outputs ----------------------------------------------------------------------------------
-OUTPUTS = (
-    _entry(OUTPUT, "valve", 16, VALVE_Q, "full valve", "valve command sent on the bus (Q15)"),
-    _entry(OUTPUT, "mode", 2, 0, "1", "state machine: 0 INIT, 1 STANDBY, 2 ACTIVE, 3 FAULT", signed=False),
-    _entry(OUTPUT, "fault_code", 16, 0, "1", "fault bits latched since FAULT was entered (state_machine.py)",
-           signed=False),
-    _entry(OUTPUT, "causes", 16, 0, "1", "fault bits detected in this cycle", signed=False),
-    _flag(OUTPUT, "schedule_clamped", "length or load outside the gain-schedule grid, clamped to its edge"),
-    _flag(OUTPUT, "saturated", "at least one saturation in this cycle"),
-    _entry(OUTPUT, "saturations", 32, 0, "1", "saturations since the start (stops at 2**32 - 1)", signed=False),
-    _entry(OUTPUT, "div_by_zero", 32, 0, "1", "divisions by zero since the start", signed=False),
-    _entry(OUTPUT, "u_ff", 32, COMMAND_Q, "full valve", "applied feedforward part, before the limits", (-2, 2)),
-    _entry(OUTPUT, "u_fb", 32, COMMAND_Q, "full valve", "applied feedback part, before the limits", (-2, 2)),
-    _entry(OUTPUT, "z1_ref", 32, ANGLE_Q, "mdeg", "reference flat output y~ at t_k", (-20000, 90000)),
-    _entry(OUTPUT, "z2_ref", 32, RATE_Q, "mdeg/s", "reference dy~", (-6000, 6000)),
-    _entry(OUTPUT, "z3_ref", 32, ACCEL_Q, "mdeg/s^2", "reference ddy~", (-12000, 12000)),
-    _entry(OUTPUT, "z4_ref", 32, ACCEL_Q, "mdeg/s^3", "reference dddy~", (-48000, 48000)),
-    _entry(OUTPUT, "nu_ref", 32, ACCEL_Q, "mdeg/s^4", "reference snap, held over the cycle", (-192000, 192000)),
-    _flag(OUTPUT, "reference_at_rest", "every derivative of the reference is exactly zero"),
-    _entry(OUTPUT, "v0_hat", 32, DEFLECTION_Q, "m", "observer: mode-0 tip deflection (corrected)", (-8, 8)),
-    _entry(OUTPUT, "v1_hat", 32, DEFLECTION_Q, "m", "observer: mode-1 tip deflection (corrected)", (-2, 2)),
-    _entry(OUTPUT, "offset_hat", 32, DEFLECTION_Q, "m/s", "observer: gyro offset in deflection-rate units", (-4, 4)),
-    _entry(OUTPUT, "strain_deflection", 32, DEFLECTION_Q, "m", "strain gauge converted to deflection", (-8, 8)),
-)
+OUTPUTS = _table(OUTPUT, (
+    ("valve", 16, VALVE_Q, "full valve", "valve command sent on the bus (Q15)"),
+    ("mode", 2, 0, "1", "state machine: 0 INIT, 1 STANDBY, 2 ACTIVE, 3 FAULT", {"signed": False}),
+    ("fault_code", 16, 0, "1", "fault bits latched since FAULT was entered (state_machine.py)",
+     {"signed": False}),
+    ("causes", 16, 0, "1", "fault bits detected in this cycle", {"signed": False}),
+    _flag("schedule_clamped", "length or load outside the gain-schedule grid, clamped to its edge"),
+    _flag("saturated", "at least one saturation in this cycle"),
+    ("saturations", 32, 0, "1", "saturations since the start (stops at 2**32 - 1)", {"signed": False}),
+    ("div_by_zero", 32, 0, "1", "divisions by zero since the start", {"signed": False}),
+    ("u_ff", 32, COMMAND_Q, "full valve", "applied feedforward part, before the limits", (-2, 2)),
+    ("u_fb", 32, COMMAND_Q, "full valve", "applied feedback part, before the limits", (-2, 2)),
+    ("z1_ref", 32, ANGLE_Q, "mdeg", "reference flat output y~ at t_k", (-20000, 90000)),
+    ("z2_ref", 32, RATE_Q, "mdeg/s", "reference dy~", (-6000, 6000)),
+    ("z3_ref", 32, ACCEL_Q, "mdeg/s^2", "reference ddy~", (-12000, 12000)),
+    ("z4_ref", 32, ACCEL_Q, "mdeg/s^3", "reference dddy~", (-48000, 48000)),
+    ("nu_ref", 32, ACCEL_Q, "mdeg/s^4", "reference snap, held over the cycle", (-192000, 192000)),
+    _flag("reference_at_rest", "every derivative of the reference is exactly zero"),
+    ("v0_hat", 32, DEFLECTION_Q, "m", "observer: mode-0 tip deflection (corrected)", (-8, 8)),
+    ("v1_hat", 32, DEFLECTION_Q, "m", "observer: mode-1 tip deflection (corrected)", (-2, 2)),
+    ("offset_hat", 32, DEFLECTION_Q, "m/s", "observer: gyro offset in deflection-rate units", (-4, 4)),
+    ("strain_deflection", 32, DEFLECTION_Q, "m", "strain gauge converted to deflection", (-8, 8)),
+))
 
 # --- internal signals of one cycle (cycle.py names them alike) ------------------------------
-SIGNALS = (
-    _entry(SIGNAL, "angle_error", 32, ANGLE_Q, "mdeg", "encoder angle - actuator model angle", (-2000, 2000)),
-    _entry(SIGNAL, "cruise_fraction", 32, 30, "1", "cruise at the reference angle (interpolated)", (0, 1)),
-    _entry(SIGNAL, "command", 32, 0, "0.001 cruise", "velocity command before the generator's limits",
-           (-1000, 1000)),
-    _entry(SIGNAL, "w", 32, 0, "0.001 cruise", "velocity command after the limits (enters the history)",
-           (-1000, 1000)),
-    _entry(SIGNAL, "snap_count", 32, 0, "count", "D: the three box derivatives of w (snap_scale)",
-           (-8000, 8000)),
-    _entry(SIGNAL, "z3_mid", 32, ACCEL_Q, "mdeg/s^2", "reference ddy~ at t_k + Ts/2", (-12000, 12000)),
-    _entry(SIGNAL, "phi_ref", 32, ANGLE_Q, "mdeg", "design-model base angle on the reference (k_A lookup)",
-           (-20000, 90000)),
-    _entry(SIGNAL, "ka_measured", 32, 17, "mdeg/s", "k_A at the encoder angle", (0, 16383)),
-    _entry(SIGNAL, "ka_reference", 32, 17, "mdeg/s", "k_A at phi_ref", (0, 16383)),
-    _entry(SIGNAL, "limit", 32, VALVE_Q, "full valve", "command limit min(1, max rate / k_A)", (0, 1)),
-    _entry(SIGNAL, "ff_mid_jerk", 32, ACCEL_Q, "mdeg/s^3", "dddy~ + tau snap at t_k + Ts/2 (jerk/snap part)",
-           (-192000, 192000)),
-    _entry(SIGNAL, "ff_rate", 32, RATE_Q, "mdeg/s", "k_A u_ff: the feedforward as a rate", (-12000, 12000)),
-    _entry(SIGNAL, "v0_ref", 32, DEFLECTION_Q, "m", "reference deflection kappa0 z3_ref", (-8, 8)),
-    _entry(SIGNAL, "fb_rate", 32, RATE_Q, "mdeg/s", "k_A u_fb: the feedback as a rate", (-12000, 12000)),
-    _entry(SIGNAL, "off_target", 32, VALVE_Q, "full valve", "mode off: command the ramp aims at", (-3, 3)),
-    _entry(SIGNAL, "valve_target", 32, VALVE_Q, "full valve", "command before the slew limit", (-1, 1)),
-    _entry(SIGNAL, "rate_command", 32, RATE_Q, "mdeg/s", "k_A times the applied valve command", (-6000, 6000)),
-    _entry(SIGNAL, "rate_error", 32, RATE_Q, "mdeg/s", "rate_command - dphi_m", (-12000, 12000)),
-    _entry(SIGNAL, "accel_input", 32, ACCEL_Q, "mdeg/s^2", "observer input: mean ddphi_A over the cycle",
-           (-250000, 250000)),
-    _entry(SIGNAL, "strain_prediction", 32, DEFLECTION_Q, "m", "v0 + c_sigma v1", (-8, 8)),
-    _entry(SIGNAL, "gyro_rate", 32, DEFLECTION_Q, "m/s", "(gyro - dphi_m) gyro_to_rate", (-24, 24)),
-    _entry(SIGNAL, "gyro_prediction", 32, DEFLECTION_Q, "m/s", "dv0 + c_psi dv1 + offset", (-24, 24)),
-    _entry(SIGNAL, "strain_residual", 32, DEFLECTION_Q, "m", "strain_deflection - strain_prediction", (-8, 8)),
-    _entry(SIGNAL, "gyro_residual", 32, DEFLECTION_Q, "m/s", "gyro_rate - gyro_prediction", (-24, 24)),
-    _entry(SIGNAL, "k3_inv_l_eff", 32, 25, "1/(s^2 m)", "k3 inv_l_eff at schedule update"),
-)
+SIGNALS = _table(SIGNAL, (
+    ("angle_error", 32, ANGLE_Q, "mdeg", "encoder angle - actuator model angle", (-2000, 2000)),
+    ("cruise_fraction", 32, 30, "1", "cruise at the reference angle (interpolated)", (0, 1)),
+    ("command", 32, 0, "0.001 cruise", "velocity command before the generator's limits",
+     (-1000, 1000)),
+    ("w", 32, 0, "0.001 cruise", "velocity command after the limits (enters the history)",
+     (-1000, 1000)),
+    ("snap_count", 32, 0, "count", "D: the three box derivatives of w (snap_scale)",
+     (-8000, 8000)),
+    ("z3_mid", 32, ACCEL_Q, "mdeg/s^2", "reference ddy~ at t_k + Ts/2", (-12000, 12000)),
+    ("phi_ref", 32, ANGLE_Q, "mdeg", "design-model base angle on the reference (k_A lookup)",
+     (-20000, 90000)),
+    ("ka_measured", 32, 17, "mdeg/s", "k_A at the encoder angle", (0, 16383)),
+    ("ka_reference", 32, 17, "mdeg/s", "k_A at phi_ref", (0, 16383)),
+    ("limit", 32, VALVE_Q, "full valve", "command limit min(1, max rate / k_A)", (0, 1)),
+    ("ff_mid_jerk", 32, ACCEL_Q, "mdeg/s^3", "dddy~ + tau snap at t_k + Ts/2 (jerk/snap part)",
+     (-192000, 192000)),
+    ("ff_rate", 32, RATE_Q, "mdeg/s", "k_A u_ff: the feedforward as a rate", (-12000, 12000)),
+    ("v0_ref", 32, DEFLECTION_Q, "m", "reference deflection kappa0 z3_ref", (-8, 8)),
+    ("fb_rate", 32, RATE_Q, "mdeg/s", "k_A u_fb: the feedback as a rate", (-12000, 12000)),
+    ("off_target", 32, VALVE_Q, "full valve", "mode off: command the ramp aims at", (-3, 3)),
+    ("valve_target", 32, VALVE_Q, "full valve", "command before the slew limit", (-1, 1)),
+    ("rate_command", 32, RATE_Q, "mdeg/s", "k_A times the applied valve command", (-6000, 6000)),
+    ("rate_error", 32, RATE_Q, "mdeg/s", "rate_command - dphi_m", (-12000, 12000)),
+    ("accel_input", 32, ACCEL_Q, "mdeg/s^2", "observer input: mean ddphi_A over the cycle",
+     (-250000, 250000)),
+    ("strain_prediction", 32, DEFLECTION_Q, "m", "v0 + c_sigma v1", (-8, 8)),
+    ("gyro_rate", 32, DEFLECTION_Q, "m/s", "(gyro - dphi_m) gyro_to_rate", (-24, 24)),
+    ("gyro_prediction", 32, DEFLECTION_Q, "m/s", "dv0 + c_psi dv1 + offset", (-24, 24)),
+    ("strain_residual", 32, DEFLECTION_Q, "m", "strain_deflection - strain_prediction", (-8, 8)),
+    ("gyro_residual", 32, DEFLECTION_Q, "m/s", "gyro_rate - gyro_prediction", (-24, 24)),
+    ("k3_inv_l_eff", 32, 25, "1/(s^2 m)", "k3 inv_l_eff at schedule update"),
+))
 
 # --- coefficients: gain-schedule tables over (length, load), interpolated bilinearly ---------
 _NODE_COEFFICIENT_SPECS = (
@@ -214,36 +229,36 @@ COEFFICIENTS = (
 )
 
 # --- constants (generated, scalar or angle tables) ------------------------------------------
-CONSTANTS = (
-    _entry(CONSTANT, "ka", 32, 17, "mdeg/s", "k_A(phi): rate per unit command over the angle axis", count=23),
-    _entry(CONSTANT, "cruise", 32, 30, "1", "reference rate at full lever / max rate, over the angle axis",
-           count=23),
-    _entry(CONSTANT, "gain_phi", 32, 30, "1", "actuator model: encoder correction of phi"),
-    _entry(CONSTANT, "gain_dphi", 32, 30, "1/s", "actuator model: encoder correction of dphi"),
-    _entry(CONSTANT, "one_minus_decay", 32, 30, "1", "actuator lag: 1 - exp(-Ts/tau)"),
-    _entry(CONSTANT, "accel_per_rate", 32, 24, "1/s", "(1 - exp(-Ts/tau)) / Ts: mean ddphi per rate error"),
-    _entry(CONSTANT, "coupling", 32, 37, "s", "tau (1 - exp(-Ts/tau)): phi per dphi over a cycle"),
-    _entry(CONSTANT, "ts_minus_coupling", 32, 37, "s", "Ts - coupling: phi per commanded rate over a cycle"),
-    _entry(CONSTANT, "vel_scale", 32, 47, "mdeg/s", "reference velocity per velocity count"),
-    _entry(CONSTANT, "acc_scale", 32, 38, "mdeg/s^2", "reference acceleration per acceleration count"),
-    _entry(CONSTANT, "jerk_scale", 32, 29, "mdeg/s^3", "reference jerk per jerk count"),
-    _entry(CONSTANT, "snap_scale", 32, 24, "mdeg/s^4", "reference snap per snap count D"),
-    _entry(CONSTANT, "pos_divisor", 32, 0, "1", "position counts per LSB of z1 (Q8 mdeg)", signed=False),
-    _entry(CONSTANT, "steps_per_angle", 32, 33, "1/LSB", "committed command steps per LSB of angle (Q8 mdeg)"),
-    _entry(CONSTANT, "angle_window", 32, ANGLE_Q, "mdeg", "committed position window (end stops - margin)",
-           count=2),
-    _entry(CONSTANT, "ff_vel", 32, 43, "mdeg/s", "feedforward rate per velocity count"),
-    _entry(CONSTANT, "ff_acc", 32, 43, "mdeg/s", "feedforward rate per acceleration count"),
-    _entry(CONSTANT, "ff_jerk", 32, 43, "mdeg/s", "feedforward rate per jerk count (without the 1/w0^2 part)"),
-    _entry(CONSTANT, "ff_snap", 32, 43, "mdeg/s", "feedforward rate per snap count (without the 1/w0^2 part)"),
-    _entry(CONSTANT, "ff_jerk_snap", 32, 29, "mdeg/s^3", "jerk + tau snap at mid-cycle per snap count"),
-    _entry(CONSTANT, "half_ts", 32, 28, "s", "Ts/2: mid-cycle angle per rate"),
-    _entry(CONSTANT, "tau_mdeg", 32, 18, "mdeg s/rad", "tau_A * 180000/pi"),
-    _entry(CONSTANT, "max_rate", 32, RATE_Q, "mdeg/s", "hydraulic rate limit on k_A u"),
-    _entry(CONSTANT, "limit_numerator", 64, 32, "mdeg/s", "max rate, divided by k_A for the command limit"),
-    _entry(CONSTANT, "off_rate_per_step", 32, RATE_Q, "mdeg/s", "mode off: rate per velocity-command step"),
-    _entry(CONSTANT, "off_ramp", 32, VALVE_Q, "full valve", "mode off: valve ramp per cycle"),
-)
+CONSTANTS = _table(CONSTANT, (
+    ("ka", 32, 17, "mdeg/s", "k_A(phi): rate per unit command over the angle axis", {"count": 23}),
+    ("cruise", 32, 30, "1", "reference rate at full lever / max rate, over the angle axis",
+     {"count": 23}),
+    ("gain_phi", 32, 30, "1", "actuator model: encoder correction of phi"),
+    ("gain_dphi", 32, 30, "1/s", "actuator model: encoder correction of dphi"),
+    ("one_minus_decay", 32, 30, "1", "actuator lag: 1 - exp(-Ts/tau)"),
+    ("accel_per_rate", 32, 24, "1/s", "(1 - exp(-Ts/tau)) / Ts: mean ddphi per rate error"),
+    ("coupling", 32, 37, "s", "tau (1 - exp(-Ts/tau)): phi per dphi over a cycle"),
+    ("ts_minus_coupling", 32, 37, "s", "Ts - coupling: phi per commanded rate over a cycle"),
+    ("vel_scale", 32, 47, "mdeg/s", "reference velocity per velocity count"),
+    ("acc_scale", 32, 38, "mdeg/s^2", "reference acceleration per acceleration count"),
+    ("jerk_scale", 32, 29, "mdeg/s^3", "reference jerk per jerk count"),
+    ("snap_scale", 32, 24, "mdeg/s^4", "reference snap per snap count D"),
+    ("pos_divisor", 32, 0, "1", "position counts per LSB of z1 (Q8 mdeg)", {"signed": False}),
+    ("steps_per_angle", 32, 33, "1/LSB", "committed command steps per LSB of angle (Q8 mdeg)"),
+    ("angle_window", 32, ANGLE_Q, "mdeg", "committed position window (end stops - margin)",
+     {"count": 2}),
+    ("ff_vel", 32, 43, "mdeg/s", "feedforward rate per velocity count"),
+    ("ff_acc", 32, 43, "mdeg/s", "feedforward rate per acceleration count"),
+    ("ff_jerk", 32, 43, "mdeg/s", "feedforward rate per jerk count (without the 1/w0^2 part)"),
+    ("ff_snap", 32, 43, "mdeg/s", "feedforward rate per snap count (without the 1/w0^2 part)"),
+    ("ff_jerk_snap", 32, 29, "mdeg/s^3", "jerk + tau snap at mid-cycle per snap count"),
+    ("half_ts", 32, 28, "s", "Ts/2: mid-cycle angle per rate"),
+    ("tau_mdeg", 32, 18, "mdeg s/rad", "tau_A * 180000/pi"),
+    ("max_rate", 32, RATE_Q, "mdeg/s", "hydraulic rate limit on k_A u"),
+    ("limit_numerator", 64, 32, "mdeg/s", "max rate, divided by k_A for the command limit"),
+    ("off_rate_per_step", 32, RATE_Q, "mdeg/s", "mode off: rate per velocity-command step"),
+    ("off_ramp", 32, VALVE_Q, "full valve", "mode off: valve ramp per cycle"),
+))
 
 # --- states: the flat record cycle.State --------------------------------------------------------
 def _kept(table: tuple[QFormat, ...], source: str, **changes: Any) -> QFormat:
@@ -251,62 +266,62 @@ def _kept(table: tuple[QFormat, ...], source: str, **changes: Any) -> QFormat:
     return replace(next(entry for entry in table if entry.name == source), group=STATE, **changes)
 
 
-STATES = (
-    _entry(STATE, "law", 2, 0, "1", "control law: 0 off, 1 feedforward, 2 full (DBC Status_Mode)", (0, 2),
-           signed=False),
-    _entry(STATE, "observer", 1, 0, "1", "observer variant: 0 mimo, 1 paper", signed=False),
+STATES = _table(STATE, (
+    ("law", 2, 0, "1", "control law: 0 off, 1 feedforward, 2 full (DBC Status_Mode)", (0, 2),
+     {"signed": False}),
+    ("observer", 1, 0, "1", "observer variant: 0 mimo, 1 paper", {"signed": False}),
     _kept(OUTPUTS, "mode"),
     _kept(OUTPUTS, "fault_code"),
-    _entry(STATE, "valid_cycles", 8, 0, "1", "consecutive cycles without a fault cause (capped)",
-           signed=False),
-    _entry(STATE, "pending", 2, 0, "1", "restarts for the next cycle: bit 0 estimators, bit 1 reference",
-           signed=False),
+    ("valid_cycles", 8, 0, "1", "consecutive cycles without a fault cause (capped)",
+     {"signed": False}),
+    ("pending", 2, 0, "1", "restarts for the next cycle: bit 0 estimators, bit 1 reference",
+     {"signed": False}),
     *(_kept(INPUTS, entry.name, description=f"latched {entry.description}")
       for entry in INPUTS if not entry.name.endswith("_fresh")),
     *(_entry(STATE, f"{frame}_stale", 8, 0, "1", f"consecutive cycles without a fresh {frame} frame",
              signed=False) for frame in ("lever", "angle", "strain", "gyro", "length_load")),
     *(_kept(INPUTS, name, name=f"prev_{name}", description=f"latched {name} of the previous cycle")
       for name in ("angle", "length", "load")),
-    _entry(STATE, "sched_length", 32, 0, "mm", "length of the last schedule update (-1: none)", (-1, 65535)),
-    _entry(STATE, "sched_load", 32, 0, "0.1 kg", "load of the last schedule update (-1: none)", (-1, 65535)),
+    ("sched_length", 32, 0, "mm", "length of the last schedule update (-1: none)", (-1, 65535)),
+    ("sched_load", 32, 0, "0.1 kg", "load of the last schedule update (-1: none)", (-1, 65535)),
     _kept(OUTPUTS, "schedule_clamped"),
     *(replace(entry, name=f"sched_{entry.name}", group=STATE, description=f"interpolated {entry.description}")
       for entry in COEFFICIENTS),
-    _entry(STATE, "phi_m", 32, ANGLE_Q, "mdeg", "actuator model: angle", (-20000, 90000)),
-    _entry(STATE, "dphi_m", 32, RATE_Q, "mdeg/s", "actuator model: rate", (-6000, 6000)),
-    _entry(STATE, "v0", 32, DEFLECTION_Q, "m", "observer state v0 (predicted)", (-8, 8)),
-    _entry(STATE, "dv0", 32, DEFLECTION_Q, "m/s", "observer state dv0 (predicted)", (-8, 8)),
-    _entry(STATE, "v1", 32, DEFLECTION_Q, "m", "observer state v1 (predicted)", (-2, 2)),
-    _entry(STATE, "dv1", 32, DEFLECTION_Q, "m/s", "observer state dv1 (predicted)", (-8, 8)),
-    _entry(STATE, "offset", 32, DEFLECTION_Q, "m/s", "observer state: gyro offset", (-4, 4)),
-    _entry(STATE, "history", 16, 0, "0.001 cruise",
-           "trajectory: velocity commands w, ring of RING_SIZE (>= the windows' sum + 1)", (-1000, 1000),
-           count=RING_SIZE),
-    _entry(STATE, "head", 8, 0, "1", "trajectory: ring index of the newest command", signed=False),
-    _entry(STATE, "idle_cycles", 8, 0, "1",
-           "trajectory: consecutive zero commands, capped at the windows' sum + 1 (= at rest)", signed=False),
-    _entry(STATE, "jerk", 32, 0, "count", "trajectory: jerk count (jerk_scale), at most 2000 N3",
-           (-200000, 200000)),
-    _entry(STATE, "accel", 32, 0, "count", "trajectory: acceleration count (acc_scale), at most 2000 N2 N3",
-           (-8000000, 8000000)),
-    _entry(STATE, "vel", 32, 0, "count", "trajectory: velocity count (vel_scale), at most 6000 N1 N2 N3",
-           (-1600000000, 1600000000)),
-    _entry(STATE, "pos", 64, 0, "count", "trajectory: position count since the anchor (pos_divisor)",
-           (-(1 << 45), 1 << 45)),
-    _entry(STATE, "committed", 32, 0, "step", "trajectory: sum of w since the anchor", (-4000000, 4000000)),
-    _entry(STATE, "committed_lo", 32, 0, "step", "trajectory: window, lowest committed sum",
-           (-4000000, 4000000)),
-    _entry(STATE, "committed_hi", 32, 0, "step", "trajectory: window, highest committed sum",
-           (-4000000, 4000000)),
-    _entry(STATE, "anchor", 32, ANGLE_Q, "mdeg", "trajectory: angle the reference started from at rest",
-           (-20000, 90000)),
-    _entry(STATE, "ref_angle", 32, ANGLE_Q, "mdeg", "z1_ref of the previous cycle (cruise lookup)",
-           (-20000, 90000)),
+    ("phi_m", 32, ANGLE_Q, "mdeg", "actuator model: angle", (-20000, 90000)),
+    ("dphi_m", 32, RATE_Q, "mdeg/s", "actuator model: rate", (-6000, 6000)),
+    ("v0", 32, DEFLECTION_Q, "m", "observer state v0 (predicted)", (-8, 8)),
+    ("dv0", 32, DEFLECTION_Q, "m/s", "observer state dv0 (predicted)", (-8, 8)),
+    ("v1", 32, DEFLECTION_Q, "m", "observer state v1 (predicted)", (-2, 2)),
+    ("dv1", 32, DEFLECTION_Q, "m/s", "observer state dv1 (predicted)", (-8, 8)),
+    ("offset", 32, DEFLECTION_Q, "m/s", "observer state: gyro offset", (-4, 4)),
+    ("history", 16, 0, "0.001 cruise",
+     "trajectory: velocity commands w, ring of RING_SIZE (>= the windows' sum + 1)", (-1000, 1000),
+     {"count": RING_SIZE}),
+    ("head", 8, 0, "1", "trajectory: ring index of the newest command", {"signed": False}),
+    ("idle_cycles", 8, 0, "1",
+     "trajectory: consecutive zero commands, capped at the windows' sum + 1 (= at rest)", {"signed": False}),
+    ("jerk", 32, 0, "count", "trajectory: jerk count (jerk_scale), at most 2000 N3",
+     (-200000, 200000)),
+    ("accel", 32, 0, "count", "trajectory: acceleration count (acc_scale), at most 2000 N2 N3",
+     (-8000000, 8000000)),
+    ("vel", 32, 0, "count", "trajectory: velocity count (vel_scale), at most 6000 N1 N2 N3",
+     (-1600000000, 1600000000)),
+    ("pos", 64, 0, "count", "trajectory: position count since the anchor (pos_divisor)",
+     (-(1 << 45), 1 << 45)),
+    ("committed", 32, 0, "step", "trajectory: sum of w since the anchor", (-4000000, 4000000)),
+    ("committed_lo", 32, 0, "step", "trajectory: window, lowest committed sum",
+     (-4000000, 4000000)),
+    ("committed_hi", 32, 0, "step", "trajectory: window, highest committed sum",
+     (-4000000, 4000000)),
+    ("anchor", 32, ANGLE_Q, "mdeg", "trajectory: angle the reference started from at rest",
+     (-20000, 90000)),
+    ("ref_angle", 32, ANGLE_Q, "mdeg", "z1_ref of the previous cycle (cruise lookup)",
+     (-20000, 90000)),
     _kept(OUTPUTS, "valve", description="valve command of the previous cycle"),
-    _entry(STATE, "u_off", 32, VALVE_Q, "full valve", "mode off: ramped command", (-1, 1)),
+    ("u_off", 32, VALVE_Q, "full valve", "mode off: ramped command", (-1, 1)),
     _kept(OUTPUTS, "saturations"),
     _kept(OUTPUTS, "div_by_zero"),
-)
+))
 
 #: the groups in table order
 TABLES = (INPUTS, OUTPUTS, SIGNALS, STATES, COEFFICIENTS, CONSTANTS)

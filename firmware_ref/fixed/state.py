@@ -10,10 +10,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Final, NamedTuple
 
-from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.calibration import DEFAULT, Calibration
 from firmware_ref.fixed.ops import SatCounter
 from firmware_ref.fixed.qformats import COEFFICIENTS, INPUTS, RING_SIZE, STATES
+from firmware_ref.fixed.state_machine import INIT, RESTART_ESTIMATORS, STALE_CAP
 
 __all__ = ["LAW_OFF", "LAW_FEEDFORWARD", "LAW_FULL", "OBSERVER_MIMO", "OBSERVER_PAPER", "State", "Inputs",
            "Outputs", "initial_state", "make_inputs", "state_values"]
@@ -36,10 +36,10 @@ class State:
     law: int
     observer: int
     calibration: Calibration = field(repr=False)  # not a state word: state_values leaves it out
-    mode: int = sm.INIT
+    mode: int = INIT
     fault_code: int = 0
     valid_cycles: int = 0
-    pending: int = sm.RESTART_ESTIMATORS
+    pending: int = RESTART_ESTIMATORS
     lever: int = 0
     deadman: int = 0
     angle: int = 0
@@ -47,11 +47,11 @@ class State:
     gyro: int = 0
     length: int = 0
     load: int = 0
-    lever_stale: int = sm.STALE_CAP
-    angle_stale: int = sm.STALE_CAP
-    strain_stale: int = sm.STALE_CAP
-    gyro_stale: int = sm.STALE_CAP
-    length_load_stale: int = sm.STALE_CAP
+    lever_stale: int = STALE_CAP
+    angle_stale: int = STALE_CAP
+    strain_stale: int = STALE_CAP
+    gyro_stale: int = STALE_CAP
+    length_load_stale: int = STALE_CAP
     prev_angle: int = 0
     prev_length: int = 0
     prev_load: int = 0

@@ -92,7 +92,7 @@ _ALLOWED: Final = {
 #: (low, high, bit) in FAULT_BITS order (as scalars: compared faster than a dict look-up)
 _LIMITS: Final[tuple[tuple[int, int, int], ...]] = tuple((_ALLOWED[name][0], _ALLOWED[name][1], bit)
                                                          for name, bit in FAULT_BITS.items())
-N_FAULT_BITS: Final = len(_LIMITS)
+_N_FAULT_BITS: Final = len(_LIMITS)
 
 
 def fault_causes(st: SatCounter, s: State) -> int:
@@ -103,7 +103,7 @@ def fault_causes(st: SatCounter, s: State) -> int:
                sub_sat(st, s.angle, s.prev_angle, 32), sub_sat(st, s.length, s.prev_length, 32),
                sub_sat(st, s.load, s.prev_load, 32))
     causes = 0
-    for k in range(N_FAULT_BITS):
+    for k in range(_N_FAULT_BITS):
         low, high, bit = _LIMITS[k]
         value = checked[k]
         if value < low or value > high:
