@@ -11,6 +11,9 @@
  * A malformed line, an unknown op, or arguments outside the header's preconditions
  * end the run with a message on stderr and exit status 2.
  *
+ * Each op's argument kinds (op_t.kinds) are checked before it runs; the ops that only
+ * call their operator are one X-macro list (SIMPLE_OPS).
+ *
  * Build: gcc -std=c99 -Wall -Wextra -Werror -pedantic -O2 test_ops.c -o test_ops
  */
 #include <errno.h>
@@ -52,6 +55,7 @@ static int args_fit(const char *kinds, const int64_t *a)
     size_t k, r;
     for (k = 0; kinds[k] != '\0'; ++k) {
         for (r = 0; ranges[r].kind != kinds[k]; ++r) {
+            /* find the letter's range: every letter of the op table is in ranges */
         }
         if (!in_range(a[k], ranges[r].lo, ranges[r].hi)) {
             return 0;

@@ -107,11 +107,11 @@ class Calibration:
                and _value(tables, "FRACTION_LENGTHS") == tuple(fraction(name) for name in NODE_COEFFICIENTS)
                and _value(tables, "OBSERVERS") == OBSERVERS,
                "COEFFICIENTS, FRACTION_LENGTHS or OBSERVERS differ from firmware_ref/fixed/qformats.py")
-        length_origin, length_shift, length_points = _value(tables, "LENGTH_AXIS")
-        load_origin, load_shift, load_points = _value(tables, "LOAD_AXIS")
-        angle_origin, angle_shift, angle_points = _value(tables, "ANGLE_AXIS")
-        n1, n2, n3 = _value(tables, "WINDOWS")
-        lever_full: int = _value(tables, "LEVER_FULL")
+        length_origin, length_shift, length_points = _ints(tables, "LENGTH_AXIS", 3)
+        load_origin, load_shift, load_points = _ints(tables, "LOAD_AXIS", 3)
+        angle_origin, angle_shift, angle_points = _ints(tables, "ANGLE_AXIS", 3)
+        n1, n2, n3 = _ints(tables, "WINDOWS", 3)
+        (lever_full,) = _ints(tables, "LEVER_FULL", 1)
         constants: dict[str, Any] = {entry.name: _constant(tables, entry) for entry in CONSTANTS}
         window_lo, window_hi = constants.pop("angle_window")
         _check(source, len(constants["ka"]) == len(constants["cruise"]) == angle_points,  # interp_table: axis = table
@@ -152,6 +152,15 @@ def _value(tables: ModuleType, name: str) -> Any:
     value = getattr(tables, name, None)
     _check(tables.__name__, value is not None, f"the table {name} is missing")
     return value
+
+
+def _ints(tables: ModuleType, name: str, count: int) -> tuple[int, ...]:
+    """The table ``name``: a tuple of ``count`` ints (``count`` 1: an int, as a 1-tuple)."""
+    value = _value(tables, name)
+    items = value if isinstance(value, tuple) else (value,)
+    _check(tables.__name__, len(items) == count and all(isinstance(item, int) for item in items),
+           f"{name} must be {count} integer(s)")
+    return tuple(items)
 
 
 def _fits(entry: QFormat, value: object) -> bool:

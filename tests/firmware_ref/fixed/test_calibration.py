@@ -74,11 +74,12 @@ def test_changed_trajectory_windows_change_the_reference() -> None:
     ({"NODES": None}, "the table NODES is missing"),
     ({"NODES": fixed_schedule.NODES[:1]}, "NODES must hold 2 x LENGTH_AXIS x LOAD_AXIS points"),
     ({"LOAD_AXIS": (0, 10, 5)}, "NODES must hold"),
+    ({"LOAD_AXIS": (0, 10)}, r"LOAD_AXIS must be 3 integer\(s\)"),
     ({"GAIN_PHI": 1 << 40}, r"GAIN_PHI must be 1 int32 integer\(s\)"),
     ({"ANGLE_WINDOW": (0,)}, "ANGLE_WINDOW must be 2 int32"),
     ({"WINDOWS": (256, 128, 64)}, r"the trajectory windows \(256, 128, 64\) give reference counts beyond"),
     ({"OFF_RATE_PER_STEP": (1 << 31) - 1}, "law off: LEVER_FULL times OFF_RATE_PER_STEP leaves int32"),
-], ids=["ka-short", "angle-axis", "coefficients", "observers", "nodes-missing", "nodes-observers", "load-axis", "gain-word",
+], ids=["ka-short", "angle-axis", "coefficients", "observers", "nodes-missing", "nodes-observers", "load-axis", "load-axis-short", "gain-word",
         "angle-window", "windows", "off-rate"])
 def test_inconsistent_tables_are_refused_naming_the_table(changes: dict[str, Any], problem: str) -> None:
     with pytest.raises(ValueError, match=problem) as refused:
