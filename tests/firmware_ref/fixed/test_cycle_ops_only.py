@@ -19,13 +19,14 @@ from tools.native.groups import FIXED
 
 #: the functions that run every cycle (or on its restarts), in their module
 CYCLE_FUNCTIONS = {
-    cycle: ("step", "schedule_coefficients", "_restart_estimators", "_reset_reference", "_anchor"),
+    cycle: ("step", "schedule_coefficients", "_stale_cycles", "_restart_estimators", "_reset_reference", "_anchor"),
     state_machine: ("fault_causes", "advance"),
 }
 OPS = {name for name, value in vars(ops).items() if inspect.isroutine(value) and not name.startswith("_")}
 ARITHMETIC = (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow, ast.LShift, ast.RShift,
               ast.MatMult)
-ALLOWED_MODULES = {"__future__", "dataclasses", "typing", "firmware_ref.fixed", "firmware_ref.fixed.cycle",
+ALLOWED_MODULES = {"__future__", "dataclasses", "typing", "firmware_ref.fixed", "firmware_ref.fixed.calibration",
+                   "firmware_ref.fixed.cycle", "firmware_ref.fixed.state",
                    "firmware_ref.fixed.ops", "firmware_ref.fixed.qformats", "firmware_ref.generated"}
 
 
