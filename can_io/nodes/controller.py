@@ -38,6 +38,8 @@ from can_io.mailbox import Snapshot
 from firmware_ref.design.controller import OFF_RAMP_PER_S, ControlOutput, ControllerConfig, DesignController, Measurements
 from firmware_ref.design.schedule import Axis, Schedule
 from firmware_ref.fixed import cycle as fixed_cycle
+from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
+from firmware_ref.fixed.calibration import Calibration
 from firmware_ref.fixed.ops import shr_round
 from firmware_ref.fixed.state_machine import MODE_NAMES
 
@@ -182,9 +184,12 @@ class FixedCycle:
     fresh flag 0); the cycle's own state machine (``firmware_ref.fixed.state_machine``:
     INIT, STANDBY, ACTIVE, FAULT) decides what to do with stale or implausible inputs.
     Its diagnostics are requantized to the DBC scalings in integers (``can_io.contract.DIAGNOSTICS``).
+    ``calibration``: the table values it runs on (``firmware_ref.fixed.calibration``; default:
+    the committed tables).
     """
 
-    def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig()) -> None:
+    def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig(),
+                 calibration: Calibration = DEFAULT_CALIBRATION) -> None:
         if config.fixed_k3 is not None:
             raise ValueError("the fixed-point cycle has no fixed_k3 option: its gain is scheduled; "
                              "use the design controller for gain studies")
@@ -212,7 +217,7 @@ class FixedCycle:
         law = {"off": fixed_cycle.LAW_OFF, "feedforward": fixed_cycle.LAW_FEEDFORWARD, "full": fixed_cycle.LAW_FULL}
         observer = {"mimo": fixed_cycle.OBSERVER_MIMO, "paper": fixed_cycle.OBSERVER_PAPER}
         self.config = config
-        self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer])
+        self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer], calibration)
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = self._mode_names[self._state.mode]
         outputs = fixed_cycle.Outputs._fields

@@ -26,7 +26,7 @@ from firmware_ref.fixed.qformats import fraction
 from plant_emulator.lever import LeverState
 from plant_emulator.sensors import SensorReadings, sample
 from tools.core.scenario import (
-    TS_US, Scenario, design_schedule, make_plant, refuse_tables_from_params, resolve,
+    TS_US, Scenario, design_schedule, fixed_calibration, make_plant, resolve,
 )
 from tools.errors import UserError
 
@@ -165,8 +165,8 @@ class FixedLoop:
         if scenario.fixed_k3 is not None:
             raise UserError("scenario: fixed_k3 is a design-controller study option; the fixed-point cycle uses the "
                             "scheduled gain (leave fixed_k3 unset)")
-        refuse_tables_from_params(scenario)
-        self._state = cycle.initial_state(LAWS[scenario.mode], OBSERVERS[scenario.observer])
+        self._state = cycle.initial_state(LAWS[scenario.mode], OBSERVERS[scenario.observer],
+                                          fixed_calibration(scenario))
         self._tamper, self._observe = tamper, observe
         self._valve_lsb = 2.0 ** -fraction("valve")
         self._outputs: list[Outputs] = []

@@ -23,7 +23,7 @@ from can_io.nodes.lockstep import BusStats, BusTransport, EcuAtCycles, Node, Scr
 from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTrajectory, TxTiming
 from can_io.nodes.sync import RemoteEcu
 from tools.core.scenario import (
-    Scenario, controller_config, design_schedule, end_us, make_plant, refuse_tables_from_params, resolve,
+    Scenario, controller_config, design_schedule, end_us, fixed_calibration, make_plant, resolve,
 )
 from tools.errors import UserError
 
@@ -43,9 +43,11 @@ def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
     config = controller_config(scenario)
     if scenario.controller == "design":
         return DesignCycle(codec, config, design_schedule(scenario))
-    resolve(scenario)  # an unknown controller kind is named before the tables are
-    refuse_tables_from_params(scenario, "--params")
-    return FixedCycle(codec, config)
+    resolve(scenario)  # an unknown controller kind is named before the tables are built
+    try:
+        return FixedCycle(codec, config, fixed_calibration(scenario))
+    except ValueError as error:
+        raise UserError(f"scenario: {error}") from None
 
 
 def make_ecu_node(scenario: Scenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:

@@ -19,12 +19,15 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
+from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
+from firmware_ref.fixed.calibration import Calibration
 from firmware_ref.period import TS_US
 from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
@@ -161,27 +164,42 @@ def make_plant(scenario: Scenario, start_angle_deg: float) -> Plant:
 
 def design_schedule(scenario: Scenario) -> Schedule:
     """The design controller's tables: generated in memory from the parameter file, or the committed ones."""
-    return _schedule(scenario.params_path if scenario.tables_from_params else None)
+    path = _tables_source(scenario)
+    return load_default() if path is None else _schedule(path)
+
+
+def fixed_calibration(scenario: Scenario) -> Calibration:
+    """The fixed-point cycle's calibration: quantized in memory from the design tables of the
+    parameter file (as `ladder tables generate --params` would write them), or the committed one."""
+    path = _tables_source(scenario)
+    return DEFAULT_CALIBRATION if path is None else _calibration(path)
+
+
+def _tables_source(scenario: Scenario) -> Path | None:
+    """The parameter file the controller's tables come from (None: the committed tables)."""
+    return scenario.params_path if scenario.tables_from_params else None
 
 
 @functools.lru_cache(maxsize=4)
-def _schedule(path: Path | None) -> Schedule:
-    if path is None:
-        return load_default()
+def _design_tables(path: Path) -> ModuleType:
     from tools.tables import design  # the tables pipeline's in-memory generation
 
-    return Schedule(design.build(_params(path), Path(path).name))
+    return design.build(_params(path), path.name)
 
 
-def refuse_tables_from_params(scenario: Scenario, where: str = "scenario") -> None:
-    """UserError when the scenario asks for tables generated from a parameter file of a
-    controller whose tables are compiled in (the fixed-point cycle), saying what to do."""
-    if scenario.tables_from_params and scenario.params_path is not None:
-        raise UserError(
-            f"{where}: the fixed-point cycle runs the tables compiled into it (firmware_ref/generated/"
-            f"fixed_schedule.py), not tables generated from {scenario.params_path.name}: pass --tables committed "
-            f"(after `ladder tables generate --params {scenario.params_path}` those are its tables) or run the "
-            "design controller (--controller design)")
+@functools.lru_cache(maxsize=4)
+def _schedule(path: Path) -> Schedule:
+    return Schedule(_design_tables(path))
+
+
+@functools.lru_cache(maxsize=4)
+def _calibration(path: Path) -> Calibration:
+    from tools.tables import fixed
+
+    try:
+        return Calibration.from_tables(fixed.build(_design_tables(path), path.name))
+    except ValueError as error:  # a plant whose tables leave the Q formats' ranges
+        raise UserError(f"--params {path}: {error}") from None
 
 
 def end_us(scenario: Scenario) -> int:

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from can_io.bus import open_bus
-from tools.core import ControllerKind
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario, with_changes
 from tools.hil.output import lockstep_trace
@@ -30,7 +29,7 @@ class BusRun:
     trajectory equals the direct run's to the bit, and the wall time of both runs (s)."""
 
     trace: Path
-    controller: str
+    tables_from_params: bool
     frames: int
     peak_m: float
     identical: bool
@@ -39,12 +38,9 @@ class BusRun:
 
 
 def run_over_bus(scenario: Scenario, out: Path) -> BusRun:
-    """Run ``scenario`` (mode full) with the fixed-point ECU over the virtual bus, writing
-    ``out/trace.log``, and in memory; compare the trajectories. With tables generated from
-    a parameter file the ECU runs the design controller on them (the fixed-point cycle
-    runs the tables compiled into it)."""
-    controller: ControllerKind = "design" if scenario.tables_from_params else "fixed"
-    hil = with_changes(scenario, controller=controller, mode="full")
+    """Run ``scenario`` (mode full) with the fixed-point ECU, on the scenario's tables, over
+    the virtual bus, writing ``out/trace.log``, and in memory; compare the trajectories."""
+    hil = with_changes(scenario, controller="fixed", mode="full")
     out.mkdir(parents=True, exist_ok=True)
     trace = out / TRACE_NAME
     channel = f"ladder-run-{os.getpid()}"
@@ -53,7 +49,7 @@ def run_over_bus(scenario: Scenario, out: Path) -> BusRun:
             lockstep_trace(trace) as (writer, on_delivery):
         over_bus = run_hil(hil, (plant_side, ecu_side), on_delivery)
     direct = run_hil(hil)
-    return BusRun(trace=trace, controller=controller, frames=writer.frames,
+    return BusRun(trace=trace, tables_from_params=scenario.tables_from_params, frames=writer.frames,
                   peak_m=float(np.max(np.abs(over_bus.trajectory.v))),
                   identical=over_bus.trajectory.identical(direct.trajectory), wall_s=time.perf_counter() - start,
                   simulated_s=over_bus.bus.end_us * 1e-6)
@@ -63,7 +59,7 @@ def bus_line(run: BusRun, uncontrolled_peak_m: float) -> str:
     """One line: peak sway against the no-bus uncontrolled run, frames traced, the bit check."""
     verdict = "identical to the direct lock-step run, bit for bit" if run.identical else \
         "DIFFERS from the direct lock-step run"
-    ecu = "fixed-point ECU" if run.controller == "fixed" else "design-controller ECU on the tables of --params"
+    ecu = "fixed-point ECU" + (" on the tables of --params" if run.tables_from_params else "")
     return (f"over the CAN bus (lock-step, python-can virtual, {ecu}): peak |v| "
             f"{run.peak_m / uncontrolled_peak_m:.1%} of uncontrolled, {run.frames:,} frames in {run.trace.name}, "
             f"trajectory {verdict} ({run.simulated_s:g} s simulated twice in {run.wall_s:.1f} s)")

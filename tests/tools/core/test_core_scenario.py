@@ -1,4 +1,4 @@
-"""tools.core.scenario: what --params means (the plant and the controller's tables), the
+"""tools.core.scenario: what --params means (the plant and both controllers' tables), the
 study factors applied once for the loop without a bus and the HIL plant node."""
 from __future__ import annotations
 
@@ -8,11 +8,12 @@ import pytest
 from can_io.codec import load_codec
 from can_io.nodes.controller import DesignCycle, FixedCycle
 from firmware_ref.design.schedule import load_default
+from firmware_ref.fixed.calibration import DEFAULT
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.cli import main
 from tools.core.loop import simulate, simulate_fixed
 from tools.core.nodes import make_controller, make_plant_node
-from tools.core.scenario import Scenario, design_schedule, make_plant, model_params, with_changes
+from tools.core.scenario import Scenario, design_schedule, fixed_calibration, make_plant, model_params, with_changes
 from tools.core.scenario_file import load_scenario
 from tools.errors import UserError
 
@@ -40,12 +41,18 @@ def test_params_gives_the_plant_and_the_tables_unless_committed_is_asked(heavier
     assert not np.array_equal(same_plant[0].u_fb, same_plant[1].u_fb)  # other tables
 
 
-def test_the_fixed_point_runner_runs_another_plant_only_against_its_compiled_tables(heavier):
-    with pytest.raises(UserError, match="--tables committed"):
-        simulate_fixed(with_changes(SHORT, params_path=heavier))
-    nominal = simulate_fixed(SHORT)
-    other = simulate_fixed(with_changes(SHORT, params_path=heavier, tables="committed"))
-    assert other.freq_hz[0] < nominal.freq_hz[0]
+def test_the_fixed_point_cycle_runs_the_tables_of_params_unless_committed_is_asked(heavier):
+    from_params = with_changes(SHORT, params_path=heavier)
+    committed = with_changes(from_params, tables="committed")
+    assert fixed_calibration(SHORT) is DEFAULT and fixed_calibration(committed) is DEFAULT
+    assert fixed_calibration(from_params) != DEFAULT  # quantized from the heavier plant's design tables
+    generated, kept, nominal = simulate_fixed(from_params), simulate_fixed(committed), simulate_fixed(SHORT)
+    np.testing.assert_array_equal(generated.freq_hz, kept.freq_hz)  # the plant of the file in both
+    assert kept.freq_hz[0] < nominal.freq_hz[0]
+    assert not np.array_equal(generated.u_fb, kept.u_fb)  # other tables
+    # the fixed-point cycle follows the design controller on the same generated tables
+    design = simulate(from_params)
+    assert np.max(np.abs(generated.u - design.u)) < 0.05
 
 
 def test_the_hil_plant_node_and_the_loop_apply_the_study_factors_alike():
@@ -67,12 +74,14 @@ def test_a_scenario_file_may_ask_for_the_committed_tables(tmp_path, heavier):
         load_scenario(path)
 
 
-def test_ladder_hil_refuses_tables_from_params_the_fixed_point_ecu_cannot_run(heavier, capsys):
-    assert main(["hil", "--params", str(heavier), "--duration", "0.05"]) == 2
-    error = capsys.readouterr().err
-    assert "--params" in error and "--tables committed" in error and "Traceback" not in error
-    assert main(["hil", "--params", str(heavier), "--tables", "committed", "--duration", "0.05"]) == 0
-    assert main(["hil", "--params", str(heavier), "--controller", "design", "--duration", "0.05"]) == 0
+def test_ladder_hil_runs_the_fixed_point_ecu_on_the_tables_of_params(heavier, capsys, tmp_path):
+    traces = {}
+    for name, extra in (("params", []), ("committed", ["--tables", "committed"])):
+        traces[name] = tmp_path / f"{name}.log"
+        argv = ["hil", "--params", str(heavier), "--duration", "2", "--trace", str(traces[name]), *extra]
+        assert main(argv) == 0, capsys.readouterr().err
+        assert "FixedCycle" in capsys.readouterr().out
+    assert traces["params"].read_bytes() != traces["committed"].read_bytes()
 
 
 def test_the_ecu_runs_the_fixed_point_cycle_unless_the_scenario_asks_for_the_design():
