@@ -92,9 +92,8 @@ def test_run_refuses_to_replace_a_folder_that_holds_no_earlier_run(tmp_path, cap
 
 
 def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(tmp_path, capsys):
-    """--params: the design runs and the bus run's ECU use the tables generated from the
-    file (the fixed-point cycle cannot, so the bus run's ECU is the design controller);
-    --tables committed keeps the fixed-point ECU on the committed tables."""
+    """--params: the design runs and the bus run's fixed-point ECU use the tables generated
+    from the file; --tables committed keeps both on the committed tables."""
     from plant_emulator.params import DEFAULT_PARAMS_PATH
 
     params = tmp_path / "heavier.toml"
@@ -106,7 +105,8 @@ def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(t
         printed = capsys.readouterr().out
         lines[tables] = next(line for line in printed.splitlines() if line.startswith("over the CAN bus"))
         assert "trajectory identical to the direct lock-step run, bit for bit" in lines[tables]
-    assert "design-controller ECU on the tables of --params" in lines["params"]
-    assert "fixed-point ECU" in lines["committed"]
+    assert "fixed-point ECU on the tables of --params" in lines["params"]
+    assert "fixed-point ECU" in lines["committed"] and "--params" not in lines["committed"]
+    assert (tmp_path / "params" / "trace.log").read_bytes() != (tmp_path / "committed" / "trace.log").read_bytes()
     figures = {tables: json.loads((tmp_path / tables / "metrics.json").read_text())["figures"] for tables in lines}
     assert figures["params"] != figures["committed"]
