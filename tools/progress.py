@@ -63,14 +63,15 @@ class _AboveBar:
 def bar(*, total: float | None, desc: str, unit: str, quiet: bool = False, file: IO[str] | None = None,
         **options: Any) -> Iterator[tqdm]:
     """A tqdm bar of ``total`` ``unit`` (None: unknown total) labelled ``desc`` on ``file``
-    (default: stderr), closed when the block ends; disabled (its updates do nothing) with
-    ``quiet`` or when ``file`` is not a terminal. ``options`` go to tqdm (``bar_format``,
-    ``postfix``, ...). While it is drawn, stdout is shown above it."""
+    (default: stderr), erased when the block ends (the report follows it); disabled (its
+    updates do nothing) with ``quiet`` or when ``file`` is not a terminal. ``options`` go
+    to tqdm (``bar_format``, ``postfix``, ``leave=True`` to keep it, ...). While it is
+    drawn, stdout is shown above it."""
     from tqdm import tqdm
 
     stream = sys.stderr if file is None else file
     with tqdm(total=total, desc=desc, unit=unit, file=stream, disable=True if quiet else None,
-              dynamic_ncols=True, **options) as shown:
+              dynamic_ncols=True, **{"leave": False, **options}) as shown:
         if shown.disable:
             yield shown
             return

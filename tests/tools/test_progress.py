@@ -4,14 +4,9 @@ from __future__ import annotations
 import argparse
 import io
 
+from progress_support import Terminal
+
 from tools import progress
-
-
-class Terminal(io.StringIO):
-    """A text stream that says it is a terminal, as a user's stderr does."""
-
-    def isatty(self) -> bool:
-        return True
 
 
 def test_a_bar_is_drawn_on_a_terminal() -> None:
@@ -19,7 +14,7 @@ def test_a_bar_is_drawn_on_a_terminal() -> None:
     for _ in progress.steps(range(3), desc="ladder vectors verify", unit="case", file=terminal):
         pass
     assert "ladder vectors verify" in terminal.getvalue()
-    assert "3/3" in terminal.getvalue()
+    assert "0/3 [" in terminal.getvalue()
 
 
 def test_no_bar_with_quiet_or_when_not_a_terminal() -> None:

@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from can_io.nodes.realtime import run_ecu_realtime  # the bus and the node load when the verb runs
     from can_io.nodes.sync import serve_lockstep_ecu
-    from tools import interrupt
+    from tools import interrupt, progress
     from tools.core.nodes import make_ecu_node
     from tools.hil import output, setup
 
@@ -34,7 +34,9 @@ def main(args: argparse.Namespace) -> int:
     with setup.opened_buses(args, 1) as (bus,), interrupt.stoppable() as stop:
         print(f"ladder ecu: ready on {interface} ({type(ecu.controller).__name__})", flush=True)
         if args.realtime:
-            with output.bus_tap(args.trace, args) as writer, output.wall_clock(args.duration, stop) as covered:
+            with output.bus_tap(args.trace, args) as writer, output.wall_clock(args.duration, stop) as covered, \
+                    output.realtime_progress("ecu", args.duration, lambda: output.ecu_status(ecu),
+                                             progress.is_quiet(args)):
                 report = run_ecu_realtime(ecu, bus, args.duration, stop=stop, priority=args.rt_priority)
             lines, covered_s = output.jitter_lines(report), covered()
         else:

@@ -11,7 +11,7 @@ from can_io.defaults import (
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from firmware_ref.period import TS_US
 from plant_emulator.lever import NAMED_PROFILES
-from tools import argtypes
+from tools import argtypes, progress
 from tools.core import CONTROLLER_KINDS, TABLES
 
 DEFAULT_REALTIME_S = 60.0
@@ -79,4 +79,5 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                        metavar="S",
                        help="lock-step across processes: how long to wait for the partner "
                             f"(default {DEFAULT_CONNECT_TIMEOUT_S:g})")
+    progress.add_quiet_argument(group)
     argtypes.add_bus_arguments(parser)

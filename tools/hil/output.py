@@ -4,12 +4,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import math
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import can
 
@@ -18,14 +17,12 @@ from can_io.codec import load_codec
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.lockstep import describe_stats
+from can_io.nodes.plant import PlantNode
 from can_io.nodes.realtime import JitterReport
 from can_io.nodes.trace import TraceWriter
-from tools import interrupt
+from tools import interrupt, progress
 from tools.core.nodes import HilResult
 from tools.core.scenario import Scenario, end_us, resolve
-
-PROGRESS_EVERY_S = 5.0
-
 
 @contextlib.contextmanager
 def lockstep_trace(path: Path | None) -> Iterator[tuple[TraceWriter | None, Callable[[int, Frame], None] | None]]:
@@ -64,21 +61,73 @@ def wall_clock(duration_s: float, stop: threading.Event) -> Iterator[Callable[[]
         ended.append(min(duration_s, time.monotonic() - start) if stop.is_set() else duration_s)
 
 
-class Progress:
-    """Prints simulated progress to stderr at most every ``every_s`` of wall time."""
+#: the bar of a lock-step run: simulated seconds, the time left, how much faster than real time
+LOCKSTEP_BAR = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s simulated [{elapsed}<{remaining}{postfix}]"
+#: the bar of a real-time run: wall seconds, the time left, cycles and faults so far
+REALTIME_BAR = "{desc}: {percentage:3.0f}%|{bar}| {n:.0f}/{total:.0f} s [{elapsed}<{remaining}{postfix}]"
+#: seconds between two redraws of a real-time run's bar (a thread of its own, off the loops' path)
+REALTIME_REFRESH_S = 0.5
+#: the E2E verdicts of ``EcuNode.frame_counts`` a real-time bar counts as faults
+E2E_FAULTS = ("dlc", "crc", "counter_repeat", "counter_skip", "frames_lost")
 
-    def __init__(self, verb: str, end_us: int, every_s: float = PROGRESS_EVERY_S) -> None:
-        self.verb = verb
-        self.end_us = end_us
-        self.every_s = every_s
-        self.start = self.last = time.monotonic()
 
-    def __call__(self, t_us: int) -> None:
-        now = time.monotonic()
-        if now - self.last >= self.every_s:
-            self.last = now
-            print(f"ladder {self.verb}: {t_us / 1e6:.0f} / {self.end_us / 1e6:g} s simulated "
-                  f"({t_us / 1e6 / (now - self.start):.0f}x real time)", file=sys.stderr, flush=True)
+@contextlib.contextmanager
+def lockstep_progress(verb: str, end_us: int, quiet: bool,
+                      file: IO[str] | None = None) -> Iterator[Callable[[int], None] | None]:
+    """The ``progress(t_us)`` callback of a lock-step run to ``end_us`` (us): a bar of
+    simulated seconds on stderr (``tools.progress``), or None when no bar is drawn."""
+    with progress.bar(total=end_us / 1e6, desc=f"ladder {verb}", unit="s", quiet=quiet, file=file,
+                      bar_format=LOCKSTEP_BAR, postfix="") as shown:
+        if shown.disable:
+            yield None
+            return
+
+        def advance(t_us: int) -> None:
+            elapsed_s = shown.format_dict["elapsed"]
+            if elapsed_s > 0:
+                shown.set_postfix_str(f"{t_us / 1e6 / elapsed_s:.0f}x real time", refresh=False)
+            shown.update(t_us / 1e6 - shown.n)  # redraws at most every 0.1 s (tqdm's mininterval)
+
+        yield advance
+
+
+@contextlib.contextmanager
+def realtime_progress(verb: str, duration_s: float, status: Callable[[], str], quiet: bool,
+                      file: IO[str] | None = None) -> Iterator[None]:
+    """A bar of the wall seconds of a real-time run of ``duration_s`` (s) on stderr, with
+    ``status()`` (cycles, faults so far) after the time left; a thread redraws it every
+    :data:`REALTIME_REFRESH_S` until the block ends."""
+    with progress.bar(total=duration_s, desc=f"ladder {verb}", unit="s", quiet=quiet, file=file,
+                      bar_format=REALTIME_BAR, postfix="") as shown:
+        if shown.disable:
+            yield
+            return
+        done = threading.Event()
+        start = time.monotonic()
+
+        def redraw() -> None:
+            while not done.wait(REALTIME_REFRESH_S):
+                shown.n = min(duration_s, time.monotonic() - start)
+                shown.set_postfix_str(status())
+
+        drawer = threading.Thread(target=redraw, name=f"ladder {verb} progress", daemon=True)
+        drawer.start()
+        try:
+            yield
+        finally:
+            done.set()
+            drawer.join()
+
+
+def ecu_status(ecu: EcuNode) -> str:
+    """The ECU's cycles and input faults so far (E2E errors, stale latches), for a real-time bar."""
+    counts = ecu.frame_counts()
+    return f"ECU cycle {ecu.cycle}, E2E errors {sum(counts[kind] for kind in E2E_FAULTS)}, stale {counts['stale']}"
+
+
+def plant_status(plant: PlantNode) -> str:
+    """How often the plant's valve closed for want of a command so far, for a real-time bar."""
+    return f"valve closures {plant.valve_closures}"
 
 
 def scenario_line(name: str, scenario: Scenario) -> str:

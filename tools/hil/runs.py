@@ -11,7 +11,7 @@ from collections.abc import Callable
 from can_io.codec import load_codec
 from can_io.nodes.realtime import run_hil_realtime, run_plant_realtime
 from can_io.nodes.trace import TraceWriter
-from tools import interrupt
+from tools import interrupt, progress
 from tools.core.nodes import make_controller, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
 from tools.core.scenario import Scenario, end_us
 from tools.hil import output, setup
@@ -54,9 +54,9 @@ def hil_over(interface: str) -> str:
 
 
 def one_process_lockstep(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
-    with setup.opened_buses(args, 2) as buses, output.lockstep_trace(args.trace) as (writer, on_delivery):
-        result = run_hil(scenario, (buses[0], buses[1]), on_delivery, output.Progress("hil", end_us(scenario)),
-                         stop=stop)
+    with setup.opened_buses(args, 2) as buses, output.lockstep_trace(args.trace) as (writer, on_delivery), \
+            output.lockstep_progress("hil", end_us(scenario), progress.is_quiet(args)) as advance:
+        result = run_hil(scenario, (buses[0], buses[1]), on_delivery, advance, stop=stop)
     return output.result_lines(result), writer, result.bus.end_us / 1e6
 
 
@@ -64,7 +64,9 @@ def one_process_realtime(args: argparse.Namespace, scenario: Scenario, stop: thr
     plant, ecu = make_plant_node(scenario), make_ecu_node(scenario)
     duration_s = end_us(scenario) / 1e6
     with setup.opened_buses(args, 2) as buses, output.bus_tap(args.trace, args) as writer, \
-            output.wall_clock(duration_s, stop) as covered:
+            output.wall_clock(duration_s, stop) as covered, output.realtime_progress(
+                "hil", duration_s, lambda: f"{output.ecu_status(ecu)}, {output.plant_status(plant)}",
+                progress.is_quiet(args)):
         result = run_hil_realtime(plant, ecu, (buses[0], buses[1]), duration_s, args.rt_priority, stop)
     lines = (output.jitter_lines(result.ecu, result.plant) + output.ecu_lines(ecu)
              + output.plant_lines(plant.trajectory(), plant.valve_closures))
@@ -96,11 +98,13 @@ def plant_side(args: argparse.Namespace, scenario: Scenario, stop: threading.Eve
     with setup.opened_buses(args, 1) as (bus,):
         if args.realtime:
             plant = make_plant_node(scenario)
-            with output.bus_tap(args.trace, args) as writer, output.wall_clock(end / 1e6, stop) as covered:
+            with output.bus_tap(args.trace, args) as writer, output.wall_clock(end / 1e6, stop) as covered, \
+                    output.realtime_progress(verb, end / 1e6, lambda: output.plant_status(plant),
+                                             progress.is_quiet(args)):
                 report = run_plant_realtime(plant, bus, end / 1e6, stop=stop, priority=args.rt_priority)
             return (output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures),
                     writer, covered())
-        with output.lockstep_trace(args.trace) as (writer, on_delivery):
-            result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery,
-                                        output.Progress(verb, end), stop)
+        with output.lockstep_trace(args.trace) as (writer, on_delivery), \
+                output.lockstep_progress(verb, end, progress.is_quiet(args)) as advance:
+            result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery, advance, stop)
         return output.result_lines(result), writer, result.bus.end_us / 1e6

@@ -4,13 +4,16 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import can
 import pytest
 
 from tools import cli
-from tools.hil.output import Progress
+from progress_support import Terminal
+
+from tools.hil import output
 
 
 def ladder(*argv: str, timeout_s: float = 120) -> subprocess.CompletedProcess[str]:
@@ -73,7 +76,32 @@ def test_a_failure_is_printed_without_traceback() -> None:
     assert done.stderr.startswith("ladder hil: error: cannot open CAN bus")
 
 
-def test_progress_goes_to_stderr(capsys: pytest.CaptureFixture[str]) -> None:
-    progress = Progress("hil", 60_000_000, every_s=0.0)
-    progress(12_000_000)
-    assert capsys.readouterr().err.startswith("ladder hil: 12 / 60 s simulated (")
+def test_lockstep_progress_is_a_bar_of_simulated_seconds_on_a_terminal() -> None:
+    terminal = Terminal()
+    with output.lockstep_progress("hil", 60_000_000, quiet=False, file=terminal) as advance:
+        assert advance is not None
+        time.sleep(0.15)  # tqdm redraws at most every 0.1 s
+        advance(12_000_000)
+    assert re.search(r"ladder hil:  20%\|.*\| 12/60 s simulated \[", terminal.getvalue())
+    with output.lockstep_progress("hil", 60_000_000, quiet=True, file=terminal) as advance:
+        assert advance is None  # no callback: the run checks nothing each second for a bar
+
+
+def test_realtime_progress_shows_the_status_so_far(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(output, "REALTIME_REFRESH_S", 0.01)
+    terminal, calls = Terminal(), []
+
+    def status() -> str:
+        calls.append(1)
+        return f"ECU cycle {len(calls)}"
+
+    with output.realtime_progress("ecu", 1.0, status, quiet=False, file=terminal):
+        while len(calls) < 3:
+            time.sleep(0.01)
+    assert "ladder ecu:" in terminal.getvalue() and "ECU cycle 3" in terminal.getvalue()
+
+
+def test_no_bar_when_stderr_is_not_a_terminal() -> None:
+    done = ladder("hil", "--duration", "2")
+    assert done.returncode == 0 and done.stderr == ""
+    assert done.stdout.startswith("ladder hil: lock-step over virtual")
