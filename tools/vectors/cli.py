@@ -13,11 +13,13 @@ implementation cannot be run (not found, crashed, timed out, protocol error).
 from __future__ import annotations
 
 import argparse
+import contextlib
+from collections.abc import Iterator
 from pathlib import Path
 
-from tools import argtypes
+from tools import argtypes, progress
 from tools.errors import UserError
-from tools.vectors.engine import CaseResult, Report, generate, verify
+from tools.vectors.engine import CaseDone, CaseResult, Report, generate, verify
 from tools.vectors.format import VectorCase, find_cases, read_case
 from tools.vectors.targets import TARGETS, Target, open_implementation
 
@@ -54,6 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     for action in (make, check):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
+        progress.add_quiet_argument(action)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -73,11 +76,12 @@ def _generate(args: argparse.Namespace) -> int:
             raise UserError(f"no case {unknown} in target '{args.target}'; its cases: "
                             f"{', '.join(sorted(known))}")
         cases = [case for case in cases if case.name in args.cases]
-    with open_implementation(args.implementation, target, args.timeout) as implementation:
+    with open_implementation(args.implementation, target, args.timeout) as implementation, \
+            _case_bar(args, len(cases)) as on_case:
         written = generate(cases, implementation, args.out, spec=target.spec,
                            generator=args.target,
                            generator_version=args.generator_version or target.version,
-                           seed=args.seed)
+                           seed=args.seed, on_case=on_case)
     for case, path in zip(cases, written):
         print(f"wrote {path} ({len(case.inputs)} cycles)")
     return 0
@@ -91,16 +95,30 @@ def _verify(args: argparse.Namespace) -> int:
         groups.setdefault(key, []).append(vector)
     results: dict[Path, CaseResult] = {}
     labels = []
-    for generator, group in groups.items():
-        target = _target_of(generator, group) if generator else None
-        with open_implementation(args.implementation, target, args.timeout) as implementation:
-            report = verify(group, implementation)
-        results.update((result.path, result) for result in report.results)
-        labels.append(report.implementation)
+    with _case_bar(args, len(vectors)) as on_case:
+        for generator, group in groups.items():
+            target = _target_of(generator, group) if generator else None
+            with open_implementation(args.implementation, target, args.timeout) as implementation:
+                report = verify(group, implementation, on_case)
+            results.update((result.path, result) for result in report.results)
+            labels.append(report.implementation)
     report = Report(implementation=" and ".join(labels),
                     results=tuple(results[vector.path] for vector in vectors))
     print(report.text())
     return 0 if report.passed else 1
+
+
+@contextlib.contextmanager
+def _case_bar(args: argparse.Namespace, cases: int) -> Iterator[CaseDone]:
+    """The ``on_case`` step of a bar of ``cases`` cases on stderr ("case 3/12", the case
+    just run after it); see ``tools.progress``."""
+    with progress.bar(total=cases, desc=f"ladder vectors {args.action}", unit="case",
+                      quiet=progress.is_quiet(args)) as shown:
+        def done(name: str) -> None:
+            shown.set_postfix_str(name, refresh=False)
+            shown.update(1)
+
+        yield done
 
 
 def _target_of(generator: str, vectors: list[VectorCase]) -> Target:

@@ -2,7 +2,7 @@
 against them, bit for bit, reporting the first divergence of each case."""
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -11,19 +11,27 @@ from tools.vectors.protocol import Executable, Implementation, label, run_case
 from tools.vectors.spec import Case, Column, CycleSpec, Provenance, VectorFormatError, repeated
 
 
+#: called with a case's name when the implementation has run it (a progress bar's step)
+CaseDone = Callable[[str], None]
+
+
 def generate(cases: Sequence[Case], implementation: Implementation | Executable,
              out_dir: Path, *, spec: CycleSpec, generator: str, generator_version: str,
-             seed: int) -> list[Path]:
-    """Runs ``implementation`` on every case and writes the case folders into
-    ``out_dir``; returns their paths. All cases run before the first is written, and
-    each folder is written atomically, so an error leaves no partial case behind.
-    Same arguments, same bytes (no time stamps)."""
+             seed: int, on_case: CaseDone | None = None) -> list[Path]:
+    """Runs ``implementation`` on every case (``on_case(name)`` after each) and writes the
+    case folders into ``out_dir``; returns their paths. All cases run before the first is
+    written, and each folder is written atomically, so an error leaves no partial case
+    behind. Same arguments, same bytes (no time stamps)."""
     duplicates = repeated([case.name for case in cases])
     if duplicates:
         raise VectorFormatError(f"case names {duplicates} appear more than once; each "
                                 "case needs its own folder")
     provenance = Provenance(generator=generator, version=generator_version, seed=seed)
-    results = [(case, run_case(implementation, spec, case)) for case in cases]
+    results = []
+    for case in cases:
+        results.append((case, run_case(implementation, spec, case)))
+        if on_case is not None:
+            on_case(case.name)
     return [write_case(Path(out_dir), spec, case, outputs, provenance)
             for case, outputs in results]
 
@@ -95,9 +103,9 @@ class Report:
 
 
 def verify(cases: Iterable[Path | VectorCase],
-           implementation: Implementation | Executable) -> Report:
-    """Runs ``implementation`` on each case (a folder, or a case already read) and
-    compares every output column of every cycle. Raises VectorFormatError on a bad case
+           implementation: Implementation | Executable, on_case: CaseDone | None = None) -> Report:
+    """Runs ``implementation`` on each case (a folder, or a case already read;
+    ``on_case(name)`` after each) and compares every output column of every cycle. Raises VectorFormatError on a bad case
     folder (all are read before anything runs) and ImplementationError when the
     implementation cannot be run."""
     loaded = [case if isinstance(case, VectorCase) else read_case(case) for case in cases]
@@ -108,6 +116,8 @@ def verify(cases: Iterable[Path | VectorCase],
                                   cycles=len(vector.outputs),
                                   divergence=first_divergence(vector.spec.outputs,
                                                               vector.outputs, actual)))
+        if on_case is not None:
+            on_case(vector.case.name)
     return Report(implementation=label(implementation), results=tuple(results))
 
 

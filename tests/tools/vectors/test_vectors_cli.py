@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import tools.cli
+from progress_support import Terminal
 from vectors_support import double_command, edit_manifest, require_gcc
 
 
@@ -80,6 +81,20 @@ def test_verify_passes(ladder, generated: Path, implementation: str) -> None:
     assert (code, err) == (0, "")
     assert out.splitlines()[0] == "PASS alpha_max (200 cycles)"
     assert out.splitlines()[-1].endswith(": 6 passed, 0 failed")
+
+
+def test_verify_counts_the_cases_on_a_terminal_and_keeps_stdout(ladder, generated: Path,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    quiet_code, quiet_out, _ = ladder("verify", generated, "--implementation", "python", "--quiet")
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    code, out, _ = ladder("verify", generated, "--implementation", "python")
+    cases = len(list(generated.iterdir()))
+    assert code == quiet_code == 0 and out == quiet_out  # the bar leaves the report lines alone
+    assert "ladder vectors verify:   0%|" in terminal.getvalue() and f"0/{cases} [" in terminal.getvalue()
+    monkeypatch.setattr(sys, "stderr", quiet_terminal := Terminal())
+    ladder("verify", generated, "--implementation", "python", "--quiet")
+    assert quiet_terminal.getvalue() == ""
 
 
 def test_verify_mismatch_exits_1_with_the_divergence(ladder, generated: Path) -> None:
