@@ -17,6 +17,7 @@ import argparse
 from pathlib import Path
 
 from plant_emulator.params import DEFAULT_PARAMS_PATH
+from tools import progress
 from tools.argtypes import existing_file
 
 ACTIONS = {
@@ -40,9 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action.add_argument("--output", type=Path, default=None, metavar="FILE",
                             help="a design tables file to write or check instead of every generated file "
                                  "(default: design_schedule.py and all that follow it)")
+        progress.add_quiet_argument(action)
 
 
 def main(args: argparse.Namespace) -> int:
     from tools.tables import pipeline
 
-    return pipeline.run(args.action, args.params, args.output)
+    return pipeline.run(args.action, args.params, args.output, progress.is_quiet(args))

@@ -4,9 +4,11 @@ their own help; the package imports without a cycle."""
 from __future__ import annotations
 
 import ast
+import sys
 from pathlib import Path
 
 import pytest
+from progress_support import Terminal
 
 from tools.cli import main
 from tools.tables import files, qformat_doc, sensor_doc
@@ -27,6 +29,19 @@ def test_check_covers_every_generated_file(capsys):
     printed = capsys.readouterr().out
     for name in ("design_schedule.py", "fixed_schedule.py", "ladder_tables.h", "can.md", "fixed_point.md"):
         assert f"{name}: up to date" in printed
+
+
+def test_check_counts_the_files_on_a_terminal(monkeypatch, capsys, fresh):
+    from tools.tables import design, pipeline
+
+    monkeypatch.setattr(design, "build", lambda params, label: fresh)
+    assert main(["tables", "check", "--quiet"]) == 0
+    quiet_out = capsys.readouterr().out
+    monkeypatch.setattr(sys, "stderr", terminal := Terminal())
+    assert main(["tables", "check"]) == 0
+    assert capsys.readouterr().out == quiet_out  # the report lines stay as they are
+    assert "ladder tables check:   0%|" in terminal.getvalue()
+    assert f"0/{1 + len(pipeline.EXACT_OUTPUTS)} [" in terminal.getvalue()
 
 
 @pytest.mark.parametrize("name", sorted(CHANGES))
