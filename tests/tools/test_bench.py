@@ -4,8 +4,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import itertools
+import sys
 
 import pytest
+from progress_support import Terminal
 
 import tools.bench
 from tools import cli
@@ -46,3 +48,27 @@ def test_bad_benchmark_options_are_usage_errors(argv: list[str], capsys: pytest.
         cli.main(argv)
     assert stopped.value.code == 2
     assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """This module as a benchmark of its own (for `ladder bench` over every benchmark): no options."""
+
+
+def run(args: argparse.Namespace) -> int:
+    print(f"figures, quiet {args.quiet}")
+    return 0
+
+
+def test_every_benchmark_under_a_bar_of_benchmarks(monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setattr(tools.bench, "BENCHMARKS", {"first": (__name__, "one"), "second": (__name__, "two")})
+    monkeypatch.setattr(sys, "stderr", terminal := Terminal())
+    assert cli.main(["bench"]) == 0
+    assert capsys.readouterr().out == "== ladder bench first\nfigures, quiet False\n\n" \
+                                      "== ladder bench second\nfigures, quiet False\n\n"
+    assert "ladder bench:   0%|" in terminal.getvalue() and "0/2 [" in terminal.getvalue()
+    monkeypatch.setattr(sys, "stderr", quiet_terminal := Terminal())
+    assert cli.main(["bench", "--quiet"]) == 0
+    assert "figures, quiet True" in capsys.readouterr().out and quiet_terminal.getvalue() == ""
+    assert cli.main(["bench", "first", "--quiet"]) == 0  # after the benchmark's name as well
+    assert capsys.readouterr().out == "figures, quiet True\n"

@@ -20,7 +20,7 @@ import statistics
 import time
 from collections.abc import Callable
 
-from tools import argtypes
+from tools import argtypes, progress
 from tools.commands import CommandTable, add_commands, load_command
 
 #: name -> (module, one-line help); each module prints its own figures.
@@ -68,18 +68,30 @@ def add_repeats(parser: argparse.ArgumentParser, default: int, what: str = "runs
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    progress.add_quiet_argument(parser)
     add_commands(parser, BENCHMARKS, dest="bench", metavar="NAME", entry="run", target="_bench_run",
                  required=False)
+    for action in parser._actions:  # `ladder bench NAME --quiet` as well as `ladder bench --quiet NAME`
+        if isinstance(action, argparse._SubParsersAction):
+            for benchmark in action.choices.values():
+                progress.add_quiet_argument(benchmark, default=argparse.SUPPRESS)
 
 
 def main(args: argparse.Namespace) -> int:
+    """One benchmark, or every one with its defaults under a bar of benchmarks on stderr
+    (``tools.progress``); the worst exit code."""
     if args.bench is not None:
         return int(args._bench_run(args) or 0)
     worst = 0
-    for name, (module_name, _) in BENCHMARKS.items():
-        print(f"== ladder bench {name}", flush=True)
-        parser = argparse.ArgumentParser(prog=f"ladder bench {name}")
-        run = load_command(module_name, parser, "run")
-        worst = max(worst, int(run(parser.parse_args([])) or 0))
-        print()
+    quiet = progress.is_quiet(args)
+    with progress.bar(total=len(BENCHMARKS), desc="ladder bench", unit="benchmark", quiet=quiet) as shown:
+        for name, (module_name, _) in BENCHMARKS.items():
+            shown.set_postfix_str(name)
+            print(f"== ladder bench {name}", flush=True)
+            parser = argparse.ArgumentParser(prog=f"ladder bench {name}")
+            run = load_command(module_name, parser, "run")
+            progress.add_quiet_argument(parser)
+            worst = max(worst, int(run(parser.parse_args(["--quiet"] if quiet else [])) or 0))
+            print()
+            shown.update(1)
     return worst
