@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -20,6 +21,23 @@ from tools.core import MAX_DURATION_S
 
 #: Largest seed (a scenario file's ``seed`` has the same bound).
 MAX_SEED = 2**63 - 1
+
+
+#: a Sphinx role in a docstring: :func:`name`, :class:`~package.Name`
+_ROLE = re.compile(r":[a-z]+:`(~?)([^`]+)`")
+
+
+def help_text(docstring: str | None) -> str | None:
+    """A module docstring as a command's ``--help`` description: Sphinx roles and
+    double backquotes become plain backquotes (:func:`~a.run` -> `run`, ``ladder`` -> `ladder`)."""
+    if docstring is None:
+        return None
+
+    def plain(role: re.Match[str]) -> str:
+        tilde, name = role.groups()
+        return f"`{name.rsplit('.', 1)[-1] if tilde else name}`"
+
+    return _ROLE.sub(plain, docstring).replace("``", "`")
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -109,3 +127,24 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
     for action in parser._actions:  # python-can declares them with type=int
         if action.dest in ("bitrate", "data_bitrate"):
             action.type = bitrate
+
+
+#: what each named lever profile (``plant_emulator.lever.NAMED_PROFILES``) does, for ``--help``
+PROFILE_SUMMARIES = {
+    "paper_raise_65_71": "the paper's experiment: full up for 2.31 s from rest at 65 deg (to about 71 deg), 20 s",
+    "raise_full": "full lever up for 10 s, 25 s (start 30 deg)",
+    "lower_full": "full lever down for 10 s, 25 s (start 60 deg)",
+    "idle": "lever at rest, deadman released, 10 s (the ECU stands by)",
+    "hold": "lever at rest, deadman pressed, 10 s (the ECU damps)",
+    "overtone_rich": "full-lever reversals at 1.53 Hz that excite the 2nd mode (start 40 deg)",
+}
+DEFAULT_PROFILE = "paper_raise_65_71"
+
+
+def add_profile_argument(group: argparse._ActionsContainer) -> None:
+    """``--profile NAME``: one of the named lever profiles, each listed with what it does in ``--help``."""
+    from plant_emulator.lever import NAMED_PROFILES  # here: `ladder --help` imports no layer
+
+    listed = "; ".join(f"{name}: {PROFILE_SUMMARIES[name]}" for name in NAMED_PROFILES)
+    group.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
+                       help=f"lever profile (default {DEFAULT_PROFILE}): {listed}")

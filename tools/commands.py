@@ -16,15 +16,17 @@ from collections.abc import Callable, Sequence
 from types import ModuleType
 from typing import Any
 
+from tools.argtypes import help_text
+
 #: name -> (module, one-line help)
 CommandTable = dict[str, tuple[str, str]]
 
 
 def load_command(module_name: str, parser: argparse.ArgumentParser, entry: str) -> Callable[..., Any]:
-    """Import ``module_name``, let it add its options to ``parser`` (its docstring is the
-    description) and return its function ``entry``."""
+    """Import ``module_name``, let it add its options to ``parser`` (its docstring, without
+    Sphinx markup, is the description) and return its function ``entry``."""
     module: ModuleType = importlib.import_module(module_name)
-    parser.description = module.__doc__
+    parser.description = help_text(module.__doc__)
     module.add_arguments(parser)
     function: Callable[..., Any] = getattr(module, entry)
     return function

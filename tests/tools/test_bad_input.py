@@ -68,7 +68,7 @@ BAD_COMMAND_LINES: list[tuple[str, str]] = [
     ("ecu --connect-timeout 0", f"argument --connect-timeout: 0 {SECONDS_RANGE}"),
     ("ecu --rt-priority -1", "argument --rt-priority: -1 is out of range"),
     # ladder tables, bench, vectors
-    ("tables generate --params {latin} --output {out}/design.py", NOT_UTF8),
+    ("tables generate --params {latin} --out {out}/design.py", NOT_UTF8),
     ("tables check --params {folder}", "argument --params: {folder}: is a folder, not a file"),
     ("bench nosuch", "argument NAME: invalid choice: 'nosuch'"),
     ("vectors generate --target iir_lowpass --implementation python --out {out} --seed -1",

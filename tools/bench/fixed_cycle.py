@@ -84,7 +84,7 @@ def bench_fixed_cycle(repeats: int = 7, duration_s: float = 20.0, quiet: bool = 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_repeats(parser, 7, "replays per figure")
-    parser.add_argument("--duration", type=argtypes.positive_seconds, default=20.0, help="simulated s of the recorded run (default 20)")
+    parser.add_argument("--duration", type=argtypes.positive_seconds, default=20.0, metavar="S", help="simulated s of the recorded run (default 20)")
     parser.add_argument("--json", action="store_true", help="print the medians as one JSON object instead")
 
 

@@ -10,7 +10,6 @@ from can_io.defaults import (
 )
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from firmware_ref.period import TS_US
-from plant_emulator.lever import NAMED_PROFILES
 from tools import argtypes, progress
 from tools.core import CONTROLLER_KINDS, TABLES
 
@@ -23,8 +22,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
                        help="scenario file (TOML, as for `ladder run`); the options below override it")
     group.add_argument("--length", type=float, metavar="M", help="ladder length L in m (default 53.2)")
     group.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg (default 300)")
-    group.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
-                       help=f"lever profile, one of {', '.join(NAMED_PROFILES)} (default paper_raise_65_71)")
+    argtypes.add_profile_argument(group)
     group.add_argument("--start-angle", type=float, metavar="DEG", help="start angle (default: the profile's)")
     group.add_argument("--duration", type=argtypes.positive_seconds, metavar="S",
                        help="simulated (or, with --realtime, wall-clock) duration in s (default: the profile's)")

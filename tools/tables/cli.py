@@ -38,7 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action = actions.add_parser(name, help=help_text, description=description)
         action.add_argument("--params", type=existing_file, default=None, metavar="FILE",
                             help=f"plant parameter file (default: {DEFAULT_PARAMS_PATH.name})")
-        action.add_argument("--output", type=Path, default=None, metavar="FILE",
+        action.add_argument("--out", type=Path, default=None, metavar="FILE",
                             help="a design tables file to write or check instead of every generated file "
                                  "(default: design_schedule.py and all that follow it)")
         progress.add_quiet_argument(action)
@@ -47,4 +47,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from tools.tables import pipeline
 
-    return pipeline.run(args.action, args.params, args.output, progress.is_quiet(args))
+    return pipeline.run(args.action, args.params, args.out, progress.is_quiet(args))

@@ -27,7 +27,7 @@ def run(action: str, params_path: Path | None = None, design_output: Path | None
     With a ``design_output`` (None: the committed design file), that design file only.
     A bar counts the files on stderr unless ``quiet`` (``tools.progress``)."""
     if action == "generate" and design_output is not None:
-        check_output_location(design_output, "--output")
+        check_output_location(design_output, "--out")
     try:
         params = load_params(params_path)
     except ConfigError as error:

@@ -40,7 +40,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help=IMPLEMENTATION_HELP)
     make.add_argument("--out", required=True, type=Path, metavar="DIR",
                       help="folder for the case folders (replaced case by case)")
-    make.add_argument("--seed", type=argtypes.seed, default=1,
+    make.add_argument("--seed", type=argtypes.seed, default=1, metavar="N",
                       help="seed of the random input streams (default 1)")
     make.add_argument("--generator-version", metavar="VERSION",
                       help="version written into the manifests (default: the target's)")

@@ -73,7 +73,7 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     assert not list(out.glob("*.tmp")) and not list(out.glob(".*"))
 
 
-@pytest.mark.parametrize("verb", [["run", "--out"], ["tables", "generate", "--output"]])
+@pytest.mark.parametrize("verb", [["run", "--out"], ["tables", "generate", "--out"]])
 def test_an_output_under_a_file_is_refused_before_any_work(tmp_path, capsys, verb):
     blocker = tmp_path / "a_file"
     blocker.write_text("")

@@ -53,10 +53,10 @@ def test_check_fails_and_generate_writes_only_beyond_the_tolerance(tmp_path, mon
     output = tmp_path / "design_schedule.py"
     text = perturbed(design.OUTPUT_PATH.read_text(encoding="utf-8"), factor)
     output.write_text(text, encoding="utf-8")
-    assert run("check", "--output", str(output)) == int(stale)
-    assert run("generate", "--output", str(output)) == 0
+    assert run("check", "--out", str(output)) == int(stale)
+    assert run("generate", "--out", str(output)) == 0
     assert output.read_text(encoding="utf-8") == (design.render(fresh) if stale else text)
-    assert run("check", "--output", str(output)) == 0
+    assert run("check", "--out", str(output)) == 0
     printed = capsys.readouterr().out
     assert ("stale" in printed, "wrote" in printed, "kept" in printed) == (stale, stale, not stale)
     assert sorted(path.name for path in tmp_path.iterdir()) == ["design_schedule.py"]  # no .tmp, no bytecode
@@ -66,9 +66,9 @@ def test_a_file_that_is_not_a_table_module_is_stale_and_generate_replaces_it(tmp
     monkeypatch.setattr(design, "build", lambda params, label: fresh)
     output = tmp_path / "design_schedule.py"
     output.write_text("stale\n")
-    assert run("check", "--output", str(output)) == 1
+    assert run("check", "--out", str(output)) == 1
     assert "stale (not a table module: NameError: name 'stale' is not defined)" in capsys.readouterr().out
-    assert run("generate", "--output", str(output)) == 0
+    assert run("generate", "--out", str(output)) == 0
     assert output.read_text(encoding="utf-8") == design.render(fresh)
 
 
@@ -77,7 +77,7 @@ def test_another_parameter_file_makes_the_design_tables_stale(tmp_path):
     params.write_text(DEFAULT_PARAMS_PATH.read_text().replace("cage_mass_kg = 200.0", "cage_mass_kg = 200.5"))
     output = tmp_path / "design_schedule.py"
     output.write_bytes(design.OUTPUT_PATH.read_bytes())
-    assert run("check", "--params", str(params), "--output", str(output)) == 1
+    assert run("check", "--params", str(params), "--out", str(output)) == 1
 
 
 def test_names_shapes_axes_and_the_header_must_match_exactly(tmp_path):
@@ -127,7 +127,7 @@ def test_a_bad_parameter_file_is_a_user_error_naming_the_file(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[beam]\nsection_count = 'six'\n")
     with pytest.raises(UserError, match="bad.toml"):
-        run("generate", "--params", str(bad), "--output", str(tmp_path / "x.py"))
+        run("generate", "--params", str(bad), "--out", str(tmp_path / "x.py"))
     assert not (tmp_path / "x.py").exists()
 
 
