@@ -1,7 +1,7 @@
 """Progress bars of the long verbs (tqdm), on stderr; stdout keeps the report lines.
 
 Every long verb takes ``--quiet`` (:func:`add_quiet_argument`) and shows its progress
-through :func:`bar` (a count it updates) or :func:`steps` (items it iterates)::
+through :func:`bar`, a count it updates::
 
     with progress.bar(total=end_s, desc="ladder hil", unit="s", quiet=progress.is_quiet(args)) as shown:
         shown.update(1.0)
@@ -17,18 +17,16 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
-from collections.abc import Iterable, Iterator
-from typing import IO, TYPE_CHECKING, Any, TypeVar
+from collections.abc import Iterator
+from typing import IO, TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from tqdm import tqdm
 
-Item = TypeVar("Item")
-
 QUIET_HELP = "no progress bar on stderr (there is none either when stderr is not a terminal)"
 
 
-def add_quiet_argument(parser: argparse.ArgumentParser, default: Any = False) -> None:
+def add_quiet_argument(parser: argparse._ActionsContainer, default: Any = False) -> None:
     """Add the shared ``--quiet`` option to ``parser``. A parser nested under another that
     has it passes ``default=argparse.SUPPRESS``, so ``ladder bench --quiet NAME`` and
     ``ladder bench NAME --quiet`` both count."""
@@ -77,14 +75,3 @@ def bar(*, total: float | None, desc: str, unit: str, quiet: bool = False, file:
             return
         with contextlib.redirect_stdout(_AboveBar(sys.stdout, shown)):
             yield shown
-
-
-def steps(items: Iterable[Item], *, total: int | None = None, desc: str, unit: str, quiet: bool = False,
-          file: IO[str] | None = None) -> Iterator[Item]:
-    """``items`` one by one while a bar counts them ("case 3/12"): as :func:`bar`, the
-    bar advanced after each item's work (the caller's loop body) is done."""
-    count = total if total is not None else len(items) if hasattr(items, "__len__") else None  # type: ignore[arg-type]
-    with bar(total=count, desc=desc, unit=unit, quiet=quiet, file=file) as shown:
-        for item in items:
-            yield item
-            shown.update(1)

@@ -9,12 +9,13 @@ from progress_support import Terminal
 from tools import progress
 
 
-def test_a_bar_is_drawn_on_a_terminal() -> None:
+def test_a_bar_is_drawn_on_a_terminal_and_erased_at_the_end() -> None:
     terminal = Terminal()
-    for _ in progress.steps(range(3), desc="ladder vectors verify", unit="case", file=terminal):
-        pass
-    assert "ladder vectors verify" in terminal.getvalue()
-    assert "0/3 [" in terminal.getvalue()
+    with progress.bar(total=3, desc="ladder vectors verify", unit="case", file=terminal) as shown:
+        shown.update(3)
+    drawn = terminal.getvalue()
+    assert "ladder vectors verify:   0%|" in drawn and "0/3 [" in drawn
+    assert drawn.endswith("\r")  # erased: the report that follows starts on a clean line
 
 
 def test_no_bar_with_quiet_or_when_not_a_terminal() -> None:

@@ -22,20 +22,20 @@ from __future__ import annotations
 import argparse
 import os
 
-from tools import argtypes, progress
+from tools import argtypes
 from tools.bench import add_repeats
 
 
-def bench_realtime(duration_s: float = 60.0, quiet: bool = False) -> int:
+def bench_realtime(duration_s: float = 60.0) -> int:
     """Run the real-time acceptance run over udp_multicast (two processes) and print its
-    reports; its progress bar on stderr unless ``quiet``."""
+    reports; without its progress bar, whose redraws would share the measured process."""
     from tools import cli
 
     port = 20_000 + os.getpid() % 10_000
     print(f"real time, 10 ms ECU cycle, ECU and plant in two processes over udp_multicast (port {port}), "
           f"{duration_s:g} s:", flush=True)
     return cli.main(["hil", "--realtime", "-i", "udp_multicast", "--bus-kwargs", f"port={port}",
-                     "--duration", repr(duration_s), "--profile", "raise_full", *(["--quiet"] if quiet else [])])
+                     "--duration", repr(duration_s), "--profile", "raise_full", "--quiet"])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -54,5 +54,5 @@ def run(args: argparse.Namespace) -> int:
         if args.breakdown:
             lockstep.bench_breakdown(args.repeats)
     if args.realtime:
-        return bench_realtime(args.duration, progress.is_quiet(args))
+        return bench_realtime(args.duration)
     return 0
