@@ -96,7 +96,8 @@ def test_realtime_progress_shows_the_status_so_far(monkeypatch: pytest.MonkeyPat
         return f"ECU cycle {len(calls)}"
 
     with output.realtime_progress("ecu", 1.0, status, quiet=False, file=terminal):
-        while len(calls) < 3:
+        deadline = time.monotonic() + 10.0
+        while len(calls) < 3 and time.monotonic() < deadline:
             time.sleep(0.01)
     assert "ladder ecu:" in terminal.getvalue() and "ECU cycle 3" in terminal.getvalue()
 
