@@ -27,14 +27,15 @@ from tools.bench import add_repeats
 
 
 def bench_realtime(duration_s: float = 60.0) -> int:
-    """Run the real-time acceptance run over udp_multicast (two processes) and print its reports."""
+    """Run the real-time acceptance run over udp_multicast (two processes) and print its
+    reports; without its progress bar, whose redraws would share the measured process."""
     from tools import cli
 
     port = 20_000 + os.getpid() % 10_000
     print(f"real time, 10 ms ECU cycle, ECU and plant in two processes over udp_multicast (port {port}), "
           f"{duration_s:g} s:", flush=True)
     return cli.main(["hil", "--realtime", "-i", "udp_multicast", "--bus-kwargs", f"port={port}",
-                     "--duration", repr(duration_s), "--profile", "raise_full"])
+                     "--duration", repr(duration_s), "--profile", "raise_full", "--quiet"])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
