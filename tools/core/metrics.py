@@ -17,7 +17,8 @@
 - applied rate: max |dphi_A| of the plant.
 - estimate error: RMS over a time window of (estimate - v0), v0 the fundamental's
   true tip deflection; the raw strain gauge enters converted to deflection.
-- spectral peaks: Hann-windowed, zero-padded FFT magnitude of a signal, the largest
+- spectral peaks: Hann-windowed (or, for a transient, unwindowed), zero-padded FFT
+  magnitude of a signal, the largest
   bin within +-25 % of an expected frequency, refined by a parabola through the
   log magnitudes of the three bins around it.
 - half-move delay: the time the cage angle (phi + v / L) passes the middle of its move
@@ -157,11 +158,14 @@ def estimate_error(result: RunResult, estimate: np.ndarray, start_s: float = 0.0
 
 
 def spectral_peaks(signal: np.ndarray, ts_s: float, expected_hz: tuple[float, ...],
-                   padding: int = 8) -> list[tuple[float, float]]:
-    """(frequency in Hz, magnitude) of the largest peak within +-25 % of each expected frequency."""
+                   padding: int = 8, window: bool = True) -> list[tuple[float, float]]:
+    """(frequency in Hz, magnitude) of the largest peak within +-25 % of each expected
+    frequency; ``window``: Hann (a steady signal), else none (a transient that decays
+    inside the record)."""
     samples = np.asarray(signal, dtype=float) - np.mean(signal)
     size = padding * samples.size
-    magnitude = np.abs(np.fft.rfft(samples * np.hanning(samples.size), n=size))
+    weights = np.hanning(samples.size) if window else 1.0
+    magnitude = np.abs(np.fft.rfft(samples * weights, n=size))
     freqs = np.fft.rfftfreq(size, ts_s)
     found = []
     for expected in expected_hz:

@@ -15,10 +15,8 @@ Everything is written into a hidden folder beside the output folder, which repla
 from __future__ import annotations
 
 import argparse
-import json
-import math
+import shlex
 import sys
-from dataclasses import dataclass
 from pathlib import Path
 
 from can_io.files import check_output_location, staged_folder, write_file, write_files
@@ -29,16 +27,9 @@ from tools.core import TABLES
 from tools.errors import UserError
 
 METRICS_NAME = "metrics.json"
-
-@dataclass(frozen=True)
-class Check:
-    """One printed figure with its acceptance bound (None: reported only)."""
-
-    label: str
-    value: float
-    unit: str
-    bound: str | None = None
-    passed: bool | None = None
+PAGE_NAME = "report.html"
+#: the scenario's name when neither --scenario nor an option changes the paper's experiment
+PAPER = "paper"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -58,22 +49,42 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plots", action="store_true",
                         help="no PNG plots and no trace report: print, write metrics.json and trace.log only")
     parser.add_argument("--check", action="store_true",
-                        help="exit 1 when a figure misses its acceptance bound")
+                        help="exit 1 when a figure misses its acceptance bound (where the bound is defined)")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress bar on stderr (there is none either when stderr is not a terminal)")
+    # every option as (dest, flag): the command line recorded in metrics.json
+    parser.set_defaults(run_options=tuple((action.dest, action.option_strings[-1]) for action in parser._actions
+                                          if action.option_strings and action.dest != "help"))
 
 
 def _scenario(args: argparse.Namespace):
+    """(name, Scenario): the scenario file's (or the paper's) with the options, the name
+    followed by the options that changed it (``paper with --length 40``)."""
     from tools.core.scenario import Scenario
     from tools.core.scenario_file import load_scenario, with_options
 
-    name, scenario = load_scenario(args.scenario) if args.scenario else ("paper", Scenario())
-    return name, with_options(scenario, {
-        "--length": ("length_m", args.length), "--payload": ("payload_kg", args.payload),
-        "--profile": ("lever", args.profile), "--observer": ("observer", args.observer),
-        "--seed": ("seed", args.seed)}, args.params, args.tables)
+    name, base = load_scenario(args.scenario) if args.scenario else (PAPER, Scenario())
+    options = {"--length": ("length_m", args.length), "--payload": ("payload_kg", args.payload),
+               "--profile": ("lever", args.profile), "--observer": ("observer", args.observer),
+               "--seed": ("seed", args.seed)}
+    scenario = with_options(base, options, args.params, args.tables)
+    changed = [f"{option} {value:g}" if isinstance(value, float) else f"{option} {value}"
+               for option, (key, value) in options.items() if value is not None and getattr(base, key) != value]
+    changed += [f"{option} {value}" for option, value in (("--params", args.params), ("--tables", args.tables))
+                if value is not None]
+    return (f"{name} with {' '.join(changed)}" if changed else name), scenario
 
 
-def _progress(message: str) -> None:
-    print(f"  running: {message}", file=sys.stderr, flush=True)
+def command_line(args: argparse.Namespace) -> str:
+    """The ``ladder run`` command line that repeats this run (the options given)."""
+    words = ["ladder", "run"]
+    for dest, flag in args.run_options:
+        value = getattr(args, dest)
+        if value is True:
+            words.append(flag)
+        elif value not in (None, False):
+            words += [flag, str(value)]
+    return shlex.join(words)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -95,38 +106,39 @@ def main(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
-    from tools.run import experiments, plots
+    from tqdm import tqdm
+
     from tools.hil.over_bus import bus_line, run_over_bus
-    from tools.trace.outputs import write_trace_report
+    from tools.run import acceptance, experiments, metrics_file
+    from tools.run.table import judge, table_text
 
-    move = experiments.lever_move(scenario, progress=_progress)
-    push = experiments.tip_push(scenario, progress=_progress)
-    observer = experiments.observer_separation(scenario, progress=_progress) if scenario.length_m >= 40.0 else None
-    spectrum = experiments.step_spectrum(scenario, progress=_progress)
-
-    checks = _checks(move, push, observer, spectrum, scenario.length_m)
-    _print_table(name, scenario, move, checks)
-    written = [_write_json(staging / METRICS_NAME, scenario, checks)]
-    if not args.no_plots:
-        runs = move.runs
-        figures = {
-            staging / "fig7_cage_angle.png": plots.plot_cage_angle(
-                [("uncontrolled (mode off)", runs["off"]), ("controlled (full)", runs["full"])]),
-            staging / "fig8_tip_deflection.png": plots.plot_tip_deflection(
-                [("uncontrolled", runs["off"]), ("feedforward only", runs["feedforward"]), ("controlled", runs["full"])]),
-            staging / "fig6_observer.png": plots.plot_observer(observer.runs["mimo"] if observer else runs["full"]),
-            staging / "fig2_spectrum.png": plots.plot_spectrum(spectrum),
-        }
-        write_files(figures)
-        written += list(figures)
-    _progress("the controlled move over the CAN bus")
-    bus = run_over_bus(scenario, staging)
+    with_observer = scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M
+    steps = 3 + 2 + (2 if with_observer else 0) + 1 + 1  # move, push, observer, step response, bus
+    # tqdm draws only on a terminal (disable=None) and never with --quiet
+    with tqdm(total=steps, desc="ladder run", unit="run", file=sys.stderr, leave=False,
+              disable=True if args.quiet else None) as shown:
+        progress = _Steps(shown)
+        move = experiments.lever_move(scenario, progress=progress)
+        push = experiments.tip_push(scenario, progress=progress)
+        observer = experiments.observer_separation(scenario, progress=progress) if with_observer else None
+        spectrum = experiments.step_spectrum(scenario, progress=progress)
+        progress("the controlled move over the CAN bus")
+        bus = run_over_bus(scenario, staging)
+        shown.update(1)
+    rows = [judge(figure, scenario.length_m, scenario.payload_kg)
+            for figure in acceptance.run_figures(move, push, observer, spectrum, scenario.observer)]
+    table = table_text(rows)
+    summary = _summary(name, scenario, move)
+    print(summary + "\n\n" + table)
+    written = [staging / METRICS_NAME]
+    write_file(written[0], metrics_file.document_text(rows, scenario, command_line(args)))
     print("\n" + bus_line(bus, move.peak["off"]))
     written.append(bus.trace)
     if not args.no_plots:
-        written += write_trace_report(bus.trace, staging, html=True, shown_as=str(out / bus.trace.name))
+        written += _write_plots_and_page(staging, out, scenario, summary + "\n\n" + table, move, observer, spectrum,
+                                         bus.trace)
     print(f"\nwrote {len(written)} files to {out}/: " + ", ".join(path.name for path in written))
-    failed = [check.label for check in checks if check.passed is False]
+    failed = [row.figure.label for row in rows if row.failed]
     if not bus.identical:
         failed.append("the run over the CAN bus differs from the direct lock-step run")
     if failed:
@@ -134,70 +146,49 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
     return 1 if (args.check and failed) else 0
 
 
-def _checks(move, push, observer, spectrum, length_m: float) -> list[Check]:
-    ratio = lambda value, bound: (f"<= {bound:.0%}", value <= bound)  # noqa: E731
-    checks = [
-        Check("peak |v| over the move, controlled / uncontrolled", move.peak_ratio("full"), "",
-              *ratio(move.peak_ratio("full"), 0.35)),
-        Check("peak |v| over the move, feedforward only / uncontrolled", move.peak_ratio("feedforward"), ""),
-        Check("sway left once the reference stops, controlled / uncontrolled",
-              move.residual_ratio("full"), "", *ratio(move.residual_ratio("full"), 0.03)),
-        Check("sway left once the reference stops, feedforward only / uncontrolled",
-              move.residual_ratio("feedforward"), ""),
-        Check("tracking delay of the cage angle behind its reference (controlled)",
-              move.tracking_delay_s["full"], "s"),
-        Check("delay of the cage angle behind the lever's ideal angle (controlled)",
-              move.lever_delay_s["full"], "s"),
-    ]
-    push_bound = ("<= 1 T0", push.settle_periods <= 1.0) if length_m >= 40.0 else (None, None)
-    checks.append(Check("tip push: time to stay below 10 % of the uncontrolled peak",
-                        push.settle_periods, "T0", *push_bound))
-    if observer is not None:
-        checks += [
-            Check("observer mimo: RMS error of v0_hat, strain gauge / observer",
-                  observer.improvement("mimo"), "x", ">= 5x", observer.improvement("mimo") >= 5.0),
-            Check("observer paper (structured): strain gauge / observer", observer.improvement("paper"), "x"),
-        ]
-    for index in (0, 1):
-        model = float(spectrum.freq_hz[index])
-        found = spectrum.gyro_peaks[index][0]
-        error = abs(found - model) / model
-        checks.append(Check(f"spectrum: f{index} peak {found:.3f} Hz vs beam model {model:.3f} Hz",
-                            error, "", "<= 2%", error <= 0.02))
-    checks.append(Check("step response: mode 1 / mode 0 amplitude in the gyro", spectrum.gyro_ratio, "x",
-                        ">= 0.25x", spectrum.gyro_ratio >= 0.25))
-    checks.append(Check("step response: mode 1 / mode 0 amplitude in the strain gauge", spectrum.strain_ratio, "x",
-                        "<= gyro/4", spectrum.strain_ratio <= spectrum.gyro_ratio / 4.0))
-    return checks
+class _Steps:
+    """The experiments' progress callback on a tqdm bar: a call names the step that
+    starts, so the step before it is done."""
+
+    def __init__(self, shown) -> None:
+        self._shown = shown
+        self._started = False
+
+    def __call__(self, message: str) -> None:
+        if self._started:
+            self._shown.update(1)
+        self._started = True
+        self._shown.set_postfix_str(message)
 
 
-def _format(check: Check) -> str:
-    if check.unit == "":
-        return f"{check.value:8.1%}"
-    if check.unit == "x":
-        return f"{check.value:8.2f}x"
-    return f"{round(check.value, 2) + 0.0:8.2f} {check.unit}"
+def _write_plots_and_page(staging: Path, out: Path, scenario, table: str, move, observer, spectrum,
+                          trace: Path) -> list[Path]:
+    """The PNG plots, the trace's report files and the run's page (PAGE_NAME); the paths written."""
+    from tools.run import page, plots
+    from tools.trace.outputs import trace_report, trace_report_files
 
-
-def _print_table(name: str, scenario, move, checks: list[Check]) -> None:
-    print(f"scenario {name}: L = {scenario.length_m:g} m, payload {scenario.payload_kg:g} kg, "
-          f"observer {scenario.observer}, seed {scenario.seed}")
-    print(f"uncontrolled: peak |v| {move.peak['off']:.3f} m, residual {move.residual['off']:.3f} m; "
-          f"controlled: peak {move.peak['full']:.3f} m, residual {move.residual['full'] * 1000:.1f} mm")
-    width = max(len(check.label) for check in checks)
-    print(f"\n{'figure':<{width}}  {'value':>10}  {'bound':<9} result")
-    for check in checks:
-        result = "" if check.passed is None else ("pass" if check.passed else "FAIL")
-        print(f"{check.label:<{width}}  {_format(check):>10}  {check.bound or '':<9} {result}")
-
-
-def _write_json(path: Path, scenario, checks: list[Check]) -> Path:
-    document = {
-        "scenario": {"length_m": scenario.length_m, "payload_kg": scenario.payload_kg,
-                     "lever": scenario.lever if isinstance(scenario.lever, str) else scenario.lever.name,
-                     "observer": scenario.observer, "seed": scenario.seed},
-        "figures": [{"label": c.label, "value": None if not math.isfinite(c.value) else c.value,
-                     "unit": c.unit, "bound": c.bound, "passed": c.passed} for c in checks],
+    runs = move.runs
+    figures = {
+        staging / "fig7_cage_angle.png": plots.plot_cage_angle(
+            [("uncontrolled (mode off)", runs["off"]), ("controlled (full)", runs["full"])]),
+        staging / "fig8_tip_deflection.png": plots.plot_tip_deflection(
+            [("uncontrolled", runs["off"]), ("feedforward only", runs["feedforward"]), ("controlled", runs["full"])]),
+        staging / "fig6_observer.png": plots.plot_observer(
+            observer.runs[scenario.observer] if observer else runs["full"]),
+        staging / "fig2_spectrum.png": plots.plot_spectrum(spectrum),
     }
-    write_file(path, json.dumps(document, indent=2))
-    return path
+    report = trace_report(trace, control=True, figures=True, shown_as=str(out / trace.name))
+    files: dict[Path, str | bytes] = {**figures, **trace_report_files(report, trace, staging,
+                                                                       html_path=staging / f"{trace.name}.report.html")}
+    files[staging / PAGE_NAME] = page.run_page(f"ladder run: {out.name}", table, figures, report)
+    write_files(files)
+    return list(files)
+
+
+def _summary(name: str, scenario, move) -> str:
+    """The banner: the scenario that ran, and the sway of the move uncontrolled and controlled."""
+    lever = scenario.lever if isinstance(scenario.lever, str) else scenario.lever.name
+    return (f"scenario {name}: L = {scenario.length_m:g} m, payload {scenario.payload_kg:g} kg, profile {lever}, "
+            f"observer {scenario.observer}, seed {scenario.seed}\n"
+            f"uncontrolled: peak |v| {move.peak['off']:.3f} m, residual {move.residual['off']:.3f} m; "
+            f"controlled: peak {move.peak['full']:.3f} m, residual {move.residual['full'] * 1000:.1f} mm")

@@ -32,6 +32,8 @@ STEP_START_ANGLE_DEG = -10.0
 STEP_RECORD_S = 25.0
 #: the modal amplitudes are fitted from this long after the step (5 actuator lags)
 STEP_SETTLE_S = 0.3
+#: mode 1's spectral peak is taken over this many of its ring-down times 1 / (D1 w1)
+OVERTONE_RECORD_DECAYS = 5.0
 
 Progress = Callable[[str], None]
 
@@ -128,7 +130,8 @@ def observer_separation(base: Scenario, progress: Progress = _quiet) -> Observer
 @dataclass(frozen=True)
 class SpectrumFigures:
     """The plant's response to a valve step (no controller, no ramps) sampled every 10 ms:
-    spectral peaks (Hz, magnitude) of gyro and strain gauge near f0 and f1, and each
+    spectral peaks (Hz, magnitude) of gyro and strain gauge near f0 (the whole record,
+    Hann window) and f1 (:func:`overtone_peak`), and each
     mode's amplitude in each sensor (signal units) once the actuator has settled."""
 
     length_m: float
@@ -152,21 +155,43 @@ class SpectrumFigures:
         return self.strain_amplitude[1] / self.strain_amplitude[0]
 
 
-def modal_amplitudes(t: np.ndarray, signal: np.ndarray, freq_hz: np.ndarray,
-                     damping: tuple[float, ...]) -> tuple[float, ...]:
-    """Amplitude of each mode at ``t[0]`` in a free decay, by linear least squares on
-    exp(-D w t) cos / sin (w_d t) of each mode's known frequency and damping, plus a
-    constant. Spectral peak heights depend on each mode's damping and on the record's
-    length (mode 0 rings about 20x longer than mode 1); these amplitudes do not."""
-    tau = t - t[0]
+def _free_decay_columns(tau: np.ndarray, freq_hz, damping) -> list[np.ndarray]:
+    """A constant and exp(-D w tau) cos / sin (w_d tau) of each mode (frequency in Hz, damping ratio)."""
     columns = [np.ones_like(tau)]
     for frequency, ratio in zip(freq_hz, damping):
         omega = 2.0 * math.pi * float(frequency)
         decay = np.exp(-ratio * omega * tau)
         damped = omega * math.sqrt(1.0 - ratio * ratio)
         columns += [decay * np.cos(damped * tau), decay * np.sin(damped * tau)]
-    coefficients, *_ = np.linalg.lstsq(np.column_stack(columns), signal, rcond=None)
+    return columns
+
+
+def modal_amplitudes(t: np.ndarray, signal: np.ndarray, freq_hz: np.ndarray,
+                     damping: tuple[float, ...]) -> tuple[float, ...]:
+    """Amplitude of each mode at ``t[0]`` in a free decay, by linear least squares on
+    exp(-D w t) cos / sin (w_d t) of each mode's known frequency and damping, plus a
+    constant. Spectral peak heights depend on each mode's damping and on the record's
+    length (mode 0 rings about 20x longer than mode 1); these amplitudes do not."""
+    basis = np.column_stack(_free_decay_columns(t - t[0], freq_hz, damping))
+    coefficients, *_ = np.linalg.lstsq(basis, signal, rcond=None)
     return tuple(float(np.hypot(*coefficients[1 + 2 * i:3 + 2 * i])) for i in range(len(freq_hz)))
+
+
+def overtone_peak(t: np.ndarray, signal: np.ndarray, f0_hz: float, d0: float, f1_hz: float,
+                  d1: float) -> tuple[float, float]:
+    """(frequency in Hz, magnitude) of mode 1's spectral peak in a free decay sampled at
+    ``t`` (s): the constant and mode 0 (at its measured frequency ``f0_hz`` and damping
+    ``d0``) removed by least squares, then the spectrum without a window of the first
+    OVERTONE_RECORD_DECAYS ring-down times 1 / (D1 w1) of the rest. Mode 1 rings down
+    about 20x faster than mode 0: over the whole record a Hann window weighs its few
+    seconds down about 100x and mode 0's leakage hides it."""
+    tau = t - t[0]
+    basis = np.column_stack(_free_decay_columns(tau, (f0_hz,), (d0,)))
+    coefficients, *_ = np.linalg.lstsq(basis, signal, rcond=None)
+    rest = signal - basis @ coefficients
+    ring_down_s = 1.0 / (d1 * 2.0 * math.pi * f1_hz)
+    kept = tau <= OVERTONE_RECORD_DECAYS * ring_down_s
+    return metrics.spectral_peaks(rest[kept], float(t[1] - t[0]), (f1_hz,), padding=64, window=False)[0]
 
 
 def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigures:
@@ -188,8 +213,13 @@ def step_spectrum(base: Scenario, progress: Progress = _quiet) -> SpectrumFigure
     damping = params.damping.ratios[:2]
     expected = tuple(float(f) for f in freq_hz)
     settled = t >= STEP_SETTLE_S
+
+    def peaks(signal: np.ndarray) -> list[tuple[float, float]]:
+        fundamental = metrics.spectral_peaks(signal, TS_US * 1e-6, expected[:1])[0]
+        return [fundamental, overtone_peak(t[settled], signal[settled], fundamental[0], damping[0],
+                                           expected[1], damping[1])]
+
     return SpectrumFigures(
-        base.length_m, freq_hz, t, gyro, strain,
-        metrics.spectral_peaks(gyro, TS_US * 1e-6, expected), metrics.spectral_peaks(strain, TS_US * 1e-6, expected),
+        base.length_m, freq_hz, t, gyro, strain, peaks(gyro), peaks(strain),
         modal_amplitudes(t[settled], gyro[settled], freq_hz, damping),
         modal_amplitudes(t[settled], strain[settled], freq_hz, damping))

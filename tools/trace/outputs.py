@@ -13,7 +13,7 @@ import json
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from can_io.files import check_output_location, write_files
 from tools.trace.analyse import Progress, analyse_trace, decode_trace
@@ -21,6 +21,9 @@ from tools.trace.choices import SwaySource
 from tools.trace.control import control_report
 from tools.trace.errors import TraceError
 from tools.trace.report import control_json, control_text, report_json, report_text
+
+if TYPE_CHECKING:
+    from tools.trace.html import Section
 
 
 def check_out_folder(folder: Path, option: str = "--out") -> None:
@@ -96,14 +99,21 @@ def trace_report_files(output: ReportOutput, trace: str | os.PathLike[str], out:
 
 
 def report_html(title: str, output: ReportOutput) -> str:
-    """The single-file HTML page of a report: its sections, the figures after the last one."""
-    from tools.trace.html import Section, render_html
+    """The single-file HTML page of a report: :func:`report_sections`."""
+    from tools.trace.html import render_html
+
+    return render_html(title, report_sections(output))
+
+
+def report_sections(output: ReportOutput, prefix: str = "") -> list[Section]:
+    """The HTML sections of a report (headings after ``prefix``), the figures after the last one."""
+    from tools.trace.html import Section
     from tools.trace.plots import FIGURES
 
     figures = [(FIGURES[suffix][0], png) for suffix, png in output.figures.items()]
     headings = list(output.sections)
-    return render_html(title, [Section(heading, output.sections[heading],
-                                       figures if heading == headings[-1] else ()) for heading in headings])
+    return [Section(prefix + heading, output.sections[heading], figures if heading == headings[-1] else ())
+            for heading in headings]
 
 
 def write_trace_report(trace_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
