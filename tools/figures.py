@@ -22,9 +22,12 @@ import numpy as np  # noqa: E402
 #: resolution of every PNG (dots per inch)
 PNG_DPI = 110
 LEGEND_FONT_SIZE = 8
+#: width of every figure (inches): the axes and a legend to their right
+FIGURE_WIDTH_IN = 9.5
 GRID_ALPHA = 0.3
-#: where the layouts put a legend
-LegendPlace = Literal["best", "upper right", "lower right"]
+#: where the layouts put a legend: "outside" to the right of the axis (it never covers a
+#: curve), or inside at one of matplotlib's places
+LegendPlace = Literal["outside", "best", "upper right", "lower right"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -52,14 +55,27 @@ def png_bytes(figure: plt.Figure) -> bytes:
     return buffer.getvalue()
 
 
-def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: LegendPlace = "best",
+def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: LegendPlace = "outside",
                 which: Literal["major", "minor", "both"] = "major") -> None:
     """The common dress of an axis: its y label, a light grid (of ``which`` ticks) and a
-    small legend at ``legend_loc`` (none when the axis has no line)."""
+    small legend at ``legend_loc`` (none when the axis has no labelled line). A figure
+    with legends outside its axes needs a layout that makes room for them: make it with
+    :func:`new_figure`."""
     axis.set_ylabel(ylabel)
     axis.grid(True, which=which, alpha=GRID_ALPHA)
-    if axis.lines:
-        axis.legend(fontsize=LEGEND_FONT_SIZE, loc=legend_loc)
+    if any(not line.get_label().startswith("_") for line in axis.lines):
+        if legend_loc == "outside":
+            axis.legend(fontsize=LEGEND_FONT_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        else:
+            axis.legend(fontsize=LEGEND_FONT_SIZE, loc=legend_loc)
+
+
+def new_figure(rows: int, height_in: float, sharex: bool = False) -> tuple[plt.Figure, np.ndarray]:
+    """A figure of ``rows`` axes one above the other (an array of them), ``height_in``
+    inches tall, in matplotlib's constrained layout (room for legends outside the axes)."""
+    figure, axes = plt.subplots(rows, 1, sharex=sharex, figsize=(FIGURE_WIDTH_IN, height_in), squeeze=False,
+                                layout="constrained")
+    return figure, axes[:, 0]
 
 
 def _draw(axis: plt.Axes, line: Line) -> None:
@@ -72,31 +88,31 @@ def _draw(axis: plt.Axes, line: Line) -> None:
 
 def lines_figure(lines: Sequence[Line], xlabel: str, ylabel: str, title: str) -> bytes:
     """Fig. 6 / 8 layout: every line on one axis of time."""
-    figure, axis = plt.subplots(figsize=(8, 3.6))
+    figure, (axis,) = new_figure(1, 3.6)
     for line in lines:
         _draw(axis, line)
     axis.set_xlabel(xlabel)
     finish_axis(axis, ylabel)
     axis.set_title(title)
-    figure.tight_layout()
     return png_bytes(figure)
 
 
-def panels_figure(panels: Sequence[tuple[str, Sequence[Line]]], xlabel: str, ylabel: str, title: str,
-                  robust_limits: bool = False) -> bytes:
-    """Fig. 7 layout: one panel a (title, lines), on a shared time axis. With
-    ``robust_limits`` each panel's y range is :func:`robust_range` of its lines."""
-    figure, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(8, 2.6 * len(panels)), squeeze=False)
-    for axis, (panel_title, lines) in zip(axes[:, 0], panels):
+def panels_figure(panels: Sequence[tuple[str, Sequence[Line]]], xlabel: str, ylabel: str | Sequence[str],
+                  title: str, robust_limits: bool = False) -> bytes:
+    """Fig. 7 layout: one panel a (title, lines), on a shared time axis; ``ylabel``: one
+    for every panel or one a panel. With ``robust_limits`` each panel's y range is
+    :func:`robust_range` of its lines."""
+    figure, axes = new_figure(len(panels), 2.6 * len(panels), sharex=True)
+    ylabels = [ylabel] * len(panels) if isinstance(ylabel, str) else list(ylabel)
+    for axis, (panel_title, lines), panel_ylabel in zip(axes, panels, ylabels):
         for line in lines:
             _draw(axis, line)
         if robust_limits and lines:
             axis.set_ylim(*robust_range(lines))
         axis.set_title(panel_title, fontsize=10)
-        finish_axis(axis, ylabel, legend_loc="lower right")
-    axes[-1, 0].set_xlabel(xlabel)
+        finish_axis(axis, panel_ylabel)
+    axes[-1].set_xlabel(xlabel)
     figure.suptitle(title)
-    figure.tight_layout()
     return png_bytes(figure)
 
 

@@ -18,15 +18,16 @@ PEAK_KNOWN_LIMIT = Domain(
     "shortens T0 to 2.78 s against the 2.31 s lever move, the uncontrolled swing drops and the controlled "
     "peak does not: 35.7 %", min_length_m=52.0, max_payload_kg=50.0)
 RESIDUAL_DOMAIN = Domain(
-    "below 14 m the uncontrolled move leaves only 11-15 mm after the stop (the move spans 4 T0), and 3 % of "
+    "at 12 m the uncontrolled move leaves only 11-15 mm after the stop (the move spans 4 T0), and 3 % of "
     "it is under the controlled loop's noise floor, about 0.6 mm (sensor noise through the capped feedback)",
-    min_length_m=14.0)
+    min_length_m=13.0)
 OBSERVER_DOMAIN = Domain(
     "the experiment drives the lever at f1, which below 40 m is above the valve's 3 Hz bandwidth",
     min_length_m=OBSERVER_MIN_LENGTH_M)
 F1_DOMAIN = Domain(
-    "below 30 m mode 1 (f1 > 5.6 Hz) rings down in under 0.35 s, fewer than 35 samples at 100 Hz, "
-    "and the step excites it weakly: its peak cannot be resolved to 2 %", min_length_m=30.0)
+    "below 35 m mode 1 (f1 above 4 Hz) rings down in under 0.5 s, fewer than 50 samples at 100 Hz, and the "
+    "step excites it weakly (gyro ratio under 0.1): its peak is not resolved to 2 % (2.0 % at 30 m)",
+    min_length_m=35.0)
 GYRO_RATIO_DOMAIN = Domain(
     "the paper's Fig. 2 (53.2 m); the valve's lag filters the step, so the higher f1 of a shorter ladder is "
     "excited less (0.21 at 45 m, 0.06 at 30 m)", min_length_m=50.0)
