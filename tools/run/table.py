@@ -136,7 +136,7 @@ def row_json(row: Row) -> dict[str, Any]:
     return {
         "label": figure.label,
         "value": figure.value if math.isfinite(figure.value) else None,
-        "unit": figure.unit or "ratio",
+        "unit": "ratio" if figure.unit in ("", "x") else figure.unit,
         "bound": None if bound is None else {
             "operator": bound.operator, "limit": bound.limit, "shown": shown_bound(bound, figure.unit),
             "defined_for": None if bound.defined_for is None else bound.defined_for.as_json(),

@@ -146,7 +146,7 @@ def test_realtime_ecu_alone_keeps_its_trace(tmp_path: Path) -> None:
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_interrupted_run_leaves_no_folder(tmp_path: Path, signum: int) -> None:
     process = _start(["run", "--out", "result", "--no-plots"], tmp_path)
-    assert process.stderr is not None and "running:" in process.stderr.readline()  # it started its work
+    _wait_for_file(tmp_path, ".*")  # it started its work: the hidden staging folder is there
     process.send_signal(signum)
     _, stderr = process.communicate(timeout=30)
     assert process.returncode == 128 + signum and "Traceback" not in stderr

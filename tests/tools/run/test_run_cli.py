@@ -56,8 +56,8 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     printed = capsys.readouterr().out
     assert "peak |v| over the move, controlled / uncontrolled" in printed and "FAIL" not in printed
     figures = json.loads((out / "metrics.json").read_text())["figures"]
-    bounded = [figure for figure in figures if figure["bound"] is not None]
-    assert len(bounded) >= 7 and all(figure["passed"] for figure in bounded)
+    bounded = [figure for figure in figures.values() if figure["bound"] is not None]
+    assert len(bounded) == 8 and all(figure["status"] == "pass" for figure in bounded)  # all defined at 53.2 m
     for name in ("fig2_spectrum", "fig6_observer", "fig7_cage_angle", "fig8_tip_deflection"):
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the controlled move over the CAN bus: its trace (20 s at 910 frames a second), its report, its line
@@ -67,6 +67,9 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     assert "trajectory identical to the direct lock-step run, bit for bit" in line
     assert float(line.split("peak |v| ")[1].split("%")[0]) < 35.0  # the paper's bound, over the bus too
     assert (out / "trace.log.report.html").read_text().startswith("<!DOCTYPE html>")
+    page = (out / "report.html").read_text()  # the run's own page: its table, its plots and the trace report
+    assert "peak |v| over the move, controlled / uncontrolled" in page and "Run over the CAN bus: trace report" in page
+    assert page.count('src="data:image/png;base64,') == 4 + 3
     # the report names the trace where it ends up, not the staging folder it was written in
     assert (out / "trace.log.report.txt").read_text().split("\n", 1)[0].split()[1] == str(out / "trace.log")
     assert json.loads((out / "trace.log.report.json").read_text())["trace"]["path"] == str(out / "trace.log")
@@ -108,5 +111,9 @@ def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(t
         assert "trajectory identical to the direct lock-step run, bit for bit" in lines[tables]
     assert "design-controller ECU on the tables of --params" in lines["params"]
     assert "fixed-point ECU" in lines["committed"]
-    figures = {tables: json.loads((tmp_path / tables / "metrics.json").read_text())["figures"] for tables in lines}
-    assert figures["params"] != figures["committed"]
+    documents = {tables: json.loads((tmp_path / tables / "metrics.json").read_text()) for tables in lines}
+    assert documents["params"]["figures"] != documents["committed"]["figures"]
+    provenance = {tables: document["provenance"] for tables, document in documents.items()}
+    assert provenance["params"]["params_file"] == str(params.resolve())
+    assert provenance["params"]["tables"] == "generated from params_file"
+    assert provenance["committed"]["tables"] == "committed"

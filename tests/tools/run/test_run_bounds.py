@@ -1,0 +1,107 @@
+"""`ladder run --check` at every length: each bound judged where it is defined (n/a
+elsewhere, with the reason's range), a known limit named; the banner names the scenario
+that ran; metrics.json against its schema (ids, numeric bounds, provenance)."""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+
+import jsonschema
+import pytest
+
+from plant_emulator.params import DEFAULT_PARAMS_PATH
+from tools.cli import main
+from tools.run.metrics_file import SCHEMA, tables_sha256
+from tools.run.table import Bound, Domain, Figure, judge
+
+_BOUND = {"type": "object", "required": ["operator", "limit", "shown", "defined_for", "known_limit"],
+          "properties": {"operator": {"enum": ["<=", ">="]}, "limit": {"type": "number"},
+                         "defined_for": {"type": ["object", "null"], "required": ["min_length_m", "reason"]}}}
+METRICS_SCHEMA = {
+    "type": "object", "required": ["schema", "scenario", "figures", "provenance"],
+    "properties": {
+        "schema": {"const": SCHEMA},
+        "figures": {"type": "object", "minProperties": 13, "propertyNames": {"pattern": r"^[a-z0-9_]+(\.[a-z0-9_]+)+$"},
+                    "additionalProperties": {
+                        "type": "object", "required": ["label", "value", "unit", "bound", "status"],
+                        "properties": {"value": {"type": ["number", "null"]}, "unit": {"type": "string"},
+                                       "bound": {"oneOf": [{"type": "null"}, _BOUND]},
+                                       "status": {"enum": ["pass", "fail", "n/a", "reported"]}}}},
+        "provenance": {"type": "object", "required": ["params_file", "params_sha256", "tables",
+                                                      "committed_tables_sha256", "project_version", "seed",
+                                                      "command_line"],
+                       "properties": {"params_sha256": {"pattern": "^[0-9a-f]{64}$"},
+                                      "committed_tables_sha256": {"pattern": "^[0-9a-f]{64}$"}}},
+    },
+}
+
+#: (length m, payload kg) -> expected exit code of --check on the nominal plant: 1 only at
+#: the known limit of the move's peak (53.2 m, empty cage: fixed trajectory windows)
+RANGE = {(12.0, 0.0): 0, (12.0, 300.0): 0, (30.0, 0.0): 0, (30.0, 300.0): 0, (53.2, 0.0): 1, (53.2, 300.0): 0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("length_m", "payload_kg"), list(RANGE))
+def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys, length_m, payload_kg):
+    out = tmp_path / "run"
+    code = main(["run", "--length", f"{length_m:g}", "--payload", f"{payload_kg:g}", "--check", "--no-plots",
+                 "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == RANGE[length_m, payload_kg]
+    document = json.loads((out / "metrics.json").read_text())
+    jsonschema.validate(document, METRICS_SCHEMA)
+    figures = document["figures"]
+    failed = [key for key, figure in figures.items() if figure["status"] == "fail"]
+    assert failed == ([] if code == 0 else ["move.peak_ratio.full"])
+    if code:
+        assert "FAIL (known limit at L >= 52 m" in printed
+    for key, figure in figures.items():  # n/a exactly outside the bound's lengths, with them printed
+        domain = (figure["bound"] or {}).get("defined_for")
+        outside = domain is not None and length_m < domain["min_length_m"]
+        assert (figure["status"] == "n/a") == outside, key
+        if outside:
+            assert f"n/a (defined for L >= {domain['min_length_m']:g} m)" in printed
+    # the observer experiment runs where its bound is defined, and only there
+    assert (figures["observer.improvement.mimo"]["value"] is None) == (length_m < 40.0)
+    assert printed.startswith(f"scenario paper with --length {length_m:g}" if length_m != 53.2
+                              else f"scenario paper with --payload 0" if payload_kg == 0 else "scenario paper:")
+
+
+def test_metrics_json_has_its_schema_ids_bounds_and_provenance(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert main(["run", "--length", "40", "--observer", "paper", "--seed", "3", "--no-plots", "--quiet",
+                 "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    document = json.loads((out / "metrics.json").read_text())
+    jsonschema.validate(document, METRICS_SCHEMA)
+    assert document["scenario"] == {"length_m": 40.0, "payload_kg": 300.0, "lever": "paper_raise_65_71",
+                                    "observer": "paper", "seed": 3}
+    peak = document["figures"]["move.peak_ratio.full"]
+    assert peak["bound"]["operator"] == "<=" and peak["bound"]["limit"] == 0.35 and peak["status"] == "pass"
+    assert math.isclose(peak["value"], float(printed.split("controlled / uncontrolled")[1].split("%")[0]) / 100,
+                        abs_tol=5e-4)
+    provenance = document["provenance"]
+    assert provenance["params_file"] == str(DEFAULT_PARAMS_PATH)
+    assert provenance["params_sha256"] == hashlib.sha256(DEFAULT_PARAMS_PATH.read_bytes()).hexdigest()
+    assert provenance["committed_tables_sha256"] == tables_sha256() and provenance["seed"] == 3
+    assert provenance["command_line"] == (f"ladder run --length 40.0 --observer paper --seed 3 --out {out} "
+                                          "--no-plots --quiet")
+    # the banner names what ran; --observer paper puts its own row first
+    assert printed.startswith("scenario paper with --length 40 --observer paper --seed 3: L = 40 m")
+    rows = [line for line in printed.splitlines() if line.startswith("observer ")]
+    assert rows[0].startswith("observer paper (structured)") and rows[1].startswith("observer mimo")
+
+
+def test_a_bound_is_judged_where_it_is_defined_and_names_its_known_limit():
+    short = Domain("too short", min_length_m=30.0)
+    limit = Domain("empty and long", min_length_m=50.0, max_payload_kg=50.0)
+    figure = Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=short, known_limit=limit))
+    assert judge(figure, 20.0, 0.0).note == "n/a (defined for L >= 30 m)"
+    assert judge(figure, 40.0, 0.0).note == "FAIL"
+    assert judge(figure, 53.2, 0.0).note == "FAIL (known limit at L >= 50 m, payload <= 50 kg: empty and long)"
+    assert judge(figure, 53.2, 300.0).status == "fail"
+    passing = Figure("x.ratio", "a ratio", 0.3, "", figure.bound)
+    assert judge(passing, 40.0, 0.0).status == "pass"
+    unmeasured = Figure("x.ratio", "a ratio", math.nan, "", Bound(">=", 5.0))
+    assert judge(unmeasured, 40.0, 0.0).status == "fail"  # a bound in force with no value never passes
