@@ -9,11 +9,14 @@ pass nor FAIL; a miss inside a known limit says which limit.
 from __future__ import annotations
 
 import math
+import textwrap
 from dataclasses import dataclass
 from typing import Any, Literal
 
 Operator = Literal["<=", ">="]
 Status = Literal["pass", "fail", "n/a", "reported"]
+#: width (characters) of the notes under the table
+NOTE_WIDTH = 100
 
 
 @dataclass(frozen=True)
@@ -77,6 +80,7 @@ class Row:
     figure: Figure
     status: Status
     note: str = ""
+    known_limit: Domain | None = None
 
     @property
     def failed(self) -> bool:
@@ -94,7 +98,7 @@ def judge(figure: Figure, length_m: float, payload_kg: float) -> Row:
         return Row(figure, "pass", "pass")
     known = bound.known_limit
     if known is not None and known.holds(length_m, payload_kg):
-        return Row(figure, "fail", f"FAIL (known limit at {known.describe()}: {known.reason})")
+        return Row(figure, "fail", f"FAIL (known limit at {known.describe()}, below)", known)
     return Row(figure, "fail", "FAIL")
 
 
@@ -120,13 +124,18 @@ def shown_bound(bound: Bound | None, unit: str) -> str:
 
 
 def table_text(rows: list[Row]) -> str:
-    """The printed table: figure, value, bound, result (with the reason of an n/a or a known limit)."""
+    """The printed table: figure, value, bound, result (where an n/a bound is defined),
+    then the reason of each known limit that a row meets, wrapped to NOTE_WIDTH."""
     width = max(len(row.figure.label) for row in rows)
     lines = [f"{'figure':<{width}}  {'value':>10}  {'bound':<9} result"]
     for row in rows:
         figure = row.figure
         lines.append(f"{figure.label:<{width}}  {format_value(figure.value, figure.unit):>10}  "
                      f"{shown_bound(figure.bound, figure.unit):<9} {row.note}".rstrip())
+    for row in rows:
+        if row.known_limit is not None:
+            lines += textwrap.wrap(f"known limit of '{row.figure.label}' at {row.known_limit.describe()}: "
+                                   f"{row.known_limit.reason}", NOTE_WIDTH, initial_indent="\n", subsequent_indent="  ")
     return "\n".join(lines)
 
 

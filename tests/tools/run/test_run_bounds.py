@@ -13,7 +13,7 @@ import pytest
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.cli import main
 from tools.run.metrics_file import SCHEMA, tables_sha256
-from tools.run.table import Bound, Domain, Figure, judge
+from tools.run.table import Bound, Domain, Figure, judge, table_text
 
 _BOUND = {"type": "object", "required": ["operator", "limit", "shown", "defined_for", "known_limit"],
           "properties": {"operator": {"enum": ["<=", ">="]}, "limit": {"type": "number"},
@@ -55,7 +55,8 @@ def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys,
     failed = [key for key, figure in figures.items() if figure["status"] == "fail"]
     assert failed == ([] if code == 0 else ["move.peak_ratio.full"])
     if code:
-        assert "FAIL (known limit at L >= 52 m" in printed
+        assert "FAIL (known limit at L >= 52 m, payload <= 50 kg, below)" in printed
+        assert "known limit of 'peak |v| over the move, controlled / uncontrolled' at L >= 52 m" in printed
     for key, figure in figures.items():  # n/a exactly outside the bound's lengths, with them printed
         domain = (figure["bound"] or {}).get("defined_for")
         outside = domain is not None and length_m < domain["min_length_m"]
@@ -99,7 +100,9 @@ def test_a_bound_is_judged_where_it_is_defined_and_names_its_known_limit():
     figure = Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=short, known_limit=limit))
     assert judge(figure, 20.0, 0.0).note == "n/a (defined for L >= 30 m)"
     assert judge(figure, 40.0, 0.0).note == "FAIL"
-    assert judge(figure, 53.2, 0.0).note == "FAIL (known limit at L >= 50 m, payload <= 50 kg: empty and long)"
+    row = judge(figure, 53.2, 0.0)
+    assert row.note == "FAIL (known limit at L >= 50 m, payload <= 50 kg, below)"
+    assert table_text([row]).endswith("\n\nknown limit of 'a ratio' at L >= 50 m, payload <= 50 kg: empty and long")
     assert judge(figure, 53.2, 300.0).status == "fail"
     passing = Figure("x.ratio", "a ratio", 0.3, "", figure.bound)
     assert judge(passing, 40.0, 0.0).status == "pass"
