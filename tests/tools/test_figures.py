@@ -40,3 +40,21 @@ def test_the_robust_range_leaves_a_few_outliers_off_the_scale_and_widens_a_flat_
     low, high = robust_range([Line(t, values, "reference"), Line(t, 0.5 * values, "half")])
     assert -1.3 < low < -1.0 and 1.0 < high < 1.3  # the sine's +-1 and a 10 % margin, not -40
     assert robust_range([Line(t, np.full(t.size, 3.0), "flat")]) == (2.5, 3.5)
+
+
+def test_a_legend_outside_sits_right_of_its_axis_and_each_panel_takes_its_own_label():
+    from tools.figures import finish_axis, new_figure
+
+    t = np.linspace(0.0, 10.0, 200)
+    figure, (axis,) = new_figure(1, 3.0)
+    axis.plot(t, np.sin(t), label="sine")
+    finish_axis(axis, "value")  # the default: outside, never over a curve
+    figure.canvas.draw()
+    renderer = figure.canvas.get_renderer()
+    legend_box, axis_box = axis.get_legend().get_window_extent(renderer), axis.get_window_extent(renderer)
+    assert legend_box.x0 >= axis_box.x1
+    assert legend_box.x1 <= figure.bbox.x1  # the layout made room for it: not cut off
+    plt.close(figure)
+    png = panels_figure([("one", [Line(t, np.sin(t), "sine")]), ("two", [Line(t, np.cos(t), "cosine")])],
+                        "time (s)", ["deg", "error (deg)"], "two labels")
+    assert png.startswith(PNG_SIGNATURE)

@@ -97,3 +97,14 @@ def test_spectral_peaks_find_two_tones_to_a_fraction_of_a_bin():
     assert a1 / a0 == pytest.approx(0.1, rel=0.05)
     with pytest.raises(ValueError, match="cannot be resolved"):
         metrics.spectral_peaks(signal[:20], 0.01, (0.3,), padding=1)
+
+
+def test_spectral_peaks_without_a_window_keep_a_transient_that_a_hann_window_weighs_down():
+    t = np.arange(2500) * 0.01  # 25 s; the 1.53 Hz mode rings down in 1.3 s, the 0.317 Hz one in 25 s
+    signal = (np.exp(-0.04 * t) * np.cos(2 * np.pi * 0.317 * t)
+              + 0.3 * np.exp(-0.77 * t) * np.cos(2 * np.pi * 1.53 * t))
+    relative = {}
+    for window in (True, False):
+        (_, slow), (_, fast) = metrics.spectral_peaks(signal, 0.01, (0.317, 1.53), padding=16, window=window)
+        relative[window] = fast / slow
+    assert relative[False] > 3.0 * relative[True]  # the Hann window's start weighs the fast decay ~100x down

@@ -4,6 +4,7 @@ that ran; metrics.json against its schema (ids, numeric bounds, provenance)."""
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import math
 
@@ -108,3 +109,41 @@ def test_a_bound_is_judged_where_it_is_defined_and_names_its_known_limit():
     assert judge(passing, 40.0, 0.0).status == "pass"
     unmeasured = Figure("x.ratio", "a ratio", math.nan, "", Bound(">=", 5.0))
     assert judge(unmeasured, 40.0, 0.0).status == "fail"  # a bound in force with no value never passes
+
+
+def test_the_overtone_peak_is_found_under_a_slow_mode_whose_frequency_is_measured():
+    import numpy as np
+
+    from tools.run.experiments import overtone_peak
+
+    t = np.arange(0.3, 25.0, 0.01)
+    rng = np.random.default_rng(1)
+    tau = t - t[0]
+    slow = 2.0 * np.exp(-0.02 * 2 * np.pi * 0.36 * tau) * np.cos(2 * np.pi * 0.36 * tau + 0.4)
+    fast = 0.1 * np.exp(-0.08 * 2 * np.pi * 1.716 * tau) * np.sin(2 * np.pi * 1.716 * tau)
+    signal = 3.0 + slow + fast + 0.002 * rng.standard_normal(t.size)
+    found, _ = overtone_peak(t, signal, 0.36, 0.02, 1.7, 0.08)  # the model's f1 off by 1 %: found where it is
+    assert found == pytest.approx(1.716, rel=5e-3)
+
+
+class _Terminal(io.StringIO):
+    """A text stream that says it is a terminal, as a user's stderr does: tqdm draws on it."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_progress_is_a_bar_on_a_terminal_and_nothing_with_quiet(tmp_path, monkeypatch, capsys, quiet):
+    terminal = _Terminal()
+    monkeypatch.setattr("sys.stderr", terminal)
+    assert main(["run", "--length", "30", "--no-plots", "--out", str(tmp_path / "run"), *(["--quiet"] * quiet)]) == 0
+    drawn = terminal.getvalue()
+    if quiet:
+        assert drawn == ""
+    else:  # the bar counts the 7 runs (no observer at 30 m) and names each as it starts
+        assert "ladder run" in drawn and "7/7" in drawn
+        for step in ("lever move, mode off", "tip push, mode full", "valve step response",
+                     "the controlled move over the CAN bus"):
+            assert step in drawn
+    assert "scenario paper with --length 30" in capsys.readouterr().out  # the report stays on stdout
