@@ -165,7 +165,7 @@ def _write_plots_and_page(staging: Path, out: Path, scenario, table: str, move, 
                           trace: Path) -> list[Path]:
     """The PNG plots, the trace's report files and the run's page (PAGE_NAME); the paths written."""
     from tools.run import page, plots
-    from tools.trace.outputs import trace_report, trace_report_files
+    from tools.trace.outputs import write_trace_report
 
     runs = move.runs
     figures = {
@@ -177,12 +177,11 @@ def _write_plots_and_page(staging: Path, out: Path, scenario, table: str, move, 
             observer.runs[scenario.observer] if observer else runs["full"]),
         staging / "fig2_spectrum.png": plots.plot_spectrum(spectrum),
     }
-    report = trace_report(trace, control=True, figures=True, shown_as=str(out / trace.name))
-    files: dict[Path, str | bytes] = {**figures, **trace_report_files(report, trace, staging,
-                                                                       html_path=staging / f"{trace.name}.report.html")}
-    files[staging / PAGE_NAME] = page.run_page(f"ladder run: {out.name}", table, figures, report)
+    written, report = write_trace_report(trace, staging, html=True, shown_as=str(out / trace.name))
+    files: dict[Path, str | bytes] = {**figures, staging / PAGE_NAME: page.run_page(
+        f"ladder run: {out.name}", table, figures, report)}
     write_files(files)
-    return list(files)
+    return [*figures, *written, staging / PAGE_NAME]
 
 
 def _summary(name: str, scenario, move) -> str:

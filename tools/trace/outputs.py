@@ -117,14 +117,15 @@ def report_sections(output: ReportOutput, prefix: str = "") -> list[Section]:
 
 
 def write_trace_report(trace_path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
-                       html: bool = True, shown_as: str | None = None) -> list[Path]:
+                       html: bool = True, shown_as: str | None = None) -> tuple[list[Path], ReportOutput]:
     """Write the full report of ``trace_path`` (bus and control sections, figures, and with
     ``html`` the single-file page) into ``out_dir``, naming the trace ``shown_as`` (default:
-    ``trace_path``; ``ladder run`` names where its staged folder goes); returns the paths written."""
+    ``trace_path``; ``ladder run`` names where its staged folder goes); returns the paths
+    written and the report (``ladder run`` puts its sections on its own page)."""
     folder = Path(out_dir)
     check_out_folder(folder, "report folder")
     output = trace_report(trace_path, control=True, figures=True, shown_as=shown_as)
     html_path = folder / f"{Path(trace_path).name}.report.html" if html else None
     files = trace_report_files(output, trace_path, folder, html_path=html_path)
     write_files(files)
-    return list(files)
+    return list(files), output

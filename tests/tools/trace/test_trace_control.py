@@ -195,7 +195,8 @@ def test_report_control_section_files_and_stable_keys(tmp_path: Path, capsys: py
 
 
 def test_write_trace_report_for_ladder_run(tmp_path: Path) -> None:
-    written = write_trace_report(paper_move("off")[0], tmp_path / "run")
+    written, report = write_trace_report(paper_move("off")[0], tmp_path / "run")
+    assert list(report.sections) == ["Bus", "Control"] and len(report.figures) == 3  # for ladder run's page
     assert {path.suffix for path in written} == {".txt", ".json", ".png", ".html"} and len(written) == 6
     assert all(path.is_file() and path.parent == tmp_path / "run" for path in written)
     assert json.loads(next(p for p in written if p.suffix == ".json").read_text())["control"]["moves"][0][
