@@ -17,10 +17,9 @@
 - applied rate: max |dphi_A| of the plant.
 - estimate error: RMS over a time window of (estimate - v0), v0 the fundamental's
   true tip deflection; the raw strain gauge enters converted to deflection.
-- spectral peaks: Hann-windowed (or, for a transient, unwindowed), zero-padded FFT
-  magnitude of a signal, the largest
-  bin within +-25 % of an expected frequency, refined by a parabola through the
-  log magnitudes of the three bins around it.
+- spectral peaks: Hann-windowed (a transient: unwindowed), zero-padded FFT magnitude
+  of a signal, the largest bin within +-25 % of an expected frequency, refined by a
+  parabola through the log magnitudes of the three bins around it.
 - half-move delay: the time the cage angle (phi + v / L) passes the middle of its move
   after a leading angle does (the reference, or the lever's ideal angle: start +
   integral of the lever, scaled to end where the reference comes to rest), both

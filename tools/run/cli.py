@@ -1,12 +1,14 @@
 """Run the paper's experiment (or a scenario) uncontrolled and controlled.
 
 Default: IVECO Magirus DLK 55 CS at L = 53.2 m with a full cage (300 kg payload),
-raised from 65 to 71 deg. Prints a table of metrics, writes metrics.json and PNG plots
-like the paper's Fig. 2, 6, 7 and 8 into the output folder it names. Then runs the
-controlled move over the CAN bus (plant and fixed-point ECU nodes in lock-step on
-python-can's virtual bus, tools/hil/over_bus.py), writes its trace.log and the trace's
-report beside the plots, and prints one line of its figures. With --check the exit code
-is 1 when a figure misses its acceptance bound or the bus run differs from the direct one.
+raised from 65 to 71 deg. Runs the experiments, then the controlled move over the CAN
+bus (plant and fixed-point ECU nodes in lock-step on python-can's virtual bus,
+tools/hil/over_bus.py), and prints the scenario that ran, a table of figures with their
+acceptance bounds (each judged where it is defined, "n/a" elsewhere: docs/controller.md,
+section 8) and one line of the bus run. Writes into the output folder it names
+metrics.json, trace.log and (unless --no-plots) PNG plots like the paper's Fig. 2, 6, 7
+and 8, the trace's report and report.html, one page with all of them. With --check the
+exit code is 1 when a figure misses its bound or the bus run differs from the direct one.
 
 Everything is written into a hidden folder beside the output folder, which replaces it
 (an earlier run's) only when the run is complete: a run that fails or is stopped
@@ -47,7 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default out/run-L<length>-p<payload>-<profile>-s<seed>)")
     parser.add_argument("--no-plots", action="store_true",
-                        help="no PNG plots and no trace report: print, write metrics.json and trace.log only")
+                        help="no PNG plots, no trace report and no report.html: print, write metrics.json and trace.log only")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 when a figure misses its acceptance bound (where the bound is defined)")
     parser.add_argument("--quiet", action="store_true",
