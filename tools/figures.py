@@ -63,7 +63,7 @@ def finish_axis(axis: plt.Axes, ylabel: str, legend_loc: LegendPlace = "outside"
     :func:`new_figure`."""
     axis.set_ylabel(ylabel)
     axis.grid(True, which=which, alpha=GRID_ALPHA)
-    if any(not line.get_label().startswith("_") for line in axis.lines):
+    if any(not str(line.get_label()).startswith("_") for line in axis.lines):
         if legend_loc == "outside":
             axis.legend(fontsize=LEGEND_FONT_SIZE, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
         else:

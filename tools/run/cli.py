@@ -49,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default out/run-L<length>-p<payload>-<profile>-s<seed>)")
     parser.add_argument("--no-plots", action="store_true",
-                        help="no PNG plots, no trace report and no report.html: print, write metrics.json and trace.log only")
+                        help="no PNG plots, no trace report and no report.html: "
+                             "print, write metrics.json and trace.log only")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 when a figure misses its acceptance bound (where the bound is defined)")
     parser.add_argument("--quiet", action="store_true",
@@ -108,7 +109,7 @@ def main(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
-    from tqdm import tqdm
+    from tqdm import tqdm  # type: ignore[import-untyped]  # (tqdm ships no type hints)
 
     from tools.hil.over_bus import bus_line, run_over_bus
     from tools.run import acceptance, experiments, metrics_file

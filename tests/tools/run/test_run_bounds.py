@@ -67,7 +67,7 @@ def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys,
     # the observer experiment runs where its bound is defined, and only there
     assert (figures["observer.improvement.mimo"]["value"] is None) == (length_m < 40.0)
     assert printed.startswith(f"scenario paper with --length {length_m:g}" if length_m != 53.2
-                              else f"scenario paper with --payload 0" if payload_kg == 0 else "scenario paper:")
+                              else "scenario paper with --payload 0" if payload_kg == 0 else "scenario paper:")
 
 
 def test_metrics_json_has_its_schema_ids_bounds_and_provenance(tmp_path, capsys):
