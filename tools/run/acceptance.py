@@ -3,6 +3,7 @@ loads where it is defined and why (measured on the nominal plant: docs/controlle
 section 8, "Where each bound applies")."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from tools.run.experiments import MoveFigures, ObserverFigures, PushFigures, SpectrumFigures
@@ -12,15 +13,21 @@ from tools.run.table import Bound, Domain, Figure
 OBSERVER_MIN_LENGTH_M = 40.0
 
 #: the controlled peak is set by the reference's acceleration (fixed trajectory windows),
-#: the uncontrolled one by how the lever move meets T0
+#: the uncontrolled one by how the lever move meets T0: a ridge of (L, load) misses 35 %
 PEAK_KNOWN_LIMIT = Domain(
-    "the trajectory generator's windows are fixed (tuned at 53.2 m with a full cage, 27 %); an empty cage "
-    "shortens T0 to 2.78 s against the 2.31 s lever move, the uncontrolled swing drops and the controlled "
-    "peak does not: 35.7 %", min_length_m=52.0, max_payload_kg=50.0)
+    "the ratio peaks on a ridge where T0 is 2.65-2.85 s (47.5-48.5 m full, 52-53.2 m empty: up to 36 %): the "
+    "uncontrolled swing depends on how the 2.31 s lever move meets T0, the controlled peak on the reference's "
+    "acceleration through the trajectory generator's fixed windows (tuned at 53.2 m full: 27 %); windows "
+    "scheduled on T0 would lower it, and change every trajectory", condition="T0 2.65-2.85 s")
+PEAK_RIDGE_T0_S = (2.65, 2.85)
+#: the uncontrolled residual, as a share of the uncontrolled peak, from which on the residual ratio is judged
+RESIDUAL_MIN_SHARE = 0.25
 RESIDUAL_DOMAIN = Domain(
-    "at 12 m the uncontrolled move leaves only 11-15 mm after the stop (the move spans 4 T0), and 3 % of "
-    "it is under the controlled loop's noise floor, about 0.6 mm (sensor noise through the capped feedback)",
-    min_length_m=13.0)
+    "at 12-13 m the controlled loop's noise floor (about 0.5 mm: sensor noise through the capped feedback) "
+    "is over 3 % of the little the move leaves (11-15 mm); and where the lever's stop cancels most of the swing "
+    "its start excited (notches near 42.5 m full, 46 m empty), the ratio to that small residual says nothing "
+    "of the controller, whose own residual (4-5 mm there) is no larger than its neighbours'",
+    min_length_m=13.0, condition=f"uncontrolled residual >= {RESIDUAL_MIN_SHARE:.0%} of its peak")
 OBSERVER_DOMAIN = Domain(
     "the experiment drives the lever at f1, which below 40 m is above the valve's 3 Hz bandwidth",
     min_length_m=OBSERVER_MIN_LENGTH_M)
@@ -31,6 +38,9 @@ F1_DOMAIN = Domain(
 GYRO_RATIO_DOMAIN = Domain(
     "the paper's Fig. 2 (53.2 m); the valve's lag filters the step, so the higher f1 of a shorter ladder is "
     "excited less (0.21 at 45 m, 0.06 at 30 m)", min_length_m=50.0)
+STRAIN_RATIO_DOMAIN = dataclasses.replace(
+    GYRO_RATIO_DOMAIN, reason="a bound relative to the gyro's ratio, judged where that one is; below 50 m "
+    "both are a few hundredths, down to the sensors' noise (0.02x strain against 0.06x gyro at 13 m, seed 4)")
 
 
 def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures | None,
@@ -38,13 +48,18 @@ def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures 
     """Every figure of one run, in the printed order; ``observer``: None when the
     observer experiment did not run (then its rows have no value); ``observer_variant``:
     the observer of this run (its row comes first)."""
+    period0_s = move.runs["off"].period0_s
+    peak_limit = dataclasses.replace(PEAK_KNOWN_LIMIT,
+                                     condition_met=PEAK_RIDGE_T0_S[0] <= period0_s <= PEAK_RIDGE_T0_S[1])
+    residual_domain = dataclasses.replace(
+        RESIDUAL_DOMAIN, condition_met=move.residual["off"] >= RESIDUAL_MIN_SHARE * move.peak["off"])
     figures = [
         Figure("move.peak_ratio.full", "peak |v| over the move, controlled / uncontrolled",
-               move.peak_ratio("full"), "", Bound("<=", 0.35, known_limit=PEAK_KNOWN_LIMIT)),
+               move.peak_ratio("full"), "", Bound("<=", 0.35, known_limit=peak_limit)),
         Figure("move.peak_ratio.feedforward", "peak |v| over the move, feedforward only / uncontrolled",
                move.peak_ratio("feedforward"), ""),
         Figure("move.residual_ratio.full", "sway left once the reference stops, controlled / uncontrolled",
-               move.residual_ratio("full"), "", Bound("<=", 0.03, defined_for=RESIDUAL_DOMAIN)),
+               move.residual_ratio("full"), "", Bound("<=", 0.03, defined_for=residual_domain)),
         Figure("move.residual_ratio.feedforward", "sway left once the reference stops, feedforward only / uncontrolled",
                move.residual_ratio("feedforward"), ""),
         Figure("move.tracking_delay_s.full", "tracking delay of the cage angle behind its reference (controlled)",
@@ -71,6 +86,7 @@ def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures 
         Figure("spectrum.gyro_ratio", "step response: mode 1 / mode 0 amplitude in the gyro", spectrum.gyro_ratio,
                "x", Bound(">=", 0.25, defined_for=GYRO_RATIO_DOMAIN)),
         Figure("spectrum.strain_ratio", "step response: mode 1 / mode 0 amplitude in the strain gauge",
-               spectrum.strain_ratio, "x", Bound("<=", spectrum.gyro_ratio / 4.0, shown="<= gyro/4")),
+               spectrum.strain_ratio, "x",
+               Bound("<=", spectrum.gyro_ratio / 4.0, shown="<= gyro/4", defined_for=STRAIN_RATIO_DOMAIN)),
     ]
     return figures

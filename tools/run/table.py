@@ -21,27 +21,33 @@ NOTE_WIDTH = 100
 
 @dataclass(frozen=True)
 class Domain:
-    """A region of ladder length (m) and cage payload (kg), and the reason it is drawn there."""
+    """A region of ladder length (m) and cage payload (kg), and optionally a condition on
+    the run's own figures (in words, and whether this run meets it), with the reason it is
+    drawn there."""
 
     reason: str
     min_length_m: float = 0.0
     max_payload_kg: float = math.inf
+    condition: str = ""
+    condition_met: bool = True
 
     def holds(self, length_m: float, payload_kg: float) -> bool:
-        """True when (length_m, payload_kg) lies inside the region."""
-        return length_m >= self.min_length_m and payload_kg <= self.max_payload_kg
+        """True when (length_m, payload_kg) lies inside the region and the run meets the condition."""
+        return length_m >= self.min_length_m and payload_kg <= self.max_payload_kg and self.condition_met
 
     def describe(self) -> str:
         """The region in words, e.g. ``L >= 30 m``."""
         parts = [f"L >= {self.min_length_m:g} m"] if self.min_length_m > 0.0 else []
         if math.isfinite(self.max_payload_kg):
             parts.append(f"payload <= {self.max_payload_kg:g} kg")
+        if self.condition:
+            parts.append(self.condition)
         return ", ".join(parts) or "every length and load"
 
     def as_json(self) -> dict[str, Any]:
         return {"min_length_m": self.min_length_m,
                 "max_payload_kg": None if math.isinf(self.max_payload_kg) else self.max_payload_kg,
-                "reason": self.reason}
+                "condition": self.condition or None, "condition_met": self.condition_met, "reason": self.reason}
 
 
 @dataclass(frozen=True)

@@ -38,8 +38,10 @@ METRICS_SCHEMA = {
 }
 
 #: (length m, payload kg) -> expected exit code of --check on the nominal plant: 1 only at
-#: the known limit of the move's peak (53.2 m, empty cage: fixed trajectory windows)
-RANGE = {(12.0, 0.0): 0, (12.0, 300.0): 0, (30.0, 0.0): 0, (30.0, 300.0): 0, (53.2, 0.0): 1, (53.2, 300.0): 0}
+#: the known limit of the move's peak (T0 2.65-2.85 s: 48 m full, 53.2 m empty); at 46 m
+#: empty the residual ratio is n/a (a notch: the move leaves 15 % of its peak)
+RANGE = {(12.0, 0.0): 0, (12.0, 300.0): 0, (30.0, 0.0): 0, (30.0, 300.0): 0, (46.0, 0.0): 0, (48.0, 300.0): 1,
+         (53.2, 0.0): 1, (53.2, 300.0): 0}
 
 
 @pytest.mark.slow
@@ -56,18 +58,18 @@ def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys,
     failed = [key for key, figure in figures.items() if figure["status"] == "fail"]
     assert failed == ([] if code == 0 else ["move.peak_ratio.full"])
     if code:
-        assert "FAIL (known limit at L >= 52 m, payload <= 50 kg, below)" in printed
-        assert "known limit of 'peak |v| over the move, controlled / uncontrolled' at L >= 52 m" in printed
-    for key, figure in figures.items():  # n/a exactly outside the bound's lengths, with them printed
+        assert "FAIL (known limit at T0 2.65-2.85 s, below)" in printed
+        assert "known limit of 'peak |v| over the move, controlled / uncontrolled' at T0 2.65-2.85 s" in printed
+    for key, figure in figures.items():  # n/a exactly outside the bound's domain, with it printed
         domain = (figure["bound"] or {}).get("defined_for")
-        outside = domain is not None and length_m < domain["min_length_m"]
+        outside = domain is not None and (length_m < domain["min_length_m"] or not domain["condition_met"])
         assert (figure["status"] == "n/a") == outside, key
         if outside:
-            assert f"n/a (defined for L >= {domain['min_length_m']:g} m)" in printed
+            assert f"n/a (defined for L >= {domain['min_length_m']:g} m" in printed
     # the observer experiment runs where its bound is defined, and only there
     assert (figures["observer.improvement.mimo"]["value"] is None) == (length_m < 40.0)
-    assert printed.startswith(f"scenario paper with --length {length_m:g}" if length_m != 53.2
-                              else "scenario paper with --payload 0" if payload_kg == 0 else "scenario paper:")
+    changed = [*([f"--length {length_m:g}"] if length_m != 53.2 else []), *(["--payload 0"] if payload_kg == 0 else [])]
+    assert printed.startswith(f"scenario paper with {' '.join(changed)}:" if changed else "scenario paper:")
 
 
 def test_metrics_json_has_its_schema_ids_bounds_and_provenance(tmp_path, capsys):
@@ -98,6 +100,9 @@ def test_metrics_json_has_its_schema_ids_bounds_and_provenance(tmp_path, capsys)
 def test_a_bound_is_judged_where_it_is_defined_and_names_its_known_limit():
     short = Domain("too short", min_length_m=30.0)
     limit = Domain("empty and long", min_length_m=50.0, max_payload_kg=50.0)
+    notch = Domain("a notch", condition="residual >= 25% of its peak", condition_met=False)
+    assert judge(Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=notch)), 40.0, 0.0).note == (
+        "n/a (defined for residual >= 25% of its peak)")
     figure = Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=short, known_limit=limit))
     assert judge(figure, 20.0, 0.0).note == "n/a (defined for L >= 30 m)"
     assert judge(figure, 40.0, 0.0).note == "FAIL"
