@@ -1,6 +1,6 @@
 """The figures of ``ladder run`` and their acceptance bounds, each with the lengths and
 loads where it is defined and why (measured on the nominal plant: docs/controller.md,
-section 8, "Where each bound applies")."""
+section 8, "`ladder run`: its table, where each bound applies")."""
 from __future__ import annotations
 
 import dataclasses

@@ -1,9 +1,10 @@
 """The table of ``ladder run``: every figure with a stable id, its value and unit, and its
-acceptance bound (an operator and a number, the lengths and loads where the bound is
-defined and why not elsewhere, and where it is known to miss for a physical reason).
+acceptance bound (an operator and a number, the lengths and loads, and a condition on
+the run, where the bound is defined and why not elsewhere, and where it is known to miss
+for a physical or design reason).
 
-Which bound applies where, and why: docs/controller.md, section 8 ("Where each bound
-applies"). A bound outside its domain gives the row ``n/a (defined for ...)``, neither
+Which bound applies where, and why: docs/controller.md, section 8 ("`ladder run`: its
+table, where each bound applies"). A bound outside its domain gives the row ``n/a (defined for ...)``, neither
 pass nor FAIL; a miss inside a known limit says which limit.
 """
 from __future__ import annotations
