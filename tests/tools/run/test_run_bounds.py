@@ -146,9 +146,7 @@ def test_progress_is_a_bar_on_a_terminal_and_nothing_with_quiet(tmp_path, monkey
     drawn = terminal.getvalue()
     if quiet:
         assert drawn == ""
-    else:  # the bar counts the 7 runs (no observer at 30 m) and names each as it starts
-        assert "ladder run" in drawn and "7/7" in drawn
-        for step in ("lever move, mode off", "tip push, mode full", "valve step response",
-                     "the controlled move over the CAN bus"):
-            assert step in drawn
+    else:  # the bar counts the 7 runs (no observer at 30 m) and names the one under way; it
+        # redraws at most every 0.1 s, so runs already in the cache may pass undrawn
+        assert "ladder run:" in drawn and "/7 [" in drawn and "lever move, mode off" in drawn
     assert "scenario paper with --length 30" in capsys.readouterr().out  # the report stays on stdout
