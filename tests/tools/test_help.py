@@ -48,12 +48,7 @@ def test_markup_becomes_plain_backquotes() -> None:
         "see `timings`, `tools.trace` and `ladder`"
 
 
-#: `ladder run`'s --profile is the run part's (tools/run/cli.py): it lists the profiles once it
-#: calls argtypes.add_profile_argument as hil and plant do (strict: then this mark must go)
-RUN_LISTS_PROFILES = pytest.mark.xfail(reason="tools/run/cli.py to call argtypes.add_profile_argument", strict=True)
-
-
-@pytest.mark.parametrize("argv", [pytest.param(["run"], marks=RUN_LISTS_PROFILES), ["hil"], ["plant"]])
+@pytest.mark.parametrize("argv", [["run"], ["hil"], ["plant"]])
 def test_every_verb_with_a_scenario_lists_the_profiles(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
     text = " ".join(help_of(argv, capsys).split())  # argparse wraps the lines
     assert "--scenario FILE" in text

@@ -18,13 +18,11 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import sys
 from pathlib import Path
 
 from can_io.files import check_output_location, staged_folder, write_file, write_files
 from firmware_ref.design.choices import OBSERVER_VARIANTS
-from plant_emulator.lever import NAMED_PROFILES
-from tools import argtypes
+from tools import argtypes, progress
 from tools.core import TABLES
 from tools.errors import UserError
 
@@ -39,8 +37,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="scenario file (TOML, see docs/controller.md); options below override it")
     parser.add_argument("--length", type=float, metavar="M", help="ladder length L in m (default 53.2)")
     parser.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg, 0..300 (default 300)")
-    parser.add_argument("--profile", metavar="NAME", choices=tuple(NAMED_PROFILES),
-                        help="lever profile: paper_raise_65_71 (default), raise_full, lower_full, ...")
+    argtypes.add_profile_argument(parser)
     parser.add_argument("--observer", choices=OBSERVER_VARIANTS, help="disturbance observer variant (default mimo)")
     parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
     parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
@@ -53,8 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "print, write metrics.json and trace.log only")
     parser.add_argument("--check", action="store_true",
                         help="exit 1 when a figure misses its acceptance bound (where the bound is defined)")
-    parser.add_argument("--quiet", action="store_true",
-                        help="no progress bar on stderr (there is none either when stderr is not a terminal)")
+    progress.add_quiet_argument(parser)
     # every option as (dest, flag): the command line recorded in metrics.json
     parser.set_defaults(run_options=tuple((action.dest, action.option_strings[-1]) for action in parser._actions
                                           if action.option_strings and action.dest != "help"))
@@ -109,23 +105,19 @@ def main(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
-    from tqdm import tqdm  # type: ignore[import-untyped]  # (tqdm ships no type hints)
-
     from tools.hil.over_bus import bus_line, run_over_bus
     from tools.run import acceptance, experiments, metrics_file
     from tools.run.table import judge, table_text
 
     with_observer = scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M
     steps = 3 + 2 + (2 if with_observer else 0) + 1 + 1  # move, push, observer, step response, bus
-    # tqdm draws only on a terminal (disable=None) and never with --quiet
-    with tqdm(total=steps, desc="ladder run", unit="run", file=sys.stderr, leave=False,
-              disable=True if args.quiet else None) as shown:
-        progress = _Steps(shown)
-        move = experiments.lever_move(scenario, progress=progress)
-        push = experiments.tip_push(scenario, progress=progress)
-        observer = experiments.observer_separation(scenario, progress=progress) if with_observer else None
-        spectrum = experiments.step_spectrum(scenario, progress=progress)
-        progress("the controlled move over the CAN bus")
+    with progress.bar(total=steps, desc="ladder run", unit="run", quiet=progress.is_quiet(args)) as shown:
+        steps_done = _Steps(shown)
+        move = experiments.lever_move(scenario, progress=steps_done)
+        push = experiments.tip_push(scenario, progress=steps_done)
+        observer = experiments.observer_separation(scenario, progress=steps_done) if with_observer else None
+        spectrum = experiments.step_spectrum(scenario, progress=steps_done)
+        steps_done("the controlled move over the CAN bus")
         bus = run_over_bus(scenario, staging)
         shown.update(1)
     rows = [judge(figure, scenario.length_m, scenario.payload_kg)
