@@ -17,4 +17,4 @@ DEFAULT_PRIORITY: Final = 10
 #: how long a lock-step node waits for its partner process (s; can_io.nodes.sync)
 DEFAULT_CONNECT_TIMEOUT_S: Final = 30.0
 #: trace file suffix -> format (can_io.nodes.trace.WRITERS: python-can's writers)
-TRACE_FORMATS: Final = {".log": "candump", ".asc": "Vector ASC", ".blf": "Vector BLF"}
+TRACE_FORMATS: Final = {".log": "candump", ".asc": "Vector ASC", ".blf": "Vector BLF", ".mf4": "ASAM MDF 4"}

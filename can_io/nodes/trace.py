@@ -1,7 +1,17 @@
 """CAN traces written with python-can's own writers, atomically.
 
 ``.log`` (candump/can-utils, readable by ``cantools decode`` and ``canplayer``),
-``.asc`` (Vector ASCII) and ``.blf`` (Vector binary). Frames are streamed into a
+``.asc`` (Vector ASCII), ``.blf`` (Vector binary) and ``.mf4`` (ASAM MDF 4, the
+format of CANape/CANoe measurements; python-can's writer needs ``asammdf``).
+
+Time stamps: frames recorded with ``record(t_s, frame)`` (lock-step runs) carry the
+simulated time, t = 0 s at the run's start, as seconds from the Unix epoch (so a
+lock-step ``.log`` starts near ``(0.000...)``); frames a listener hands over
+(``on_message_received``, the bus tap of real-time runs) keep the bus's time stamps,
+wall-clock seconds from the Unix epoch as candump writes them. The ASC and MF4 files
+begin their measurement at the run's start (t = 0 for lock-step runs, the writer's
+opening for a bus tap), not at the first frame, so that their times equal the
+``.log``'s. Frames are streamed into a
 hidden temporary file next to the target (``can_io.files.StagedFile``), which replaces
 the target when the trace is closed: after a complete run, and after a run stopped by
 SIGINT/SIGTERM (``KeyboardInterrupt``), whose trace holds every whole frame up to the
@@ -11,7 +21,10 @@ name untouched).
 from __future__ import annotations
 
 import os
+import time
+from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 from types import TracebackType
 
 import can
@@ -20,9 +33,34 @@ from can_io.errors import CanIoError
 from can_io.files import OutputError, StagedFile, check_output_location
 from can_io.nodes.frames import Frame
 
+
+class RunStartASCWriter(can.ASCWriter):
+    """python-can's ASC writer whose measurement begins at ``begin(start_s)`` (the run's
+    start) instead of at the first frame: ASC times (relative to that start) then equal
+    the ``.log``'s time stamps minus ``start_s``."""
+
+    def begin(self, start_s: float) -> None:
+        """Write the trigger block's header for a measurement begun at ``start_s`` (s from the epoch)."""
+        self.header_written = True
+        self.started = self.last_timestamp = start_s
+        self.file.write(f"Begin Triggerblock {self._format_header_datetime(datetime.fromtimestamp(start_s))}\n")
+        self.log_event("Start of measurement", start_s)
+
+
+class RunStartMF4Writer(can.MF4Writer):
+    """python-can's MF4 writer whose measurement (the MDF header's start time) begins at
+    ``begin(start_s)`` instead of the writer's creation: a lock-step trace's frames
+    then sit at their simulated times, not at negative offsets from the wall clock."""
+
+    def begin(self, start_s: float) -> None:
+        """Set the measurement's start to ``start_s`` (s from the epoch) before the first frame."""
+        self._mdf.header.start_time = datetime.fromtimestamp(start_s, timezone.utc)
+        self.last_timestamp = self._start_time = start_s
+
+
 #: trace file suffix -> python-can's writer of that format (the same suffixes as can_io.defaults.TRACE_FORMATS)
 WRITERS: dict[str, type[can.io.generic.MessageWriter]] = {
-    ".log": can.CanutilsLogWriter, ".asc": can.ASCWriter, ".blf": can.BLFWriter,
+    ".log": can.CanutilsLogWriter, ".asc": RunStartASCWriter, ".blf": can.BLFWriter, ".mf4": RunStartMF4Writer,
 }
 
 
@@ -67,20 +105,38 @@ class TraceWriter(can.Listener):
         except OutputError as error:
             raise TraceError(f"trace {error}") from None
         try:
-            self._writer = writer_class(self._staged.path)
+            self._writer: Any = writer_class(self._staged.path)
         except OSError as error:
             self._staged.discard()
             raise TraceError(f"trace {self.path}: cannot write in {folder} ({error.strerror}); "
                              "choose a writable folder") from None
+        except NotImplementedError as error:  # python-can's MF4 writer without asammdf
+            self._staged.discard()
+            raise TraceError(f"trace {self.path}: {error}") from None
         self.frames = 0
         self._open = True
+        self._opened_s = time.time()
+        self._begun = False
+
+    def _begin(self, start_s: float) -> None:
+        """Begin the measurement at ``start_s`` (s from the epoch) in the formats that record a start."""
+        self._begun = True
+        begin = getattr(self._writer, "begin", None)
+        if begin is not None:
+            begin(start_s)
 
     def record(self, t_s: float, frame: Frame) -> None:
-        """Write ``frame`` with time stamp ``t_s`` (s)."""
+        """Write ``frame`` with time stamp ``t_s`` (s of simulated time; the measurement begins at 0)."""
+        if not self._begun:
+            self._begin(0.0)
         self._writer.on_message_received(frame.to_message(t_s, self.channel))
         self.frames += 1
 
     def on_message_received(self, msg: can.Message) -> None:
+        """Write a frame a bus hands over, with its own time stamp (wall clock, s from the epoch; the
+        measurement begins when this writer was opened)."""
+        if not self._begun:
+            self._begin(self._opened_s)
         self._writer.on_message_received(msg)
         self.frames += 1
 

@@ -1,8 +1,9 @@
 """Opening a trace file: format detection and block readers for every format.
 
 Formats: candump ``-L`` logs (``.log``, read by the fast reader of
-:mod:`tools.trace.candump`), Vector ASC (``.asc``), Vector BLF (``.blf``), PEAK TRC
-(``.trc``) and python-can CSV (``.csv``), the last four through python-can's readers;
+:mod:`tools.trace.candump`), Vector ASC (``.asc``), Vector BLF (``.blf``), ASAM MDF 4
+(``.mf4``, python-can's reader on ``asammdf``), PEAK TRC (``.trc``) and python-can CSV
+(``.csv``), the last five through python-can's readers;
 any of them gzip-compressed (``.log.gz``). The format is taken from the content when
 the content says it (so a ``.log`` that holds ASC is read as ASC), else from the
 extension. Text files read through python-can are watched line by line: a line of
@@ -13,12 +14,14 @@ its header says) are refused with the line number or byte position.
 """
 from __future__ import annotations
 
+import gc
 import gzip
 import io
 import logging
 import os
 import re
 import struct
+import sys
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -33,12 +36,15 @@ from tools.trace.errors import TraceError
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
 from tools.trace.sniff import SCREEN_OUTPUT, line_format
 
-EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".trc": "trc", ".csv": "csv"}
-READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "trc": can.TRCReader, "csv": can.CSVReader}
+EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".mf4": "mf4", ".trc": "trc", ".csv": "csv"}
+READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "mf4": can.MF4Reader, "trc": can.TRCReader,
+           "csv": can.CSVReader}
+#: the first bytes of an MDF 4 file: finalised ("MDF     ") or still being written ("UnFinMF ")
+MDF_SIGNATURES = (b"MDF     4", b"UnFinMF ")
 BLOCK_MESSAGES = 8192
 SNIFF_BYTES = 8192
 _ASC_BLOCK = re.compile(r"(begin|end)\s+triggerblock\b", re.IGNORECASE)
-SUPPORTED = "candump -L .log, Vector .asc and .blf, PEAK .trc, python-can .csv (each also .gz)"
+SUPPORTED = "candump -L .log, Vector .asc and .blf, ASAM MDF 4 .mf4, PEAK .trc, python-can .csv (each also .gz)"
 
 #: Lines that must each give one frame, per python-can text format.
 _FRAME_LINE = {
@@ -114,12 +120,32 @@ class TraceReader:
                 if reader.file_size > counted.bytes:  # the writer puts the size in the header when it closes
                     raise TraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, it holds "
                                      f"{counted.bytes:,}; copy or export it again", self.path)
+            elif self.format == "mf4":
+                yield from self._python_can_blocks(self._mf4_reader(), None)
             else:
                 text = io.TextIOWrapper(self._stream, encoding="utf-8", newline=None)
                 lines = _WatchedLines(text, self.format, self.path)
                 yield from self._python_can_blocks(READERS[self.format](lines), lines)
         except (EOFError, zlib.error, gzip.BadGzipFile) as error:
             raise TraceError(f"the compressed data is damaged or truncated ({error})", self.path) from None
+
+    def _mf4_reader(self) -> can.MF4Reader:
+        """python-can's MF4 reader on the file (asammdf reads the whole MDF structure when it opens)."""
+        compressed = self._stream is not self._raw
+        try:
+            return READERS["mf4"](io.BytesIO(self._stream.read()) if compressed else self.path)
+        except NotImplementedError as error:  # python-can without asammdf
+            failure = f"cannot read MF4: {error}"
+        except Exception as error:  # noqa: BLE001 - asammdf raises many kinds for a damaged file
+            failure = (f"MF4 file is damaged or truncated (asammdf: {type(error).__name__}: {error}); an MDF file "
+                       "is readable only when its writer closed it: copy or export it again")
+        hook = sys.unraisablehook
+        sys.unraisablehook = lambda _: None  # asammdf's __del__ of the file it failed to open complains on stderr
+        try:
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
+        raise TraceError(failure, self.path)
 
     def _python_can_blocks(self, reader: can.io.generic.MessageReader,
                            lines: _WatchedLines | None) -> Iterator[FrameBlock]:
@@ -258,6 +284,8 @@ def detect_format(head: bytes, extension: str) -> tuple[str, str]:
         raise TraceError("the file is empty; record a trace first (for instance `candump -L vcan0 > trace.log`)")
     if head.startswith(b"LOGG"):
         by_content = "blf"
+    elif head.startswith(MDF_SIGNATURES):
+        by_content = "mf4"
     else:
         text = head.decode("utf-8", "replace").lstrip("\ufeff")
         lines = text.splitlines()

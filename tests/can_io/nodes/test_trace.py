@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import asammdf
 import can
 import pytest
 
@@ -20,9 +22,9 @@ CANTOOLS = Path(sys.executable).with_name("cantools")
 
 @pytest.fixture(scope="module")
 def traced_run(tmp_path_factory: pytest.TempPathFactory):
-    """One lock-step run written to all three formats at once."""
+    """One lock-step run written to every format at once."""
     folder = tmp_path_factory.mktemp("traces")
-    writers = [TraceWriter(folder / f"run{suffix}") for suffix in (".log", ".asc", ".blf")]
+    writers = [TraceWriter(folder / f"run{suffix}") for suffix in WRITERS]
     sent: list[tuple[int, Frame]] = []
 
     def record(t_us: int, frame: Frame) -> None:
@@ -36,15 +38,39 @@ def traced_run(tmp_path_factory: pytest.TempPathFactory):
     return folder, sent, result
 
 
-@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
+@pytest.mark.parametrize("suffix", list(WRITERS))
 def test_python_can_reads_back_every_frame(traced_run, suffix: str) -> None:
     folder, sent, result = traced_run
     read = list(can.LogReader(folder / f"run{suffix}"))
     assert len(read) == len(sent) == result.bus.frames
-    assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in sent]
-    # time stamps as written (ASC counts from its first frame)
-    assert [m.timestamp - read[0].timestamp for m in read] == pytest.approx(
-        [(t - sent[0][0]) * 1e-6 for t, _ in sent], abs=1.5e-6)
+    assert [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in read] == [
+        (f.frame_id, f.extended, f.data) for _, f in sent]
+    # simulated time from t = 0 at the run's start in every format (ASC and MF4 begin their measurement there)
+    assert [m.timestamp for m in read] == pytest.approx([t * 1e-6 for t, _ in sent], abs=1.5e-6)
+
+
+def test_asc_and_mf4_begin_the_measurement_at_the_run_start(traced_run) -> None:
+    folder, sent, _ = traced_run
+    assert sent[0][0] > 0
+    asc = (folder / "run.asc").read_text().splitlines()
+    assert asc[4].split() == ["0.000000", "Start", "of", "measurement"]
+    assert float(asc[5].split()[0]) == pytest.approx(sent[0][0] * 1e-6, abs=1e-6)
+    assert asammdf.MDF(folder / "run.mf4").header.start_time.timestamp() == 0.0
+
+
+def test_a_bus_tap_keeps_the_wall_clock_and_begins_when_opened(tmp_path: Path) -> None:
+    """Frames a listener hands over keep their epoch time stamps; the ASC measurement begins at the opening."""
+    opened = time.time()
+    with TraceWriter(tmp_path / "tap.asc") as asc, TraceWriter(tmp_path / "tap.log") as log:
+        message = can.Message(timestamp=time.time() + 0.25, arbitration_id=0x100, data=bytes(4),
+                              is_extended_id=False, channel="vcan0")
+        asc.on_message_received(message)
+        log.on_message_received(message)
+    (logged,) = can.LogReader(tmp_path / "tap.log")
+    assert logged.timestamp == pytest.approx(message.timestamp, abs=1e-6)
+    (relative,) = [float(line.split()[0]) for line in (tmp_path / "tap.asc").read_text().splitlines()
+                   if line.strip().endswith("00 00 00 00")]
+    assert relative == pytest.approx(message.timestamp - opened, abs=0.05)
 
 
 def test_cantools_decodes_every_frame_of_the_candump_log(traced_run) -> None:
