@@ -41,11 +41,12 @@ class TraceReport:
 
 def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
                   channel: str | None = None, bitrate: int | None = None,
-                  progress: Progress | None = None) -> TraceReport:
+                  progress: Progress | None = None, partial: bool = False) -> TraceReport:
     """Statistics of ``path`` against ``dbc`` (default ``dbc/ladder.dbc``), in bounded memory.
 
     ``channel`` selects one channel of a multi-channel trace (required then);
-    ``bitrate`` (bit/s) overrides the DBC's ``Baudrate``.
+    ``bitrate`` (bit/s) overrides the DBC's ``Baudrate``; ``partial`` reads a truncated
+    file up to its last whole frame (:class:`tools.trace.formats.TraceReader`).
     """
     codec = load_codec(dbc)
     rate = bitrate or codec.baudrate
@@ -53,7 +54,7 @@ def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | No
         raise TraceError("the DBC has no Baudrate attribute; give the bus bitrate (--bitrate 500000)",
                          resolve_dbc_path(dbc))
     statistics = BusStatistics(codec, rate)
-    with TraceReader(path) as reader:
+    with TraceReader(path, partial) as reader:
         selector = _ChannelSelector(reader, channel)
         for block, index, slices in _decoded_blocks(reader, selector, TraceDecoder(codec), progress):
             statistics.add(block, index, slices)
@@ -66,13 +67,15 @@ def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | No
 
 
 def decode_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
-                 channel: str | None = None, progress: Progress | None = None) -> dict[str, DecodedMessage]:
-    """Every DBC message's columns over the trace, by message name (see :class:`DecodedMessage`)."""
+                 channel: str | None = None, progress: Progress | None = None,
+                 partial: bool = False) -> dict[str, DecodedMessage]:
+    """Every DBC message's columns over the trace, by message name (see :class:`DecodedMessage`);
+    ``channel``, ``progress`` and ``partial`` as for :func:`analyse_trace`."""
     codec = load_codec(dbc)
     decoder = TraceDecoder(codec)
     collector = ColumnCollector(decoder)
     census = FrameCensus()
-    with TraceReader(path) as reader:
+    with TraceReader(path, partial) as reader:
         selector = _ChannelSelector(reader, channel)
         for block, index, slices in _decoded_blocks(reader, selector, decoder, progress):
             census.add(block, index, slices)

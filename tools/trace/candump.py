@@ -16,7 +16,7 @@ from typing import BinaryIO
 
 import numpy as np
 
-from tools.trace.errors import TraceError
+from tools.trace.errors import TraceError, TruncatedTraceError
 from tools.trace.frames import CLASSIC_DATA_BYTES, ChannelNames, FrameBlock
 from tools.trace.sniff import line_format
 
@@ -65,12 +65,15 @@ def read_candump(file: BinaryIO, path: str, channels: ChannelNames,
         line += text.count(b"\n", 0, cut)
         if block is not None:
             yield block
-    partial = rest.rstrip(b"\r")
-    if partial.strip():  # candump ends every line with a newline: a last line without one was cut off
-        parse_candump(partial, path, channels, line)  # a garbled one: say what is wrong with it
-        raise TraceError(f"the file ends in the middle of this line: truncated? {_shown(partial)!r} has no "
-                         "newline, which `candump -L` writes after every frame; remove the cut-off line (or end it "
-                         "with a newline if it is whole)", path, line)
+    cut_line = rest.rstrip(b"\r")
+    if cut_line.strip():  # candump ends every line with a newline: a last line without one was cut off
+        try:
+            parse_candump(cut_line, path, channels, line)
+        except TraceError as garbled:  # say what is wrong with it
+            raise TruncatedTraceError(garbled.reason, path, line) from None
+        raise TruncatedTraceError(f"the file ends in the middle of this line: truncated? {_shown(cut_line)!r} has no "
+                                  "newline, which `candump -L` writes after every frame; remove the cut-off line (or "
+                                  "end it with a newline if it is whole)", path, line)
 
 
 def parse_candump(text: bytes, path: str, channels: ChannelNames, first_line: int = 1) -> FrameBlock | None:

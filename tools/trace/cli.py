@@ -16,6 +16,7 @@ import contextlib
 import json
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -41,6 +42,9 @@ SHARED_OPTIONS: dict[str, dict[str, object]] = {
                       "help": "sway signal: the ECU's v0_hat (EcuDiagObserver), the strain gauge as deflection, "
                               "or auto: v0_hat when present (default)"},
     "--quiet": {"action": "store_true", "help": "no progress messages on stderr"},
+    "--partial": {"action": "store_true",
+                  "help": "read a truncated trace (cut in the middle of a frame) up to its last whole frame, with a "
+                          "warning on stderr (default: refuse it)"},
 }
 
 
@@ -80,7 +84,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                               "the signals it needs")
     control.add_argument("--no-control", dest="control", action="store_const", const=False,
                          help="bus statistics only")
-    _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
+    _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
+                "--quiet")
 
     compare = _subcommand(
         commands, "compare", _compare, help="control metrics of two traces side by side (A, B, B/A) with overlaid figures",
@@ -90,7 +95,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     compare.add_argument("traces", metavar="TRACE", nargs=2, help="the two traces, A then B")
     compare.add_argument("--labels", metavar="LABEL", nargs=2, help="names of A and B (default: the file names)")
     compare.add_argument("--out", metavar="DIR", help="write compare.txt, compare.json and the PNG figures into DIR")
-    _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
+    _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
+                "--quiet")
 
     replay = _subcommand(
         commands, "replay", _replay, help="replay the ECU's recorded inputs through the fixed-point reference, compare bit for bit",
@@ -106,7 +112,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     replay.add_argument("--observer", choices=OBSERVER_VARIANTS,
                         help="the observer variant the ECU must have run (default: Status_Observer of the trace; "
                              "another value than the trace's is refused)")
-    _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--quiet")
+    _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--partial", "--quiet")
 
     monitor = _subcommand(
         commands, "monitor", _monitor, help="watch a live bus: rates, jitter, counter and CRC errors, latest values",
@@ -123,7 +129,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    return int(args._trace_main(args))
+    """Run the sub-command; a truncated trace read with --partial is named in one warning line on stderr."""
+    from tools.trace.errors import TruncatedTraceWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TruncatedTraceWarning)
+        try:
+            return int(args._trace_main(args))
+        finally:
+            for text in dict.fromkeys(str(w.message) for w in caught if w.category is TruncatedTraceWarning):
+                sys.stderr.write(f"ladder trace: warning: {text}\n")
 
 
 @contextlib.contextmanager
@@ -163,7 +178,7 @@ def _report(args: argparse.Namespace) -> int:
     with _progress(args, Path(args.trace).name) as progress:
         output = trace_report(args.trace, dbc=args.dbc, channel=args.channel, bitrate=args.bitrate, control=control,
                               figures=control is not False and (out is not None or args.html is not None),
-                              sway_source=args.sway_source, progress=progress)
+                              sway_source=args.sway_source, progress=progress, partial=args.partial)
     write_files(trace_report_files(output, args.trace, out, _json_file(args), _file(args.html)))
     _print(args, output)
     return 0
@@ -180,7 +195,7 @@ def _compare(args: argparse.Namespace) -> int:
     paths = (args.traces[0], args.traces[1])
     labels = tuple(args.labels) if args.labels else default_labels(paths)
     with _progress(args, " and ".join(Path(path).name for path in paths)) as progress:
-        comparison = compare_traces(paths, labels, args.dbc, args.channel, args.sway_source, progress)
+        comparison = compare_traces(paths, labels, args.dbc, args.channel, args.sway_source, progress, args.partial)
     output = compare_output(comparison, figures=out is not None or args.html is not None)
     write_files(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out,
                              _json_file(args), _file(args.html)))
@@ -194,7 +209,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     with _progress(args, Path(args.trace).name) as progress:
         result = replay_trace(args.trace, args.dbc, channel=args.channel, mode=args.mode, observer=args.observer,
-                              progress=progress)
+                              progress=progress, partial=args.partial)
     encoded = json.dumps(replay_json(result), indent=2) + "\n"
     json_path = _json_file(args)
     if json_path is not None:

@@ -64,9 +64,11 @@ def _peak_amplitude(peaks: list[SpectralPeak | None] | None, index: int) -> floa
 
 def compare_traces(paths: tuple[str | os.PathLike[str], str | os.PathLike[str]], labels: tuple[str, str],
                    dbc: str | os.PathLike[str] | None = None, channel: str | None = None,
-                   sway_source: SwaySource = "auto", progress: Progress | None = None) -> Comparison:
-    """Decode both traces, measure them alike and pair their metrics."""
-    columns = [decode_trace(path, dbc, channel=channel, progress=progress) for path in paths]
+                   sway_source: SwaySource = "auto", progress: Progress | None = None,
+                   partial: bool = False) -> Comparison:
+    """Decode both traces (truncated ones up to their last whole frame with ``partial``), measure
+    them alike and pair their metrics."""
+    columns = [decode_trace(path, dbc, channel=channel, progress=progress, partial=partial) for path in paths]
     reports = [control_report(found, sway_source, path) for found, path in zip(columns, paths)]
     if sway_source == "auto" and reports[0].sway_source != reports[1].sway_source:
         reports = [control_report(found, "strain", path) for found, path in zip(columns, paths)]

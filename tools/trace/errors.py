@@ -24,3 +24,23 @@ class TraceError(Exception):
     def user_message(self) -> str:
         """The one-line message to print."""
         return str(self)
+
+
+#: what the error of a truncated file adds: how to read it anyway
+PARTIAL_HINT = "or read the frames before the cut with --partial"
+
+
+class TruncatedTraceError(TraceError):
+    """A trace cut off in the middle of a frame (a copy or a recording that did not finish).
+
+    Refused unless the reader was asked for ``partial`` reading, which then ends at the
+    last whole frame and warns with :class:`TruncatedTraceWarning`.
+    """
+
+    def __init__(self, message: str, path: str | os.PathLike[str] | None = None, line: int | None = None) -> None:
+        super().__init__(f"{message}; {PARTIAL_HINT}", path, line)
+        self.cut = message
+
+
+class TruncatedTraceWarning(UserWarning):
+    """A truncated trace read up to its last whole frame (``--partial``); the text says where it was cut."""

@@ -22,6 +22,7 @@ import os
 import re
 import struct
 import sys
+import warnings
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -32,7 +33,7 @@ from can.io.asc import ASC_MESSAGE_REGEX
 from can.io.blf import BLFParseError
 
 from tools.trace.candump import read_candump
-from tools.trace.errors import TraceError
+from tools.trace.errors import TraceError, TruncatedTraceError, TruncatedTraceWarning
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
 from tools.trace.sniff import SCREEN_OUTPUT, line_format
 
@@ -59,11 +60,14 @@ class TraceReader:
     """An open trace: ``format``, ``detected_by`` ("content" or "extension"), ``size`` (bytes on disk).
 
     Iterate ``blocks()``; ``position()`` is how far the reader got on disk (bytes), for progress reports;
-    ``channels`` names the channels the frames refer to. Use as a context manager.
+    ``channels`` names the channels the frames refer to. Use as a context manager. A file cut off in
+    the middle of a frame raises :class:`TruncatedTraceError`; with ``partial`` the blocks end at its
+    last whole frame instead, with a :class:`TruncatedTraceWarning` saying where it was cut.
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], partial: bool = False) -> None:
         self.path = str(path)
+        self.partial = partial
         self.channels = ChannelNames()
         try:
             self._raw = open(path, "rb")  # closed by close()
@@ -111,6 +115,16 @@ class TraceReader:
     def blocks(self) -> Iterator[FrameBlock]:
         """Blocks of frames in file order; raises :class:`TraceError` for a bad file."""
         try:
+            yield from self._format_blocks()
+        except TruncatedTraceError as cut:
+            if not self.partial:
+                raise
+            where = cut.path if cut.line is None else f"{cut.path}, line {cut.line}"
+            warnings.warn(TruncatedTraceWarning(f"{where}: truncated ({cut.cut.split('; ')[0]}); read up to the last "
+                                                "whole frame before the cut (--partial)"), stacklevel=2)
+
+    def _format_blocks(self) -> Iterator[FrameBlock]:
+        try:
             if self.format == "candump":
                 yield from read_candump(self._stream, self.path, self.channels)
             elif self.format == "blf":
@@ -118,15 +132,15 @@ class TraceReader:
                 reader = READERS["blf"](counted)
                 yield from self._python_can_blocks(reader, None)
                 if reader.file_size > counted.bytes:  # the writer puts the size in the header when it closes
-                    raise TraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, it holds "
-                                     f"{counted.bytes:,}; copy or export it again", self.path)
+                    raise TruncatedTraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, "
+                                              f"it holds {counted.bytes:,}; copy or export it again", self.path)
             elif self.format == "mf4":
                 yield from self._python_can_blocks(self._mf4_reader(), None)
             else:
                 text = io.TextIOWrapper(self._stream, encoding="utf-8", newline=None)
                 lines = _WatchedLines(text, self.format, self.path)
                 yield from self._python_can_blocks(READERS[self.format](lines), lines)
-        except (EOFError, zlib.error, gzip.BadGzipFile) as error:
+        except (EOFError, zlib.error, gzip.BadGzipFile) as error:  # not read partially: the last chunk is lost
             raise TraceError(f"the compressed data is damaged or truncated ({error})", self.path) from None
 
     def _mf4_reader(self) -> can.MF4Reader:
@@ -166,9 +180,17 @@ class TraceReader:
             while True:
                 try:
                     message = next(iterator, None)
-                except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError) as error:
+                except TruncatedTraceError:
+                    if batch:  # the frames before the cut, for a partial read
+                        yield block_from_messages(batch, self.channels)
+                    raise
+                except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError,
+                        zlib.error) as error:
                     detail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
-                    raise self._reader_error(detail, lines.number if lines is not None else None) from None
+                    failure = self._reader_error(detail, lines.number if lines is not None else None)
+                    if isinstance(failure, TruncatedTraceError) and batch:
+                        yield block_from_messages(batch, self.channels)
+                    raise failure from None
                 if warnings:
                     raise self._reader_error(*warnings[0])
                 if message is None:
@@ -181,17 +203,18 @@ class TraceReader:
                     batch = []
         finally:
             logger.removeFilter(hold_back)
-        if lines is not None:
-            lines.finish()
         if batch:
             yield block_from_messages(batch, self.channels)
+        if lines is not None:
+            lines.finish()
 
     def _reader_error(self, detail: str, line: int | None) -> TraceError:
         """python-can could not read the file: at ``line`` of a text format, else near the byte read last."""
         name = self.format.upper()
         if line is None:
-            return TraceError(f"{name} file is damaged or truncated near byte {self.position()} (python-can: {detail})",
-                              self.path)
+            message = f"{name} file is damaged or truncated near byte {self.position()} (python-can: {detail})"
+            at_end = self._raw.closed or self._raw.tell() >= self.size  # the binary reader ran out of bytes
+            return (TruncatedTraceError if at_end else TraceError)(message, self.path)
         return TraceError(f"python-can's {name} reader cannot read this line ({detail}); fix or remove it",
                           self.path, line)
 
@@ -242,9 +265,10 @@ class _WatchedLines:
         if block is not None:
             self._open_block = self.number if block.group(1).lower() == "begin" else None
         elif stripped and not line.endswith("\n"):
-            raise TraceError(f"the file ends in the middle of this line: truncated? {stripped[:120]!r} has no newline, "
-                             f"which the {self._format.upper()} writer puts after every line; remove the cut-off line "
-                             "(or end it with a newline if it is whole)", self._path, self.number)
+            raise TruncatedTraceError(f"the file ends in the middle of this line: truncated? {stripped[:120]!r} has "
+                                      f"no newline, which the {self._format.upper()} writer puts after every line; "
+                                      "remove the cut-off line (or end it with a newline if it is whole)",
+                                      self._path, self.number)
         if stripped:
             found = line_format(stripped)
             if found is not None and found != self._format:
@@ -268,9 +292,10 @@ class _WatchedLines:
         if self._pending:
             self._refuse(self._pending[0])
         if self._open_block is not None:
-            raise TraceError(f"the file ends without the `End TriggerBlock` of the trigger block begun on line "
-                             f"{self._open_block}: truncated? an ASC writer closes every block; copy or export the "
-                             "trace again (or add the line if the trace is whole)", self._path, self.number)
+            raise TruncatedTraceError(f"the file ends without the `End TriggerBlock` of the trigger block begun on "
+                                      f"line {self._open_block}: truncated? an ASC writer closes every block; copy or "
+                                      "export the trace again (or add the line if the trace is whole)",
+                                      self._path, self.number)
 
     def _refuse(self, number: int) -> None:
         raise TraceError(f"python-can's {self._format.upper()} reader skipped this frame line without reading it; "

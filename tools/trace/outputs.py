@@ -42,18 +42,20 @@ class ReportOutput:
 def trace_report(trace: str | os.PathLike[str], *, dbc: str | os.PathLike[str] | None = None,
                  channel: str | None = None, bitrate: int | None = None, control: bool | None = False,
                  figures: bool = False, sway_source: SwaySource = "auto",
-                 progress: Progress | None = None, shown_as: str | None = None) -> ReportOutput:
+                 progress: Progress | None = None, shown_as: str | None = None,
+                 partial: bool = False) -> ReportOutput:
     """Bus statistics of ``trace`` and the control section (a second, decoding pass) with
     ``control`` True, or with None (auto) where the trace has the signals it needs (else
     a note says why it is left out); with ``figures`` its PNG figures too. The report
-    names the trace ``shown_as`` (default: its path as read)."""
-    report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress)
+    names the trace ``shown_as`` (default: its path as read); ``partial`` reads a truncated trace
+    up to its last whole frame."""
+    report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress, partial=partial)
     if shown_as is not None:
         report = dataclasses.replace(report, path=shown_as)
     bus_text, document = report_text(report), report_json(report)
     if control is False:
         return ReportOutput(bus_text, document, sections={"Bus": bus_text})
-    columns = decode_trace(trace, dbc, channel=channel, progress=progress)
+    columns = decode_trace(trace, dbc, channel=channel, progress=progress, partial=partial)
     try:
         metrics = control_report(columns, sway_source, trace)
     except TraceError as error:

@@ -211,12 +211,13 @@ def _first_rows(cycles: np.ndarray, count: int) -> np.ndarray:
 
 def replay_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
                  channel: str | None = None, mode: Mode | None = None, observer: ObserverVariant | None = None,
-                 progress: Progress | None = None) -> ReplayResult:
+                 progress: Progress | None = None, partial: bool = False) -> ReplayResult:
     """Replay ``path`` through the fixed-point reference (see the module doc). ``mode`` (control
-    law) and ``observer``: None takes them from the EcuStatus frames, a value must agree with them."""
+    law) and ``observer``: None takes them from the EcuStatus frames, a value must agree with them;
+    ``partial`` reads a truncated trace up to its last whole frame."""
     name = str(path)
     codec = load_codec(dbc)
-    columns = decode_trace(path, dbc, channel=channel, progress=progress)
+    columns = decode_trace(path, dbc, channel=channel, progress=progress, partial=partial)
     lacking = [message for message in (*ECU_MESSAGES, *INPUT_NAMES) if message not in columns]
     if lacking:
         raise TraceError(f"the DBC has no {', '.join(lacking)}: replay needs the ladder ECU's messages "

@@ -53,7 +53,8 @@ def expected_block(messages: list[can.Message]) -> dict[str, np.ndarray]:
     }
 
 
-@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".trc", ".csv", ".log.gz", ".blf.gz", ".asc.gz"])
+@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf", ".mf4", ".trc", ".csv", ".log.gz", ".blf.gz", ".asc.gz",
+                                    ".mf4.gz"])
 def test_round_trip_through_python_can_writers(tmp_path: Path, suffix: str) -> None:
     messages = sample_messages(with_special=not suffix.startswith(".trc"))  # TRCWriter skips remote/error
     plain = tmp_path / ("trace" + suffix.removesuffix(".gz"))
@@ -65,7 +66,7 @@ def test_round_trip_through_python_can_writers(tmp_path: Path, suffix: str) -> N
             shutil.copyfileobj(source, target)
     with TraceReader(path) as reader:
         block = joined(reader.blocks())
-        assert reader.format == {".log": "candump", ".asc": "asc", ".blf": "blf", ".trc": "trc",
+        assert reader.format == {".log": "candump", ".asc": "asc", ".blf": "blf", ".mf4": "mf4", ".trc": "trc",
                                  ".csv": "csv"}[suffix[:4]]
         assert reader.detected_by == "content"
     expected = expected_block(messages)
