@@ -1,7 +1,8 @@
 """Opening a trace file: format detection and block readers for every format.
 
 Formats: candump ``-L`` logs (``.log``, read by the fast reader of
-:mod:`tools.trace.candump`), Vector ASC (``.asc``), Vector BLF (``.blf``), ASAM MDF 4
+:mod:`tools.trace.candump`), candump's screen output with time stamps (``candump -ta``,
+``log2long``: :mod:`tools.trace.screen`), Vector ASC (``.asc``), Vector BLF (``.blf``), ASAM MDF 4
 (``.mf4``, python-can's reader on ``asammdf``), PEAK TRC (``.trc``) and python-can CSV
 (``.csv``), the last five through python-can's readers;
 any of them gzip-compressed (``.log.gz``). The format is taken from the content when
@@ -35,6 +36,7 @@ from can.io.blf import BLFParseError
 from tools.trace.candump import read_candump
 from tools.trace.errors import TraceError, TruncatedTraceError, TruncatedTraceWarning
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
+from tools.trace.screen import read_screen
 from tools.trace.sniff import SCREEN_OUTPUT, line_format
 
 EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".mf4": "mf4", ".trc": "trc", ".csv": "csv"}
@@ -45,7 +47,7 @@ MDF_SIGNATURES = (b"MDF     4", b"UnFinMF ")
 BLOCK_MESSAGES = 8192
 SNIFF_BYTES = 8192
 _ASC_BLOCK = re.compile(r"(begin|end)\s+triggerblock\b", re.IGNORECASE)
-SUPPORTED = "candump -L .log, Vector .asc and .blf, ASAM MDF 4 .mf4, PEAK .trc, python-can .csv (each also .gz)"
+SUPPORTED = "candump -L .log, candump -ta screen output, Vector .asc and .blf, ASAM MDF 4 .mf4, PEAK .trc, python-can .csv (each also .gz)"
 
 #: Lines that must each give one frame, per python-can text format.
 _FRAME_LINE = {
@@ -127,6 +129,8 @@ class TraceReader:
         try:
             if self.format == "candump":
                 yield from read_candump(self._stream, self.path, self.channels)
+            elif self.format == SCREEN_OUTPUT:
+                yield from read_screen(self._stream, self.path, self.channels)
             elif self.format == "blf":
                 counted = _CountedReads(self._stream)
                 reader = READERS["blf"](counted)
@@ -320,9 +324,6 @@ def detect_format(head: bytes, extension: str) -> tuple[str, str]:
             raise TraceError("the file holds no CAN frames (only blank lines)")
         number, first = meaningful[0] if meaningful else (1, "")
         by_content = line_format(first)
-        if by_content == SCREEN_OUTPUT:
-            raise TraceError(f"this is candump's screen output ({first[:60]!r}), not a log; record with "
-                             "`candump -L` (or `candump -l`) instead", line=number)
         if by_content is None and by_extension is None:
             raise TraceError(f"cannot tell the trace format from the extension {extension or '(none)'!r} or the "
                              f"first line {first[:60]!r}; supported: {SUPPORTED}", line=number)

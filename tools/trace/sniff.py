@@ -5,11 +5,11 @@ import re
 
 from can.io.asc import ASC_MESSAGE_REGEX
 
-#: Lines of candump's screen output (``candump vcan0``, ``candump -ta``), which is not a log format.
-SCREEN_OUTPUT = "candump screen output"
+#: Lines of candump's screen output (``candump -ta``, ``candump -a``, ``log2long``), read by tools.trace.screen.
+SCREEN_OUTPUT = "candump-screen"
 
 _PATTERNS: tuple[tuple[str, re.Pattern[str]], ...] = (
-    (SCREEN_OUTPUT, re.compile(r"(\(\s*[0-9.]+\)\s+)?\S+\s+[0-9A-Fa-f]{3,8}\s+\[\d+\]")),
+    (SCREEN_OUTPUT, re.compile(r"(\([^)]*\)\s+)?\S+\s+([RT]X\s+[B-]\s+[E-]\s+)?[0-9A-Fa-f]{3,8}\s+\[\d+\]")),
     ("candump", re.compile(r"\([0-9.]*\)\s+\S+\s+[0-9A-Fa-f]+#")),
     ("csv", re.compile(r"timestamp,arbitration_id,|[-+0-9.eE]+,0x[0-9a-fA-F]+,[01],[01],[01],\d+,")),
     ("asc", re.compile(r"(date\s|base\s+(hex|dec)\b|(no\s+)?internal\s+events\s+logged|begin\s+triggerblock"

@@ -146,7 +146,7 @@ def test_blf_cut_between_objects(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("content", "reason"), [
     (b"", "the file is empty; record a trace first"),
     (b"\n  \n\n", "the file holds no CAN frames"),
-    (b"  vcan0  110   [4]  C4 13 F4 01\n", "this is candump's screen output"),
+    (b"  vcan0  110   [4]  C4 13 F4 01\n", "candump screen output without time stamps"),
 ])
 def test_files_without_frames(tmp_path: Path, content: bytes, reason: str) -> None:
     assert reason in refused(tmp_path, "nothing.log", content).user_message
