@@ -74,14 +74,23 @@ def decode_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
     codec = load_codec(dbc)
     decoder = TraceDecoder(codec)
     collector = ColumnCollector(decoder)
+    for slices in decoded_slices(path, codec, decoder, channel=channel, progress=progress, partial=partial):
+        collector.add(slices)
+    return collector.columns()
+
+
+def decoded_slices(path: str | os.PathLike[str], codec: Codec, decoder: TraceDecoder, *, channel: str | None = None,
+                   progress: Progress | None = None, partial: bool = False) -> Iterator[list[MessageSlice | None]]:
+    """The frames of every block of ``path`` split by message (``decoder.messages`` order), in file
+    order, for a caller that streams them; once all are read, a trace the DBC ``codec`` does not
+    fit is refused (as by :func:`decode_trace`, whose options these are)."""
     census = FrameCensus()
     with TraceReader(path, partial) as reader:
         selector = _ChannelSelector(reader, channel)
         for block, index, slices in _decoded_blocks(reader, selector, decoder, progress):
             census.add(block, index, slices)
-            collector.add(slices)
+            yield slices
         _check(reader, selector, census, codec)
-    return collector.columns()
 
 
 def _decoded_blocks(reader: TraceReader, selector: _ChannelSelector, decoder: TraceDecoder,

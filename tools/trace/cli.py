@@ -66,7 +66,7 @@ def _subcommand(commands: argparse._SubParsersAction, name: str, main: Callable[
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The `trace` sub-commands: report, compare, replay, monitor."""
+    """The `trace` sub-commands: report, decode, compare, replay, monitor."""
     commands = parser.add_subparsers(dest="trace_command", metavar="SUBCOMMAND", required=True)
     report = _subcommand(
         commands, "report", _report, help="per-message statistics and bus load of a trace",
@@ -86,6 +86,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="bus statistics only")
     _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
                 "--quiet")
+
+    decode = _subcommand(
+        commands, "decode", _decode, help="the decoded signals as a Parquet or CSV table (pandas, polars)",
+        description="Every frame of a DBC message with the DBC's length, in time order, as one row: "
+                    "'timestamp [s]', 'message', 'crc_ok' (E2E CRC-8), the alive counter and every signal as "
+                    "'Message.Signal [unit]' (physical: raw * factor + offset; with --raw the raw integers, "
+                    "'Message.Signal'), empty in the rows of other messages. Written block by block (bounded "
+                    "memory); a bad trace leaves no file.")
+    decode.add_argument("trace", metavar="TRACE", help="trace file (formats as for `report`)")
+    decode.add_argument("--to", metavar="OUT", required=True, help="the table: OUT.parquet or OUT.csv")
+    decode.add_argument("--raw", action="store_true", help="raw integers instead of physical values")
+    _add_shared(decode, "the table", "--dbc", "--channel", "--partial", "--quiet")
 
     compare = _subcommand(
         commands, "compare", _compare, help="control metrics of two traces side by side (A, B, B/A) with overlaid figures",
@@ -181,6 +193,17 @@ def _report(args: argparse.Namespace) -> int:
                               sway_source=args.sway_source, progress=progress, partial=args.partial)
     write_files(trace_report_files(output, args.trace, out, _json_file(args), _file(args.html)))
     _print(args, output)
+    return 0
+
+
+def _decode(args: argparse.Namespace) -> int:
+    from tools.trace.export import check_table_path, export_text, export_trace
+
+    check_table_path(args.to)
+    with _progress(args, Path(args.trace).name) as progress:
+        summary = export_trace(args.trace, args.to, dbc=args.dbc, channel=args.channel, raw=args.raw,
+                               partial=args.partial, progress=progress)
+    sys.stdout.write(export_text(summary, args.raw))
     return 0
 
 

@@ -1,0 +1,94 @@
+"""`ladder trace decode --to OUT.parquet|OUT.csv`: read back with pandas and pyarrow, compared with cantools."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import can
+import cantools
+import numpy as np
+import pandas as pd
+import pyarrow.parquet
+import pytest
+
+from test_trace_control_support import hil_trace
+from tools.trace.errors import TraceError
+from tools.trace.export import export_trace, signal_column
+
+REPO = Path(__file__).resolve().parents[3]
+DBC = cantools.database.load_file(REPO / "dbc" / "ladder.dbc")
+
+
+def cantools_rows(trace: Path, scaling: bool) -> list[tuple[float, str, dict[str, float]]]:
+    """(time, message, signals) of every frame, decoded by cantools from python-can's reader."""
+    rows = []
+    for message in can.LogReader(trace):
+        decoded = DBC.get_message_by_frame_id(message.arbitration_id)
+        rows.append((message.timestamp, decoded.name,
+                     decoded.decode(bytes(message.data), decode_choices=False, scaling=scaling)))
+    return rows
+
+
+def assert_table_matches(table: pd.DataFrame, expected: list[tuple[float, str, dict[str, float]]],
+                         raw: bool) -> None:
+    assert len(table) == len(expected)
+    np.testing.assert_array_equal(table["timestamp [s]"].to_numpy(), [t for t, _, _ in expected])
+    assert table["message"].tolist() == [name for _, name, _ in expected]
+    for name in sorted({name for _, name, _ in expected}):
+        rows = table["message"].to_numpy() == name
+        message = DBC.get_message_by_name(name)
+        for signal in message.signals:
+            if signal.name.endswith("_Crc"):
+                continue
+            column = (f"{name}.{signal.name}" if signal.name.endswith("AliveCounter")
+                      else signal_column(name, signal.name, signal.unit or "", raw))
+            wanted = [values[signal.name] for _, found, values in expected if found == name]
+            np.testing.assert_allclose(table.loc[rows, column].to_numpy(float), wanted, rtol=0, atol=1e-9,
+                                       err_msg=column)
+            assert table.loc[~rows, column].isna().all(), column
+
+
+@pytest.fixture(scope="module")
+def trace() -> Path:
+    return hil_trace("export", duration_s=1.0, jitter_us=100)
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+@pytest.mark.parametrize("raw", [False, True])
+def test_the_table_holds_what_cantools_decodes(tmp_path: Path, trace: Path, suffix: str, raw: bool) -> None:
+    target = tmp_path / f"signals{suffix}"
+    summary = export_trace(trace, target, raw=raw)
+    table = pd.read_parquet(target) if suffix == ".parquet" else pd.read_csv(target)
+    assert summary.rows == len(table) and list(table.columns) == list(summary.columns)
+    assert table["crc_ok"].all()
+    assert_table_matches(table, cantools_rows(trace, scaling=not raw), raw)
+
+
+def test_parquet_columns_carry_their_units(tmp_path: Path, trace: Path, codec) -> None:
+    target = export_trace(trace, tmp_path / "signals.parquet").path
+    schema = pyarrow.parquet.read_schema(target)
+    for message in (found.message for found in codec):  # the ECU's messages, not the simulation's
+        for signal in message.signals:
+            if signal.unit and not signal.name.endswith(("_Crc", "AliveCounter")):
+                field = schema.field(f"{message.name}.{signal.name} [{signal.unit}]")
+                assert field.metadata[b"unit"].decode() == signal.unit
+                assert field.metadata[b"message"].decode() == message.name
+
+
+def test_a_bad_target_or_trace_leaves_no_file(tmp_path: Path, trace: Path) -> None:
+    with pytest.raises(TraceError, match="unknown table format '.xlsx'"):
+        export_trace(trace, tmp_path / "signals.xlsx")
+    bad = tmp_path / "bad.log"
+    bad.write_text("(1.0) can0 110#C413F401\n(1.01) can0 1G0#00\n")
+    with pytest.raises(TraceError, match="line 2"):
+        export_trace(bad, tmp_path / "signals.csv")
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["bad.log"]
+
+
+def test_the_cli_writes_the_table(tmp_path: Path, trace: Path) -> None:
+    target = tmp_path / "signals.csv"
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "trace", "decode", str(trace), "--to", str(target),
+                           "--quiet"], capture_output=True, text=True, cwd=REPO, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith(f"{target}: {len(pd.read_csv(target)):,} frames of 10 messages")

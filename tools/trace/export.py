@@ -1,0 +1,159 @@
+"""`ladder trace decode TRACE --to OUT.parquet|OUT.csv`: the decoded signals as a table, for pandas/polars.
+
+One row per frame of a DBC message with the DBC's length, in time order, streamed
+block by block (bounded memory) through pyarrow into a hidden file that replaces
+``OUT`` when complete. Columns:
+
+- ``timestamp [s]`` float64, the trace's time stamp; ``message`` the DBC message's name;
+  ``crc_ok`` the E2E CRC-8 check (use ``crc_ok`` rows for trusted values);
+- ``<Message>.<alive counter>`` int64, the alive counter of the message's rows;
+- ``<Message>.<Signal> [<unit>]`` float64, the physical value raw * factor + offset
+  (no ``[unit]`` for a unitless signal), or with ``raw`` ``<Message>.<Signal>`` int64,
+  the raw integer the firmware sees.
+
+A signal's column is empty (null) in the rows of other messages. Parquet columns also
+carry ``unit``, ``message`` and ``signal`` in their field metadata.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.csv
+import pyarrow.parquet
+
+from can_io.codec import load_codec
+from can_io.files import OutputError, StagedFile, check_output_location
+from tools.trace.analyse import Progress, decoded_slices
+from tools.trace.decode import MessageSlice, TraceDecoder
+from tools.trace.errors import TraceError
+
+TABLE_FORMATS = {".parquet": "Parquet", ".csv": "CSV"}
+TIME_COLUMN = "timestamp [s]"
+
+
+@dataclass(frozen=True)
+class ExportSummary:
+    """What was written: ``rows`` (frames), ``columns`` (names, in order), ``messages`` with rows."""
+
+    path: Path
+    rows: int
+    columns: tuple[str, ...]
+    messages: tuple[str, ...]
+
+
+def check_table_path(path: str | os.PathLike[str]) -> Path:
+    """``path`` when it names a Parquet or CSV file that can be written; TraceError otherwise."""
+    path = Path(path)
+    if path.suffix.lower() not in TABLE_FORMATS:
+        raise TraceError(f"--to {path}: unknown table format {path.suffix or '(none)'!r}; name the file "
+                         f"{' or '.join('OUT' + suffix for suffix in TABLE_FORMATS)}")
+    try:
+        return check_output_location(path, "--to")
+    except OutputError as error:
+        raise TraceError(str(error)) from None
+
+
+def signal_column(message: str, signal: str, unit: str, raw: bool) -> str:
+    """The column name of a signal: ``Message.Signal [unit]``, without the unit for raw or unitless values."""
+    return f"{message}.{signal}" + (f" [{unit}]" if unit and not raw else "")
+
+
+def table_schema(decoder: TraceDecoder, raw: bool) -> pa.Schema:
+    """The columns of the table (see the module doc)."""
+    fields = [pa.field(TIME_COLUMN, pa.float64(), metadata={"unit": "s"}), pa.field("message", pa.string()),
+              pa.field("crc_ok", pa.bool_())]
+    for message in decoder.messages:
+        name = message.codec.name
+        fields.append(pa.field(f"{name}.{message.codec.counter_name}", pa.int64(),
+                               metadata={"message": name, "signal": message.codec.counter_name, "unit": ""}))
+        fields += [pa.field(signal_column(name, signal, message.units[signal], raw),
+                            pa.int64() if raw else pa.float64(),
+                            metadata={"message": name, "signal": signal, "unit": "" if raw else message.units[signal]})
+                   for signal in message.fields]
+    return pa.schema(fields)
+
+
+def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema: pa.Schema,
+                raw: bool) -> pa.Table | None:
+    """The rows of one block, in time order (None when it holds no decodable frame)."""
+    present = [(message, piece) for message, piece in zip(decoder.messages, slices)
+               if piece is not None and len(piece.timestamp)]
+    if not present:
+        return None
+    counts = np.array([len(piece.timestamp) for _, piece in present])
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
+    total = int(counts.sum())
+    timestamp = np.concatenate([piece.timestamp for _, piece in present])
+    order = np.argsort(timestamp, kind="stable")
+    columns: dict[str, pa.Array] = {
+        TIME_COLUMN: pa.array(timestamp),
+        "message": pa.array(np.repeat([message.codec.name for message, _ in present], counts).astype(object)),
+        "crc_ok": pa.array(np.concatenate([piece.crc_ok for _, piece in present])),
+    }
+    for (message, piece), start in zip(present, starts):
+        name = message.codec.name
+        columns[f"{name}.{message.codec.counter_name}"] = _spread(piece.counter, start, total)
+        for signal, values in piece.raw.items():
+            shown = values if raw else message.physical(signal, values)
+            columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, start, total)
+    arrays = [columns[field.name] if field.name in columns else pa.nulls(total, field.type) for field in schema]
+    return pa.Table.from_arrays(arrays, schema=schema).take(pa.array(order))
+
+
+def _spread(values: np.ndarray, start: int, total: int) -> pa.Array:
+    """``values`` at rows ``start``.. of a column of ``total`` rows, null elsewhere."""
+    column = np.zeros(total, values.dtype)
+    column[start: start + len(values)] = values
+    valid = np.zeros(total, bool)
+    valid[start: start + len(values)] = True
+    return pa.array(column, mask=~valid)
+
+
+def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], *,
+                 dbc: str | os.PathLike[str] | None = None, channel: str | None = None, raw: bool = False,
+                 partial: bool = False, progress: Progress | None = None) -> ExportSummary:
+    """Decode ``trace`` into the table ``target`` (``.parquet`` or ``.csv``; physical values, or raw with
+    ``raw``); a bad trace leaves no file (and an older ``target`` as it was)."""
+    path = check_table_path(target)
+    codec = load_codec(dbc)
+    decoder = TraceDecoder(codec)
+    schema = table_schema(decoder, raw)
+    try:
+        staged = StagedFile(path)
+    except OutputError as error:
+        raise TraceError(str(error)) from None
+    rows, messages = 0, set()
+    try:
+        writer = (pyarrow.parquet.ParquetWriter(staged.path, schema) if path.suffix.lower() == ".parquet"
+                  else pyarrow.csv.CSVWriter(staged.path, schema))
+        try:
+            for slices in decoded_slices(trace, codec, decoder, channel=channel, progress=progress, partial=partial):
+                table = block_table(decoder, slices, schema, raw)
+                if table is not None:
+                    writer.write_table(table)
+                    rows += table.num_rows
+                    messages.update(message.codec.name for message, piece in zip(decoder.messages, slices)
+                                    if piece is not None and len(piece.timestamp))
+        finally:
+            writer.close()
+    except BaseException:
+        staged.discard()
+        raise
+    try:
+        staged.commit()
+    except OutputError as error:
+        raise TraceError(str(error)) from None
+    return ExportSummary(path, rows, tuple(schema.names),
+                         tuple(m.codec.name for m in decoder.messages if m.codec.name in messages))
+
+
+def export_text(summary: ExportSummary, raw: bool) -> str:
+    """One line saying what was written."""
+    values = "raw integers" if raw else "physical values, units in the column names"
+    return (f"{summary.path}: {summary.rows:,} frames of {len(summary.messages)} messages, "
+            f"{len(summary.columns)} columns ({values})\n")
+
