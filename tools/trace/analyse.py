@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from can_io.codec import Codec, load_codec
+from can_io.codec import Codec
 from can_io.dbc import resolve_dbc_path
+from tools.trace.dbc import TraceCodec, load_trace_codec
 from tools.trace.decode import ColumnCollector, DecodedMessage, MessageSlice, TraceDecoder
 from tools.trace.errors import TraceError
 from tools.trace.formats import TraceReader
@@ -48,7 +49,7 @@ def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | No
     ``bitrate`` (bit/s) overrides the DBC's ``Baudrate``; ``partial`` reads a truncated
     file up to its last whole frame (:class:`tools.trace.formats.TraceReader`).
     """
-    codec = load_codec(dbc)
+    codec = load_trace_codec(dbc)
     rate = bitrate or codec.baudrate
     if not rate or rate <= 0:
         raise TraceError("the DBC has no Baudrate attribute; give the bus bitrate (--bitrate 500000)",
@@ -71,7 +72,7 @@ def decode_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
                  partial: bool = False) -> dict[str, DecodedMessage]:
     """Every DBC message's columns over the trace, by message name (see :class:`DecodedMessage`);
     ``channel``, ``progress`` and ``partial`` as for :func:`analyse_trace`."""
-    codec = load_codec(dbc)
+    codec = load_trace_codec(dbc)
     decoder = TraceDecoder(codec)
     collector = ColumnCollector(decoder)
     for slices in decoded_slices(path, codec, decoder, channel=channel, progress=progress, partial=partial):
@@ -79,8 +80,9 @@ def decode_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
     return collector.columns()
 
 
-def decoded_slices(path: str | os.PathLike[str], codec: Codec, decoder: TraceDecoder, *, channel: str | None = None,
-                   progress: Progress | None = None, partial: bool = False) -> Iterator[list[MessageSlice | None]]:
+def decoded_slices(path: str | os.PathLike[str], codec: Codec | TraceCodec, decoder: TraceDecoder, *,
+                   channel: str | None = None, progress: Progress | None = None,
+                   partial: bool = False) -> Iterator[list[MessageSlice | None]]:
     """The frames of every block of ``path`` split by message (``decoder.messages`` order), in file
     order, for a caller that streams them; once all are read, a trace the DBC ``codec`` does not
     fit is refused (as by :func:`decode_trace`, whose options these are)."""
@@ -123,7 +125,7 @@ class _ChannelSelector:
         return block.take(block.channel == wanted)
 
 
-def _check(reader: TraceReader, selector: _ChannelSelector, census: FrameCensus, codec: Codec) -> None:
+def _check(reader: TraceReader, selector: _ChannelSelector, census: FrameCensus, codec: Codec | TraceCodec) -> None:
     """Refuse an empty selection, and a DBC that describes none of the frames or none with its length."""
     names = reader.channels.names
     if selector.chosen is not None and selector.chosen not in names:

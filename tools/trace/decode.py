@@ -13,8 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from cantools.database.can import Signal
 
-from can_io.codec import Codec, MessageCodec
+from can_io.codec import Codec
 from can_io.e2e import CRC8_FINAL_XOR, CRC8_TABLE
+from tools.trace.dbc import TraceCodec, TraceMessage
 from tools.trace.frames import CLASSIC_DATA_BYTES, FrameBlock
 
 _CRC8_TABLE = np.array(CRC8_TABLE, np.uint8)
@@ -73,28 +74,31 @@ class MessageSlice:
 
 
 class MessageDecoder:
-    """Vectorised E2E check and raw decoding of one DBC message."""
+    """Vectorised E2E check and raw decoding of one DBC message (a message without E2E,
+    :class:`tools.trace.dbc.PlainMessage`: every frame passes, counter 0)."""
 
-    def __init__(self, codec: MessageCodec) -> None:
+    def __init__(self, codec: TraceMessage) -> None:
         self.codec = codec
         self.length = codec.length
         signals = {signal.name: signal for signal in codec.message.signals}
         self.fields = {name: BitField.of(signals[name], self.length) for name in codec.signal_names}
-        self.counter = BitField.of(signals[codec.counter_name], self.length)
+        self.counter = BitField.of(signals[codec.counter_name], self.length) if codec.counter_name else None
         self.scaling = {name: (float(signals[name].scale), float(signals[name].offset)) for name in codec.signal_names}
         self.units = {name: signals[name].unit or "" for name in codec.signal_names}
-        self._needs_big = self.counter.big_endian or any(f.big_endian for f in self.fields.values())
+        self._needs_big = any(f.big_endian for f in (*self.fields.values(), *([self.counter] if self.counter else [])))
 
     def decode(self, data: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
         """(crc_ok, counter, raw columns) of payloads ``data`` (rows, >= 8 bytes, zero beyond the length)."""
+        little = np.ascontiguousarray(data[:, :CLASSIC_DATA_BYTES]).view("<u8")[:, 0]
+        big = (little.byteswap() >> np.uint64(8 * (CLASSIC_DATA_BYTES - self.length))) if self._needs_big else None
+        raw = {name: bit_field.extract(little, big) for name, bit_field in self.fields.items()}
         e2e = self.codec.e2e
+        if e2e is None or self.counter is None:
+            return np.ones(len(data), bool), np.zeros(len(data), np.int64), raw
         register = np.full(len(data), e2e.start_register, np.uint8)
         for index in e2e.protected_bytes:
             register = _CRC8_TABLE[register ^ data[:, index]]
         crc_ok = (register ^ CRC8_FINAL_XOR) == data[:, e2e.crc_byte]
-        little = np.ascontiguousarray(data[:, :CLASSIC_DATA_BYTES]).view("<u8")[:, 0]
-        big = (little.byteswap() >> np.uint64(8 * (CLASSIC_DATA_BYTES - self.length))) if self._needs_big else None
-        raw = {name: bit_field.extract(little, big) for name, bit_field in self.fields.items()}
         return crc_ok, self.counter.extract(little, big), raw
 
     def physical(self, name: str, raw: np.ndarray) -> np.ndarray:
@@ -106,7 +110,7 @@ class MessageDecoder:
 class TraceDecoder:
     """Splits blocks by message and decodes each message's frames."""
 
-    def __init__(self, codec: Codec) -> None:
+    def __init__(self, codec: Codec | TraceCodec) -> None:
         self.messages = tuple(MessageDecoder(message) for message in codec)
         keys = np.array([_key(m.frame_id, m.is_extended_frame) for m in codec], np.int64)
         self._order = np.argsort(keys)

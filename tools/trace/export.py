@@ -5,8 +5,10 @@ block by block (bounded memory) through pyarrow into a hidden file that replaces
 ``OUT`` when complete. Columns:
 
 - ``timestamp [s]`` float64, the trace's time stamp; ``message`` the DBC message's name;
-  ``crc_ok`` the E2E CRC-8 check (use ``crc_ok`` rows for trusted values);
-- ``<Message>.<alive counter>`` int64, the alive counter of the message's rows;
+  ``crc_ok`` the E2E CRC-8 check (use ``crc_ok`` rows for trusted values; true for a
+  message without E2E signals);
+- ``<Message>.<alive counter>`` int64, the alive counter of the message's rows (messages
+  with E2E signals);
 - ``<Message>.<Signal> [<unit>]`` float64, the physical value raw * factor + offset
   (no ``[unit]`` for a unitless signal), or with ``raw`` ``<Message>.<Signal>`` int64,
   the raw integer the firmware sees.
@@ -25,9 +27,9 @@ import pyarrow as pa
 import pyarrow.csv
 import pyarrow.parquet
 
-from can_io.codec import load_codec
 from can_io.files import OutputError, StagedFile, check_output_location
 from tools.trace.analyse import Progress, decoded_slices
+from tools.trace.dbc import load_trace_codec
 from tools.trace.decode import MessageSlice, TraceDecoder
 from tools.trace.errors import TraceError
 
@@ -67,9 +69,10 @@ def table_schema(decoder: TraceDecoder, raw: bool) -> pa.Schema:
     fields = [pa.field(TIME_COLUMN, pa.float64(), metadata={"unit": "s"}), pa.field("message", pa.string()),
               pa.field("crc_ok", pa.bool_())]
     for message in decoder.messages:
-        name = message.codec.name
-        fields.append(pa.field(f"{name}.{message.codec.counter_name}", pa.int64(),
-                               metadata={"message": name, "signal": message.codec.counter_name, "unit": ""}))
+        name, counter = message.codec.name, message.codec.counter_name
+        if counter is not None:
+            fields.append(pa.field(f"{name}.{counter}", pa.int64(),
+                                   metadata={"message": name, "signal": counter, "unit": ""}))
         fields += [pa.field(signal_column(name, signal, message.units[signal], raw),
                             pa.int64() if raw else pa.float64(),
                             metadata={"message": name, "signal": signal, "unit": "" if raw else message.units[signal]})
@@ -95,8 +98,9 @@ def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema
         "crc_ok": pa.array(np.concatenate([piece.crc_ok for _, piece in present])),
     }
     for (message, piece), start in zip(present, starts):
-        name = message.codec.name
-        columns[f"{name}.{message.codec.counter_name}"] = _spread(piece.counter, start, total)
+        name, counter = message.codec.name, message.codec.counter_name
+        if counter is not None:
+            columns[f"{name}.{counter}"] = _spread(piece.counter, start, total)
         for signal, values in piece.raw.items():
             shown = values if raw else message.physical(signal, values)
             columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, start, total)
@@ -119,7 +123,7 @@ def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], 
     """Decode ``trace`` into the table ``target`` (``.parquet`` or ``.csv``; physical values, or raw with
     ``raw``); a bad trace leaves no file (and an older ``target`` as it was)."""
     path = check_table_path(target)
-    codec = load_codec(dbc)
+    codec = load_trace_codec(dbc)
     decoder = TraceDecoder(codec)
     schema = table_schema(decoder, raw)
     try:

@@ -66,6 +66,13 @@ def number(value: float | None, decimals: int = 3) -> str:
     return "-" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
 
 
+def _count(value: int | None, lost: int | None = None) -> str:
+    """A count ("-" when not measurable), with the frames it lost in brackets when given."""
+    if value is None:
+        return "-"
+    return str(value) if lost is None else f"{value}({lost})"
+
+
 _COLUMNS = (
     ("ID", 11, lambda m: id_hex(m.frame_id, m.extended)),
     ("message", 17, lambda m: m.name),
@@ -75,10 +82,10 @@ _COLUMNS = (
     ("min", 8, lambda m: number(m.cycle_min_ms)),
     ("max", 8, lambda m: number(m.cycle_max_ms)),
     ("p99 jit", 8, lambda m: number(m.jitter_p99_ms)),
-    ("gaps(lost)", 11, lambda m: f"{m.gaps}({m.frames_lost_in_gaps})"),
-    ("ctr rep", 7, lambda m: str(m.counter_repeats)),
-    ("skip(lost)", 11, lambda m: f"{m.counter_skips}({m.frames_lost_by_counter})"),
-    ("CRC", 5, lambda m: str(m.crc_errors)),
+    ("gaps(lost)", 11, lambda m: _count(m.gaps, m.frames_lost_in_gaps)),
+    ("ctr rep", 7, lambda m: _count(m.counter_repeats)),
+    ("skip(lost)", 11, lambda m: _count(m.counter_skips, m.frames_lost_by_counter)),
+    ("CRC", 5, lambda m: _count(m.crc_errors)),
     ("DLC", 5, lambda m: str(m.dlc_errors)),
 )
 
@@ -104,6 +111,10 @@ def report_text(report: TraceReport) -> str:
         *(_aligned([cell(message) for _, _, cell in _COLUMNS]) for message in bus.messages),
         "",
     ]
+    if all(m.crc_errors is None for m in bus.messages):
+        lines.append("E2E checks (alive counter, CRC-8): left out, the DBC's messages have no E2E signals")
+    if all(m.cycle_time_ms is None for m in bus.messages):
+        lines.append("jitter and gaps: left out, the DBC gives no cycle times (GenMsgCycleTime)")
     if bus.unknown_ids:
         listed = ", ".join(f"{id_hex(u.frame_id, u.extended)}: {u.count:,}" for u in bus.unknown_ids)
         lines.append(f"not in the DBC ({sum(u.count for u in bus.unknown_ids):,} frames): {listed}")

@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from can_io.codec import Codec, MessageCodec
+from can_io.codec import Codec
 from can_io.e2e import COUNTER_MODULUS
 from tools.trace.bitstuff import exact_bits, unstuffed_bits, worst_case_bits
+from tools.trace.dbc import TraceCodec, TraceMessage
 from tools.trace.decode import FD_NOT_DATA, SIMULATION, UNKNOWN, MessageSlice
 from tools.trace.frames import FrameBlock
 
@@ -27,6 +28,9 @@ JITTER_PERCENTILE = 99
 #: the fields of :class:`MessageStats` that are counts, kept by each message's accumulator under the same names
 MESSAGE_COUNTS = ("count", "remote_frames", "gaps", "frames_lost_in_gaps", "counter_repeats", "counter_skips",
                   "frames_lost_by_counter", "crc_errors", "dlc_errors")
+#: the counts a message without a cycle time cannot have, and one without the E2E pair
+_CYCLE_COUNTS = ("gaps", "frames_lost_in_gaps")
+_E2E_COUNTS = ("counter_repeats", "counter_skips", "frames_lost_by_counter", "crc_errors")
 #: the fields of :class:`BusSummary` that :class:`FrameCensus` counts, under the same names
 CENSUS_COUNTS = ("frames", "error_frames", "remote_frames", "fd_frames", "timestamps_backwards", "first_timestamp_s",
                  "last_timestamp_s")
@@ -43,26 +47,27 @@ class MessageStats:
     interval over 1.5 cycles; it loses ``round(interval / cycle) - 1`` frames. Alive
     counters are compared between consecutive frames of the right length and CRC:
     a repeat is a jump of 0, a skip a jump of more than 1 (losing jump - 1 frames,
-    modulo 16).
+    modulo 16). A message without a cycle time in the DBC has no jitter and gaps, one
+    without the E2E pair no counter and CRC figures (None: not measurable).
     """
 
     name: str
     frame_id: int
     extended: bool
     length: int
-    cycle_time_ms: float
+    cycle_time_ms: float | None
     count: int
     remote_frames: int
     cycle_mean_ms: float | None
     cycle_min_ms: float | None
     cycle_max_ms: float | None
     jitter_p99_ms: float | None
-    gaps: int
-    frames_lost_in_gaps: int
-    counter_repeats: int
-    counter_skips: int
-    frames_lost_by_counter: int
-    crc_errors: int
+    gaps: int | None
+    frames_lost_in_gaps: int | None
+    counter_repeats: int | None
+    counter_skips: int | None
+    frames_lost_by_counter: int | None
+    crc_errors: int | None
     dlc_errors: int
 
 
@@ -161,9 +166,10 @@ class _Histogram:
 class _MessageAccumulator:
     """Running statistics of one message."""
 
-    def __init__(self, codec: MessageCodec) -> None:
+    def __init__(self, codec: TraceMessage) -> None:
         self.codec = codec
         self.cycle_us = codec.cycle_time_us
+        self.checks_e2e = codec.e2e is not None
         self.count = self.remote_frames = self.crc_errors = self.dlc_errors = 0
         self.gaps = self.frames_lost_in_gaps = self.counter_repeats = self.counter_skips = 0
         self.frames_lost_by_counter = 0
@@ -180,6 +186,8 @@ class _MessageAccumulator:
         if len(times):
             self._add_times(times)
         self.dlc_errors += int(np.count_nonzero(~piece.length_ok))
+        if not self.checks_e2e:
+            return
         self.crc_errors += int(np.count_nonzero(~piece.crc_ok))
         counters = piece.counter[piece.crc_ok]
         if len(counters):
@@ -205,6 +213,8 @@ class _MessageAccumulator:
         self.min_us = low if self.min_us is None else min(self.min_us, low)
         self.max_us = high if self.max_us is None else max(self.max_us, high)
         cycle = self.cycle_us
+        if cycle is None:
+            return
         gap = intervals > GAP_CYCLES * cycle
         lost = (2 * intervals[gap] + cycle) // (2 * cycle) - 1
         self.gaps += int(np.count_nonzero(gap))
@@ -216,11 +226,13 @@ class _MessageAccumulator:
         intervals = self.count - 1
         p99_us = self.jitter.percentile(JITTER_PERCENTILE)
         mean_us = (self.last_us - self.first_us) / intervals if intervals > 0 else None
+        counts = {name: getattr(self, name) for name in MESSAGE_COUNTS}
+        unmeasured = (*(_CYCLE_COUNTS if self.cycle_us is None else ()), *(() if self.checks_e2e else _E2E_COUNTS))
+        counts.update(dict.fromkeys(unmeasured))
         return MessageStats(
             name=codec.name, frame_id=codec.frame_id, extended=codec.is_extended_frame, length=codec.length,
-            cycle_time_ms=self.cycle_us / 1000, cycle_mean_ms=_ms(mean_us), cycle_min_ms=_ms(self.min_us),
-            cycle_max_ms=_ms(self.max_us), jitter_p99_ms=_ms(p99_us),
-            **{name: getattr(self, name) for name in MESSAGE_COUNTS},
+            cycle_time_ms=_ms(self.cycle_us), cycle_mean_ms=_ms(mean_us), cycle_min_ms=_ms(self.min_us),
+            cycle_max_ms=_ms(self.max_us), jitter_p99_ms=_ms(p99_us), **counts,
         )
 
 
@@ -285,7 +297,7 @@ class FrameCensus:
 class BusStatistics:
     """Accumulates :class:`BusSummary` over the blocks of one channel of a trace."""
 
-    def __init__(self, codec: Codec, bitrate: int) -> None:
+    def __init__(self, codec: Codec | TraceCodec, bitrate: int) -> None:
         self.codec = codec
         self.bitrate = bitrate
         self.census = FrameCensus()
@@ -315,7 +327,9 @@ class BusStatistics:
             return bits / capacity if capacity > 0 else None
 
         def predicted(bits: Callable[[bool, int], int]) -> float:
-            return sum(bits(m.is_extended_frame, m.length) * 1e6 / m.cycle_time_us for m in self.codec) / self.bitrate
+            """The load of the DBC's messages on their cycles (those with a cycle time)."""
+            return sum(bits(m.is_extended_frame, m.length) * 1e6 / m.cycle_time_us
+                       for m in self.codec if m.cycle_time_us) / self.bitrate
 
         messages = tuple(accumulator.result() for accumulator in self._messages)
         by_stuffing: dict[str, Any] = {f"bits_{stuffing}": bits for stuffing, bits in self.bits.items()}
@@ -331,7 +345,7 @@ class BusStatistics:
             bus_load=bus_load,
             frame_kinds=FrameKinds(
                 error=census.error_frames, remote=census.remote_frames, **census.not_data,
-                dlc=sum(m.dlc_errors for m in messages), crc=sum(m.crc_errors for m in messages),
-                counter_repeat=sum(m.counter_repeats for m in messages),
-                counter_skip=sum(m.counter_skips for m in messages)),
+                dlc=sum(m.dlc_errors for m in messages), crc=sum(m.crc_errors or 0 for m in messages),
+                counter_repeat=sum(m.counter_repeats or 0 for m in messages),
+                counter_skip=sum(m.counter_skips or 0 for m in messages)),
         )
