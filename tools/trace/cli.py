@@ -243,10 +243,10 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _monitor(args: argparse.Namespace) -> int:
     from can_io.bus import open_bus_from_args
-    from can_io.codec import load_codec
+    from tools.trace.dbc import load_trace_codec
     from tools.trace.monitor import BusMonitor, run_monitor
 
-    codec = load_codec(args.dbc)
+    codec = load_trace_codec(args.dbc)
     monitor = BusMonitor(codec, getattr(args, "bitrate", None) or codec.baudrate or 500_000)
     with open_bus_from_args(args) as bus:
         run_monitor(bus, monitor, sys.stdout, args.duration, args.refresh)

@@ -21,9 +21,10 @@ import can
 import numpy as np
 
 from can_io.codec import Codec
+from tools.trace.dbc import TraceCodec
 from tools.trace.decode import TraceDecoder
 from tools.trace.frames import ChannelNames, block_from_messages
-from tools.trace.report import frame_kinds_line, id_hex, number
+from tools.trace.report import count_text, frame_kinds_line, id_hex, number
 from tools.trace.stats import BusStatistics, BusSummary
 
 CLEAR_SCREEN = "\x1b[H\x1b[2J"
@@ -33,7 +34,7 @@ DEFAULT_REFRESH_S = 0.5
 class BusMonitor:
     """Running statistics and latest values of the frames given to :meth:`add`."""
 
-    def __init__(self, codec: Codec, bitrate: int) -> None:
+    def __init__(self, codec: Codec | TraceCodec, bitrate: int) -> None:
         self.statistics = BusStatistics(codec, bitrate)
         self.decoder = TraceDecoder(codec)
         self.channels = ChannelNames()
@@ -71,10 +72,12 @@ class BusMonitor:
             rate = 1000.0 / stats.cycle_mean_ms if stats.cycle_mean_ms else None
             values = ", ".join(f"{name} {_value(value)}{self.units[name]}"
                                for name, value in self.latest.get(stats.name, {}).items())
+            cycle = "-" if stats.cycle_time_ms is None else f"{stats.cycle_time_ms:g}"
             lines.append(f"{id_hex(stats.frame_id, stats.extended):<6} {stats.name:<17} {stats.count:>8,} "
-                         f"{number(rate, 1):>8} {stats.cycle_time_ms:>6g} {number(stats.cycle_mean_ms):>8} "
-                         f"{number(stats.jitter_p99_ms):>8} {stats.gaps:>5} {stats.counter_repeats:>7} "
-                         f"{stats.counter_skips:>8} {stats.crc_errors:>5} {stats.dlc_errors:>5}  {values}")
+                         f"{number(rate, 1):>8} {cycle:>6} {number(stats.cycle_mean_ms):>8} "
+                         f"{number(stats.jitter_p99_ms):>8} {count_text(stats.gaps):>5} "
+                         f"{count_text(stats.counter_repeats):>7} {count_text(stats.counter_skips):>8} "
+                         f"{count_text(stats.crc_errors):>5} {stats.dlc_errors:>5}  {values}")
         if summary.unknown_ids:
             lines.append("not in the DBC: " + ", ".join(f"{id_hex(u.frame_id, u.extended)}: {u.count:,}"
                                                         for u in summary.unknown_ids))
@@ -85,10 +88,10 @@ class BusMonitor:
         """One line for a non-terminal output: totals so far."""
         summary = self.summary()
         messages = summary.messages
-        return (f"{elapsed_s:.1f} s: {summary.frames:,} frames, CRC errors {sum(m.crc_errors for m in messages)}, "
-                f"DLC errors {sum(m.dlc_errors for m in messages)}, counter repeats "
-                f"{sum(m.counter_repeats for m in messages)}, skips {sum(m.counter_skips for m in messages)}, "
-                f"gaps {sum(m.gaps for m in messages)}, unknown IDs {sum(u.count for u in summary.unknown_ids)}")
+        kinds = summary.frame_kinds
+        return (f"{elapsed_s:.1f} s: {summary.frames:,} frames, CRC errors {kinds.crc}, DLC errors {kinds.dlc}, "
+                f"counter repeats {kinds.counter_repeat}, skips {kinds.counter_skip}, "
+                f"gaps {sum(m.gaps or 0 for m in messages)}, unknown IDs {sum(u.count for u in summary.unknown_ids)}")
 
 
 def _value(value: float) -> str:

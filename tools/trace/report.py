@@ -66,7 +66,7 @@ def number(value: float | None, decimals: int = 3) -> str:
     return "-" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
 
 
-def _count(value: int | None, lost: int | None = None) -> str:
+def count_text(value: int | None, lost: int | None = None) -> str:
     """A count ("-" when not measurable), with the frames it lost in brackets when given."""
     if value is None:
         return "-"
@@ -82,10 +82,10 @@ _COLUMNS = (
     ("min", 8, lambda m: number(m.cycle_min_ms)),
     ("max", 8, lambda m: number(m.cycle_max_ms)),
     ("p99 jit", 8, lambda m: number(m.jitter_p99_ms)),
-    ("gaps(lost)", 11, lambda m: _count(m.gaps, m.frames_lost_in_gaps)),
-    ("ctr rep", 7, lambda m: _count(m.counter_repeats)),
-    ("skip(lost)", 11, lambda m: _count(m.counter_skips, m.frames_lost_by_counter)),
-    ("CRC", 5, lambda m: _count(m.crc_errors)),
+    ("gaps(lost)", 11, lambda m: count_text(m.gaps, m.frames_lost_in_gaps)),
+    ("ctr rep", 7, lambda m: count_text(m.counter_repeats)),
+    ("skip(lost)", 11, lambda m: count_text(m.counter_skips, m.frames_lost_by_counter)),
+    ("CRC", 5, lambda m: count_text(m.crc_errors)),
     ("DLC", 5, lambda m: str(m.dlc_errors)),
 )
 

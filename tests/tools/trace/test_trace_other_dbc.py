@@ -3,11 +3,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import can
 import pandas as pd
 import pytest
 
 from tools.trace.analyse import analyse_trace
+from tools.trace.dbc import load_trace_codec
 from tools.trace.export import export_trace
+from tools.trace.monitor import BusMonitor
 from tools.trace.outputs import trace_report
 
 OTHER_DBC = """VERSION ""
@@ -99,3 +102,12 @@ def test_decode_to_a_table_with_any_dbc(tmp_path: Path, other: tuple[Path, Path]
     assert engine["EngineData.EngineSpeed [rpm]"].tolist() == [
         int.from_bytes((k * 40 & 0xFFFF).to_bytes(2, "big"), "little") * 0.25 for k in sent]
     assert table.loc[table["message"] == "WheelSpeeds", "WheelSpeeds.FrontLeft [km/h]"].eq(10.0).all()
+
+
+def test_the_monitor_shows_any_dbc(other: tuple[Path, Path]) -> None:
+    trace, dbc = other
+    monitor = BusMonitor(load_trace_codec(dbc), 250_000)
+    monitor.add(list(can.LogReader(trace)))
+    engine_line = next(line for line in monitor.lines(4.0) if "EngineData" in line)
+    assert "CoolantTemp 50 degC" in engine_line and f"{ENGINE_FRAMES:>8,}" in engine_line
+    assert "CRC errors 0" in monitor.status_line(4.0) and "gaps 1" in monitor.status_line(4.0)
