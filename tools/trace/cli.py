@@ -1,10 +1,12 @@
-"""Analyse CAN traces of the ladder bus (candump -L .log, .asc, .blf, .trc, .csv; also .gz).
+"""Analyse CAN traces of the ladder bus (candump -L .log, candump -ta screen output, .asc, .blf, .mf4, .trc,
+.csv; also .gz).
 
 `ladder trace report TRACE` prints per-message timing (cycle, jitter, gaps), E2E errors
 (alive counter, CRC, DLC), frames not in the DBC and the bus load, and writes the same
 as JSON for scripts; where the trace has the signals, also the control metrics (sway,
 damping, settling, tracking delay, spectra) and their figures; --html writes one
 self-contained page.
+`decode TRACE --to OUT.parquet|OUT.csv` writes the decoded signals as a table,
 `compare A B` sets two traces' control metrics side by side, `replay TRACE` checks the
 ECU's recorded frames bit for bit against the fixed-point reference, `monitor` watches
 a live bus.
@@ -47,6 +49,13 @@ SHARED_OPTIONS: dict[str, dict[str, object]] = {
                           "warning on stderr (default: refuse it)"},
 }
 
+#: `trace decode --help`
+DECODE_DESCRIPTION = ("Every frame of a DBC message with the DBC's length, in time order, as one row: 'timestamp [s]', "
+                      "'message', 'crc_ok' (E2E CRC-8), the alive counter and every signal as 'Message.Signal [unit]' "
+                      "(physical: raw * factor + offset; with --raw the raw integers, 'Message.Signal'), empty in "
+                      "the rows of other messages. Written block by block (bounded memory); a bad trace leaves no "
+                      "file.")
+
 
 def _add_shared(parser: argparse.ArgumentParser, what: str, *options: str) -> None:
     """Add each of ``options`` (keys of :data:`SHARED_OPTIONS`) to ``parser``; ``what`` the
@@ -73,7 +82,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         description="Per-message statistics (count, cycle time mean/min/max, p99 jitter against GenMsgCycleTime, "
                     "gaps, alive-counter repeats/skips, CRC and DLC errors), frames not in the DBC, and the bus "
                     "load (unstuffed, exact and worst-case bit stuffing). Times in ms.")
-    report.add_argument("trace", metavar="TRACE", help="trace file: candump -L .log, .asc, .blf, .trc, .csv (or .gz)")
+    report.add_argument("trace", metavar="TRACE", help="trace file: candump -L .log, candump -ta screen output, .asc, "
+                                                       ".blf, .mf4, .trc, .csv (or .gz)")
     report.add_argument("--out", metavar="DIR", help="write TRACE-NAME.report.txt and .report.json into DIR")
     report.add_argument("--bitrate", metavar="BIT_S", type=argtypes.bitrate,
                         help="bus bitrate in bit/s (default: the DBC's Baudrate)")
@@ -87,13 +97,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
                 "--quiet")
 
-    decode = _subcommand(
-        commands, "decode", _decode, help="the decoded signals as a Parquet or CSV table (pandas, polars)",
-        description="Every frame of a DBC message with the DBC's length, in time order, as one row: "
-                    "'timestamp [s]', 'message', 'crc_ok' (E2E CRC-8), the alive counter and every signal as "
-                    "'Message.Signal [unit]' (physical: raw * factor + offset; with --raw the raw integers, "
-                    "'Message.Signal'), empty in the rows of other messages. Written block by block (bounded "
-                    "memory); a bad trace leaves no file.")
+    decode = _subcommand(commands, "decode", _decode, help="the decoded signals as a Parquet or CSV table (pandas, "
+                         "polars)", description=DECODE_DESCRIPTION)
     decode.add_argument("trace", metavar="TRACE", help="trace file (formats as for `report`)")
     decode.add_argument("--to", metavar="OUT", required=True, help="the table: OUT.parquet or OUT.csv")
     decode.add_argument("--raw", action="store_true", help="raw integers instead of physical values")

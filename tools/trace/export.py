@@ -130,7 +130,7 @@ def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], 
         staged = StagedFile(path)
     except OutputError as error:
         raise TraceError(str(error)) from None
-    rows, messages = 0, set()
+    rows, messages = 0, set[str]()
     try:
         writer = (pyarrow.parquet.ParquetWriter(staged.path, schema) if path.suffix.lower() == ".parquet"
                   else pyarrow.csv.CSVWriter(staged.path, schema))

@@ -69,14 +69,14 @@ def screen_message(line: str, path: str, number: int) -> can.Message:
                          "(or `candump -ta`)", path, number)
     identifier, length = int(match["id"], 16), int(match["length"])
     rest = match["rest"] or ""
-    common = {"timestamp": _seconds(match["time"].strip(), path, number), "channel": match["channel"],
-              "is_rx": match["direction"] != "TX"}
+    timestamp, channel = _seconds(match["time"].strip(), path, number), match["channel"]
+    is_rx = match["direction"] != "TX"
     if identifier & CAN_ERR_FLAG and len(match["id"]) == 8:
-        return can.Message(is_error_frame=True, **common)
+        return can.Message(timestamp=timestamp, channel=channel, is_rx=is_rx, is_error_frame=True)
     extended = len(match["id"]) > 3
     if rest.startswith("remote request"):
-        return can.Message(arbitration_id=identifier, is_extended_id=extended, is_remote_frame=True, dlc=length,
-                           **common)
+        return can.Message(timestamp=timestamp, channel=channel, is_rx=is_rx, arbitration_id=identifier,
+                           is_extended_id=extended, is_remote_frame=True, dlc=length)
     fields = rest.split()
     data = fields[:length]
     if len(data) < length or not all(_HEX_BYTE.fullmatch(byte) for byte in data):
@@ -87,8 +87,8 @@ def screen_message(line: str, path: str, number: int) -> can.Message:
         raise TraceError(f"unexpected {trailer[:40]!r} after the data (only the ASCII column of `candump -a` may "
                          f"follow): {line.strip()[:120]!r}; {HINT}", path, number)
     is_fd = len(match["length"]) == 2 and (match["length"][0] == "0" or length > 8)
-    return can.Message(arbitration_id=identifier & CAN_ID_MASK, is_extended_id=extended, is_fd=is_fd,
-                       data=bytes(int(byte, 16) for byte in data), **common)
+    return can.Message(timestamp=timestamp, channel=channel, is_rx=is_rx, arbitration_id=identifier & CAN_ID_MASK,
+                       is_extended_id=extended, is_fd=is_fd, data=bytes(int(byte, 16) for byte in data))
 
 
 def _seconds(stamp: str, path: str, number: int) -> float:
