@@ -13,6 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from test_trace_control_support import hil_trace
+from tools.trace.analyse import analyse_trace, decode_trace
 from tools.trace.candump import read_candump
 from tools.trace.errors import TraceError
 from tools.trace.formats import TraceReader
@@ -186,3 +188,16 @@ def test_an_unknown_extension_and_content_is_refused(tmp_path: Path) -> None:
     path.write_text("shopping list\nmilk\n")
     with pytest.raises(TraceError, match=r"notes.txt, line 1: cannot tell the trace format .* supported: candump"):
         TraceReader(path)
+
+
+def test_an_mf4_hil_trace_reports_and_decodes_as_its_candump_log() -> None:
+    """`ladder hil --trace run.mf4` and `run.log` of the same run: the same statistics and columns."""
+    log, mf4 = (hil_trace("mf4_pair", suffix, duration_s=1.0, jitter_us=100) for suffix in (".log", ".mf4"))
+    from_log, from_mf4 = analyse_trace(log), analyse_trace(mf4)
+    assert from_mf4.format == "mf4" and from_mf4.bus.frames == from_log.bus.frames > 0
+    assert from_mf4.bus.messages == from_log.bus.messages and from_mf4.bus.bus_load == from_log.bus.bus_load
+    columns_log, columns_mf4 = decode_trace(log), decode_trace(mf4)
+    for name, decoded in columns_log.items():
+        np.testing.assert_allclose(columns_mf4[name].timestamp, decoded.timestamp, rtol=0, atol=1e-6)
+        for signal, values in decoded.raw.items():
+            np.testing.assert_array_equal(columns_mf4[name].raw[signal], values, err_msg=f"{name}.{signal}")

@@ -33,7 +33,7 @@ def cycle_frame(frames: list[tuple[int, int, bytes]], codec: Codec, frame_id: in
                 if fid == frame_id and message.as_dict(message.decode(data).values)[signal] == k)
 
 
-@pytest.mark.parametrize("suffix", [".log", ".blf"])
+@pytest.mark.parametrize("suffix", [".log", ".blf", ".mf4"])
 def test_a_lockstep_hil_trace_with_bus_faults_replays_clean(suffix: str, capsys: pytest.CaptureFixture[str]) -> None:
     trace = faulty_run(suffix)
     assert cli.main(["trace", "replay", str(trace), "--quiet"]) == 0
