@@ -12,7 +12,7 @@ import pytest
 
 from can_io.defaults import TRACE_FORMATS
 from can_io.nodes.frames import Frame
-from can_io.nodes.trace import WRITERS, TraceError, TraceWriter
+from can_io.nodes.trace import MF4_BATCH_FRAMES, WRITERS, TraceError, TraceWriter
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario
 
@@ -111,3 +111,13 @@ def test_a_trace_in_a_missing_folder_creates_it(tmp_path: Path) -> None:
     with TraceWriter(target) as writer:
         writer.record(0.0, Frame(0x100, bytes(4)))
     assert len(list(can.LogReader(target))) == 1
+
+
+def test_an_mf4_of_several_batches_keeps_every_frame_in_order(tmp_path: Path) -> None:
+    frames = [(k * 0.0005, Frame(0x100 + k % 7, k.to_bytes(4, "little"))) for k in range(2 * MF4_BATCH_FRAMES + 5)]
+    with TraceWriter(tmp_path / "long.mf4") as writer:
+        for t_s, frame in frames:
+            writer.record(t_s, frame)
+    read = list(can.MF4Reader(tmp_path / "long.mf4"))
+    assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in frames]
+    assert [m.timestamp for m in read] == pytest.approx([t for t, _ in frames], abs=1e-6)
