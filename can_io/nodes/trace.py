@@ -32,6 +32,7 @@ import numpy as np
 
 from can_io.errors import CanIoError
 from can_io.files import OutputError, StagedFile, check_output_location
+from can_io.mf4 import load_mf4
 from can_io.nodes.frames import Frame
 
 
@@ -86,6 +87,7 @@ class RunStartMF4Writer(can.MF4Writer):
     reach asammdf in batches (:class:`_BatchedExtend`): 4x faster for a HIL run."""
 
     def __init__(self, file: Any, **kwargs: Any) -> None:
+        load_mf4()
         super().__init__(file, **kwargs)
         self._mdf = _BatchedExtend(self._mdf)
 

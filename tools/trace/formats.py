@@ -33,6 +33,8 @@ import can
 from can.io.asc import ASC_MESSAGE_REGEX
 from can.io.blf import BLFParseError
 
+from can_io.mf4 import load_mf4
+
 from tools.trace.candump import read_candump
 from tools.trace.errors import TraceError, TruncatedTraceError, TruncatedTraceWarning
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
@@ -150,6 +152,7 @@ class TraceReader:
     def _mf4_reader(self) -> can.MF4Reader:
         """python-can's MF4 reader on the file (asammdf reads the whole MDF structure when it opens)."""
         compressed = self._stream is not self._raw
+        load_mf4()
         try:
             return READERS["mf4"](io.BytesIO(self._stream.read()) if compressed else self.path)
         except NotImplementedError as error:  # python-can without asammdf

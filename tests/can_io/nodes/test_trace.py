@@ -1,6 +1,7 @@
 """Traces: python-can's writers, readable by cantools and python-can, written atomically."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import time
@@ -11,12 +12,14 @@ import can
 import pytest
 
 from can_io.defaults import TRACE_FORMATS
+from can_io.mf4 import load_mf4
 from can_io.nodes.frames import Frame
 from can_io.nodes.trace import MF4_BATCH_FRAMES, WRITERS, TraceError, TraceWriter
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario
 
 REPO = Path(__file__).resolve().parents[3]
+load_mf4()  # python-can's MF4 classes, used directly below (can_io.mf4)
 CANTOOLS = Path(sys.executable).with_name("cantools")
 
 
@@ -121,3 +124,22 @@ def test_an_mf4_of_several_batches_keeps_every_frame_in_order(tmp_path: Path) ->
     read = list(can.MF4Reader(tmp_path / "long.mf4"))
     assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in frames]
     assert [m.timestamp for m in read] == pytest.approx([t for t, _ in frames], abs=1e-6)
+
+
+def test_asammdf_is_imported_with_the_first_mf4_not_with_python_can(tmp_path: Path) -> None:
+    """`import tools` defers python-can's import of asammdf (~1.3 s); load_mf4 makes its MF4 classes work."""
+    script = f"""
+import sys, tools, can
+assert "asammdf" not in sys.modules and can.io.mf4.asammdf is None
+from can_io.mf4 import load_mf4
+load_mf4()
+with can.Logger({str(tmp_path / "x.mf4")!r}) as writer:
+    writer.on_message_received(can.Message(timestamp=1.0, arbitration_id=0x100, data=b"ab", is_extended_id=False))
+(message,) = can.LogReader({str(tmp_path / "x.mf4")!r})
+assert (message.arbitration_id, bytes(message.data)) == (0x100, b"ab")
+import asammdf
+print("ok")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert done.returncode == 0 and done.stdout == "ok\n", done.stderr
