@@ -23,7 +23,7 @@ logged() {  # run "$@" with its output in $log; on failure show the end of it
 
 # command (or file) that proves the package is installed -> Debian package
 declare -A host_needs=(
-    [cansend]=can-utils [candump]=can-utils [canplayer]=can-utils
+    [cansend]=can-utils [candump]=can-utils [canplayer]=can-utils [log2asc]=can-utils [log2long]=can-utils
     [ip]=iproute2 [modprobe]=kmod
 )
 declare -A vm_needs=(

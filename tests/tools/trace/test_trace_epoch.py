@@ -75,3 +75,14 @@ def test_log2asc_converts_a_lockstep_trace_without_artefacts(tmp_path: Path) -> 
     stamps = [message.timestamp for message in can.LogReader(trace)]
     assert headers == 1
     assert times == pytest.approx([stamp - stamps[0] for stamp in stamps], abs=1e-6)
+
+
+def test_ladder_hil_writes_an_mf4_trace(tmp_path: Path) -> None:
+    trace = tmp_path / "out" / "hil.mf4"
+    done = subprocess.run([sys.executable, "-m", "tools.cli", "hil", "--duration", "0.3", "--trace", str(trace)],
+                          capture_output=True, text=True, cwd=REPO, timeout=60,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert done.returncode == 0, done.stderr
+    stamps = [message.timestamp for message in can.MF4Reader(trace)]
+    assert f"trace: {trace} ({len(stamps)} frames)" in done.stdout
+    assert 0 < stamps[0] < 0.01 and stamps == sorted(stamps)

@@ -56,7 +56,8 @@ def test_candump_ta_a_x_reads_as_the_log(tmp_path: Path) -> None:
     assert_same_frames(screen, log)
 
 
-@pytest.mark.skipif(shutil.which("log2long") is None, reason="can-utils' log2long is not installed")
+@pytest.mark.skipif(shutil.which("log2long") is None,
+                    reason="can-utils' log2long is not installed (apt-get install can-utils, or tools/vcan/install.sh host)")
 def test_log2long_output_reads_as_the_log(tmp_path: Path) -> None:
     converted = subprocess.run(["log2long"], input=LOG, capture_output=True, text=True, check=True, timeout=30)
     _, screen = frames(tmp_path, "run.long", converted.stdout)
