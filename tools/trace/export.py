@@ -121,13 +121,17 @@ def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], 
                  dbc: str | os.PathLike[str] | None = None, channel: str | None = None, raw: bool = False,
                  partial: bool = False, progress: Progress | None = None) -> ExportSummary:
     """Decode ``trace`` into the table ``target`` (``.parquet`` or ``.csv``; physical values, or raw with
-    ``raw``); a bad trace leaves no file (and an older ``target`` as it was)."""
+    ``raw``; a missing folder is created); a bad trace leaves no file (and an older ``target`` as it was)."""
     path = check_table_path(target)
     codec = load_trace_codec(dbc)
     decoder = TraceDecoder(codec)
     schema = table_schema(decoder, raw)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         staged = StagedFile(path)
+    except OSError as error:
+        raise TraceError(f"--to {path}: cannot create folder {path.parent} ({error.strerror}); choose a writable "
+                         "folder") from None
     except OutputError as error:
         raise TraceError(str(error)) from None
     rows, messages = 0, set[str]()

@@ -92,3 +92,8 @@ def test_the_cli_writes_the_table(tmp_path: Path, trace: Path) -> None:
                            "--quiet"], capture_output=True, text=True, cwd=REPO, timeout=60)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(f"{target}: {len(pd.read_csv(target)):,} frames of 10 messages")
+
+
+def test_a_missing_folder_of_the_table_is_created(tmp_path: Path, trace: Path) -> None:
+    target = tmp_path / "tables" / "run" / "signals.parquet"
+    assert export_trace(trace, target).rows == len(pd.read_parquet(target)) > 0
