@@ -16,7 +16,7 @@ for _name, _value in BLAS_THREADS.items():
     os.environ.setdefault(_name, _value)
 
 # python-can imports asammdf (and pandas, ~1.3 s) for its MF4 classes when imported: on first use instead.
-from can_io.mf4 import defer_asammdf  # noqa: E402
+from tools.defer_asammdf import defer_asammdf  # noqa: E402
 
 defer_asammdf()
 
