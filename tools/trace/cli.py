@@ -1,10 +1,12 @@
-"""Analyse CAN traces of the ladder bus (candump -L .log, .asc, .blf, .trc, .csv; also .gz).
+"""Analyse CAN traces of the ladder bus (candump -L .log, candump -ta screen output, .asc, .blf, .mf4, .trc,
+.csv; also .gz).
 
 `ladder trace report TRACE` prints per-message timing (cycle, jitter, gaps), E2E errors
 (alive counter, CRC, DLC), frames not in the DBC and the bus load, and writes the same
 as JSON for scripts; where the trace has the signals, also the control metrics (sway,
 damping, settling, tracking delay, spectra) and their figures; --html writes one
 self-contained page.
+`decode TRACE --to OUT.parquet|OUT.csv` writes the decoded signals as a table,
 `compare A B` sets two traces' control metrics side by side, `replay TRACE` checks the
 ECU's recorded frames bit for bit against the fixed-point reference, `monitor` watches
 a live bus.
@@ -16,6 +18,7 @@ import contextlib
 import json
 import sys
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -41,7 +44,17 @@ SHARED_OPTIONS: dict[str, dict[str, object]] = {
                       "help": "sway signal: the ECU's v0_hat (EcuDiagObserver), the strain gauge as deflection, "
                               "or auto: v0_hat when present (default)"},
     "--quiet": {"action": "store_true", "help": "no progress messages on stderr"},
+    "--partial": {"action": "store_true",
+                  "help": "read a truncated trace (cut in the middle of a frame) up to its last whole frame, with a "
+                          "warning on stderr (default: refuse it)"},
 }
+
+#: `trace decode --help`
+DECODE_DESCRIPTION = ("Every frame of a DBC message with the DBC's length, in time order, as one row: 'timestamp [s]', "
+                      "'message', 'crc_ok' (E2E CRC-8), the alive counter and every signal as 'Message.Signal [unit]' "
+                      "(physical: raw * factor + offset; with --raw the raw integers, 'Message.Signal'), empty in "
+                      "the rows of other messages. Written block by block (bounded memory); a bad trace leaves no "
+                      "file.")
 
 
 def _add_shared(parser: argparse.ArgumentParser, what: str, *options: str) -> None:
@@ -62,14 +75,15 @@ def _subcommand(commands: argparse._SubParsersAction, name: str, main: Callable[
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """The `trace` sub-commands: report, compare, replay, monitor."""
+    """The `trace` sub-commands: report, decode, compare, replay, monitor."""
     commands = parser.add_subparsers(dest="trace_command", metavar="SUBCOMMAND", required=True)
     report = _subcommand(
         commands, "report", _report, help="per-message statistics and bus load of a trace",
         description="Per-message statistics (count, cycle time mean/min/max, p99 jitter against GenMsgCycleTime, "
                     "gaps, alive-counter repeats/skips, CRC and DLC errors), frames not in the DBC, and the bus "
                     "load (unstuffed, exact and worst-case bit stuffing). Times in ms.")
-    report.add_argument("trace", metavar="TRACE", help="trace file: candump -L .log, .asc, .blf, .trc, .csv (or .gz)")
+    report.add_argument("trace", metavar="TRACE", help="trace file: candump -L .log, candump -ta screen output, .asc, "
+                                                       ".blf, .mf4, .trc, .csv (or .gz)")
     report.add_argument("--out", metavar="DIR", help="write TRACE-NAME.report.txt and .report.json into DIR")
     report.add_argument("--bitrate", metavar="BIT_S", type=argtypes.bitrate,
                         help="bus bitrate in bit/s (default: the DBC's Baudrate)")
@@ -80,7 +94,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                               "the signals it needs")
     control.add_argument("--no-control", dest="control", action="store_const", const=False,
                          help="bus statistics only")
-    _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
+    _add_shared(report, "the report", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
+                "--quiet")
+
+    decode = _subcommand(commands, "decode", _decode, help="the decoded signals as a Parquet or CSV table (pandas, "
+                         "polars)", description=DECODE_DESCRIPTION)
+    decode.add_argument("trace", metavar="TRACE", help="trace file (formats as for `report`)")
+    decode.add_argument("--to", metavar="OUT", required=True, help="the table: OUT.parquet or OUT.csv")
+    decode.add_argument("--raw", action="store_true", help="raw integers instead of physical values")
+    _add_shared(decode, "the table", "--dbc", "--channel", "--partial", "--quiet")
 
     compare = _subcommand(
         commands, "compare", _compare, help="control metrics of two traces side by side (A, B, B/A) with overlaid figures",
@@ -90,7 +112,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     compare.add_argument("traces", metavar="TRACE", nargs=2, help="the two traces, A then B")
     compare.add_argument("--labels", metavar="LABEL", nargs=2, help="names of A and B (default: the file names)")
     compare.add_argument("--out", metavar="DIR", help="write compare.txt, compare.json and the PNG figures into DIR")
-    _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--quiet")
+    _add_shared(compare, "the comparison", "--dbc", "--channel", "--json", "--html", "--sway-source", "--partial",
+                "--quiet")
 
     replay = _subcommand(
         commands, "replay", _replay, help="replay the ECU's recorded inputs through the fixed-point reference, compare bit for bit",
@@ -106,7 +129,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     replay.add_argument("--observer", choices=OBSERVER_VARIANTS,
                         help="the observer variant the ECU must have run (default: Status_Observer of the trace; "
                              "another value than the trace's is refused)")
-    _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--quiet")
+    _add_shared(replay, "the outcome", "--dbc", "--channel", "--json", "--partial", "--quiet")
 
     monitor = _subcommand(
         commands, "monitor", _monitor, help="watch a live bus: rates, jitter, counter and CRC errors, latest values",
@@ -123,7 +146,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    return int(args._trace_main(args))
+    """Run the sub-command; a truncated trace read with --partial is named in one warning line on stderr."""
+    from tools.trace.errors import TruncatedTraceWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TruncatedTraceWarning)
+        try:
+            return int(args._trace_main(args))
+        finally:
+            for text in dict.fromkeys(str(w.message) for w in caught if w.category is TruncatedTraceWarning):
+                sys.stderr.write(f"ladder trace: warning: {text}\n")
 
 
 @contextlib.contextmanager
@@ -163,9 +195,20 @@ def _report(args: argparse.Namespace) -> int:
     with _progress(args, Path(args.trace).name) as progress:
         output = trace_report(args.trace, dbc=args.dbc, channel=args.channel, bitrate=args.bitrate, control=control,
                               figures=control is not False and (out is not None or args.html is not None),
-                              sway_source=args.sway_source, progress=progress)
+                              sway_source=args.sway_source, progress=progress, partial=args.partial)
     write_files(trace_report_files(output, args.trace, out, _json_file(args), _file(args.html)))
     _print(args, output)
+    return 0
+
+
+def _decode(args: argparse.Namespace) -> int:
+    from tools.trace.export import check_table_path, export_text, export_trace
+
+    check_table_path(args.to)
+    with _progress(args, Path(args.trace).name) as progress:
+        summary = export_trace(args.trace, args.to, dbc=args.dbc, channel=args.channel, raw=args.raw,
+                               partial=args.partial, progress=progress)
+    sys.stdout.write(export_text(summary, args.raw))
     return 0
 
 
@@ -180,7 +223,7 @@ def _compare(args: argparse.Namespace) -> int:
     paths = (args.traces[0], args.traces[1])
     labels = tuple(args.labels) if args.labels else default_labels(paths)
     with _progress(args, " and ".join(Path(path).name for path in paths)) as progress:
-        comparison = compare_traces(paths, labels, args.dbc, args.channel, args.sway_source, progress)
+        comparison = compare_traces(paths, labels, args.dbc, args.channel, args.sway_source, progress, args.partial)
     output = compare_output(comparison, figures=out is not None or args.html is not None)
     write_files(report_files(output, f"Trace comparison: {labels[0]} vs {labels[1]}", "compare", out,
                              _json_file(args), _file(args.html)))
@@ -194,7 +237,7 @@ def _replay(args: argparse.Namespace) -> int:
 
     with _progress(args, Path(args.trace).name) as progress:
         result = replay_trace(args.trace, args.dbc, channel=args.channel, mode=args.mode, observer=args.observer,
-                              progress=progress)
+                              progress=progress, partial=args.partial)
     encoded = json.dumps(replay_json(result), indent=2) + "\n"
     json_path = _json_file(args)
     if json_path is not None:
@@ -205,10 +248,10 @@ def _replay(args: argparse.Namespace) -> int:
 
 def _monitor(args: argparse.Namespace) -> int:
     from can_io.bus import open_bus_from_args
-    from can_io.codec import load_codec
+    from tools.trace.dbc import load_trace_codec
     from tools.trace.monitor import BusMonitor, run_monitor
 
-    codec = load_codec(args.dbc)
+    codec = load_trace_codec(args.dbc)
     monitor = BusMonitor(codec, getattr(args, "bitrate", None) or codec.baudrate or 500_000)
     with open_bus_from_args(args) as bus:
         run_monitor(bus, monitor, sys.stdout, args.duration, args.refresh)

@@ -1,8 +1,10 @@
 """Opening a trace file: format detection and block readers for every format.
 
 Formats: candump ``-L`` logs (``.log``, read by the fast reader of
-:mod:`tools.trace.candump`), Vector ASC (``.asc``), Vector BLF (``.blf``), PEAK TRC
-(``.trc``) and python-can CSV (``.csv``), the last four through python-can's readers;
+:mod:`tools.trace.candump`), candump's screen output with time stamps (``candump -ta``,
+``log2long``: :mod:`tools.trace.screen`), Vector ASC (``.asc``), Vector BLF (``.blf``), ASAM MDF 4
+(``.mf4``, python-can's reader on ``asammdf``), PEAK TRC (``.trc``) and python-can CSV
+(``.csv``), the last five through python-can's readers;
 any of them gzip-compressed (``.log.gz``). The format is taken from the content when
 the content says it (so a ``.log`` that holds ASC is read as ASC), else from the
 extension. Text files read through python-can are watched line by line: a line of
@@ -13,12 +15,15 @@ its header says) are refused with the line number or byte position.
 """
 from __future__ import annotations
 
+import gc
 import gzip
 import io
 import logging
 import os
 import re
 import struct
+import sys
+import warnings
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
@@ -28,17 +33,23 @@ import can
 from can.io.asc import ASC_MESSAGE_REGEX
 from can.io.blf import BLFParseError
 
+from can_io.mf4 import load_mf4
+
 from tools.trace.candump import read_candump
-from tools.trace.errors import TraceError
+from tools.trace.errors import TraceError, TruncatedTraceError, TruncatedTraceWarning
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
+from tools.trace.screen import read_screen
 from tools.trace.sniff import SCREEN_OUTPUT, line_format
 
-EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".trc": "trc", ".csv": "csv"}
-READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "trc": can.TRCReader, "csv": can.CSVReader}
+EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".mf4": "mf4", ".trc": "trc", ".csv": "csv"}
+READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "mf4": can.MF4Reader, "trc": can.TRCReader,
+           "csv": can.CSVReader}
+#: the first bytes of an MDF 4 file: finalised ("MDF     ") or still being written ("UnFinMF ")
+MDF_SIGNATURES = (b"MDF     4", b"UnFinMF ")
 BLOCK_MESSAGES = 8192
 SNIFF_BYTES = 8192
 _ASC_BLOCK = re.compile(r"(begin|end)\s+triggerblock\b", re.IGNORECASE)
-SUPPORTED = "candump -L .log, Vector .asc and .blf, PEAK .trc, python-can .csv (each also .gz)"
+SUPPORTED = "candump -L .log, candump -ta screen output, Vector .asc and .blf, ASAM MDF 4 .mf4, PEAK .trc, python-can .csv (each also .gz)"
 
 #: Lines that must each give one frame, per python-can text format.
 _FRAME_LINE = {
@@ -53,11 +64,14 @@ class TraceReader:
     """An open trace: ``format``, ``detected_by`` ("content" or "extension"), ``size`` (bytes on disk).
 
     Iterate ``blocks()``; ``position()`` is how far the reader got on disk (bytes), for progress reports;
-    ``channels`` names the channels the frames refer to. Use as a context manager.
+    ``channels`` names the channels the frames refer to. Use as a context manager. A file cut off in
+    the middle of a frame raises :class:`TruncatedTraceError`; with ``partial`` the blocks end at its
+    last whole frame instead, with a :class:`TruncatedTraceWarning` saying where it was cut.
     """
 
-    def __init__(self, path: str | os.PathLike[str]) -> None:
+    def __init__(self, path: str | os.PathLike[str], partial: bool = False) -> None:
         self.path = str(path)
+        self.partial = partial
         self.channels = ChannelNames()
         try:
             self._raw = open(path, "rb")  # closed by close()
@@ -105,21 +119,54 @@ class TraceReader:
     def blocks(self) -> Iterator[FrameBlock]:
         """Blocks of frames in file order; raises :class:`TraceError` for a bad file."""
         try:
+            yield from self._format_blocks()
+        except TruncatedTraceError as cut:
+            if not self.partial:
+                raise
+            where = cut.path if cut.line is None else f"{cut.path}, line {cut.line}"
+            warnings.warn(TruncatedTraceWarning(f"{where}: truncated ({cut.cut.split('; ')[0]}); read up to the last "
+                                                "whole frame before the cut (--partial)"), stacklevel=2)
+
+    def _format_blocks(self) -> Iterator[FrameBlock]:
+        try:
             if self.format == "candump":
                 yield from read_candump(self._stream, self.path, self.channels)
+            elif self.format == SCREEN_OUTPUT:
+                yield from read_screen(self._stream, self.path, self.channels)
             elif self.format == "blf":
                 counted = _CountedReads(self._stream)
                 reader = READERS["blf"](counted)
                 yield from self._python_can_blocks(reader, None)
                 if reader.file_size > counted.bytes:  # the writer puts the size in the header when it closes
-                    raise TraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, it holds "
-                                     f"{counted.bytes:,}; copy or export it again", self.path)
+                    raise TruncatedTraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, "
+                                              f"it holds {counted.bytes:,}; copy or export it again", self.path)
+            elif self.format == "mf4":
+                yield from self._python_can_blocks(self._mf4_reader(), None)
             else:
                 text = io.TextIOWrapper(self._stream, encoding="utf-8", newline=None)
                 lines = _WatchedLines(text, self.format, self.path)
                 yield from self._python_can_blocks(READERS[self.format](lines), lines)
-        except (EOFError, zlib.error, gzip.BadGzipFile) as error:
+        except (EOFError, zlib.error, gzip.BadGzipFile) as error:  # not read partially: the last chunk is lost
             raise TraceError(f"the compressed data is damaged or truncated ({error})", self.path) from None
+
+    def _mf4_reader(self) -> can.MF4Reader:
+        """python-can's MF4 reader on the file (asammdf reads the whole MDF structure when it opens)."""
+        compressed = self._stream is not self._raw
+        load_mf4()
+        try:
+            return READERS["mf4"](io.BytesIO(self._stream.read()) if compressed else self.path)
+        except NotImplementedError as error:  # python-can without asammdf
+            failure = f"cannot read MF4: {error}"
+        except Exception as error:  # noqa: BLE001 - asammdf raises many kinds for a damaged file
+            failure = (f"MF4 file is damaged or truncated (asammdf: {type(error).__name__}: {error}); an MDF file "
+                       "is readable only when its writer closed it: copy or export it again")
+        hook = sys.unraisablehook
+        sys.unraisablehook = lambda _: None  # asammdf's __del__ of the file it failed to open complains on stderr
+        try:
+            gc.collect()
+        finally:
+            sys.unraisablehook = hook
+        raise TraceError(failure, self.path)
 
     def _python_can_blocks(self, reader: can.io.generic.MessageReader,
                            lines: _WatchedLines | None) -> Iterator[FrameBlock]:
@@ -140,9 +187,17 @@ class TraceReader:
             while True:
                 try:
                     message = next(iterator, None)
-                except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError) as error:
+                except TruncatedTraceError:
+                    if batch:  # the frames before the cut, for a partial read
+                        yield block_from_messages(batch, self.channels)
+                    raise
+                except (ValueError, IndexError, KeyError, struct.error, BLFParseError, NotImplementedError,
+                        zlib.error) as error:
                     detail = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
-                    raise self._reader_error(detail, lines.number if lines is not None else None) from None
+                    failure = self._reader_error(detail, lines.number if lines is not None else None)
+                    if isinstance(failure, TruncatedTraceError) and batch:
+                        yield block_from_messages(batch, self.channels)
+                    raise failure from None
                 if warnings:
                     raise self._reader_error(*warnings[0])
                 if message is None:
@@ -155,17 +210,18 @@ class TraceReader:
                     batch = []
         finally:
             logger.removeFilter(hold_back)
-        if lines is not None:
-            lines.finish()
         if batch:
             yield block_from_messages(batch, self.channels)
+        if lines is not None:
+            lines.finish()
 
     def _reader_error(self, detail: str, line: int | None) -> TraceError:
         """python-can could not read the file: at ``line`` of a text format, else near the byte read last."""
         name = self.format.upper()
         if line is None:
-            return TraceError(f"{name} file is damaged or truncated near byte {self.position()} (python-can: {detail})",
-                              self.path)
+            message = f"{name} file is damaged or truncated near byte {self.position()} (python-can: {detail})"
+            at_end = self._raw.closed or self._raw.tell() >= self.size  # the binary reader ran out of bytes
+            return (TruncatedTraceError if at_end else TraceError)(message, self.path)
         return TraceError(f"python-can's {name} reader cannot read this line ({detail}); fix or remove it",
                           self.path, line)
 
@@ -216,9 +272,10 @@ class _WatchedLines:
         if block is not None:
             self._open_block = self.number if block.group(1).lower() == "begin" else None
         elif stripped and not line.endswith("\n"):
-            raise TraceError(f"the file ends in the middle of this line: truncated? {stripped[:120]!r} has no newline, "
-                             f"which the {self._format.upper()} writer puts after every line; remove the cut-off line "
-                             "(or end it with a newline if it is whole)", self._path, self.number)
+            raise TruncatedTraceError(f"the file ends in the middle of this line: truncated? {stripped[:120]!r} has "
+                                      f"no newline, which the {self._format.upper()} writer puts after every line; "
+                                      "remove the cut-off line (or end it with a newline if it is whole)",
+                                      self._path, self.number)
         if stripped:
             found = line_format(stripped)
             if found is not None and found != self._format:
@@ -242,9 +299,10 @@ class _WatchedLines:
         if self._pending:
             self._refuse(self._pending[0])
         if self._open_block is not None:
-            raise TraceError(f"the file ends without the `End TriggerBlock` of the trigger block begun on line "
-                             f"{self._open_block}: truncated? an ASC writer closes every block; copy or export the "
-                             "trace again (or add the line if the trace is whole)", self._path, self.number)
+            raise TruncatedTraceError(f"the file ends without the `End TriggerBlock` of the trigger block begun on "
+                                      f"line {self._open_block}: truncated? an ASC writer closes every block; copy or "
+                                      "export the trace again (or add the line if the trace is whole)",
+                                      self._path, self.number)
 
     def _refuse(self, number: int) -> None:
         raise TraceError(f"python-can's {self._format.upper()} reader skipped this frame line without reading it; "
@@ -258,6 +316,8 @@ def detect_format(head: bytes, extension: str) -> tuple[str, str]:
         raise TraceError("the file is empty; record a trace first (for instance `candump -L vcan0 > trace.log`)")
     if head.startswith(b"LOGG"):
         by_content = "blf"
+    elif head.startswith(MDF_SIGNATURES):
+        by_content = "mf4"
     else:
         text = head.decode("utf-8", "replace").lstrip("\ufeff")
         lines = text.splitlines()
@@ -267,9 +327,6 @@ def detect_format(head: bytes, extension: str) -> tuple[str, str]:
             raise TraceError("the file holds no CAN frames (only blank lines)")
         number, first = meaningful[0] if meaningful else (1, "")
         by_content = line_format(first)
-        if by_content == SCREEN_OUTPUT:
-            raise TraceError(f"this is candump's screen output ({first[:60]!r}), not a log; record with "
-                             "`candump -L` (or `candump -l`) instead", line=number)
         if by_content is None and by_extension is None:
             raise TraceError(f"cannot tell the trace format from the extension {extension or '(none)'!r} or the "
                              f"first line {first[:60]!r}; supported: {SUPPORTED}", line=number)

@@ -1,28 +1,33 @@
 """Traces: python-can's writers, readable by cantools and python-can, written atomically."""
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
+import asammdf
 import can
 import pytest
 
 from can_io.defaults import TRACE_FORMATS
+from can_io.mf4 import load_mf4
 from can_io.nodes.frames import Frame
-from can_io.nodes.trace import WRITERS, TraceError, TraceWriter
+from can_io.nodes.trace import MF4_BATCH_FRAMES, WRITERS, TraceError, TraceWriter
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario
 
 REPO = Path(__file__).resolve().parents[3]
+load_mf4()  # python-can's MF4 classes, used directly below (can_io.mf4)
 CANTOOLS = Path(sys.executable).with_name("cantools")
 
 
 @pytest.fixture(scope="module")
 def traced_run(tmp_path_factory: pytest.TempPathFactory):
-    """One lock-step run written to all three formats at once."""
+    """One lock-step run written to every format at once."""
     folder = tmp_path_factory.mktemp("traces")
-    writers = [TraceWriter(folder / f"run{suffix}") for suffix in (".log", ".asc", ".blf")]
+    writers = [TraceWriter(folder / f"run{suffix}") for suffix in WRITERS]
     sent: list[tuple[int, Frame]] = []
 
     def record(t_us: int, frame: Frame) -> None:
@@ -36,15 +41,39 @@ def traced_run(tmp_path_factory: pytest.TempPathFactory):
     return folder, sent, result
 
 
-@pytest.mark.parametrize("suffix", [".log", ".asc", ".blf"])
+@pytest.mark.parametrize("suffix", list(WRITERS))
 def test_python_can_reads_back_every_frame(traced_run, suffix: str) -> None:
     folder, sent, result = traced_run
     read = list(can.LogReader(folder / f"run{suffix}"))
     assert len(read) == len(sent) == result.bus.frames
-    assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in sent]
-    # time stamps as written (ASC counts from its first frame)
-    assert [m.timestamp - read[0].timestamp for m in read] == pytest.approx(
-        [(t - sent[0][0]) * 1e-6 for t, _ in sent], abs=1.5e-6)
+    assert [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in read] == [
+        (f.frame_id, f.extended, f.data) for _, f in sent]
+    # simulated time from t = 0 at the run's start in every format (ASC and MF4 begin their measurement there)
+    assert [m.timestamp for m in read] == pytest.approx([t * 1e-6 for t, _ in sent], abs=1.5e-6)
+
+
+def test_asc_and_mf4_begin_the_measurement_at_the_run_start(traced_run) -> None:
+    folder, sent, _ = traced_run
+    assert sent[0][0] > 0
+    asc = (folder / "run.asc").read_text().splitlines()
+    assert asc[4].split() == ["0.000000", "Start", "of", "measurement"]
+    assert float(asc[5].split()[0]) == pytest.approx(sent[0][0] * 1e-6, abs=1e-6)
+    assert asammdf.MDF(folder / "run.mf4").header.start_time.timestamp() == 0.0
+
+
+def test_a_bus_tap_keeps_the_wall_clock_and_begins_when_opened(tmp_path: Path) -> None:
+    """Frames a listener hands over keep their epoch time stamps; the ASC measurement begins at the opening."""
+    opened = time.time()
+    with TraceWriter(tmp_path / "tap.asc") as asc, TraceWriter(tmp_path / "tap.log") as log:
+        message = can.Message(timestamp=time.time() + 0.25, arbitration_id=0x100, data=bytes(4),
+                              is_extended_id=False, channel="vcan0")
+        asc.on_message_received(message)
+        log.on_message_received(message)
+    (logged,) = can.LogReader(tmp_path / "tap.log")
+    assert logged.timestamp == pytest.approx(message.timestamp, abs=1e-6)
+    (relative,) = [float(line.split()[0]) for line in (tmp_path / "tap.asc").read_text().splitlines()
+                   if line.strip().endswith("00 00 00 00")]
+    assert relative == pytest.approx(message.timestamp - opened, abs=0.05)
 
 
 def test_cantools_decodes_every_frame_of_the_candump_log(traced_run) -> None:
@@ -85,3 +114,32 @@ def test_a_trace_in_a_missing_folder_creates_it(tmp_path: Path) -> None:
     with TraceWriter(target) as writer:
         writer.record(0.0, Frame(0x100, bytes(4)))
     assert len(list(can.LogReader(target))) == 1
+
+
+def test_an_mf4_of_several_batches_keeps_every_frame_in_order(tmp_path: Path) -> None:
+    frames = [(k * 0.0005, Frame(0x100 + k % 7, k.to_bytes(4, "little"))) for k in range(2 * MF4_BATCH_FRAMES + 5)]
+    with TraceWriter(tmp_path / "long.mf4") as writer:
+        for t_s, frame in frames:
+            writer.record(t_s, frame)
+    read = list(can.MF4Reader(tmp_path / "long.mf4"))
+    assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in frames]
+    assert [m.timestamp for m in read] == pytest.approx([t for t, _ in frames], abs=1e-6)
+
+
+def test_asammdf_is_imported_with_the_first_mf4_not_with_python_can(tmp_path: Path) -> None:
+    """`import tools` defers python-can's import of asammdf (~1.3 s); load_mf4 makes its MF4 classes work."""
+    script = f"""
+import sys, tools, can
+assert "asammdf" not in sys.modules and can.io.mf4.asammdf is None
+from can_io.mf4 import load_mf4
+load_mf4()
+with can.Logger({str(tmp_path / "x.mf4")!r}) as writer:
+    writer.on_message_received(can.Message(timestamp=1.0, arbitration_id=0x100, data=b"ab", is_extended_id=False))
+(message,) = can.LogReader({str(tmp_path / "x.mf4")!r})
+assert (message.arbitration_id, bytes(message.data)) == (0x100, b"ab")
+import asammdf
+print("ok")
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO, timeout=120,
+                          env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert done.returncode == 0 and done.stdout == "ok\n", done.stderr
