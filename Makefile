@@ -26,7 +26,7 @@ run: $(NATIVE)
 	$(BIN)/ladder run
 
 test: $(NATIVE)
-	$(BIN)/python -m pytest -q -m "not vcan and not browser"
+	$(BIN)/python -m pytest -q -rs -m "not vcan and not browser"
 
 # Real-SocketCAN tier (tests/vcan) on vcan0: this kernel's if it can have one, else a
 # QEMU VM booted once through virtme-ng (docs/vcan.md). Options: VCAN_ARGS="--cpus 2 -- -k candump".
