@@ -9,6 +9,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from tools.figures import Line, amplitude_spectrum, finish_axis, lines_figure, panels_figure, png_bytes
 
 import matplotlib.pyplot as plt  # noqa: E402  (after tools.figures has chosen the backend)
@@ -25,17 +27,27 @@ def _length_title(reports: Labelled) -> str:
     return f"L = {' / '.join(lengths)} m"
 
 
+def anchored(reference: Series | None) -> Series | None:
+    """The ECU's reference from the frame where it is anchored on: before that (state INIT)
+    its EcuDiagReference frames read exactly 0, which is no reference (no drop at t = 0)."""
+    if reference is None:
+        return None
+    moved = np.flatnonzero(reference.value != 0.0)
+    start = int(moved[0]) if moved.size else len(reference.t)
+    return Series(reference.t[start:], reference.value[start:])
+
+
 def figure_cage_angle(reports: Labelled) -> bytes:
-    """Fig. 7: the cage angle phi_A + v/L against the reference z1_ref, one panel a trace; the
-    ECU's reference reads 0 until it has anchored: the y range leaves such outliers out."""
+    """Fig. 7: the cage angle phi_A + v/L against the reference z1_ref (from its anchoring on),
+    one panel a trace; the y range leaves outliers out."""
     panels = []
     for label, report in reports:
         lines = [Line(series.t, series.value, name, style) for series, style, name in
-                 ((report.signals.z1_ref_deg, "--", "reference z1_ref (EcuDiagReference)"),
-                  (report.cage_angle_deg, "-", "cage angle phi_A + v/L"))
+                 ((anchored(report.signals.z1_ref_deg), "--", r"reference $z_{1,\mathrm{ref}}$ (EcuDiagReference)"),
+                  (report.cage_angle_deg, "-", r"cage angle $\varphi_A + v/L$"))
                  if series is not None and len(series.t)]
         panels.append((label, lines))
-    return panels_figure(panels, "time from the trace's start (s)", "deg",
+    return panels_figure(panels, "time from the trace's start (s)", "angle (deg)",
                          f"Cage angle from the trace, {_length_title(reports)} (cf. paper Fig. 7)", robust_limits=True)
 
 
@@ -46,7 +58,7 @@ def figure_sway(reports: Labelled) -> bytes:
                   marks=[metrics.move.stop_s for metrics in report.moves
                          if metrics.move.stop_s is not None and metrics.move.detected_by != "none"])
              for label, report in reports]
-    return lines_figure(lines, "time from the trace's start (s); dotted: the reference stops", "tip deflection v (m)",
+    return lines_figure(lines, "time from the trace's start (s); dotted: the reference stops", r"tip deflection $v$ (m)",
                         f"Sway from the trace, {_length_title(reports)} (cf. paper Fig. 8)")
 
 

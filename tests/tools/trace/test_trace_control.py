@@ -226,3 +226,14 @@ def test_trace_without_a_sway_signal_is_refused_and_nothing_written(tmp_path: Pa
     # by default the report leaves the control section out and says why
     assert cli.main(["trace", "report", str(trace), "--quiet"]) == 0
     assert "control metrics: left out (the control metrics need a sway signal" in capsys.readouterr().out
+
+
+def test_fig7_draws_the_reference_from_its_anchoring_not_the_zeros_of_init() -> None:
+    from tools.trace.plots import anchored
+    from tools.trace.signals import Series
+
+    reference = Series(np.arange(5) * 0.01, np.array([0.0, 0.0, 65.0, 65.1, 0.0]))
+    drawn = anchored(reference)
+    np.testing.assert_array_equal(drawn.value, [65.0, 65.1, 0.0])  # a later 0 is a reference value
+    np.testing.assert_array_equal(drawn.t, [0.02, 0.03, 0.04])
+    assert anchored(None) is None and len(anchored(Series(np.zeros(3), np.zeros(3))).t) == 0
