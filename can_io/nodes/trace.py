@@ -5,13 +5,14 @@
 format of CANape/CANoe measurements; python-can's writer needs ``asammdf``).
 
 Time stamps: frames recorded with ``record(t_s, frame)`` (lock-step runs) carry the
-simulated time, t = 0 s at the run's start, as seconds from the Unix epoch (so a
-lock-step ``.log`` starts near ``(0.000...)``); frames a listener hands over
-(``on_message_received``, the bus tap of real-time runs) keep the bus's time stamps,
-wall-clock seconds from the Unix epoch as candump writes them. The ASC and MF4 files
-begin their measurement at the run's start (t = 0 for lock-step runs, the writer's
-opening for a bus tap), not at the first frame, so that their times equal the
-``.log``'s. Frames are streamed into a
+simulated time from :data:`LOCKSTEP_EPOCH_S` (2026-01-01T00:00:00Z): t = 0 s at the
+run's start is written as that instant, so a lock-step ``.log`` starts near
+``(1767225600.000746)`` and the fraction reads as the simulated time; frames a listener
+hands over (``on_message_received``, the bus tap of real-time runs) keep the bus's time
+stamps, wall-clock seconds from the Unix epoch as candump writes them. The ASC and MF4
+files begin their measurement (and the ASC header's dates) at the run's start (the epoch
+for lock-step runs, the writer's opening for a bus tap), not at the first frame, so that
+their times equal the ``.log``'s. Frames are streamed into a
 hidden temporary file next to the target (``can_io.files.StagedFile``), which replaces
 the target when the trace is closed: after a complete run, and after a run stopped by
 SIGINT/SIGTERM (``KeyboardInterrupt``), whose trace holds every whole frame up to the
@@ -36,6 +37,11 @@ from can_io.mf4 import load_mf4
 from can_io.nodes.frames import Frame
 
 
+#: the instant (s from the Unix epoch, UTC) at which a lock-step trace's simulated t = 0 is written:
+#: a whole second, so a ``.log``'s fraction is the simulated time, and a date a real log could have
+#: (can-utils' log2asc takes time stamps in second 0 for "no frame yet"); float64 resolves it to 0.24 us
+LOCKSTEP_EPOCH_S = int(datetime(2026, 1, 1, tzinfo=timezone.utc).timestamp())
+
 #: frames of one MF4 channel group handed to asammdf at once
 MF4_BATCH_FRAMES = 4096
 
@@ -43,13 +49,21 @@ MF4_BATCH_FRAMES = 4096
 class RunStartASCWriter(can.ASCWriter):
     """python-can's ASC writer whose measurement begins at ``begin(start_s)`` (the run's
     start) instead of at the first frame: ASC times (relative to that start) then equal
-    the ``.log``'s time stamps minus ``start_s``."""
+    the ``.log``'s time stamps minus ``start_s``, and the file's ``date`` line names that
+    start too, not the writer's creation (local time, as ASC dates are)."""
+
+    def __init__(self, file: Any, **kwargs: Any) -> None:
+        super().__init__(file, **kwargs)
+        self.file.seek(0)  # the header python-can wrote, dated now: begin() writes it with the start
+        self.file.truncate()
 
     def begin(self, start_s: float) -> None:
-        """Write the trigger block's header for a measurement begun at ``start_s`` (s from the epoch)."""
+        """Write the header for a measurement begun at ``start_s`` (s from the epoch)."""
         self.header_written = True
         self.started = self.last_timestamp = start_s
-        self.file.write(f"Begin Triggerblock {self._format_header_datetime(datetime.fromtimestamp(start_s))}\n")
+        date = self._format_header_datetime(datetime.fromtimestamp(start_s))
+        self.file.write(f"date {date}\nbase hex  timestamps absolute\ninternal events logged\n"
+                        f"Begin Triggerblock {date}\n")
         self.log_event("Start of measurement", start_s)
 
 
@@ -169,10 +183,11 @@ class TraceWriter(can.Listener):
             begin(start_s)
 
     def record(self, t_s: float, frame: Frame) -> None:
-        """Write ``frame`` with time stamp ``t_s`` (s of simulated time; the measurement begins at 0)."""
+        """Write ``frame`` at ``t_s`` s of simulated time, time stamp :data:`LOCKSTEP_EPOCH_S` + ``t_s``
+        (the measurement begins at the epoch, t = 0)."""
         if not self._begun:
-            self._begin(0.0)
-        self._writer.on_message_received(frame.to_message(t_s, self.channel))
+            self._begin(LOCKSTEP_EPOCH_S)
+        self._writer.on_message_received(frame.to_message(LOCKSTEP_EPOCH_S + t_s, self.channel))
         self.frames += 1
 
     def on_message_received(self, msg: can.Message) -> None:
@@ -187,6 +202,8 @@ class TraceWriter(can.Listener):
         """Finish the file and put it in place."""
         if self._open:
             self._open = False
+            if not self._begun:  # no frame: a header dated at the opening
+                self._begin(self._opened_s)
             self._writer.stop()
             try:
                 self._staged.commit()

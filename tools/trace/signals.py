@@ -1,9 +1,11 @@
 """The physical signals of a decoded ladder trace that the control metrics use.
 
 Input: the columns of :func:`tools.trace.analyse.decode_trace`; only frames with a good
-CRC count. Every signal is a :class:`Series` in s from the trace's first decoded frame
-and in its DBC unit (deg, deg/s, microstrain, m); where a signal or the frames it needs
-are missing it is None.
+CRC count. Every signal is a :class:`Series` in s from the trace's first decoded frame,
+counted in whole microseconds (so that a trace's figures do not depend on the second it
+starts in: simulated time from 0 or from the lock-step epoch, or the wall clock), and in
+its DBC unit (deg, deg/s, microstrain, m); where a signal or the frames it needs are
+missing it is None.
 
 - *sway* v (m): the strain gauge converted to tip deflection with the gain schedule's
   ``strain_to_deflection`` at the latest LengthLoad frame (held), or the ECU's
@@ -85,6 +87,18 @@ class TraceSignals:
     reference_at_rest: Series | None
 
 
+def _seconds_after(origin_s: float, timestamps: np.ndarray | float) -> np.ndarray:
+    """``timestamps`` (s) as s after ``origin_s``, both taken to the microsecond from the whole
+    second of ``origin_s``: the decimals a trace file holds, whatever that second (float64 keeps
+    only 0.24 us of a time stamp near 1.8e9 s)."""
+    second = math.floor(origin_s)
+
+    def within_second(stamps: np.ndarray | float) -> np.ndarray:
+        return np.rint((np.asarray(stamps, np.float64) - second) * 1e6) / 1e6
+
+    return within_second(timestamps) - within_second(origin_s)
+
+
 def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None) -> TraceSignals:
     """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin."""
     present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
@@ -99,7 +113,7 @@ def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None
             return None
         good = found.crc_ok
         values = (found.raw if raw else found.physical)[signal][good]
-        return Series(found.timestamp[good] - origin, values.astype(np.float64))
+        return Series(_seconds_after(origin, found.timestamp[good]), values.astype(np.float64))
 
     lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
     length_m = float(np.median(lengths.value)) if lengths is not None else None
@@ -121,7 +135,8 @@ def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None
             still &= np.round(z3.at(z2.t)) == 0
         at_rest = Series(z2.t, still.astype(np.float64))
     return TraceSignals(
-        duration_s=end - origin, length_m=length_m, payload_kg=payload_kg, lever_active=lever_active,
+        duration_s=float(_seconds_after(origin, end)), length_m=length_m, payload_kg=payload_kg,
+        lever_active=lever_active,
         angle_deg=series("AngleEncoder", "Encoder_RaiseAngle"), strain_microstrain=strain, strain_m=strain_m,
         v0_hat_m=series("EcuDiagObserver", "DiagObs_V0Hat"), gyro_deg_s=series("TipGyro", "Gyro_PitchRate"),
         z1_ref_deg=series("EcuDiagReference", "DiagRef_Z1Ref"), reference_at_rest=at_rest,

@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import time
+from datetime import datetime, timezone
 from pathlib import Path
 
 import asammdf
@@ -14,7 +15,7 @@ import pytest
 from can_io.defaults import TRACE_FORMATS
 from can_io.mf4 import load_mf4
 from can_io.nodes.frames import Frame
-from can_io.nodes.trace import MF4_BATCH_FRAMES, WRITERS, TraceError, TraceWriter
+from can_io.nodes.trace import LOCKSTEP_EPOCH_S, MF4_BATCH_FRAMES, WRITERS, TraceError, TraceWriter
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario
 
@@ -44,21 +45,48 @@ def traced_run(tmp_path_factory: pytest.TempPathFactory):
 @pytest.mark.parametrize("suffix", list(WRITERS))
 def test_python_can_reads_back_every_frame(traced_run, suffix: str) -> None:
     folder, sent, result = traced_run
-    read = list(can.LogReader(folder / f"run{suffix}"))
+    # ASC absolute: its times plus the date of its trigger block (local time both ways)
+    read = list(can.LogReader(folder / f"run{suffix}", **({"relative_timestamp": False} if suffix == ".asc" else {})))
     assert len(read) == len(sent) == result.bus.frames
     assert [(m.arbitration_id, m.is_extended_id, bytes(m.data)) for m in read] == [
         (f.frame_id, f.extended, f.data) for _, f in sent]
-    # simulated time from t = 0 at the run's start in every format (ASC and MF4 begin their measurement there)
-    assert [m.timestamp for m in read] == pytest.approx([t * 1e-6 for t, _ in sent], abs=1.5e-6)
+    # the lock-step epoch plus the simulated time in every format, to the microsecond in float64
+    assert [round((m.timestamp - LOCKSTEP_EPOCH_S) * 1e6) for m in read] == [t for t, _ in sent]
 
 
-def test_asc_and_mf4_begin_the_measurement_at_the_run_start(traced_run) -> None:
+def test_the_candump_log_holds_the_epoch_plus_every_microsecond_in_its_digits(traced_run) -> None:
+    folder, sent, _ = traced_run
+    stamps = [line.split()[0].strip("()").split(".") for line in (folder / "run.log").read_text().splitlines()]
+    assert [(int(seconds) - LOCKSTEP_EPOCH_S) * 1_000_000 + int(micros) for seconds, micros in stamps] == [
+        t for t, _ in sent]
+    assert all(len(micros) == 6 for _, micros in stamps)
+
+
+def asc_date(line: str, keyword: str) -> float:
+    """The instant (s from the Unix epoch) an ASC header line after ``keyword`` names, in local time as written."""
+    return datetime.strptime(line.removeprefix(keyword), "%a %b %d %H:%M:%S.%f %Y").timestamp()
+
+
+def test_the_measurements_begin_at_the_epoch_and_the_headers_name_it(traced_run) -> None:
     folder, sent, _ = traced_run
     assert sent[0][0] > 0
     asc = (folder / "run.asc").read_text().splitlines()
+    assert asc_date(asc[0], "date ") == asc_date(asc[3], "Begin Triggerblock ") == LOCKSTEP_EPOCH_S
     assert asc[4].split() == ["0.000000", "Start", "of", "measurement"]
-    assert float(asc[5].split()[0]) == pytest.approx(sent[0][0] * 1e-6, abs=1e-6)
-    assert asammdf.MDF(folder / "run.mf4").header.start_time.timestamp() == 0.0
+    assert [line.split()[0] for line in asc[5:8]] == [f"{t * 1e-6:.6f}" for t, _ in sent[:3]]
+    assert asammdf.MDF(folder / "run.mf4").header.start_time.timestamp() == LOCKSTEP_EPOCH_S
+    assert can.BLFReader(folder / "run.blf").start_timestamp == LOCKSTEP_EPOCH_S
+    # the instant docs/trace.md names: a date a real log could have
+    assert datetime.fromtimestamp(LOCKSTEP_EPOCH_S, timezone.utc) == datetime(2026, 1, 1, tzinfo=timezone.utc)
+
+
+def test_a_trace_without_frames_still_has_its_asc_header(tmp_path: Path) -> None:
+    opened = time.time()
+    TraceWriter(tmp_path / "empty.asc").close()
+    lines = (tmp_path / "empty.asc").read_text().splitlines()
+    assert [line.split()[0] for line in lines] == ["date", "base", "internal", "Begin", "0.000000", "End"]
+    assert asc_date(lines[3], "Begin Triggerblock ") == pytest.approx(opened, abs=1.0)
+    assert list(can.LogReader(tmp_path / "empty.asc")) == []
 
 
 def test_a_bus_tap_keeps_the_wall_clock_and_begins_when_opened(tmp_path: Path) -> None:
@@ -123,7 +151,7 @@ def test_an_mf4_of_several_batches_keeps_every_frame_in_order(tmp_path: Path) ->
             writer.record(t_s, frame)
     read = list(can.MF4Reader(tmp_path / "long.mf4"))
     assert [(m.arbitration_id, bytes(m.data)) for m in read] == [(f.frame_id, f.data) for _, f in frames]
-    assert [m.timestamp for m in read] == pytest.approx([t for t, _ in frames], abs=1e-6)
+    assert [m.timestamp - LOCKSTEP_EPOCH_S for m in read] == pytest.approx([t for t, _ in frames], abs=1e-6)
 
 
 def test_asammdf_is_imported_with_the_first_mf4_not_with_python_can(tmp_path: Path) -> None:

@@ -1,5 +1,5 @@
-"""Time stamps of the traces we write: wall-clock epoch for real-time runs, simulated time for lock-step
-runs, and can-utils' log2asc on both."""
+"""Time stamps of the traces we write: wall-clock epoch for real-time runs, simulated time from the
+lock-step epoch (2026-01-01T00:00:00Z) for lock-step runs, and can-utils' log2asc on both."""
 from __future__ import annotations
 
 import os
@@ -13,8 +13,10 @@ import can
 import pytest
 
 from can_io.nodes.frames import Frame
-from can_io.nodes.trace import TraceWriter
-from test_trace_control_support import hil_trace
+from can_io.nodes.trace import LOCKSTEP_EPOCH_S, TraceWriter
+from test_trace_control_support import PAPER_MOVE_S, hil_trace, read_candump, write_frames
+from tools.trace.analyse import decode_trace
+from tools.trace.control import control_report
 
 REPO = Path(__file__).resolve().parents[3]
 LOG2ASC = shutil.which("log2asc")
@@ -35,9 +37,19 @@ def test_a_realtime_hil_trace_carries_wall_clock_epoch_time_stamps(tmp_path: Pat
     assert before <= stamps[0] <= stamps[-1] <= after
 
 
-def test_a_lockstep_trace_counts_simulated_time_from_zero() -> None:
-    stamps = [message.timestamp for message in can.LogReader(hil_trace("epoch", duration_s=0.5))]
+def test_a_lockstep_trace_counts_simulated_time_from_the_lockstep_epoch() -> None:
+    stamps = [message.timestamp - LOCKSTEP_EPOCH_S for message in can.LogReader(hil_trace("epoch", duration_s=0.5))]
     assert 0 < stamps[0] < 0.01 and 0.49 < stamps[-1] < 0.5
+
+
+def test_the_control_figures_do_not_depend_on_the_epoch(tmp_path: Path) -> None:
+    """The paper's move at the lock-step epoch and the same frames from t = 0: equal figures, to the bit."""
+    trace = hil_trace("paper_full", mode="full", duration_s=PAPER_MOVE_S)  # test_trace_control's run
+    from_zero = write_frames(tmp_path / "from_zero.log", [(t_us - LOCKSTEP_EPOCH_S * 1_000_000, frame_id, data)
+                                                          for t_us, frame_id, data in read_candump(trace)])
+    at_epoch, at_zero = (control_report(decode_trace(path)) for path in (trace, from_zero))
+    assert len(at_epoch.moves) == 1 and at_epoch.moves == at_zero.moves
+    assert (at_epoch.gyro_peaks, at_epoch.strain_peaks) == (at_zero.gyro_peaks, at_zero.strain_peaks)
 
 
 def asc_frames(asc: str) -> tuple[int, list[float]]:
@@ -63,10 +75,6 @@ def test_log2asc_converts_a_wall_clock_trace_without_artefacts(tmp_path: Path) -
 
 
 @needs_log2asc
-@pytest.mark.xfail(strict=True, reason="can-utils 2020.11's log2asc takes a frame in second 0 for 'no frame yet' "
-                   "(its start time 0 doubles as that flag): a lock-step trace, simulated time from 0, gets the "
-                   "ASC header again for every frame of its first second; fixing it needs a lock-step epoch other "
-                   "than 0 (docs/trace.md, 'Time stamps')")
 def test_log2asc_converts_a_lockstep_trace_without_artefacts(tmp_path: Path) -> None:
     trace = hil_trace("epoch", duration_s=0.5)
     converted = subprocess.run([LOG2ASC, "-I", str(trace), "can0"], capture_output=True, text=True, check=True,
@@ -83,6 +91,6 @@ def test_ladder_hil_writes_an_mf4_trace(tmp_path: Path) -> None:
                           capture_output=True, text=True, cwd=REPO, timeout=60,
                           env={**os.environ, "PYTHONPATH": str(REPO)})
     assert done.returncode == 0, done.stderr
-    stamps = [message.timestamp for message in can.MF4Reader(trace)]
+    stamps = [message.timestamp - LOCKSTEP_EPOCH_S for message in can.MF4Reader(trace)]
     assert f"trace: {trace} ({len(stamps)} frames)" in done.stdout
     assert 0 < stamps[0] < 0.01 and stamps == sorted(stamps)
