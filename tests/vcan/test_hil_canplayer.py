@@ -57,7 +57,7 @@ from can_io.mailbox import Snapshot
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
 from can_io.nodes.realtime import frozen_gc
-from can_io.nodes.trace import TraceWriter
+from can_io.nodes.trace import LOCKSTEP_EPOCH_S, TraceWriter
 from firmware_ref.period import TS_US
 from tools.core.nodes import make_ecu_node
 
@@ -85,10 +85,19 @@ CANPLAYER_PRIORITY = 10
 Reception = tuple[int, int, bytes, int]  # (cycle that latched it first, frame id, data, t_us)
 
 
+def live_plant_frames(trace: Path) -> list[can.Message]:
+    """The plant-side frames of the live run's ``trace`` at their live times: the simulated
+    time (s), the trace's stamps minus the lock-step epoch."""
+    plant = [message for message in can.CanutilsLogReader(trace) if message.arbitration_id not in ECU_IDS]
+    for message in plant:
+        message.timestamp -= LOCKSTEP_EPOCH_S
+    return plant
+
+
 def write_plant_side(trace: Path, path: Path) -> list[can.Message]:
     """The plant-side frames of ``trace`` as a log taken on can0: start frame and markers,
     then each frame at its live time + ``LEAD_S``. Returns the plant frames (live times)."""
-    plant = [message for message in can.CanutilsLogReader(trace) if message.arbitration_id not in ECU_IDS]
+    plant = live_plant_frames(trace)
     with TraceWriter(path, channel="can0") as writer:
         writer.record(0.0, START)
         for index, marker in enumerate(MARKERS):
@@ -264,7 +273,7 @@ def test_canplayer_replay_makes_the_ecu_react_as_it_did_live(
     # the ECU received the live run's plant frames as canplayer put them on vcan0 (start and
     # markers first): intact, in order, at the time stamps candump recorded
     on_bus = [m for m in can.CanutilsLogReader(replay.recording) if m.arbitration_id not in ECU_IDS]
-    live_plant = [m for m in can.CanutilsLogReader(live_run.trace) if m.arbitration_id not in ECU_IDS]
+    live_plant = live_plant_frames(live_run.trace)
     plant_on_bus = on_bus[1 + len(MARKERS):]
     assert [(m.arbitration_id, bytes(m.data)) for m in plant_on_bus] == \
         [(m.arbitration_id, bytes(m.data)) for m in live_plant], f"canplayer did not replay the trace; {timing}"

@@ -26,7 +26,8 @@ from tools.core.scenario import Scenario, end_us, resolve
 
 @contextlib.contextmanager
 def lockstep_trace(path: Path | None) -> Iterator[tuple[TraceWriter | None, Callable[[int, Frame], None] | None]]:
-    """(writer, on_delivery) recording frames at their simulated reception times."""
+    """(writer, on_delivery) recording frames at their simulated reception times (us), written
+    from the lock-step epoch (``TraceWriter.record``, ``can_io.nodes.trace.LOCKSTEP_EPOCH_S``)."""
     if path is None:
         yield None, None
         return
