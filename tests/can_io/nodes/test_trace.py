@@ -75,6 +75,7 @@ def test_the_measurements_begin_at_the_epoch_and_the_headers_name_it(traced_run)
     assert asc[4].split() == ["0.000000", "Start", "of", "measurement"]
     assert [line.split()[0] for line in asc[5:8]] == [f"{t * 1e-6:.6f}" for t, _ in sent[:3]]
     assert asammdf.MDF(folder / "run.mf4").header.start_time.timestamp() == LOCKSTEP_EPOCH_S
+    assert sent[0][0] < 1000  # python-can's BLF writer starts at the first frame's millisecond: the epoch here
     assert can.BLFReader(folder / "run.blf").start_timestamp == LOCKSTEP_EPOCH_S
     # the instant docs/trace.md names: a date a real log could have
     assert datetime.fromtimestamp(LOCKSTEP_EPOCH_S, timezone.utc) == datetime(2026, 1, 1, tzinfo=timezone.utc)
