@@ -1,14 +1,18 @@
 """Read, decode and analyse a trace in one streaming pass: the entry points of the package.
 
 ``analyse_trace`` keeps only running statistics (memory bounded whatever the file
-size); ``decode_trace`` gathers every message's columns (numpy arrays, 8 bytes per
-raw and 8 per physical value). Both refuse a DBC that does not fit the trace.
+size) and hands each block's decoded slices to an optional consumer in the same pass
+(``ladder trace report``: a :class:`tools.trace.signals.ControlCollector` for the
+control section); ``decode_trace`` gathers every message's columns (numpy arrays, 8
+bytes per raw and 8 per physical value), ``control_columns`` only those the control
+metrics read. All refuse a DBC that does not fit the trace.
 """
 from __future__ import annotations
 
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -19,10 +23,17 @@ from tools.trace.decode import ColumnCollector, DecodedMessage, MessageSlice, Tr
 from tools.trace.errors import TraceError
 from tools.trace.formats import TraceReader
 from tools.trace.frames import FrameBlock
+from tools.trace.signals import ControlCollector, SignalColumns
 from tools.trace.stats import BusStatistics, BusSummary, FrameCensus
 
 #: progress(bytes read, bytes in the file, frames so far)
 Progress = Callable[[int, int, int], None]
+
+
+class SliceConsumer(Protocol):
+    """Takes each block's frames split by message (``decoder.messages`` order) as they are read."""
+
+    def add(self, decoder: TraceDecoder, slices: list[MessageSlice | None]) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -42,12 +53,14 @@ class TraceReport:
 
 def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
                   channel: str | None = None, bitrate: int | None = None,
-                  progress: Progress | None = None, partial: bool = False) -> TraceReport:
+                  progress: Progress | None = None, partial: bool = False,
+                  also: SliceConsumer | None = None) -> TraceReport:
     """Statistics of ``path`` against ``dbc`` (default ``dbc/ladder.dbc``), in bounded memory.
 
     ``channel`` selects one channel of a multi-channel trace (required then);
     ``bitrate`` (bit/s) overrides the DBC's ``Baudrate``; ``partial`` reads a truncated
-    file up to its last whole frame (:class:`tools.trace.formats.TraceReader`).
+    file up to its last whole frame (:class:`tools.trace.formats.TraceReader`); ``also``
+    gets every block's decoded slices in the same pass.
     """
     codec = load_trace_codec(dbc)
     rate = bitrate or codec.baudrate
@@ -55,10 +68,13 @@ def analyse_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | No
         raise TraceError("the DBC has no Baudrate attribute; give the bus bitrate (--bitrate 500000)",
                          resolve_dbc_path(dbc))
     statistics = BusStatistics(codec, rate)
+    decoder = TraceDecoder(codec)
     with TraceReader(path, partial) as reader:
         selector = _ChannelSelector(reader, channel)
-        for block, index, slices in _decoded_blocks(reader, selector, TraceDecoder(codec), progress):
+        for block, index, slices in _decoded_blocks(reader, selector, decoder, progress):
             statistics.add(block, index, slices)
+            if also is not None:
+                also.add(decoder, slices)
         _check(reader, selector, statistics.census, codec)
         return TraceReport(
             path=reader.path, format=reader.format, detected_by=reader.detected_by,
@@ -77,6 +93,19 @@ def decode_trace(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | Non
     collector = ColumnCollector(decoder)
     for slices in decoded_slices(path, codec, decoder, channel=channel, progress=progress, partial=partial):
         collector.add(slices)
+    return collector.columns()
+
+
+def control_columns(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | None = None, *,
+                    channel: str | None = None, progress: Progress | None = None,
+                    partial: bool = False) -> dict[str, SignalColumns]:
+    """The columns the control metrics read (:class:`ControlCollector`), by message name; options
+    as for :func:`decode_trace`, in a fraction of its memory."""
+    codec = load_trace_codec(dbc)
+    decoder = TraceDecoder(codec)
+    collector = ControlCollector()
+    for slices in decoded_slices(path, codec, decoder, channel=channel, progress=progress, partial=partial):
+        collector.add(decoder, slices)
     return collector.columns()
 
 

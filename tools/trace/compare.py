@@ -12,7 +12,7 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
-from tools.trace.analyse import Progress, decode_trace
+from tools.trace.analyse import Progress, control_columns
 from tools.trace.choices import SwaySource
 from tools.trace.control import SETTLE_FRACTION, ControlReport, SpectralPeak, control_report
 from tools.trace.outputs import ReportOutput
@@ -68,7 +68,7 @@ def compare_traces(paths: tuple[str | os.PathLike[str], str | os.PathLike[str]],
                    partial: bool = False) -> Comparison:
     """Decode both traces (truncated ones up to their last whole frame with ``partial``), measure
     them alike and pair their metrics."""
-    columns = [decode_trace(path, dbc, channel=channel, progress=progress, partial=partial) for path in paths]
+    columns = [control_columns(path, dbc, channel=channel, progress=progress, partial=partial) for path in paths]
     reports = [control_report(found, sway_source, path) for found, path in zip(columns, paths)]
     if sway_source == "auto" and reports[0].sway_source != reports[1].sway_source:
         reports = [control_report(found, "strain", path) for found, path in zip(columns, paths)]

@@ -1,8 +1,9 @@
 """Control metrics of a decoded ladder trace: moves, sway, damping, settling, tracking delay, spectra.
 
-Input: the columns of :func:`tools.trace.analyse.decode_trace` (frames with a good CRC
-only), as the physical signals of :mod:`tools.trace.signals`. Times are seconds from
-the trace's first decoded frame. Definitions
+Input: the columns of :func:`tools.trace.analyse.decode_trace` or of a
+:class:`tools.trace.signals.ControlCollector` (frames with a good CRC only), as the
+physical signals of :mod:`tools.trace.signals`. Times are seconds from the trace's first
+decoded frame. Definitions
 (docs/trace.md, "Control metrics"; the run metrics of docs/controller.md where they
 exist, written here for arrays):
 
@@ -54,10 +55,10 @@ import numpy as np
 from firmware_ref.design.trajectory import TS_S, WINDOWS
 from tools.core.metrics import crossing_time, settling_time_of, spectral_peaks
 from tools.trace.choices import SwaySource
-from tools.trace.decode import DecodedMessage
 from tools.trace.errors import TraceError
 from tools.trace.signals import (
-    ScheduleModes, Series, TraceSignals, cage_angle_deg, choose_sway, schedule_modes, trace_signals, uniform,
+    MessageColumns, ScheduleModes, Series, TraceSignals, cage_angle_deg, choose_sway, schedule_modes, trace_signals,
+    uniform,
 )
 
 #: settling: |v| stays below this share of the window's largest sway
@@ -280,7 +281,7 @@ class ControlReport:
         return cage_angle_deg(self.signals, self.sway)
 
 
-def control_report(columns: Mapping[str, DecodedMessage], sway_source: SwaySource = "auto",
+def control_report(columns: Mapping[str, MessageColumns], sway_source: SwaySource = "auto",
                    path: str | os.PathLike[str] | None = None) -> ControlReport:
     """Every control metric of a decoded trace (see the module doc); ``path`` names it in errors."""
     where = None if path is None else str(path)

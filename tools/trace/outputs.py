@@ -16,11 +16,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from can_io.files import check_output_location, write_files
-from tools.trace.analyse import Progress, analyse_trace, decode_trace
+from tools.trace.analyse import Progress, analyse_trace
 from tools.trace.choices import SwaySource
 from tools.trace.control import control_report
 from tools.trace.errors import TraceError
 from tools.trace.report import control_json, control_text, report_json, report_text
+from tools.trace.signals import ControlCollector
 
 if TYPE_CHECKING:
     from tools.trace.html import Section
@@ -47,20 +48,21 @@ def trace_report(trace: str | os.PathLike[str], *, dbc: str | os.PathLike[str] |
                  figures: bool = False, sway_source: SwaySource = "auto",
                  progress: Progress | None = None, shown_as: str | None = None,
                  partial: bool = False) -> ReportOutput:
-    """Bus statistics of ``trace`` and the control section (a second, decoding pass) with
-    ``control`` True, or with None (auto) where the trace has the signals it needs (else
+    """Bus statistics of ``trace`` and the control section (its signals kept in the same, single
+    pass over the file) with ``control`` True, or with None (auto) where the trace has the signals it needs (else
     a note says why it is left out); with ``figures`` its PNG figures too. The report
     names the trace ``shown_as`` (default: its path as read); ``partial`` reads a truncated trace
     up to its last whole frame."""
-    report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress, partial=partial)
+    collector = ControlCollector() if control is not False else None
+    report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress, partial=partial,
+                           also=collector)
     if shown_as is not None:
         report = dataclasses.replace(report, path=shown_as)
     bus_text, document = report_text(report), report_json(report)
-    if control is False:
+    if collector is None:
         return ReportOutput(bus_text, document, sections={"Bus": bus_text})
-    columns = decode_trace(trace, dbc, channel=channel, progress=progress, partial=partial)
     try:
-        metrics = control_report(columns, sway_source, trace)
+        metrics = control_report(collector.columns(), sway_source, trace)
     except TraceError as error:
         if control:
             raise

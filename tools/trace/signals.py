@@ -1,7 +1,8 @@
 """The physical signals of a decoded ladder trace that the control metrics use.
 
-Input: the columns of :func:`tools.trace.analyse.decode_trace`; only frames with a good
-CRC count. Every signal is a :class:`Series` in s from the trace's first decoded frame
+Input: the columns of :func:`tools.trace.analyse.decode_trace`, or the few a
+:class:`ControlCollector` keeps while the report reads the trace (:data:`CONTROL_SIGNALS`,
+frames with a good CRC only); only frames with a good CRC count. Every signal is a :class:`Series` in s from the trace's first decoded frame
 and in its DBC unit (deg, deg/s, microstrain, m); where a signal or the frames it needs
 are missing it is None.
 
@@ -16,14 +17,86 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from tools.trace.choices import SwaySource
-from tools.trace.decode import DecodedMessage
+from tools.trace.decode import MessageSlice, TraceDecoder
 from tools.trace.errors import TraceError
+
+#: the signals the control metrics read, by message: (physical signals, raw signals)
+CONTROL_SIGNALS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "LengthLoad": (("LengthLoad_LadderLength", "LengthLoad_CageLoad"), ()),
+    "StrainGauge": (("Strain_BaseStrain",), ()),
+    "HandLever": ((), ("Lever_Position", "Lever_Deadman")),
+    "EcuDiagReference": (("DiagRef_Z1Ref",), ("DiagRef_Z2Ref",)),
+    "EcuDiagControl": ((), ("DiagCtl_Z3Ref",)),
+    "AngleEncoder": (("Encoder_RaiseAngle",), ()),
+    "EcuDiagObserver": (("DiagObs_V0Hat",), ()),
+    "TipGyro": (("Gyro_PitchRate",), ()),
+}
+
+
+class MessageColumns(Protocol):
+    """What :func:`trace_signals` reads of one message: :class:`tools.trace.decode.DecodedMessage`
+    or :class:`SignalColumns`."""
+
+    timestamp: np.ndarray
+    crc_ok: np.ndarray
+    raw: dict[str, np.ndarray]
+    physical: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class SignalColumns:
+    """The frames of one message with a good CRC: ``timestamp`` (float64 s), ``crc_ok`` (all
+    true), the raw (int64) and physical (float64) columns of :data:`CONTROL_SIGNALS` only (a
+    message without any: its first and last frame, no columns)."""
+
+    timestamp: np.ndarray
+    crc_ok: np.ndarray
+    raw: dict[str, np.ndarray]
+    physical: dict[str, np.ndarray]
+
+
+class ControlCollector:
+    """Keeps, block after block, only what the control metrics read: the :data:`CONTROL_SIGNALS`
+    of the frames with a good CRC (9 bytes per frame plus 8 per signal, instead of every column)
+    and, of the other messages, their first and last good frame (the trace's time origin and end)."""
+
+    def __init__(self) -> None:
+        self._parts: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]]] = {}
+        self._ends: dict[str, list[float]] = {}
+
+    def add(self, decoder: TraceDecoder, slices: list[MessageSlice | None]) -> None:
+        """One block's slices (``decoder.messages`` order)."""
+        for message, piece in zip(decoder.messages, slices):
+            if piece is None or not piece.crc_ok.any():
+                continue
+            name, good = message.codec.name, piece.crc_ok
+            times = piece.timestamp[good]
+            wanted = CONTROL_SIGNALS.get(name)
+            if wanted is None:
+                self._ends.setdefault(name, [float(times[0])])[1:] = [float(times[-1])]
+                continue
+            physical_names, raw_names = ((signal for signal in names if signal in piece.raw) for names in wanted)
+            self._parts.setdefault(name, []).append((
+                times, {signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names},
+                {signal: piece.raw[signal][good] for signal in raw_names}))
+
+    def columns(self) -> dict[str, SignalColumns]:
+        """The kept columns by message name (messages without a good frame left out)."""
+        result = {name: SignalColumns(np.array(ends), np.ones(len(ends), bool), {}, {})
+                  for name, ends in self._ends.items()}
+        for name, parts in self._parts.items():
+            timestamp = np.concatenate([part[0] for part in parts])
+            result[name] = SignalColumns(
+                timestamp=timestamp, crc_ok=np.ones(len(timestamp), bool),
+                physical={signal: np.concatenate([part[1][signal] for part in parts]) for signal in parts[0][1]},
+                raw={signal: np.concatenate([part[2][signal] for part in parts]) for signal in parts[0][2]})
+        return result
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,7 +158,7 @@ class TraceSignals:
     reference_at_rest: Series | None
 
 
-def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None) -> TraceSignals:
+def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None) -> TraceSignals:
     """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin."""
     present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
     if not present:
@@ -95,10 +168,11 @@ def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None
 
     def series(message: str, signal: str, raw: bool = False) -> Series | None:
         found = present.get(message)
-        if found is None or signal not in found.raw:
+        table = None if found is None else found.raw if raw else found.physical
+        if table is None or signal not in table:
             return None
         good = found.crc_ok
-        values = (found.raw if raw else found.physical)[signal][good]
+        values = table[signal][good]
         return Series(found.timestamp[good] - origin, values.astype(np.float64))
 
     lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
