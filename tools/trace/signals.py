@@ -87,10 +87,11 @@ class ControlCollector:
                 {signal: piece.raw[signal][good] for signal in raw_names}))
 
     def columns(self) -> dict[str, SignalColumns]:
-        """The kept columns by message name (messages without a good frame left out)."""
+        """The kept columns by message name (messages without a good frame left out); once."""
         result = {name: SignalColumns(np.array(ends), np.ones(len(ends), bool), {}, {})
                   for name, ends in self._ends.items()}
-        for name, parts in self._parts.items():
+        while self._parts:  # joined one message at a time, its parts freed: at most one message held twice
+            name, parts = self._parts.popitem()
             timestamp = np.concatenate([part[0] for part in parts])
             result[name] = SignalColumns(
                 timestamp=timestamp, crc_ok=np.ones(len(timestamp), bool),
@@ -165,6 +166,7 @@ def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None
         raise TraceError("no frame of the trace passes its CRC: nothing to measure", path)
     origin = min(float(message.timestamp[message.crc_ok][0]) for message in present.values())
     end = max(float(message.timestamp[message.crc_ok][-1]) for message in present.values())
+    times: dict[str, np.ndarray] = {}  # one time column per message, shared by its signals
 
     def series(message: str, signal: str, raw: bool = False) -> Series | None:
         found = present.get(message)
@@ -172,8 +174,10 @@ def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None
         if table is None or signal not in table:
             return None
         good = found.crc_ok
-        values = table[signal][good]
-        return Series(found.timestamp[good] - origin, values.astype(np.float64))
+        if message not in times:
+            times[message] = found.timestamp[good] - origin
+        values = table[signal] if good.all() else table[signal][good]
+        return Series(times[message], values.astype(np.float64, copy=False))
 
     lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
     length_m = float(np.median(lengths.value)) if lengths is not None else None
