@@ -33,7 +33,7 @@ BENCHMARKS: CommandTable = {
     "cycle": ("tools.bench.cycle", "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
     "codec": ("tools.bench.codec", "raw CAN codec vs cantools, frames/s"),
     "hil": ("tools.bench.hil", "lock-step closed loop over the virtual bus, simulated s per wall s"),
-    "trace": ("tools.bench.trace", "1,000,000-frame candump log: decode vs cantools, memory"),
+    "trace": ("tools.bench.trace", "trace report and decode against cantools decode and a python-can loop: wall, peak RSS"),
     "trace-control": ("tools.bench.trace_control", "control report, figures and replay of a recorded lock-step trace"),
     "vectors": ("tools.bench.vectors", "test vectors: write, read, verify in process and through harnesses, cycles/s"),
 }

@@ -1,21 +1,32 @@
-"""Benchmark: decode a 1,000,000-frame candump log, against ``cantools decode``, with peak memory.
+"""Benchmark: ``ladder trace report`` and ``trace decode`` against ``cantools decode`` and a python-can loop.
 
-Run ``ladder bench trace`` (options: ``--help``). The log holds every message
-of ``dbc/ladder.dbc`` on its cycle with valid E2E (:mod:`tools.trace.synth`). Timed
-in this process, median of ``--repeats`` runs: ``decode_trace`` (per-signal columns
-by message, with the E2E checks) and ``analyse_trace`` (the report: statistics, exact bit stuffing).
-``cantools decode DBC < slice.log`` runs as a subprocess on the first
-``--cantools-frames`` lines, median of ``--repeats`` runs, also with its start-up time
-(the same command on an empty input) taken off. Peak memory is the maximum resident
-set size (``VmHWM``, Linux) of a fresh subprocess that imports the package and then
-decodes, and the peak heap tracemalloc saw during the call (numpy arrays included),
-at two file sizes to show whether it grows with the file.
+Run ``ladder bench trace`` (options: ``--help``). Every figure is a whole process on
+the same candump log, start-up included: its wall time and its peak resident set size
+(``ru_maxrss`` of ``os.wait4``; the process is forked from a small launcher
+interpreter, so the figure is the command's own and not the benchmark's). The four
+commands, at each size of ``--sizes`` (default 100k and 1M frames; 10M takes cantools
+and the python-can loop minutes per run):
+
+- ``ladder trace report LOG --quiet`` (bus statistics, E2E checks, exact bit stuffing,
+  the control section where the trace has its signals);
+- ``ladder trace decode LOG --to LOG.parquet --quiet`` (every signal as a column);
+- ``python -m cantools decode DBC < LOG`` (prints every decoded frame);
+- a python-can ``LogReader`` + cantools ``decode_message`` loop over the frames of DBC
+  messages (:data:`PYTHON_CAN_LOOP`).
+
+The log is :mod:`tools.trace.synth`'s (every message of ``dbc/ladder.dbc`` on its
+cycle, valid E2E, seeded) or ``--trace FILE`` (a recorded candump ``-L`` log); a size
+above the log's frames repeats it with its times shifted by its span. Targets (issue
+12): report at least :data:`REPORT_TARGETS` times faster than ``cantools decode``,
+decode at least :data:`DECODE_TARGETS` times faster than the python-can loop.
 """
 from __future__ import annotations
 
 import argparse
 import itertools
 import json
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -24,107 +35,160 @@ from pathlib import Path
 from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
 from tools import argtypes
-from tools.bench import add_repeats, median_of, positive_count, timings
-from tools.trace.analyse import analyse_trace, decode_trace
+from tools.bench import add_repeats
 from tools.trace.synth import synthetic_frames, write_candump
 
-_MEMORY_PROBE = """
-import sys, tracemalloc
-from tools.trace.analyse import analyse_trace, decode_trace
+ROOT = Path(__file__).resolve().parents[2]
+#: frames -> least speed-up of the report over ``cantools decode`` (wall, start-up included)
+REPORT_TARGETS = {100_000: 5.0, 1_000_000: 20.0}
+#: frames -> least speed-up of the decode over the python-can loop
+DECODE_TARGETS = {1_000_000: 20.0}
+#: frames of the generated log; larger sizes repeat it
+SYNTHETIC_FRAMES = 1_000_000
 
-def peak_rss():  # VmHWM: this process's own peak (ru_maxrss can carry the parent's over fork+exec)
-    with open("/proc/self/status") as status:
-        return next(int(line.split()[1]) * 1024 for line in status if line.startswith("VmHWM:"))
-
-before = peak_rss()
-tracemalloc.start()
-result = {function}(sys.argv[1])
-heap = tracemalloc.get_traced_memory()[1]
-print(before, peak_rss(), heap)
+#: fork, exec and wait for a command (argv[2:], stdin from argv[1] unless empty); prints wall s, peak RSS bytes, exit
+_LAUNCHER = """
+import os, sys, time
+stdin, argv = sys.argv[1], sys.argv[2:]
+start = time.perf_counter()
+pid = os.fork()
+if pid == 0:
+    try:
+        if stdin:
+            os.dup2(os.open(stdin, os.O_RDONLY), 0)
+        os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
+        os.execv(argv[0], argv)
+    finally:
+        os._exit(127)
+_, status, usage = os.wait4(pid, 0)
+print(time.perf_counter() - start, usage.ru_maxrss * 1024, os.waitstatus_to_exitcode(status))
 """
 
-def bench_trace(frames: int = 1_000_000, cantools_frames: int = 100_000, repeats: int = 3,
-                seed: int = 1) -> dict[str, float]:
-    """Measure and print the figures; returns them by name (frames/s, seconds, MiB)."""
-    codec = load_codec()
+#: the python-can way: LogReader + cantools decode_message of every frame of a DBC message (argv: DBC, LOG)
+PYTHON_CAN_LOOP = """
+import sys, can, cantools
+database = cantools.database.load_file(sys.argv[1])
+known = {message.frame_id for message in database.messages}
+for frame in can.LogReader(sys.argv[2]):
+    if frame.arbitration_id in known and not frame.is_error_frame and not frame.is_remote_frame:
+        database.decode_message(frame.arbitration_id, frame.data)
+"""
+
+COMMANDS = ("report", "decode", "cantools", "python-can")
+
+
+def frame_count(text: str) -> int:
+    """``100k``, ``1M``, ``250000`` as a positive number of frames (argparse type)."""
+    scale = {"k": 1_000, "m": 1_000_000}.get(text[-1:].lower(), 1)
+    try:
+        count = int(float(text[:-1] if scale > 1 else text) * scale)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is no frame count (e.g. 100k, 1M, 250000)") from None
+    if count <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: the frame count must be positive")
+    return count
+
+
+def size_list(text: str) -> list[int]:
+    """A comma-separated list of :func:`frame_count` values, ascending (argparse type)."""
+    return sorted({frame_count(part.strip()) for part in text.split(",") if part.strip()})
+
+
+def run_measured(command: list[str], stdin: Path | None = None) -> tuple[float, float]:
+    """Wall seconds and peak RSS (MiB) of one run of ``command`` (its stdout discarded)."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    result = subprocess.run([sys.executable, "-I", "-S", "-c", _LAUNCHER, str(stdin or ""), *command],
+                            capture_output=True, text=True, env=env, cwd=ROOT, check=True)
+    wall, rss, code = result.stdout.split()
+    if int(code) != 0:
+        raise RuntimeError(f"{' '.join(command)} exited with {code}: {result.stderr.strip()[-300:]}")
+    return float(wall), int(rss) / 2**20
+
+
+def write_sized(source: Path, frames: int, target: Path) -> None:
+    """The first ``frames`` lines of the candump log ``source``, repeated with shifted times if it has fewer."""
+    lines = source.read_text().splitlines(keepends=True)
+    stamps = [line[1:line.index(")")] for line in (lines[0], lines[-1])]
+    span_us = round((float(stamps[1]) - float(stamps[0])) * 1e6) + 10_000
+    with target.open("w") as out:
+        for copy in range(-(-frames // len(lines))):
+            shift_us = copy * span_us
+            part = lines[:frames - copy * len(lines)]
+            if not shift_us:
+                out.writelines(part)
+                continue
+            for line in part:
+                close = line.index(")")
+                seconds, fraction = line[1:close].split(".")
+                time_us = int(seconds) * 1_000_000 + int(fraction.ljust(6, "0")[:6]) + shift_us
+                out.write(f"({time_us // 1_000_000}.{time_us % 1_000_000:06d}{line[close:]}")
+
+
+def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path | None = None) -> dict[str, float]:
+    """Measure and print the figures; returns them by ``COMMAND_FRAMES_wall_s`` / ``_rss_mib``."""
     dbc = resolve_dbc_path()
+    python = sys.executable
     figures: dict[str, float] = {}
     with tempfile.TemporaryDirectory(prefix="trace-bench-") as folder:
-        log = Path(folder) / "bench.log"
-        figures["generate_s"] = timings(1, lambda: write_candump(log, synthetic_frames(codec, frames, seed)))[0]
-        small = Path(folder) / "slice.log"
-        with log.open() as source, small.open("w") as target:
-            target.writelines(itertools.islice(source, cantools_frames))
-        empty = Path(folder) / "empty.log"
-        empty.touch()
-        decode_trace(small)  # warm-up: the DBC is parsed and the codec prepared once per process
-        figures["decode_s"] = median_of(repeats, lambda: decode_trace(log))
-        figures["report_s"] = median_of(repeats, lambda: analyse_trace(log))
-        cantools = [sys.executable, "-m", "cantools", "decode", str(dbc)]
-        figures["cantools_s"] = median_of(repeats, lambda: _run(cantools, small))
-        figures["cantools_startup_s"] = median_of(repeats, lambda: _run(cantools, empty))
-        figures["decode_frames_s"] = frames / figures["decode_s"]
-        figures["report_frames_s"] = frames / figures["report_s"]
-        figures["cantools_frames_s"] = cantools_frames / figures["cantools_s"]
-        figures["cantools_net_frames_s"] = cantools_frames / (figures["cantools_s"] - figures["cantools_startup_s"])
-        for function in ("analyse_trace", "decode_trace"):
-            for name, path in (("slice", small), ("full", log)):
-                before, after, heap = _peak_memory_mib(function, path)
-                figures["import_rss_mib"] = before
-                figures[f"{function}_{name}_rss_mib"] = after
-                figures[f"{function}_{name}_heap_mib"] = heap
-        size_mb = log.stat().st_size / 1e6
-    _print(figures, frames, cantools_frames, size_mb, repeats)
+        base = trace
+        if base is None:
+            base = Path(folder) / "synthetic.log"
+            write_candump(base, synthetic_frames(load_codec(), min(max(sizes), SYNTHETIC_FRAMES), seed))
+        for frames in sizes:
+            log = Path(folder) / f"bench-{frames}.log"
+            write_sized(base, frames, log)
+            commands = {
+                "report": ([python, "-m", "tools.cli", "trace", "report", str(log), "--quiet"], None),
+                "decode": ([python, "-m", "tools.cli", "trace", "decode", str(log), "--to",
+                            str(Path(folder) / "decoded.parquet"), "--quiet"], None),
+                "cantools": ([python, "-m", "cantools", "decode", str(dbc)], log),
+                "python-can": ([python, "-c", PYTHON_CAN_LOOP, str(dbc), str(log)], None),
+            }
+            samples: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
+            for _, (name, (command, stdin)) in itertools.product(range(repeats), commands.items()):
+                samples[name].append(run_measured(command, stdin))
+            for name, runs in samples.items():
+                figures[f"{name}_{frames}_wall_s"] = statistics.median(wall for wall, _ in runs)
+                figures[f"{name}_{frames}_rss_mib"] = statistics.median(rss for _, rss in runs)
+            log.unlink()
+    _print(figures, sizes, repeats, "synthetic" if trace is None else str(trace))
     return figures
 
 
-def _print(figures: dict[str, float], frames: int, cantools_frames: int, size_mb: float, repeats: int) -> None:
-    ratio = figures["decode_frames_s"] / figures["cantools_frames_s"]
-    net_ratio = figures["decode_frames_s"] / figures["cantools_net_frames_s"]
-    print(f"trace decoding, candump log of {frames:,} frames ({size_mb:.1f} MB, generated in "
-          f"{figures['generate_s']:.1f} s), medians of {repeats} runs:")
-    print(f"  decode_trace (columns, E2E checks): {figures['decode_s']:.2f} s, "
-          f"{figures['decode_frames_s'] / 1e6:.2f} M frames/s")
-    print(f"  analyse_trace (report, exact stuffing): {figures['report_s']:.2f} s, "
-          f"{figures['report_frames_s'] / 1e6:.2f} M frames/s")
-    print(f"  cantools decode on the first {cantools_frames:,} lines: {figures['cantools_s']:.2f} s, "
-          f"{figures['cantools_frames_s'] / 1e3:.1f} k frames/s "
-          f"({figures['cantools_net_frames_s'] / 1e3:.1f} k frames/s without its "
-          f"{figures['cantools_startup_s']:.2f} s start-up)")
-    print(f"  decode_trace / cantools decode: {ratio:.1f}x ({net_ratio:.1f}x against cantools without start-up)")
-    print(f"  peak memory, fresh process (MiB; RSS after the imports {figures['import_rss_mib']:.0f}):")
-    for function in ("analyse_trace", "decode_trace"):
-        print(f"    {function}: {cantools_frames:,} frames: heap {figures[f'{function}_slice_heap_mib']:.1f}, "
-              f"RSS {figures[f'{function}_slice_rss_mib']:.0f}; {frames:,} frames: heap "
-              f"{figures[f'{function}_full_heap_mib']:.1f}, RSS {figures[f'{function}_full_rss_mib']:.0f}")
+def _print(figures: dict[str, float], sizes: list[int], repeats: int, source: str) -> None:
+    print(f"trace tools as whole processes on a candump log ({source}), medians of {repeats} runs "
+          "(wall s, start-up included; peak RSS MiB):")
+    print(f"  {'frames':>11}" + "".join(f"  {name:>18}" for name in COMMANDS))
+    for frames in sizes:
+        cells = [f"{figures[f'{name}_{frames}_wall_s']:7.2f} s {figures[f'{name}_{frames}_rss_mib']:5.0f} MiB"
+                 for name in COMMANDS]
+        print(f"  {frames:>11,}" + "".join(f"  {cell:>18}" for cell in cells))
+    for frames in sizes:
+        report = figures[f"cantools_{frames}_wall_s"] / figures[f"report_{frames}_wall_s"]
+        decode = figures[f"python-can_{frames}_wall_s"] / figures[f"decode_{frames}_wall_s"]
+        print(f"  {frames:,} frames: report {report:.1f}x cantools decode{_verdict(report, REPORT_TARGETS, frames)}; "
+              f"decode {decode:.1f}x the python-can loop{_verdict(decode, DECODE_TARGETS, frames)}")
 
 
-def _run(command: list[str], stdin: Path) -> None:
-    with stdin.open("rb") as source:
-        subprocess.run(command, stdin=source, stdout=subprocess.DEVNULL, check=True)
-
-
-def _peak_memory_mib(function: str, path: Path) -> tuple[float, float, float]:
-    """Peak RSS after the imports, peak RSS after ``function(path)`` and the peak heap
-    traced by tracemalloc during the call (numpy arrays included) of a fresh interpreter, MiB."""
-    result = subprocess.run([sys.executable, "-c", _MEMORY_PROBE.format(function=function), str(path)],
-                            capture_output=True, text=True, check=True)
-    before, after, heap = (int(value) / 2**20 for value in result.stdout.split())
-    return before, after, heap
+def _verdict(ratio: float, targets: dict[int, float], frames: int) -> str:
+    target = targets.get(frames)
+    if target is None:
+        return ""
+    return f" (target {target:g}x: {'met' if ratio >= target else 'NOT met'})"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--frames", type=positive_count, default=1_000_000, metavar="N",
-                        help="frames in the generated log (default 1000000)")
-    parser.add_argument("--cantools-frames", type=positive_count, default=100_000, metavar="N",
-                        help="lines given to cantools decode (default 100000)")
-    add_repeats(parser, 3, "runs per timing (median)")
-    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the generated trace (default 1)")
+    parser.add_argument("--sizes", type=size_list, default=[100_000, 1_000_000], metavar="N,N,...",
+                        help="frames of the logs (k, M allowed; default 100k,1M; 10M takes cantools minutes a run)")
+    parser.add_argument("--trace", type=argtypes.existing_file, metavar="FILE",
+                        help="a candump -L log to take the frames from (default: a generated one)")
+    add_repeats(parser, 3, "runs of each command per size (median)")
+    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the generated log (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
-    figures = bench_trace(args.frames, args.cantools_frames, args.repeats, args.seed)
+    figures = bench_trace(args.sizes, args.repeats, args.seed, args.trace)
     if args.json:
         print(json.dumps(figures, indent=2))
     return 0
