@@ -14,9 +14,12 @@ and the python-can loop minutes per run):
 - a python-can ``LogReader`` + cantools ``decode_message`` loop over the frames of DBC
   messages (:data:`PYTHON_CAN_LOOP`).
 
-The log is :mod:`tools.trace.synth`'s (every message of ``dbc/ladder.dbc`` on its
-cycle, valid E2E, seeded) or ``--trace FILE`` (a recorded candump ``-L`` log); a size
-above the log's frames repeats it with its times shifted by its span. Targets (issue
+The log is a lock-step HIL run of the paper's scenario (``ladder hil``: 910 frames
+per simulated second, the move then idle; :func:`tools.bench.trace_control.record_hil_trace`),
+with ``--synthetic`` :mod:`tools.trace.synth`'s (every message on its cycle, valid E2E,
+random values: the control section then measures noise), or ``--trace FILE`` (a
+recorded candump ``-L`` log); a size above the log's frames repeats it with its times
+shifted by its span. Targets (issue
 12): report at least :data:`REPORT_TARGETS` times faster than ``cantools decode``,
 decode at least :data:`DECODE_TARGETS` times faster than the python-can loop.
 """
@@ -36,7 +39,8 @@ from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
 from tools import argtypes
 from tools.bench import add_repeats
-from tools.trace.synth import synthetic_frames, write_candump
+from tools.bench.trace_control import record_hil_trace
+from tools.trace.synth import frames_per_second, synthetic_frames, write_candump
 
 ROOT = Path(__file__).resolve().parents[2]
 #: frames -> least speed-up of the report over ``cantools decode`` (wall, start-up included)
@@ -44,7 +48,7 @@ REPORT_TARGETS = {100_000: 5.0, 1_000_000: 20.0}
 #: frames -> least speed-up of the decode over the python-can loop
 DECODE_TARGETS = {1_000_000: 20.0}
 #: frames of the generated log; larger sizes repeat it
-SYNTHETIC_FRAMES = 1_000_000
+GENERATED_FRAMES = 1_000_000
 
 #: fork, exec and wait for a command (argv[2:], stdin from argv[1] unless empty); prints wall s, peak RSS bytes, exit
 _LAUNCHER = """
@@ -124,16 +128,22 @@ def write_sized(source: Path, frames: int, target: Path) -> None:
                 out.write(f"({time_us // 1_000_000}.{time_us % 1_000_000:06d}{line[close:]}")
 
 
-def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path | None = None) -> dict[str, float]:
+def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path | None = None,
+                synthetic: bool = False) -> dict[str, float]:
     """Measure and print the figures; returns them by ``COMMAND_FRAMES_wall_s`` / ``_rss_mib``."""
     dbc = resolve_dbc_path()
     python = sys.executable
     figures: dict[str, float] = {}
+    source = str(trace) if trace is not None else "synthetic" if synthetic else "lock-step HIL run"
     with tempfile.TemporaryDirectory(prefix="trace-bench-") as folder:
-        base = trace
+        base, generated = trace, min(max(sizes), GENERATED_FRAMES)
         if base is None:
-            base = Path(folder) / "synthetic.log"
-            write_candump(base, synthetic_frames(load_codec(), min(max(sizes), SYNTHETIC_FRAMES), seed))
+            base = Path(folder) / "base.log"
+            codec = load_codec()
+            if synthetic:
+                write_candump(base, synthetic_frames(codec, generated, seed))
+            else:
+                record_hil_trace(base, generated / frames_per_second(codec))
         for frames in sizes:
             log = Path(folder) / f"bench-{frames}.log"
             write_sized(base, frames, log)
@@ -151,7 +161,7 @@ def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path |
                 figures[f"{name}_{frames}_wall_s"] = statistics.median(wall for wall, _ in runs)
                 figures[f"{name}_{frames}_rss_mib"] = statistics.median(rss for _, rss in runs)
             log.unlink()
-    _print(figures, sizes, repeats, "synthetic" if trace is None else str(trace))
+    _print(figures, sizes, repeats, source)
     return figures
 
 
@@ -182,13 +192,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="frames of the logs (k, M allowed; default 100k,1M; 10M takes cantools minutes a run)")
     parser.add_argument("--trace", type=argtypes.existing_file, metavar="FILE",
                         help="a candump -L log to take the frames from (default: a generated one)")
+    parser.add_argument("--synthetic", action="store_true",
+                        help="a generated log of random signal values instead of a lock-step HIL run")
     add_repeats(parser, 3, "runs of each command per size (median)")
-    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the generated log (default 1)")
+    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the --synthetic log (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
-    figures = bench_trace(args.sizes, args.repeats, args.seed, args.trace)
+    figures = bench_trace(args.sizes, args.repeats, args.seed, args.trace, args.synthetic)
     if args.json:
         print(json.dumps(figures, indent=2))
     return 0

@@ -25,14 +25,21 @@ from tools.trace.plots import all_figures
 from tools.trace.replay import replay_trace
 
 
+def record_hil_trace(path: Path, seconds: float) -> int:
+    """Record the paper's scenario for ``seconds`` of simulated time into the candump log ``path``;
+    returns its frames."""
+    with TraceWriter(path) as writer:
+        run_hil(Scenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
+    return writer.frames
+
+
 def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
     """Measure and print the figures; returns them by name (s, cycles/s)."""
     with tempfile.TemporaryDirectory(prefix="trace-control-bench-") as folder:
         trace = Path(folder) / "hil.log"
         start = time.perf_counter()
-        with TraceWriter(trace) as writer:
-            run_hil(Scenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
-        figures = {"record_s": time.perf_counter() - start, "frames": float(writer.frames)}
+        frames = record_hil_trace(trace, seconds)
+        figures = {"record_s": time.perf_counter() - start, "frames": float(frames)}
         report = control_report(decode_trace(trace))
         figures["control_s"] = median_of(repeats, lambda: control_report(decode_trace(trace)))
         figures["figures_s"] = median_of(repeats, lambda: all_figures([("trace", report)]))
