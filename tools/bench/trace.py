@@ -16,10 +16,10 @@ and the python-can loop minutes per run):
 
 The log is a lock-step HIL run of the paper's scenario (``ladder hil``: 910 frames
 per simulated second, the move then idle; :func:`tools.bench.trace_control.record_hil_trace`),
-with ``--synthetic`` :mod:`tools.trace.synth`'s (every message on its cycle, valid E2E,
-random values: the control section then measures noise), or ``--trace FILE`` (a
+with ``--log synthetic`` :mod:`tools.trace.synth`'s (every message on its cycle, valid
+E2E, random values: the control section then measures noise), or ``--log FILE`` (a
 recorded candump ``-L`` log); a size above the log's frames repeats it with its times
-shifted by its span. Targets (issue
+shifted by its span. A progress bar (runs done of all) on a terminal, not with ``--quiet``. Targets (issue
 12): report at least :data:`REPORT_TARGETS` times faster than ``cantools decode``,
 decode at least :data:`DECODE_TARGETS` times faster than the python-can loop.
 """
@@ -37,7 +37,7 @@ from pathlib import Path
 
 from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
-from tools import argtypes
+from tools import argtypes, progress
 from tools.bench import add_repeats
 from tools.bench.trace_control import record_hil_trace
 from tools.trace.synth import frames_per_second, synthetic_frames, write_candump
@@ -79,6 +79,8 @@ for frame in can.LogReader(sys.argv[2]):
 """
 
 COMMANDS = ("report", "decode", "cantools", "python-can")
+#: the ``--log`` choices besides a file
+GENERATED_LOGS = ("hil", "synthetic")
 
 
 def frame_count(text: str) -> int:
@@ -91,6 +93,11 @@ def frame_count(text: str) -> int:
     if count <= 0:
         raise argparse.ArgumentTypeError(f"{text!r}: the frame count must be positive")
     return count
+
+
+def log_source(text: str) -> str | Path:
+    """``hil``, ``synthetic`` or an existing candump log (argparse type)."""
+    return text if text in GENERATED_LOGS else argtypes.existing_file(text)
 
 
 def size_list(text: str) -> list[int]:
@@ -128,19 +135,21 @@ def write_sized(source: Path, frames: int, target: Path) -> None:
                 out.write(f"({time_us // 1_000_000}.{time_us % 1_000_000:06d}{line[close:]}")
 
 
-def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path | None = None,
-                synthetic: bool = False) -> dict[str, float]:
+def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, log: str | Path = "hil",
+                quiet: bool = False) -> dict[str, float]:
     """Measure and print the figures; returns them by ``COMMAND_FRAMES_wall_s`` / ``_rss_mib``."""
     dbc = resolve_dbc_path()
     python = sys.executable
     figures: dict[str, float] = {}
-    source = str(trace) if trace is not None else "synthetic" if synthetic else "lock-step HIL run"
-    with tempfile.TemporaryDirectory(prefix="trace-bench-") as folder:
-        base, generated = trace, min(max(sizes), GENERATED_FRAMES)
-        if base is None:
+    source = {"hil": "lock-step HIL run", "synthetic": "synthetic"}.get(str(log), str(log))
+    with tempfile.TemporaryDirectory(prefix="trace-bench-") as folder, \
+            progress.bar(total=len(sizes) * repeats * len(COMMANDS), desc="bench trace", unit="run",
+                         quiet=quiet) as shown:
+        base, generated = Path(log), min(max(sizes), GENERATED_FRAMES)
+        if log in GENERATED_LOGS:
             base = Path(folder) / "base.log"
             codec = load_codec()
-            if synthetic:
+            if log == "synthetic":
                 write_candump(base, synthetic_frames(codec, generated, seed))
             else:
                 record_hil_trace(base, generated / frames_per_second(codec))
@@ -156,7 +165,9 @@ def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, trace: Path |
             }
             samples: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
             for _, (name, (command, stdin)) in itertools.product(range(repeats), commands.items()):
+                shown.set_postfix_str(f"{name} {frames:,}")
                 samples[name].append(run_measured(command, stdin))
+                shown.update(1)
             for name, runs in samples.items():
                 figures[f"{name}_{frames}_wall_s"] = statistics.median(wall for wall, _ in runs)
                 figures[f"{name}_{frames}_rss_mib"] = statistics.median(rss for _, rss in runs)
@@ -190,17 +201,16 @@ def _verdict(ratio: float, targets: dict[int, float], frames: int) -> str:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sizes", type=size_list, default=[100_000, 1_000_000], metavar="N,N,...",
                         help="frames of the logs (k, M allowed; default 100k,1M; 10M takes cantools minutes a run)")
-    parser.add_argument("--trace", type=argtypes.existing_file, metavar="FILE",
-                        help="a candump -L log to take the frames from (default: a generated one)")
-    parser.add_argument("--synthetic", action="store_true",
-                        help="a generated log of random signal values instead of a lock-step HIL run")
+    parser.add_argument("--log", type=log_source, default="hil", metavar="hil|synthetic|FILE",
+                        help="the frames: a lock-step HIL run of the paper's scenario (default), a generated log of "
+                             "random signal values, or a candump -L log")
     add_repeats(parser, 3, "runs of each command per size (median)")
     parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the --synthetic log (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
 
 
 def run(args: argparse.Namespace) -> int:
-    figures = bench_trace(args.sizes, args.repeats, args.seed, args.trace, args.synthetic)
+    figures = bench_trace(args.sizes, args.repeats, args.seed, args.log, progress.is_quiet(args))
     if args.json:
         print(json.dumps(figures, indent=2))
     return 0

@@ -93,9 +93,10 @@ def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema
     timestamp = np.concatenate([piece.timestamp for _, piece in present])
     order = np.argsort(timestamp, kind="stable")
     columns: dict[str, pa.Array] = {
-        TIME_COLUMN: pa.array(timestamp),
-        "message": pa.array(np.repeat([message.codec.name for message, _ in present], counts).astype(object)),
-        "crc_ok": pa.array(np.concatenate([piece.crc_ok for _, piece in present])),
+        TIME_COLUMN: arrow_array(timestamp),
+        "message": _strings([message.codec.name for message, _ in present]).take(
+            arrow_array(np.repeat(np.arange(len(present)), counts))),
+        "crc_ok": arrow_array(np.concatenate([piece.crc_ok for _, piece in present])),
     }
     for (message, piece), start in zip(present, starts):
         name, counter = message.codec.name, message.codec.counter_name
@@ -105,7 +106,29 @@ def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema
             shown = values if raw else message.physical(signal, values)
             columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, start, total)
     arrays = [columns[field.name] if field.name in columns else pa.nulls(total, field.type) for field in schema]
-    return pa.Table.from_arrays(arrays, schema=schema).take(pa.array(order))
+    return pa.Table.from_arrays(arrays, schema=schema).take(arrow_array(order))
+
+
+def arrow_array(values: np.ndarray, valid: np.ndarray | None = None) -> pa.Array:
+    """The numeric or bool numpy array ``values`` as an Arrow array (null where ``valid`` is false), built
+    from its buffers: ``pa.array`` of a numpy array imports pandas (0.3-0.4 s, ~100 MiB) when installed."""
+    def bits(flags: np.ndarray) -> pa.Buffer:
+        return pa.py_buffer(np.packbits(flags, bitorder="little"))
+
+    if values.dtype == np.bool_:
+        data, kind = bits(values), pa.bool_()
+    else:
+        values = np.ascontiguousarray(values)
+        data, kind = pa.py_buffer(values), pa.from_numpy_dtype(values.dtype)
+    nulls = 0 if valid is None else len(values) - int(np.count_nonzero(valid))
+    return pa.Array.from_buffers(kind, len(values), [None if valid is None else bits(valid), data], null_count=nulls)
+
+
+def _strings(texts: list[str]) -> pa.Array:
+    """``texts`` as an Arrow string array, from its buffers (as :func:`arrow_array`)."""
+    encoded = [text.encode() for text in texts]
+    offsets = np.concatenate(([0], np.cumsum([len(data) for data in encoded]))).astype(np.int32)
+    return pa.Array.from_buffers(pa.string(), len(texts), [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))])
 
 
 def _spread(values: np.ndarray, start: int, total: int) -> pa.Array:
@@ -114,7 +137,7 @@ def _spread(values: np.ndarray, start: int, total: int) -> pa.Array:
     column[start: start + len(values)] = values
     valid = np.zeros(total, bool)
     valid[start: start + len(values)] = True
-    return pa.array(column, mask=~valid)
+    return arrow_array(column, valid)
 
 
 def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], *,

@@ -61,13 +61,27 @@ class SignalColumns:
     physical: dict[str, np.ndarray]
 
 
+def _joined(parts: list[SignalColumns]) -> SignalColumns:
+    """``parts`` of one message, one after the other."""
+    return SignalColumns(
+        timestamp=np.concatenate([part.timestamp for part in parts]),
+        crc_ok=np.concatenate([part.crc_ok for part in parts]),
+        physical={signal: np.concatenate([part.physical[signal] for part in parts]) for signal in parts[0].physical},
+        raw={signal: np.concatenate([part.raw[signal] for part in parts]) for signal in parts[0].raw})
+
+
 class ControlCollector:
     """Keeps, block after block, only what the control metrics read: the :data:`CONTROL_SIGNALS`
     of the frames with a good CRC (9 bytes per frame plus 8 per signal, instead of every column)
-    and, of the other messages, their first and last good frame (the trace's time origin and end)."""
+    and, of the other messages, their first and last good frame (the trace's time origin and end).
+    A message's block slices are joined every :attr:`JOIN_EVERY` blocks (few large arrays, whose
+    memory goes back to the system when freed, rather than many small ones)."""
+
+    JOIN_EVERY = 64
 
     def __init__(self) -> None:
-        self._parts: dict[str, list[tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]]] = {}
+        self._chunks: dict[str, list[SignalColumns]] = {}  # joined parts
+        self._parts: dict[str, list[SignalColumns]] = {}  # block parts not joined yet
         self._ends: dict[str, list[float]] = {}
 
     def add(self, decoder: TraceDecoder, slices: list[MessageSlice | None]) -> None:
@@ -82,9 +96,14 @@ class ControlCollector:
                 self._ends.setdefault(name, [float(times[0])])[1:] = [float(times[-1])]
                 continue
             physical_names, raw_names = ((signal for signal in names if signal in piece.raw) for names in wanted)
-            self._parts.setdefault(name, []).append((
-                times, {signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names},
-                {signal: piece.raw[signal][good] for signal in raw_names}))
+            parts = self._parts.setdefault(name, [])
+            parts.append(SignalColumns(
+                times, np.ones(len(times), bool),
+                raw={signal: piece.raw[signal][good] for signal in raw_names},
+                physical={signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names}))
+            if len(parts) == self.JOIN_EVERY:
+                self._chunks.setdefault(name, []).append(_joined(parts))
+                parts.clear()
 
     def columns(self) -> dict[str, SignalColumns]:
         """The kept columns by message name (messages without a good frame left out); once."""
@@ -92,11 +111,7 @@ class ControlCollector:
                   for name, ends in self._ends.items()}
         while self._parts:  # joined one message at a time, its parts freed: at most one message held twice
             name, parts = self._parts.popitem()
-            timestamp = np.concatenate([part[0] for part in parts])
-            result[name] = SignalColumns(
-                timestamp=timestamp, crc_ok=np.ones(len(timestamp), bool),
-                physical={signal: np.concatenate([part[1][signal] for part in parts]) for signal in parts[0][1]},
-                raw={signal: np.concatenate([part[2][signal] for part in parts]) for signal in parts[0][2]})
+            result[name] = _joined(self._chunks.pop(name, []) + parts)
         return result
 
 

@@ -9,12 +9,13 @@ import can
 import cantools
 import numpy as np
 import pandas as pd
+import pyarrow as pa
 import pyarrow.parquet
 import pytest
 
 from test_trace_control_support import hil_trace
 from tools.trace.errors import TraceError
-from tools.trace.export import export_trace, signal_column
+from tools.trace.export import arrow_array, export_trace, signal_column
 
 REPO = Path(__file__).resolve().parents[3]
 DBC = cantools.database.load_file(REPO / "dbc" / "ladder.dbc")
@@ -97,3 +98,20 @@ def test_the_cli_writes_the_table(tmp_path: Path, trace: Path) -> None:
 def test_a_missing_folder_of_the_table_is_created(tmp_path: Path, trace: Path) -> None:
     target = tmp_path / "tables" / "run" / "signals.parquet"
     assert export_trace(trace, target).rows == len(pd.read_parquet(target)) > 0
+
+
+@pytest.mark.parametrize("values", [np.array([1.5, -2.0, np.inf, 4.0]), np.array([3, -7, 0, 2**40]),
+                                    np.array([True, False, True, True]), np.arange(11, dtype=np.int32)[::2]])
+def test_arrow_arrays_from_buffers_equal_pyarrows_own(values: np.ndarray) -> None:
+    valid = np.arange(len(values)) % 3 != 1
+    assert arrow_array(values).equals(pa.array(values))
+    assert arrow_array(values, valid).equals(pa.array(values, mask=~valid))
+    assert arrow_array(values, valid).null_count == int(np.count_nonzero(~valid))
+
+
+def test_decode_does_not_import_pandas(tmp_path: Path) -> None:
+    """pandas costs the decode 0.3-0.4 s and ~100 MiB of start-up; pyarrow imports it for pa.array."""
+    trace = hil_trace("decode_pandas", duration_s=0.5)
+    code = (f"import sys; from tools.trace.export import export_trace; export_trace({str(trace)!r}, "
+            f"{str(tmp_path / 'out.parquet')!r}); print('pandas' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "False\n"
