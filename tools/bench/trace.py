@@ -19,9 +19,10 @@ per simulated second, the move then idle; :func:`tools.bench.trace_control.recor
 with ``--log synthetic`` :mod:`tools.trace.synth`'s (every message on its cycle, valid
 E2E, random values: the control section then measures noise), or ``--log FILE`` (a
 recorded candump ``-L`` log); a size above the log's frames repeats it with its times
-shifted by its span. A progress bar (runs done of all) on a terminal, not with ``--quiet``. Targets (issue
-12): report at least :data:`REPORT_TARGETS` times faster than ``cantools decode``,
-decode at least :data:`DECODE_TARGETS` times faster than the python-can loop.
+shifted by its span. A progress bar (runs done of all) on a terminal, not with ``--quiet``.
+Targets (issue 12, :data:`REPORT_TARGETS`, :data:`DECODE_TARGETS`): the report at least
+5x faster than ``cantools decode`` at 100k frames and 20x at 1M, the decode at least
+20x faster than the python-can loop at 1M.
 """
 from __future__ import annotations
 
@@ -96,13 +97,23 @@ def frame_count(text: str) -> int:
 
 
 def log_source(text: str) -> str | Path:
-    """``hil``, ``synthetic`` or an existing candump log (argparse type)."""
-    return text if text in GENERATED_LOGS else argtypes.existing_file(text)
+    """``hil``, ``synthetic`` or an existing candump ``-L`` log (argparse type)."""
+    if text in GENERATED_LOGS:
+        return text
+    path = argtypes.existing_file(text)
+    with path.open("rb") as log:
+        if not log.readline().startswith(b"("):
+            raise argparse.ArgumentTypeError(f"{text}: not a candump -L log (its first line does not start with "
+                                             "'(TIME)'); record one with candump -L or `ladder hil --trace X.log`")
+    return path
 
 
 def size_list(text: str) -> list[int]:
     """A comma-separated list of :func:`frame_count` values, ascending (argparse type)."""
-    return sorted({frame_count(part.strip()) for part in text.split(",") if part.strip()})
+    sizes = sorted({frame_count(part.strip()) for part in text.split(",") if part.strip()})
+    if not sizes:
+        raise argparse.ArgumentTypeError("no size given (e.g. 100k,1M)")
+    return sizes
 
 
 def run_measured(command: list[str], stdin: Path | None = None) -> tuple[float, float]:
@@ -205,7 +216,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the frames: a lock-step HIL run of the paper's scenario (default), a generated log of "
                              "random signal values, or a candump -L log")
     add_repeats(parser, 3, "runs of each command per size (median)")
-    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the --synthetic log (default 1)")
+    parser.add_argument("--seed", type=argtypes.seed, default=1, help="seed of the --log synthetic log (default 1)")
     parser.add_argument("--json", action="store_true", help="also print the figures as JSON")
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from test_trace_control_support import hil_run
 
-from tools.bench.trace import frame_count, run_measured, size_list, write_sized
+from tools.bench.trace import frame_count, log_source, run_measured, size_list, write_sized
 from tools.trace import formats
 from tools.trace.analyse import analyse_trace, control_columns, decode_trace
 from tools.trace.control import control_report
@@ -87,6 +87,18 @@ def test_bench_refuses_a_bad_frame_count(text: str) -> None:
 
 def test_bench_sizes_are_sorted_without_repeats() -> None:
     assert size_list("1M, 100k,100000") == [100_000, 1_000_000]
+    with pytest.raises(argparse.ArgumentTypeError):
+        size_list(" , ")
+
+
+def test_bench_log_is_generated_or_a_candump_log(tmp_path: Path) -> None:
+    assert log_source("hil") == "hil" and log_source("synthetic") == "synthetic"
+    (tmp_path / "run.log").write_text("(0.000100) can0 0A0#00\n")
+    (tmp_path / "run.asc").write_text("date Thu Jan 01 00:00:00.000 1970\n")
+    assert log_source(str(tmp_path / "run.log")) == tmp_path / "run.log"
+    for bad in (tmp_path / "run.asc", tmp_path / "missing.log"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            log_source(str(bad))
 
 
 def test_a_larger_bench_log_repeats_the_base_with_shifted_times(codec, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
