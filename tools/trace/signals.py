@@ -224,9 +224,9 @@ def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None
 def _held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
     """strain_to_deflection at the latest LengthLoad frame of each time (the first before it)."""
     latest = np.maximum(np.searchsorted(lengths.t, t, side="right") - 1, 0)
-    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value))[latest], axis=0, return_inverse=True)
+    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value)), axis=0, return_inverse=True)
     gains = np.array([schedule_modes(length, load).strain_to_deflection for length, load in pairs])
-    return gains[inverse.ravel()]
+    return gains[inverse.ravel()][latest]  # the pairs of the LengthLoad frames: 10x fewer rows to sort
 
 
 def uniform(series: Series) -> tuple[np.ndarray, float]:
