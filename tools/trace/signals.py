@@ -1,11 +1,12 @@
 """The physical signals of a decoded ladder trace that the control metrics use.
 
-Input: the columns of :func:`tools.trace.analyse.decode_trace`; only frames with a good
-CRC count. Every signal is a :class:`Series` in s from the trace's first decoded frame,
-counted in whole microseconds (so that a trace's figures do not depend on the second it
-starts in: simulated time from 0 or from the lock-step epoch, or the wall clock), and in
-its DBC unit (deg, deg/s, microstrain, m); where a signal or the frames it needs are
-missing it is None.
+Input: the columns of :func:`tools.trace.analyse.decode_trace`, or the few a
+:class:`ControlCollector` keeps while the report reads the trace (:data:`CONTROL_SIGNALS`,
+frames with a good CRC only); only frames with a good CRC count. Every signal is a
+:class:`Series` in s from the trace's first decoded frame, counted in whole microseconds (so
+that a trace's figures do not depend on the second it starts in: simulated time from 0 or
+from the lock-step epoch, or the wall clock), and in its DBC unit (deg, deg/s, microstrain,
+m); where a signal or the frames it needs are missing it is None.
 
 - *sway* v (m): the strain gauge converted to tip deflection with the gain schedule's
   ``strain_to_deflection`` at the latest LengthLoad frame (held), or the ECU's
@@ -18,14 +19,102 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
 from tools.trace.choices import SwaySource
-from tools.trace.decode import DecodedMessage
+from tools.trace.decode import MessageSlice, TraceDecoder
 from tools.trace.errors import TraceError
+
+#: the signals the control metrics read, by message: (physical signals, raw signals)
+CONTROL_SIGNALS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    "LengthLoad": (("LengthLoad_LadderLength", "LengthLoad_CageLoad"), ()),
+    "StrainGauge": (("Strain_BaseStrain",), ()),
+    "HandLever": ((), ("Lever_Position", "Lever_Deadman")),
+    "EcuDiagReference": (("DiagRef_Z1Ref",), ("DiagRef_Z2Ref",)),
+    "EcuDiagControl": ((), ("DiagCtl_Z3Ref",)),
+    "AngleEncoder": (("Encoder_RaiseAngle",), ()),
+    "EcuDiagObserver": (("DiagObs_V0Hat",), ()),
+    "TipGyro": (("Gyro_PitchRate",), ()),
+}
+
+
+class MessageColumns(Protocol):
+    """What :func:`trace_signals` reads of one message: :class:`tools.trace.decode.DecodedMessage`
+    or :class:`SignalColumns`."""
+
+    timestamp: np.ndarray
+    crc_ok: np.ndarray
+    raw: dict[str, np.ndarray]
+    physical: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True, eq=False)
+class SignalColumns:
+    """The frames of one message with a good CRC: ``timestamp`` (float64 s), ``crc_ok`` (all
+    true), the raw (int64) and physical (float64) columns of :data:`CONTROL_SIGNALS` only (a
+    message without any: its first and last frame, no columns)."""
+
+    timestamp: np.ndarray
+    crc_ok: np.ndarray
+    raw: dict[str, np.ndarray]
+    physical: dict[str, np.ndarray]
+
+
+def _joined(parts: list[SignalColumns]) -> SignalColumns:
+    """``parts`` of one message, one after the other."""
+    return SignalColumns(
+        timestamp=np.concatenate([part.timestamp for part in parts]),
+        crc_ok=np.concatenate([part.crc_ok for part in parts]),
+        physical={signal: np.concatenate([part.physical[signal] for part in parts]) for signal in parts[0].physical},
+        raw={signal: np.concatenate([part.raw[signal] for part in parts]) for signal in parts[0].raw})
+
+
+class ControlCollector:
+    """Keeps, block after block, only what the control metrics read: the :data:`CONTROL_SIGNALS`
+    of the frames with a good CRC (9 bytes per frame plus 8 per signal, instead of every column)
+    and, of the other messages, their first and last good frame (the trace's time origin and end).
+    A message's block slices are joined every :attr:`JOIN_EVERY` blocks (few large arrays, whose
+    memory goes back to the system when freed, rather than many small ones)."""
+
+    JOIN_EVERY = 64
+
+    def __init__(self) -> None:
+        self._chunks: dict[str, list[SignalColumns]] = {}  # joined parts
+        self._parts: dict[str, list[SignalColumns]] = {}  # block parts not joined yet
+        self._ends: dict[str, list[float]] = {}
+
+    def add(self, decoder: TraceDecoder, slices: list[MessageSlice | None]) -> None:
+        """One block's slices (``decoder.messages`` order)."""
+        for message, piece in zip(decoder.messages, slices):
+            if piece is None or not piece.crc_ok.any():
+                continue
+            name, good = message.codec.name, piece.crc_ok
+            times = piece.timestamp[good]
+            wanted = CONTROL_SIGNALS.get(name)
+            if wanted is None:
+                self._ends.setdefault(name, [float(times[0])])[1:] = [float(times[-1])]
+                continue
+            physical_names, raw_names = ((signal for signal in names if signal in piece.raw) for names in wanted)
+            parts = self._parts.setdefault(name, [])
+            parts.append(SignalColumns(
+                times, np.ones(len(times), bool),
+                raw={signal: piece.raw[signal][good] for signal in raw_names},
+                physical={signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names}))
+            if len(parts) == self.JOIN_EVERY:
+                self._chunks.setdefault(name, []).append(_joined(parts))
+                parts.clear()
+
+    def columns(self) -> dict[str, SignalColumns]:
+        """The kept columns by message name (messages without a good frame left out); once."""
+        result = {name: SignalColumns(np.array(ends), np.ones(len(ends), bool), {}, {})
+                  for name, ends in self._ends.items()}
+        while self._parts:  # joined one message at a time, its parts freed: at most one message held twice
+            name, parts = self._parts.popitem()
+            result[name] = _joined(self._chunks.pop(name, []) + parts)
+        return result
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,21 +188,25 @@ def _seconds_after(origin_s: float, timestamps: np.ndarray | float) -> np.ndarra
     return within_second(timestamps) - within_second(origin_s)
 
 
-def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None) -> TraceSignals:
+def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None) -> TraceSignals:
     """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin."""
     present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
     if not present:
         raise TraceError("no frame of the trace passes its CRC: nothing to measure", path)
     origin = min(float(message.timestamp[message.crc_ok][0]) for message in present.values())
     end = max(float(message.timestamp[message.crc_ok][-1]) for message in present.values())
+    times: dict[str, np.ndarray] = {}  # one time column per message, shared by its signals
 
     def series(message: str, signal: str, raw: bool = False) -> Series | None:
         found = present.get(message)
-        if found is None or signal not in found.raw:
+        table = None if found is None else found.raw if raw else found.physical
+        if table is None or signal not in table:
             return None
         good = found.crc_ok
-        values = (found.raw if raw else found.physical)[signal][good]
-        return Series(_seconds_after(origin, found.timestamp[good]), values.astype(np.float64))
+        if message not in times:
+            times[message] = _seconds_after(origin, found.timestamp[good])
+        values = table[signal] if good.all() else table[signal][good]
+        return Series(times[message], values.astype(np.float64, copy=False))
 
     lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
     length_m = float(np.median(lengths.value)) if lengths is not None else None
@@ -146,9 +239,9 @@ def trace_signals(columns: Mapping[str, DecodedMessage], path: str | None = None
 def _held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
     """strain_to_deflection at the latest LengthLoad frame of each time (the first before it)."""
     latest = np.maximum(np.searchsorted(lengths.t, t, side="right") - 1, 0)
-    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value))[latest], axis=0, return_inverse=True)
+    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value)), axis=0, return_inverse=True)
     gains = np.array([schedule_modes(length, load).strain_to_deflection for length, load in pairs])
-    return gains[inverse.ravel()]
+    return gains[inverse.ravel()][latest]  # the pairs of the LengthLoad frames: 10x fewer rows to sort
 
 
 def uniform(series: Series) -> tuple[np.ndarray, float]:
