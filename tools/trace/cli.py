@@ -17,21 +17,18 @@ import argparse
 import contextlib
 import json
 import sys
-import time
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
-from tools import argtypes, interrupt
+from tools import argtypes, interrupt, progress
 from tools.trace.choices import SWAY_SOURCES
 
 if TYPE_CHECKING:
     from tools.trace.outputs import ReportOutput
 
-PROGRESS_AFTER_S = 1.0
-PROGRESS_EVERY_S = 0.5
 
 
 #: options several sub-commands share: option -> add_argument keywords ("{what}": what the command writes)
@@ -43,7 +40,7 @@ SHARED_OPTIONS: dict[str, dict[str, object]] = {
     "--sway-source": {"choices": SWAY_SOURCES, "default": "auto",
                       "help": "sway signal: the ECU's v0_hat (EcuDiagObserver), the strain gauge as deflection, "
                               "or auto: v0_hat when present (default)"},
-    "--quiet": {"action": "store_true", "help": "no progress messages on stderr"},
+    "--quiet": {"action": "store_true", "help": progress.QUIET_HELP},
     "--partial": {"action": "store_true",
                   "help": "read a truncated trace (cut in the middle of a frame) up to its last whole frame, with a "
                           "warning on stderr (default: refuse it)"},
@@ -159,14 +156,18 @@ def main(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _progress(args: argparse.Namespace, name: str) -> Iterator[_Progress | None]:
-    """The progress display of reading ``name`` (None with --quiet), closed when the read ends."""
-    progress = None if args.quiet else _Progress(name)
-    try:
-        yield progress
-    finally:
-        if progress is not None:
-            progress.close()
+def _progress(args: argparse.Namespace, name: str) -> Iterator[Callable[[int, int, int], None]]:
+    """A bar of the bytes read of ``name`` on stderr (``tools.progress``: none with --quiet or
+    off a terminal); yields the reader's callback (bytes read, bytes in the file, frames)."""
+    with progress.bar(total=None, desc=f"trace {name}", unit="B", quiet=progress.is_quiet(args), unit_scale=True,
+                      unit_divisor=1024) as shown:
+        def update(done: int, total: int, frames: int) -> None:
+            if total and shown.total != total:
+                shown.total = total
+            shown.set_postfix_str(f"{frames:,} frames", refresh=False)
+            shown.update(done - shown.n)
+
+        yield update
 
 
 def _file(value: str | None) -> Path | None:
@@ -256,28 +257,3 @@ def _monitor(args: argparse.Namespace) -> int:
     with open_bus_from_args(args) as bus:
         run_monitor(bus, monitor, sys.stdout, args.duration, args.refresh)
     return interrupt.finish("trace monitor", "summary of the frames received printed")
-
-
-class _Progress:
-    """Progress of a long read on stderr: after 1 s, at most twice a second (one updating line on a terminal)."""
-
-    def __init__(self, name: str) -> None:
-        self.name = name
-        self.started = self.last = time.monotonic()
-        self.shown = False
-        self.terminal = sys.stderr.isatty()
-
-    def __call__(self, done: int, total: int, frames: int) -> None:
-        now = time.monotonic()
-        if now - self.started < PROGRESS_AFTER_S or now - self.last < PROGRESS_EVERY_S:
-            return
-        self.last = now
-        share = f"{100 * done / total:.0f} % of " if total else ""
-        message = f"trace {self.name}: {share}{total / 1e6:.1f} MB read, {frames:,} frames"
-        sys.stderr.write(f"\r{message}" if self.terminal else f"{message}\n")
-        sys.stderr.flush()
-        self.shown = True
-
-    def close(self) -> None:
-        if self.shown and self.terminal:
-            sys.stderr.write("\n")

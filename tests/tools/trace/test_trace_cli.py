@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 import pytest
+from progress_support import Terminal
 
 from can_io.codec import Codec
 from tools import cli
@@ -63,11 +65,17 @@ def test_json_to_stdout(trace: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert json.loads(capsys.readouterr().out)["trace"]["format"] == "candump"
 
 
-def test_progress_on_stderr(trace: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(trace_cli, "PROGRESS_AFTER_S", 0.0)
-    monkeypatch.setattr(trace_cli, "PROGRESS_EVERY_S", 0.0)
+def test_progress_on_a_terminal_and_none_with_quiet(trace: Path, capsys: pytest.CaptureFixture[str],
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    terminal = Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
     assert cli.main(["trace", "report", str(trace)]) == 0
-    assert "trace run.log: 100 % of 0.1 MB read, 2,001 frames" in capsys.readouterr().err
+    assert "trace run.log" in terminal.getvalue()  # tools.progress's bar, erased at the end
+    quiet = Terminal()
+    monkeypatch.setattr(sys, "stderr", quiet)
+    assert cli.main(["trace", "report", str(trace), "--quiet"]) == 0
+    assert quiet.getvalue() == ""
+    assert capsys.readouterr().err == ""  # nothing when stderr is not a terminal either
 
 
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path: Path, trace: Path,
