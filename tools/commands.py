@@ -58,6 +58,6 @@ def add_commands(parser: argparse.ArgumentParser, commands: CommandTable, *, des
     action = parser.add_subparsers(dest=dest, metavar=metavar, required=required, action=_LazySubcommands)
     assert isinstance(action, _LazySubcommands)
     action.entry, action.target = entry, target
-    for name, (module_name, help_text) in commands.items():
-        action.add_parser(name, help=help_text)
+    for name, (module_name, one_line) in commands.items():
+        action.add_parser(name, help=one_line)
         action.modules[name] = module_name
