@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import math
 import re
+import textwrap
 from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
@@ -40,9 +41,48 @@ def help_text(docstring: str | None) -> str | None:
     return _ROLE.sub(plain, docstring).replace("``", "`")
 
 
+#: a line that starts a list item of a docstring: "- item", "* item", "1. item"
+_ITEM = re.compile(r"(?:[-*]|\d+\.) ")
+
+
+class DocstringHelpFormatter(argparse.HelpFormatter):
+    """Wraps a description as a docstring reads: paragraphs (blank lines) and list items
+    ("- ", "* ", "1. ", their continuation lines under the text) stay apart, and indented
+    blocks (examples, a ``::`` block) are kept line for line; argparse's default joins it all."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        blocks: list[str] = []
+        for paragraph in re.split(r"\n\s*\n", textwrap.dedent(text).strip("\n")):
+            lines = paragraph.splitlines()
+            if all(line.startswith(" ") for line in lines):  # an indented block: as written
+                blocks.append("\n".join(indent + line for line in lines))
+                continue
+            items: list[list[str]] = []
+            for line in lines:
+                if not items or _ITEM.match(line):
+                    items.append([line.strip()])
+                else:
+                    items[-1].append(line.strip())
+            blocks.append("\n".join(self._fill_item(" ".join(item), width, indent) for item in items))
+        return "\n\n".join(blocks)
+
+    @staticmethod
+    def _fill_item(item: str, width: int, indent: str) -> str:
+        marker = _ITEM.match(item)
+        hanging = " " * (marker.end() if marker else 0)
+        return textwrap.fill(item, width, initial_indent=indent, subsequent_indent=indent + hanging,
+                             break_on_hyphens=False, break_long_words=False)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line on stderr (exit 2), not the
-    usage block followed by the message; ``--help`` shows the usage."""
+    usage block followed by the message; ``--help`` shows the usage and the description
+    wrapped as a docstring reads (:class:`DocstringHelpFormatter`). Sub-command parsers
+    are of the same class."""
+
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        kwargs.setdefault("formatter_class", DocstringHelpFormatter)
+        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")

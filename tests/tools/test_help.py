@@ -68,3 +68,22 @@ def test_one_spelling_for_the_shared_options(argv: list[str], capsys: pytest.Cap
     text = help_of(argv, capsys)
     assert "--output" not in text
     assert "--seed SEED" not in text and not re.search(r"--duration (?!S\b)[A-Z]", text)
+
+
+def test_descriptions_keep_paragraphs_list_items_and_examples() -> None:
+    parser = argtypes.OneLineParser(prog="demo", description=(
+        "First paragraph, long enough to be wrapped by the formatter at forty columns.\n\n"
+        "Items:\n- one item that is long enough to wrap onto a second line here\n- two\n\n"
+        "  demo --example   kept as written"))
+    parser.formatter_class = lambda prog: argtypes.DocstringHelpFormatter(prog, width=40)
+    text = parser.format_help()
+    assert "\n- one item that is long enough to wrap\n  onto a second line here\n- two\n" in text
+    assert "\n  demo --example   kept as written\n" in text
+    assert "Items:\n- one" in text  # a list item starts its own line
+    assert all(len(line) <= 40 for line in text.splitlines() if "kept as written" not in line)
+
+
+def test_bench_trace_help_lists_its_commands_one_a_line(capsys: pytest.CaptureFixture[str]) -> None:
+    text = help_of(["bench", "trace"], capsys)
+    assert "\n- `ladder trace report LOG --quiet`" in text
+    assert "\n- `python -m cantools decode DBC < LOG`" in text

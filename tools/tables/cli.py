@@ -32,7 +32,6 @@ ACTIONS = {
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``generate`` and ``check`` actions and their options."""
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter  # keep the examples
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     for name, (help_text, description) in ACTIONS.items():
         action = actions.add_parser(name, help=help_text, description=description)

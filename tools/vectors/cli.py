@@ -29,7 +29,6 @@ IMPLEMENTATION_HELP = ("python (the target's Python reference), c (its C harness
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The ``generate`` and ``verify`` actions and their options."""
-    parser.formatter_class = argparse.RawDescriptionHelpFormatter  # keep the examples
     actions = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
     make = actions.add_parser("generate", help="write vector case folders from a reference",
                               description="Runs the implementation on the target's cases "
