@@ -174,7 +174,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         ++s->idle_cycles;
     }
     history[head] = (int16_t)w; /* |w| <= LEVER_FULL */
-    s->head = (uint8_t)head;
+    s->head = (uint16_t)head;
     /* the three box derivatives, D = w - w[N3] - w[N2] + w[N2+N3] - w[N1] + w[N1+N3] + w[N1+N2]
      * - w[N1+N2+N3] (w[n]: n cycles ago); |D| <= 8 full levers, exact */
     snap_count = (int32_t)fxp_mac(st, fxp_mac3(st, fxp_mac3(st, w, history[(head - N3) & RING_MASK], -1,

@@ -104,8 +104,8 @@ typedef struct {
     int32_t dv1;
     int32_t offset;
     int16_t history[LADDER_RING_SIZE]; /* trajectory: velocity commands w */
-    uint8_t head;
-    uint8_t idle_cycles;
+    uint16_t head;
+    uint16_t idle_cycles;
     int32_t jerk;               /* trajectory counts */
     int32_t accel;
     int32_t vel;

@@ -150,7 +150,7 @@
     || LADDER_Q_TS_MINUS_COUPLING != LADDER_Q_COUPLING \
     || LADDER_Q_LIMIT_NUMERATOR - KA_Q != LADDER_VALVE_Q || LADDER_Q_MAX_RATE != LADDER_RATE_Q \
     || LADDER_Q_CRUISE != LADDER_Q_CRUISE_FRACTION \
-    || AT_REST_CYCLES > RING_SIZE || (RING_SIZE & (RING_SIZE - 1)) != 0 || RING_SIZE > 256 \
+    || AT_REST_CYCLES > RING_SIZE || (RING_SIZE & (RING_SIZE - 1)) != 0 || RING_SIZE > 65536 \
     || LADDER_LEVER_FULL * LADDER_OFF_RATE_PER_STEP > INT32_MAX
 #error "the Q formats and constants of ladder_tables.h do not fit the cycle's MAC chains (conditions above)"
 #endif

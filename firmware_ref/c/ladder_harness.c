@@ -82,8 +82,8 @@
     COEFFICIENTS(SCHED_COLUMN, X) \
     X(phi_m, 32, 1, s->phi_m) X(dphi_m, 32, 1, s->dphi_m) X(v0, 32, 1, s->v0) X(dv0, 32, 1, s->dv0) \
     X(v1, 32, 1, s->v1) X(dv1, 32, 1, s->dv1) X(offset, 32, 1, s->offset) \
-    X(history_newest, 16, 1, s->history[s->head]) X(head, 8, 0, s->head) \
-    X(idle_cycles, 8, 0, s->idle_cycles) X(jerk, 32, 1, s->jerk) X(accel, 32, 1, s->accel) \
+    X(history_newest, 16, 1, s->history[s->head]) X(head, 16, 0, s->head) \
+    X(idle_cycles, 16, 0, s->idle_cycles) X(jerk, 32, 1, s->jerk) X(accel, 32, 1, s->accel) \
     X(vel, 32, 1, s->vel) X(pos, 64, 1, s->pos) X(committed, 32, 1, s->committed) \
     X(committed_lo, 32, 1, s->committed_lo) X(committed_hi, 32, 1, s->committed_hi) \
     X(anchor, 32, 1, s->anchor) X(ref_angle, 32, 1, s->ref_angle) X(u_off, 32, 1, s->u_off)

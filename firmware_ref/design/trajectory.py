@@ -1,37 +1,38 @@
 """Trajectory generator: hand-lever velocity command -> flat-output reference.
 
 The reference y~ (rad, the cage angle phi_A + v/L_eff) is the lever's velocity
-command passed through three moving averages of 1.28, 0.64 and 0.32 s, taken in
+command passed through three moving averages of 2.56, 0.32 and 0.32 s, taken in
 continuous time on the zero-order-held command. Its fourth derivative (snap) is
 then constant over every control cycle and equals a signed sum of eight past
 commands, so the whole chain is kept in exact integers:
 
 - ``w_k``: velocity command in raw steps (0.001 of V), after the deadman, the
   acceleration clip and the end-stop clip;
-- ``D_k = w_k - w_{k-32} - w_{k-64} + w_{k-96} - w_{k-128} + w_{k-160} + w_{k-192}
-  - w_{k-224}`` (the three box derivatives), snap on [t_k, t_k + Ts) = ``c D_k``;
+- ``D_k = w_k - w_{k-32} - w_{k-32} + w_{k-64} - w_{k-256} + w_{k-288} + w_{k-288}
+  - w_{k-320}`` (the three box derivatives), snap on [t_k, t_k + Ts) = ``c D_k``;
 - jerk, acceleration, velocity and position are the exact polynomial integrals of
   that piecewise-constant snap, held as integers scaled by ``c Ts``, ``c Ts^2/2``,
   ``c Ts^3/6`` and ``c Ts^4/24`` (``c = cruise / (1000 T1 T2 T3)``).
 
 So the reference is the exact sample of a C^3 trajectory, its derivatives are
 mutually consistent, it is exactly at rest (all integers zero) once the lever has
-been idle for 2.24 s, and it never drifts. The moving averages conserve the
+been idle for 3.20 s, and it never drifts. The moving averages conserve the
 command's integral: the position the reference comes to rest at (the *committed*
 position) is known the moment a command enters, and the command is clipped so that
 it stays inside the end stops minus a margin.
 
-Limits (cruise rate V at full lever): velocity V; acceleration V / 1.28 s (the command
-may change by at most one full lever within 1.28 s, so a reversal passes through
-zero); jerk V / (1.28 s * 0.64 s) and snap (the flat output's fourth derivative,
-piecewise constant) V / (1.28 s * 0.64 s * 0.32 s) from or to rest, at most 2x and 4x
+Limits (cruise rate V at full lever): velocity V; acceleration V / 2.56 s (the command
+may change by at most one full lever within 2.56 s, so a reversal passes through
+zero); jerk V / (2.56 s * 0.32 s) and snap (the flat output's fourth derivative,
+piecewise constant) V / (2.56 s * 0.32 s * 0.32 s) from or to rest, at most 2x and 4x
 those when the command changes direction within the windows.
 
 The windows are powers of two cycles, so the fixed-point twin divides by
 N1 N2 N3 = 2^18 with a shift. They set the trade-off between sway and delay: the
-acceleration limit V / T1 (2.1 deg/s^2 at the paper's move) keeps the peak sway of
-the 65 -> 71 deg move at 53.2 m near 28 % of the uncontrolled one, with the cage
-about 1.2 s behind the lever's ideal angle (derived; the notes' table of limits).
+controlled sway follows the reference's acceleration, at most V / T1 (1.0 deg/s^2 at
+the paper's move), which keeps the peak sway of the paper's move below 19 % of the
+uncontrolled one over 12..53.2 m and every load, with the cage about 1.6 s behind the
+lever's ideal angle (measured: docs/controller.md, section 2, "Why these windows").
 """
 from __future__ import annotations
 
@@ -40,13 +41,14 @@ from typing import NamedTuple
 
 from firmware_ref.period import TS_S  # the control cycle, s (also read from here)
 
-#: moving-average windows in cycles (1.28, 0.64, 0.32 s): powers of two (derived)
-WINDOWS = (128, 64, 32)
+#: moving-average windows in cycles (2.56, 0.32, 0.32 s): powers of two (measured choice,
+#: docs/controller.md section 2)
+WINDOWS = (256, 32, 32)
 _N1, _N2, _N3 = WINDOWS
 #: raw lever steps per full lever
 LEVER_FULL_RAW = 1000
 
-_HISTORY = sum(WINDOWS) + 1  # commands kept: w_k .. w_{k-224}
+_HISTORY = sum(WINDOWS) + 1  # commands kept: w_k .. w_{k-320}
 
 
 class Reference(NamedTuple):

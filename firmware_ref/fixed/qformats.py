@@ -113,7 +113,7 @@ ACCEL_Q = 12         # mdeg/s^2, mdeg/s^3, mdeg/s^4: +-524 deg/s^2 word
 DEFLECTION_Q = 26    # m and m/s: +-32 word, 1.5e-8 LSB
 COMMAND_Q = 28       # valve units before the output stage: +-8 word
 VALVE_Q = 15         # valve word on the bus: 1 = full valve
-RING_SIZE = 256      # trajectory history: power of two, indices wrap with a mask
+RING_SIZE = 512      # trajectory history: power of two, indices wrap with a mask
 
 # --- inputs: raw bus integers (ranges: plausible, derived) ---------------------------------
 INPUTS = _table(INPUT, (
@@ -297,8 +297,8 @@ STATES = _table(STATE, (
     ("history", 16, 0, "0.001 cruise",
      "trajectory: velocity commands w, ring of RING_SIZE (>= the windows' sum + 1)", (-1000, 1000),
      {"count": RING_SIZE}),
-    ("head", 8, 0, "1", "trajectory: ring index of the newest command", {"signed": False}),
-    ("idle_cycles", 8, 0, "1",
+    ("head", 16, 0, "1", "trajectory: ring index of the newest command", {"signed": False}),
+    ("idle_cycles", 16, 0, "1",
      "trajectory: consecutive zero commands, capped at the windows' sum + 1 (= at rest)", {"signed": False}),
     ("jerk", 32, 0, "count", "trajectory: jerk count (jerk_scale), at most 2000 N3",
      (-200000, 200000)),

@@ -20,7 +20,7 @@
 #define LADDER_DEFLECTION_Q 26
 #define LADDER_COMMAND_Q 28
 #define LADDER_VALVE_Q 15
-#define LADDER_RING_SIZE 256
+#define LADDER_RING_SIZE 512
 
 /* fraction length of every entry of the Q-format table (qformats.fraction), by name */
 #define LADDER_Q_ACC_SCALE 38
@@ -296,8 +296,8 @@
 #define LADDER_ANGLE_AXIS_ORIGIN -12288
 #define LADDER_ANGLE_AXIS_SHIFT 12
 #define LADDER_ANGLE_AXIS_POINTS 23
-#define LADDER_WINDOWS_N1 128
-#define LADDER_WINDOWS_N2 64
+#define LADDER_WINDOWS_N1 256
+#define LADDER_WINDOWS_N2 32
 #define LADDER_WINDOWS_N3 32
 #define LADDER_LEVER_FULL 1000
 /* int32 Q17 mdeg/s: k_A(phi): rate per unit command over the angle axis */

@@ -15,9 +15,11 @@ from tools.testtier import REPO_ROOT
 pytestmark = pytest.mark.browser
 
 
-#: a run with n/a rows (40 m), and one with a known limit's note under the table (53.2 m, empty)
+#: a run with n/a rows (40 m), and one whose widest cell is a bound's condition on the run
+#: (46 m empty: the residual ratio's notch)
 RUNS = {"n/a rows": (["--length", "40"], "n/a (defined for L &gt;= 50 m)"),
-        "known limit": (["--payload", "0"], "known limit of &#x27;peak |v| over the move")}
+        "condition": (["--length", "46", "--payload", "0"],
+                      "n/a (defined for L &gt;= 13 m, uncontrolled residual &gt;= 25% of its peak)")}
 
 
 @pytest.fixture(scope="module", params=list(RUNS))

@@ -12,14 +12,6 @@ from tools.run.table import Bound, Domain, Figure
 #: where the paper's observer experiment (Fig. 6) is run and bounded, m
 OBSERVER_MIN_LENGTH_M = 40.0
 
-#: the controlled peak is set by the reference's acceleration (fixed trajectory windows),
-#: the uncontrolled one by how the lever move meets T0: a ridge of (L, load) misses 35 %
-PEAK_KNOWN_LIMIT = Domain(
-    "the ratio peaks on a ridge where T0 is 2.65-2.85 s (47.5-48.5 m full, 52-53.2 m empty: up to 36 %): the "
-    "uncontrolled swing depends on how the 2.31 s lever move meets T0, the controlled peak on the reference's "
-    "acceleration through the trajectory generator's fixed windows (tuned at 53.2 m full: 27 %); windows "
-    "scheduled on T0 would lower it, and change every trajectory", condition="T0 2.65-2.85 s")
-PEAK_RIDGE_T0_S = (2.65, 2.85)
 #: the uncontrolled residual, as a share of the uncontrolled peak, from which on the residual ratio is judged
 RESIDUAL_MIN_SHARE = 0.25
 RESIDUAL_DOMAIN = Domain(
@@ -48,14 +40,11 @@ def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures 
     """Every figure of one run, in the printed order; ``observer``: None when the
     observer experiment did not run (then its rows have no value); ``observer_variant``:
     the observer of this run (its row comes first)."""
-    period0_s = move.runs["off"].period0_s
-    peak_limit = dataclasses.replace(PEAK_KNOWN_LIMIT,
-                                     condition_met=PEAK_RIDGE_T0_S[0] <= period0_s <= PEAK_RIDGE_T0_S[1])
     residual_domain = dataclasses.replace(
         RESIDUAL_DOMAIN, condition_met=move.residual["off"] >= RESIDUAL_MIN_SHARE * move.peak["off"])
     figures = [
         Figure("move.peak_ratio.full", "peak |v| over the move, controlled / uncontrolled",
-               move.peak_ratio("full"), "", Bound("<=", 0.35, known_limit=peak_limit)),
+               move.peak_ratio("full"), "", Bound("<=", 0.35)),
         Figure("move.peak_ratio.feedforward", "peak |v| over the move, feedforward only / uncontrolled",
                move.peak_ratio("feedforward"), ""),
         Figure("move.residual_ratio.full", "sway left once the reference stops, controlled / uncontrolled",

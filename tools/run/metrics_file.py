@@ -15,7 +15,7 @@ from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.core.scenario import Scenario
 from tools.run.table import Row, row_json
 
-SCHEMA = "ladder.run.metrics/1"
+SCHEMA = "ladder.run.metrics/2"
 #: the committed tables (``ladder tables generate`` writes them)
 GENERATED_TABLES = Path(__file__).resolve().parents[2] / "firmware_ref" / "generated"
 PROJECT = "ladder-ecu"

@@ -1,23 +1,19 @@
 """The table of ``ladder run``: every figure with a stable id, its value and unit, and its
 acceptance bound (an operator and a number, the lengths and loads, and a condition on
-the run, where the bound is defined and why not elsewhere, and where it is known to miss
-for a physical or design reason).
+the run, where the bound is defined and why not elsewhere).
 
 Which bound applies where, and why: docs/controller.md, section 8 ("`ladder run`: its
 table, where each bound applies"). A bound outside its domain gives the row ``n/a (defined for ...)``, neither
-pass nor FAIL; a miss inside a known limit says which limit.
+pass nor FAIL.
 """
 from __future__ import annotations
 
 import math
-import textwrap
 from dataclasses import dataclass
 from typing import Any, Literal
 
 Operator = Literal["<=", ">="]
 Status = Literal["pass", "fail", "n/a", "reported"]
-#: width (characters) of the notes under the table
-NOTE_WIDTH = 100
 
 
 @dataclass(frozen=True)
@@ -54,14 +50,12 @@ class Domain:
 @dataclass(frozen=True)
 class Bound:
     """``value OPERATOR limit``; ``shown``: the bound as printed (default from operator and
-    limit in the figure's unit); ``defined_for``: where it applies (None: everywhere);
-    ``known_limit``: where it is known to miss for a physical or design reason."""
+    limit in the figure's unit); ``defined_for``: where it applies (None: everywhere)."""
 
     operator: Operator
     limit: float
     shown: str | None = None
     defined_for: Domain | None = None
-    known_limit: Domain | None = None
 
     def accepts(self, value: float) -> bool:
         return value <= self.limit if self.operator == "<=" else value >= self.limit
@@ -87,7 +81,6 @@ class Row:
     figure: Figure
     status: Status
     note: str = ""
-    known_limit: Domain | None = None
 
     @property
     def failed(self) -> bool:
@@ -103,9 +96,6 @@ def judge(figure: Figure, length_m: float, payload_kg: float) -> Row:
         return Row(figure, "n/a", f"n/a (defined for {bound.defined_for.describe()})")
     if math.isfinite(figure.value) and bound.accepts(figure.value):
         return Row(figure, "pass", "pass")
-    known = bound.known_limit
-    if known is not None and known.holds(length_m, payload_kg):
-        return Row(figure, "fail", f"FAIL (known limit at {known.describe()}, below)", known)
     return Row(figure, "fail", "FAIL")
 
 
@@ -131,18 +121,13 @@ def shown_bound(bound: Bound | None, unit: str) -> str:
 
 
 def table_text(rows: list[Row]) -> str:
-    """The printed table: figure, value, bound, result (where an n/a bound is defined),
-    then the reason of each known limit that a row meets, wrapped to NOTE_WIDTH."""
+    """The printed table: figure, value, bound, result (where an n/a bound is defined)."""
     width = max(len(row.figure.label) for row in rows)
     lines = [f"{'figure':<{width}}  {'value':>10}  {'bound':<9} result"]
     for row in rows:
         figure = row.figure
         lines.append(f"{figure.label:<{width}}  {format_value(figure.value, figure.unit):>10}  "
                      f"{shown_bound(figure.bound, figure.unit):<9} {row.note}".rstrip())
-    for row in rows:
-        if row.known_limit is not None:
-            lines += textwrap.wrap(f"known limit of '{row.figure.label}' at {row.known_limit.describe()}: "
-                                   f"{row.known_limit.reason}", NOTE_WIDTH, initial_indent="\n", subsequent_indent="  ")
     return "\n".join(lines)
 
 
@@ -155,7 +140,6 @@ def row_json(row: Row) -> dict[str, Any]:
         "unit": "ratio" if figure.unit in ("", "x") else figure.unit,
         "bound": None if bound is None else {
             "operator": bound.operator, "limit": bound.limit, "shown": shown_bound(bound, figure.unit),
-            "defined_for": None if bound.defined_for is None else bound.defined_for.as_json(),
-            "known_limit": None if bound.known_limit is None else bound.known_limit.as_json()},
+            "defined_for": None if bound.defined_for is None else bound.defined_for.as_json()},
         "status": row.status,
     }

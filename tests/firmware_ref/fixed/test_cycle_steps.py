@@ -232,16 +232,19 @@ SEGMENTS = st.lists(st.tuples(st.integers(-10, 10).map(lambda level: 100 * level
 @settings(max_examples=25, derandomize=True, deadline=None)
 @given(SEGMENTS)
 def test_the_reference_is_the_design_generators_to_the_lsb(segments) -> None:
-    """Lever steps (multiples of 0.1) from 75.5 deg, above the window (74 deg) where the
-    cruise fraction is exactly 0.9: the same commands enter both generators."""
-    levers = [level for level, cycles in segments for _ in range(cycles)] + [0] * 260
-    pairs = design_and_fixed_references(levers, 75_500)
+    """Lever steps (multiples of 0.1) from 75.501 deg, above the window (74 deg) where the
+    cruise fraction is exactly 0.9: the same commands enter both generators. The distance
+    to the window's edge is not a whole number of committed steps (0.03 mdeg): at a whole
+    number the float floor and the Q33 one may differ by a step, and so the end-stop clip
+    (from 75.5 deg: 50,000 steps; fixed 50,001)."""
+    levers = [level for level, cycles in segments for _ in range(cycles)] + [0] * (DEFAULT.at_rest_cycles + 35)
+    pairs = design_and_fixed_references(levers, 75_501)
     assert_references_agree(pairs)
     assert pairs[-1][1].reference_at_rest
 
 
 def test_a_full_lever_up_stops_at_the_window_like_the_design() -> None:
-    pairs = design_and_fixed_references([1000] * 300 + [0] * 260, 72_000)
+    pairs = design_and_fixed_references([1000] * 300 + [0] * (DEFAULT.at_rest_cycles + 35), 72_000)
     assert_references_agree(pairs)
     highest_mdeg = max(out.z1_ref for _, out in pairs) * 2.0 ** -8  # then it re-anchors to the (fixed) sensor
     assert 73_990 < highest_mdeg <= 74_000

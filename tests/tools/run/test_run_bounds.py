@@ -1,6 +1,6 @@
 """`ladder run --check` at every length: each bound judged where it is defined (n/a
-elsewhere, with the reason's range), a known limit named; the banner names the scenario
-that ran; metrics.json against its schema (ids, numeric bounds, provenance)."""
+elsewhere, with the reason's range); the banner names the scenario that ran;
+metrics.json against its schema (ids, numeric bounds, provenance)."""
 from __future__ import annotations
 
 import hashlib
@@ -16,7 +16,7 @@ from tools.cli import main
 from tools.run.metrics_file import SCHEMA, tables_sha256
 from tools.run.table import Bound, Domain, Figure, judge, table_text
 
-_BOUND = {"type": "object", "required": ["operator", "limit", "shown", "defined_for", "known_limit"],
+_BOUND = {"type": "object", "required": ["operator", "limit", "shown", "defined_for"],
           "properties": {"operator": {"enum": ["<=", ">="]}, "limit": {"type": "number"},
                          "defined_for": {"type": ["object", "null"], "required": ["min_length_m", "reason"]}}}
 METRICS_SCHEMA = {
@@ -37,29 +37,26 @@ METRICS_SCHEMA = {
     },
 }
 
-#: (length m, payload kg) -> expected exit code of --check on the nominal plant: 1 only at
-#: the known limit of the move's peak (T0 2.65-2.85 s: 48 m full, 53.2 m empty); at 46 m
-#: empty the residual ratio is n/a (a notch: the move leaves 15 % of its peak)
-RANGE = {(12.0, 0.0): 0, (12.0, 300.0): 0, (30.0, 0.0): 0, (30.0, 300.0): 0, (46.0, 0.0): 0, (48.0, 300.0): 1,
-         (53.2, 0.0): 1, (53.2, 300.0): 0}
+#: (length m, payload kg) where --check must pass on the nominal plant: both ends of the
+#: range with both loads; 46 m empty, where the residual ratio is n/a (a notch: the move
+#: leaves 15 % of its peak); and the ridge where T0 is 2.65-2.85 s (48 m full, 49.5 m 200 kg,
+#: 53.2 m empty), whose peak ratio missed 35 % (up to 36.2 %) with the windows 1.28/0.64/0.32 s
+RANGE = [(12.0, 0.0), (12.0, 300.0), (30.0, 0.0), (30.0, 300.0), (46.0, 0.0), (48.0, 300.0), (49.5, 200.0),
+         (53.2, 0.0), (53.2, 300.0)]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("length_m", "payload_kg"), list(RANGE))
-def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys, length_m, payload_kg):
+@pytest.mark.parametrize(("length_m", "payload_kg"), RANGE)
+def test_check_passes_over_the_length_range(tmp_path, capsys, length_m, payload_kg):
     out = tmp_path / "run"
     code = main(["run", "--length", f"{length_m:g}", "--payload", f"{payload_kg:g}", "--check", "--no-plots",
                  "--out", str(out)])
     printed = capsys.readouterr().out
-    assert code == RANGE[length_m, payload_kg]
     document = json.loads((out / "metrics.json").read_text())
     jsonschema.validate(document, METRICS_SCHEMA)
     figures = document["figures"]
-    failed = [key for key, figure in figures.items() if figure["status"] == "fail"]
-    assert failed == ([] if code == 0 else ["move.peak_ratio.full"])
-    if code:
-        assert "FAIL (known limit at T0 2.65-2.85 s, below)" in printed
-        assert "known limit of 'peak |v| over the move, controlled / uncontrolled' at T0 2.65-2.85 s" in printed
+    assert [key for key, figure in figures.items() if figure["status"] == "fail"] == []
+    assert code == 0
     for key, figure in figures.items():  # n/a exactly outside the bound's domain, with it printed
         domain = (figure["bound"] or {}).get("defined_for")
         outside = domain is not None and (length_m < domain["min_length_m"] or not domain["condition_met"])
@@ -68,7 +65,8 @@ def test_check_passes_over_the_length_range_or_names_the_limit(tmp_path, capsys,
             assert f"n/a (defined for L >= {domain['min_length_m']:g} m" in printed
     # the observer experiment runs where its bound is defined, and only there
     assert (figures["observer.improvement.mimo"]["value"] is None) == (length_m < 40.0)
-    changed = [*([f"--length {length_m:g}"] if length_m != 53.2 else []), *(["--payload 0"] if payload_kg == 0 else [])]
+    changed = [*([f"--length {length_m:g}"] if length_m != 53.2 else []),
+               *([f"--payload {payload_kg:g}"] if payload_kg != 300.0 else [])]
     assert printed.startswith(f"scenario paper with {' '.join(changed)}:" if changed else "scenario paper:")
 
 
@@ -97,19 +95,19 @@ def test_metrics_json_has_its_schema_ids_bounds_and_provenance(tmp_path, capsys)
     assert rows[0].startswith("observer paper (structured)") and rows[1].startswith("observer mimo")
 
 
-def test_a_bound_is_judged_where_it_is_defined_and_names_its_known_limit():
+def test_a_bound_is_judged_where_it_is_defined():
     short = Domain("too short", min_length_m=30.0)
-    limit = Domain("empty and long", min_length_m=50.0, max_payload_kg=50.0)
+    light = Domain("light cage", max_payload_kg=50.0)
     notch = Domain("a notch", condition="residual >= 25% of its peak", condition_met=False)
     assert judge(Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=notch)), 40.0, 0.0).note == (
         "n/a (defined for residual >= 25% of its peak)")
-    figure = Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=short, known_limit=limit))
+    assert judge(Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=light)), 40.0, 300.0).note == (
+        "n/a (defined for payload <= 50 kg)")
+    figure = Figure("x.ratio", "a ratio", 0.4, "", Bound("<=", 0.35, defined_for=short))
     assert judge(figure, 20.0, 0.0).note == "n/a (defined for L >= 30 m)"
-    assert judge(figure, 40.0, 0.0).note == "FAIL"
-    row = judge(figure, 53.2, 0.0)
-    assert row.note == "FAIL (known limit at L >= 50 m, payload <= 50 kg, below)"
-    assert table_text([row]).endswith("\n\nknown limit of 'a ratio' at L >= 50 m, payload <= 50 kg: empty and long")
-    assert judge(figure, 53.2, 300.0).status == "fail"
+    row = judge(figure, 40.0, 0.0)
+    assert row.note == "FAIL" and row.failed
+    assert table_text([row]).splitlines()[-1].split() == ["a", "ratio", "40.0%", "<=", "35%", "FAIL"]
     passing = Figure("x.ratio", "a ratio", 0.3, "", figure.bound)
     assert judge(passing, 40.0, 0.0).status == "pass"
     unmeasured = Figure("x.ratio", "a ratio", math.nan, "", Bound(">=", 5.0))

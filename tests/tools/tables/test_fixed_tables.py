@@ -76,7 +76,7 @@ def test_the_generator_names_the_node_of_a_coefficient_out_of_range() -> None:
 
 
 def test_known_constants() -> None:
-    """Independent arithmetic: 3 deg/s, windows 1.28/0.64/0.32 s, the Q8 mdeg LSB."""
+    """Independent arithmetic: 3 deg/s, the committed windows, the Q8 mdeg LSB."""
     assert fixed_schedule.MAX_RATE == pytest.approx(3000 * 2 ** 15, abs=1)
     n1, n2, n3 = fixed_schedule.WINDOWS
     snap = 3000.0 / (1000 * n1 * n2 * n3 * 1e-6)  # mdeg/s^4 per snap count
