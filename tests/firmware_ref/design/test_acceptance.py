@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, load_default
+from firmware_ref.design.trajectory import TS_S, WINDOWS
 from plant_emulator.beam import modal_set
 from plant_emulator.params import load_params
 from plant_emulator.plant import TipForce
@@ -43,7 +44,8 @@ def test_paper_experiment_peak_and_residual_sway():
     assert math.degrees(full.phi[-1] - full.phi[0]) == pytest.approx(
         math.degrees(full.z_ref[-1, 0] - full.z_ref[0, 0]), abs=0.05)
     assert math.degrees(full.z_ref[-1, 0]) == pytest.approx(71.0, abs=0.1)
-    assert abs(move.tracking_delay_s["full"]) < 0.1 < move.lever_delay_s["full"] < 1.5
+    # the cage behind the lever by the reference's own delay (half the windows' sum), the loop adding none
+    assert abs(move.tracking_delay_s["full"]) < 0.1 < move.lever_delay_s["full"] < sum(WINDOWS) * TS_S / 2 + 0.05
 
 
 @pytest.mark.parametrize("length_m", [40.0, 45.0, 53.2])

@@ -131,7 +131,8 @@ def test_paper_move_over_the_bus_matches_the_plant_and_the_no_bus_figures() -> N
         for source in ("strain", "v0_hat"):
             report = control_report(columns, source)
             (move,) = report.moves
-            assert move.move.detected_by == "lever" and move.move_deg == pytest.approx(6.0, abs=0.01)
+            # (5.98 deg: the cruise is looked up at the reference's angle, below 67.5 deg under the full rate)
+            assert move.move.detected_by == "lever" and move.move_deg == pytest.approx(6.0, abs=0.02)
             assert move.move.start_s == pytest.approx(1.0, abs=0.02)
             assert move.move.stop_s == pytest.approx(move.move.release_s + REFERENCE_SETTLE_S, abs=0.02)
             # sensed sway vs the plant's true v = v0 + v1: both sensors see v0 (the strain gauge v0 + 3.3 v1,
@@ -140,10 +141,12 @@ def test_paper_move_over_the_bus_matches_the_plant_and_the_no_bus_figures() -> N
             reports[mode, source] = move
     for source in ("strain", "v0_hat"):
         off, full = reports["off", source], reports["full", source]
-        assert 0.25 <= full.peak_during_m / off.peak_during_m <= 0.32          # 27.4 % without the bus
+        assert 0.11 <= full.peak_during_m / off.peak_during_m <= 0.18          # 14.0 % without the bus
         assert full.peak_after_m / off.peak_after_m <= 0.03                  # residual under 3 %
         assert off.decay.damping_ratio == pytest.approx(0.02, abs=0.003)     # the plant's derived D0
-        assert off.settling_periods is None and full.settling_periods < 1.0  # damped within one period
+        # the controlled sway follows the reference's acceleration: below 10 % of its peak (at the
+        # start) once the reference has stopped, 1.67 T0 after the peak; uncontrolled never
+        assert off.settling_periods is None and full.settling_periods < 2.0
         assert abs(full.tracking_delay_s) < 0.05 and off.tracking_delay_s < -0.3
     assert reports["full", "v0_hat"].decay is None  # the residual is gone within half a period: nothing to fit
 
@@ -188,7 +191,7 @@ def test_report_control_section_files_and_stable_keys(tmp_path: Path, capsys: py
     assert set(control) == CONTROL_KEYS and control["schema"] == CONTROL_SCHEMA
     assert set(control["spectrum"]) == {"gyro_deg_s", "strain_microstrain"}
     assert [set(move) for move in control["moves"]] == [MOVE_KEYS]
-    assert control["moves"][0]["peak_during_m"] == pytest.approx(0.518, abs=0.01)
+    assert control["moves"][0]["peak_during_m"] == pytest.approx(0.264, abs=0.01)
     html = page.read_text()
     assert html.count('src="data:image/png;base64,') == 3 and "http" not in html
     assert (out / f"{name}.report.txt").read_text() == text
