@@ -19,7 +19,7 @@ pytestmark = pytest.mark.browser
 #: (46 m empty: the residual ratio's notch)
 RUNS = {"n/a rows": (["--length", "40"], "n/a (defined for L &gt;= 50 m)"),
         "condition": (["--length", "46", "--payload", "0"],
-                      "n/a (defined for L &gt;= 13 m, uncontrolled residual &gt;= 25% of its peak)")}
+                      "n/a (defined for L &gt;= 13 m, uncontrolled residual &gt;= 35% of its peak)")}
 
 
 @pytest.fixture(scope="module", params=list(RUNS))

@@ -13,12 +13,13 @@ from tools.run.table import Bound, Domain, Figure
 OBSERVER_MIN_LENGTH_M = 40.0
 
 #: the uncontrolled residual, as a share of the uncontrolled peak, from which on the residual ratio is judged
-RESIDUAL_MIN_SHARE = 0.25
+RESIDUAL_MIN_SHARE = 0.35
 RESIDUAL_DOMAIN = Domain(
     "at 12-13 m the controlled loop's noise floor (about 0.5 mm: sensor noise through the capped feedback) "
     "is over 3 % of the little the move leaves (11-15 mm); and where the lever's stop cancels most of the swing "
-    "its start excited (notches near 42.5 m full, 46 m empty), the ratio to that small residual says nothing "
-    "of the controller, whose own residual (4-5 mm there) is no larger than its neighbours'",
+    "its start excited (notches where the 2.31 s move lasts 3, 2 or 1 T0: 15-17.5 m, 24-25.5 m, 42-48 m), "
+    "the ratio to that small residual says nothing of the controller, whose own residual (0.6 mm, 4-5 mm "
+    "there) is no larger than its neighbours'",
     min_length_m=13.0, condition=f"uncontrolled residual >= {RESIDUAL_MIN_SHARE:.0%} of its peak")
 OBSERVER_DOMAIN = Domain(
     "the experiment drives the lever at f1, which below 40 m is above the valve's 3 Hz bandwidth",

@@ -38,11 +38,12 @@ METRICS_SCHEMA = {
 }
 
 #: (length m, payload kg) where --check must pass on the nominal plant: both ends of the
-#: range with both loads; 46 m empty, where the residual ratio is n/a (a notch: the move
-#: leaves 15 % of its peak); and the ridge where T0 is 2.65-2.85 s (48 m full, 49.5 m 200 kg,
-#: 53.2 m empty), whose peak ratio missed 35 % (up to 36.2 %) with the windows 1.28/0.64/0.32 s
-RANGE = [(12.0, 0.0), (12.0, 300.0), (30.0, 0.0), (30.0, 300.0), (46.0, 0.0), (48.0, 300.0), (49.5, 200.0),
-         (53.2, 0.0), (53.2, 300.0)]
+#: range with both loads; 46 m empty and 15 m full, where the residual ratio is n/a (notches:
+#: the move leaves 13 % and 30 % of its peak); and the ridge where T0 is 2.65-2.85 s (48 m
+#: full, 49.5 m 200 kg, 53.2 m empty), whose peak ratio missed 35 % (up to 36.2 %) with the
+#: windows 1.28/0.64/0.32 s
+RANGE = [(12.0, 0.0), (12.0, 300.0), (15.0, 300.0), (30.0, 0.0), (30.0, 300.0), (46.0, 0.0), (48.0, 300.0),
+         (49.5, 200.0), (53.2, 0.0), (53.2, 300.0)]
 
 
 @pytest.mark.slow
