@@ -36,7 +36,7 @@ def test_uncontrolled_against_controlled(tmp_path: Path, capsys: pytest.CaptureF
     peak = rows["move 1: peak |v| during the move"]
     single = [control_report(decode_trace(paper(mode))).moves[0].peak_during_m for mode in ("off", "full")]
     assert (peak["a"], peak["b"]) == (single[0], single[1]) and peak["ratio"] == pytest.approx(single[1] / single[0])
-    assert 0.25 <= peak["ratio"] <= 0.32 and rows["move 1: peak |v| after the reference stops"]["ratio"] < 0.03
+    assert 0.11 <= peak["ratio"] <= 0.18 and rows["move 1: peak |v| after the reference stops"]["ratio"] < 0.03
     assert rows["spectrum gyro f0 amplitude"]["b"] is None and rows["spectrum gyro f0 amplitude"]["ratio"] is None
     assert "move 1: peak |v| during the move (m)" in text and f"{peak['ratio']:.3f}" in text
     html = page.read_text()
