@@ -26,13 +26,14 @@ import operator
 import os
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
-from typing import NamedTuple
-
-from cantools.database.can import Database, Message, Signal
+from typing import TYPE_CHECKING, NamedTuple
 
 from can_io.dbc import load_database, resolve_dbc_path
 from can_io.e2e import CRC8_FINAL_XOR, CRC8_TABLE, E2EConfig, E2EStatus
 from can_io.errors import DbcError, EncodeError
+
+if TYPE_CHECKING:
+    from cantools.database.can import Database, Message, Signal
 
 CRC_SUFFIX = "_Crc"
 COUNTER_SUFFIX = "_AliveCounter"

@@ -4,11 +4,12 @@ from __future__ import annotations
 import functools
 import os
 from pathlib import Path
-
-import cantools
-from cantools.database.can import Database
+from typing import TYPE_CHECKING
 
 from can_io.errors import DbcError
+
+if TYPE_CHECKING:
+    from cantools.database.can import Database
 
 DBC_DIR = Path(__file__).resolve().parent.parent / "dbc"
 DEFAULT_DBC = DBC_DIR / "ladder.dbc"
@@ -49,6 +50,8 @@ def load_database(path: str | os.PathLike[str] | None = None) -> Database:
 @functools.lru_cache(maxsize=8)
 def _load(resolved: Path, mtime_ns: int) -> Database:
     """``mtime_ns`` is part of the cache key: an edited file is parsed again."""
+    import cantools  # here: finding a DBC (resolve_dbc_path) needs no cantools (0.1-0.2 s)
+
     try:
         database = cantools.database.load_file(resolved, database_format="dbc")
     except (cantools.database.Error, OSError, UnicodeError) as error:

@@ -18,9 +18,9 @@ import contextlib
 import json
 import sys
 import warnings
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from tools import argtypes, interrupt, progress
@@ -71,9 +71,29 @@ def _subcommand(commands: argparse._SubParsersAction, name: str, main: Callable[
     return parser
 
 
+class _DeferredOptions(argparse._SubParsersAction):
+    """Sub-commands some of whose options come from a heavy module (``monitor``'s bus options: python-can,
+    0.1-0.2 s): ``deferred`` (name -> adds them to the sub-command's parser) runs only when the command line
+    chooses that sub-command, so `trace report` and `trace decode` do not import python-can for them."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.deferred: dict[str, Callable[[argparse.ArgumentParser], None]] = {}
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: Sequence[Any] | str | None, option_string: str | None = None) -> None:
+        name = values[0] if isinstance(values, list) and values else None
+        add_options = self.deferred.pop(name, None)  # popped: a second parse finds the options added
+        if add_options is not None:
+            add_options(self._name_parser_map[name])
+        super().__call__(parser, namespace, values, option_string)
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """The `trace` sub-commands: report, decode, compare, replay, monitor."""
-    commands = parser.add_subparsers(dest="trace_command", metavar="SUBCOMMAND", required=True)
+    commands = parser.add_subparsers(dest="trace_command", metavar="SUBCOMMAND", required=True,
+                                     action=_DeferredOptions)
+    assert isinstance(commands, _DeferredOptions)
     report = _subcommand(
         commands, "report", _report, help="per-message statistics and bus load of a trace",
         description="Per-message statistics (count, cycle time mean/min/max, p99 jitter against GenMsgCycleTime, "
@@ -139,7 +159,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                          help="stop after S seconds (default: Ctrl-C)")
     monitor.add_argument("--refresh", metavar="S", type=argtypes.positive_seconds, default=0.5,
                          help="seconds between redraws (default 0.5)")
-    argtypes.add_bus_arguments(monitor)
+    commands.deferred["monitor"] = argtypes.add_bus_arguments
 
 
 def main(args: argparse.Namespace) -> int:

@@ -10,13 +10,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-from cantools.database.can import Signal
+from typing import TYPE_CHECKING
 
-from can_io.codec import Codec
+import numpy as np
+
 from can_io.e2e import CRC8_FINAL_XOR, CRC8_TABLE
-from tools.trace.dbc import TraceCodec, TraceMessage
+from tools.trace.dbc import SignalLayout, TraceCodec, TraceMessage, as_trace_codec
 from tools.trace.frames import CLASSIC_DATA_BYTES, FrameBlock
+
+if TYPE_CHECKING:
+    from can_io.codec import Codec
 
 _CRC8_TABLE = np.array(CRC8_TABLE, np.uint8)
 _EXTENDED_KEY = 1 << 32
@@ -37,8 +40,8 @@ class BitField:
     big_endian: bool
 
     @classmethod
-    def of(cls, signal: Signal, length_bytes: int) -> BitField:
-        """The field of a cantools signal in a ``length_bytes`` payload."""
+    def of(cls, signal: SignalLayout, length_bytes: int) -> BitField:
+        """The field of a signal in a ``length_bytes`` payload."""
         if signal.byte_order == "big_endian":
             msb_from_top = (signal.start // 8) * 8 + 7 - signal.start % 8
             shift = 8 * length_bytes - msb_from_top - signal.length
@@ -60,7 +63,8 @@ class MessageSlice:
 
     ``time_us`` (int64) of every data frame with the message's ID, ``length_ok`` for
     each; for the frames of the right length only: ``timestamp`` (float64 s),
-    ``crc_ok``, alive ``counter`` and ``raw`` columns (int64) by signal name.
+    ``crc_ok``, alive ``counter`` and ``raw`` columns (int64) by signal name, and
+    ``rows``, their positions in the block (int64, ascending).
     ``remote`` counts remote frames with the ID.
     """
 
@@ -71,16 +75,17 @@ class MessageSlice:
     counter: np.ndarray
     raw: dict[str, np.ndarray]
     remote: int
+    rows: np.ndarray
 
 
 class MessageDecoder:
-    """Vectorised E2E check and raw decoding of one DBC message (a message without E2E,
-    :class:`tools.trace.dbc.PlainMessage`: every frame passes, counter 0)."""
+    """Vectorised E2E check and raw decoding of one DBC message (a message without E2E, ``codec.e2e``
+    None: every frame passes, counter 0)."""
 
     def __init__(self, codec: TraceMessage) -> None:
         self.codec = codec
         self.length = codec.length
-        signals = {signal.name: signal for signal in codec.message.signals}
+        signals = codec.signals
         self.fields = {name: BitField.of(signals[name], self.length) for name in codec.signal_names}
         self.counter = BitField.of(signals[codec.counter_name], self.length) if codec.counter_name else None
         self.scaling = {name: (float(signals[name].scale), float(signals[name].offset)) for name in codec.signal_names}
@@ -111,11 +116,12 @@ class TraceDecoder:
     """Splits blocks by message and decodes each message's frames."""
 
     def __init__(self, codec: Codec | TraceCodec) -> None:
+        codec = as_trace_codec(codec)
         self.messages = tuple(MessageDecoder(message) for message in codec)
         keys = np.array([_key(m.frame_id, m.is_extended_frame) for m in codec], np.int64)
         self._order = np.argsort(keys)
         self._sorted_keys = keys[self._order]
-        self._sorted_fd = np.array([bool(m.message.is_fd) for m in codec], bool)[self._order]
+        self._sorted_fd = np.array([m.is_fd for m in codec], bool)[self._order]
         self._simulation_ids = np.array(sorted(codec.simulation.values()), np.int64)
 
     def message_index(self, block: FrameBlock) -> np.ndarray:
@@ -145,7 +151,7 @@ class TraceDecoder:
             good = rows[length_ok]
             crc_ok, counter, raw = decoder.decode(block.data[good])
             slices.append(MessageSlice(block.time_us[rows], length_ok, block.timestamp[good], crc_ok, counter, raw,
-                                       int(remote.sum())))
+                                       int(remote.sum()), good))
         return slices
 
 

@@ -82,62 +82,100 @@ def table_schema(decoder: TraceDecoder, raw: bool) -> pa.Schema:
 
 def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema: pa.Schema,
                 raw: bool) -> pa.Table | None:
-    """The rows of one block, in time order (None when it holds no decodable frame)."""
-    present = [(message, piece) for message, piece in zip(decoder.messages, slices)
+    """The rows of one block, in time order (frames of the same time stamp by message in DBC order, then in
+    file order), None when it holds no decodable frame. Each message's values are scattered into its
+    columns at the rows of its frames: no sort or gather when the block is in time order already."""
+    present = [(number, decoder.messages[number], piece) for number, piece in enumerate(slices)
                if piece is not None and len(piece.timestamp)]
     if not present:
         return None
-    counts = np.array([len(piece.timestamp) for _, piece in present])
-    starts = np.concatenate(([0], np.cumsum(counts)[:-1]))
-    total = int(counts.sum())
-    timestamp = np.concatenate([piece.timestamp for _, piece in present])
-    order = np.argsort(timestamp, kind="stable")
+    file_message = np.full(max(int(piece.rows[-1]) for _, _, piece in present) + 1, -1, np.int64)
+    for number, _, piece in present:
+        file_message[piece.rows] = number
+    chosen = file_message >= 0
+    rank = np.cumsum(chosen) - 1
+    positions = [rank[piece.rows] for _, _, piece in present]
+    message_number = file_message[chosen]
+    timestamp = _scattered([piece.timestamp for _, _, piece in present], positions, len(message_number))
+    step = np.diff(timestamp)
+    if (step < 0).any() or ((step == 0) & (np.diff(message_number) < 0)).any():
+        order = np.lexsort((message_number, timestamp))  # stable: ties in file order
+        row_of = np.empty_like(order)
+        row_of[order] = np.arange(len(order))
+        positions = [row_of[rows] for rows in positions]
+        timestamp, message_number = timestamp[order], message_number[order]
     columns: dict[str, pa.Array] = {
         TIME_COLUMN: arrow_array(timestamp),
-        "message": _strings([message.codec.name for message, _ in present]).take(
-            arrow_array(np.repeat(np.arange(len(present)), counts))),
-        "crc_ok": arrow_array(np.concatenate([piece.crc_ok for _, piece in present])),
+        "message": _strings([message.codec.name for message in decoder.messages], message_number),
+        "crc_ok": arrow_array(_scattered([piece.crc_ok for _, _, piece in present], positions, len(timestamp))),
     }
-    for (message, piece), start in zip(present, starts):
+    total = len(timestamp)
+    for (number, message, piece), rows in zip(present, positions):
+        valid = _validity(message_number == number)
         name, counter = message.codec.name, message.codec.counter_name
         if counter is not None:
-            columns[f"{name}.{counter}"] = _spread(piece.counter, start, total)
+            columns[f"{name}.{counter}"] = _spread(piece.counter, rows, total, valid)
         for signal, values in piece.raw.items():
             shown = values if raw else message.physical(signal, values)
-            columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, start, total)
+            columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, rows, total, valid)
     arrays = [columns[field.name] if field.name in columns else pa.nulls(total, field.type) for field in schema]
-    return pa.Table.from_arrays(arrays, schema=schema).take(arrow_array(order))
+    return pa.Table.from_arrays(arrays, schema=schema)
 
 
 def arrow_array(values: np.ndarray, valid: np.ndarray | None = None) -> pa.Array:
     """The numeric or bool numpy array ``values`` as an Arrow array (null where ``valid`` is false), built
     from its buffers: ``pa.array`` of a numpy array imports pandas (0.3-0.4 s, ~100 MiB) when installed."""
-    def bits(flags: np.ndarray) -> pa.Buffer:
-        return pa.py_buffer(np.packbits(flags, bitorder="little"))
+    return _from_buffers(values, None if valid is None else _validity(valid))
 
+
+def _validity(valid: np.ndarray) -> tuple[pa.Buffer, int]:
+    """The Arrow validity bitmap of the bool array ``valid`` and its null count."""
+    return _bits(valid), len(valid) - int(np.count_nonzero(valid))
+
+
+def _bits(flags: np.ndarray) -> pa.Buffer:
+    return pa.py_buffer(np.packbits(flags, bitorder="little"))
+
+
+def _from_buffers(values: np.ndarray, validity: tuple[pa.Buffer, int] | None) -> pa.Array:
+    """``values`` as an Arrow array with the (bitmap, null count) ``validity`` (None: no nulls)."""
     if values.dtype == np.bool_:
-        data, kind = bits(values), pa.bool_()
+        data, kind = _bits(values), pa.bool_()
     else:
         values = np.ascontiguousarray(values)
         data, kind = pa.py_buffer(values), pa.from_numpy_dtype(values.dtype)
-    nulls = 0 if valid is None else len(values) - int(np.count_nonzero(valid))
-    return pa.Array.from_buffers(kind, len(values), [None if valid is None else bits(valid), data], null_count=nulls)
+    bitmap, nulls = (None, 0) if validity is None else validity
+    return pa.Array.from_buffers(kind, len(values), [bitmap, data], null_count=nulls)
 
 
-def _strings(texts: list[str]) -> pa.Array:
-    """``texts`` as an Arrow string array, from its buffers (as :func:`arrow_array`)."""
+def _strings(texts: list[str], index: np.ndarray) -> pa.Array:
+    """The Arrow string array of ``texts[i]`` for every ``i`` of ``index``, from its buffers (as
+    :func:`arrow_array`; ``Array.take`` would import pyarrow.compute, 0.05-0.1 s)."""
     encoded = [text.encode() for text in texts]
-    offsets = np.concatenate(([0], np.cumsum([len(data) for data in encoded]))).astype(np.int32)
-    return pa.Array.from_buffers(pa.string(), len(texts), [None, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))])
+    lengths = np.array([len(data) for data in encoded], np.int32)
+    padded = np.zeros((len(encoded), int(lengths.max(initial=0))), np.uint8)
+    for row, data in enumerate(encoded):
+        padded[row, :len(data)] = np.frombuffer(data, np.uint8)
+    row_lengths = lengths[index]
+    offsets = np.concatenate(([0], np.cumsum(row_lengths))).astype(np.int32)
+    chars = padded[index][np.arange(padded.shape[1]) < row_lengths[:, None]]
+    return pa.Array.from_buffers(pa.string(), len(index), [None, pa.py_buffer(offsets), pa.py_buffer(chars)])
 
 
-def _spread(values: np.ndarray, start: int, total: int) -> pa.Array:
-    """``values`` at rows ``start``.. of a column of ``total`` rows, null elsewhere."""
+def _scattered(parts: list[np.ndarray], positions: list[np.ndarray], total: int) -> np.ndarray:
+    """One array of ``total`` elements holding each of ``parts`` at its ``positions`` (together: all)."""
+    joined = np.empty(total, parts[0].dtype)
+    for values, rows in zip(parts, positions):
+        joined[rows] = values
+    return joined
+
+
+def _spread(values: np.ndarray, rows: np.ndarray, total: int, validity: tuple[pa.Buffer, int]) -> pa.Array:
+    """``values`` at ``rows`` of a column of ``total`` rows whose other rows are null (``validity`` marks
+    ``rows``)."""
     column = np.zeros(total, values.dtype)
-    column[start: start + len(values)] = values
-    valid = np.zeros(total, bool)
-    valid[start: start + len(values)] = True
-    return arrow_array(column, valid)
+    column[rows] = values
+    return _from_buffers(column, validity)
 
 
 def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], *,

@@ -27,23 +27,21 @@ import warnings
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import BinaryIO
-
-import can
-from can.io.asc import ASC_MESSAGE_REGEX
-from can.io.blf import BLFParseError
+from typing import TYPE_CHECKING, BinaryIO
 
 from can_io.mf4 import load_mf4
 
 from tools.trace.candump import read_candump
 from tools.trace.errors import TraceError, TruncatedTraceError, TruncatedTraceWarning
 from tools.trace.frames import ChannelNames, FrameBlock, block_from_messages
-from tools.trace.screen import read_screen
-from tools.trace.sniff import SCREEN_OUTPUT, line_format
+from tools.trace.sniff import SCREEN_OUTPUT, asc_frame_line, line_format
+
+if TYPE_CHECKING:
+    import can
 
 EXTENSIONS = {".log": "candump", ".asc": "asc", ".blf": "blf", ".mf4": "mf4", ".trc": "trc", ".csv": "csv"}
-READERS = {"asc": can.ASCReader, "blf": can.BLFReader, "mf4": can.MF4Reader, "trc": can.TRCReader,
-           "csv": can.CSVReader}
+#: format -> the name of python-can's reader class (python-can is imported for these formats alone)
+READERS = {"asc": "ASCReader", "blf": "BLFReader", "mf4": "MF4Reader", "trc": "TRCReader", "csv": "CSVReader"}
 #: the first bytes of an MDF 4 file: finalised ("MDF     ") or still being written ("UnFinMF ")
 MDF_SIGNATURES = (b"MDF     4", b"UnFinMF ")
 BLOCK_MESSAGES = 8192
@@ -53,7 +51,7 @@ SUPPORTED = "candump -L .log, candump -ta screen output, Vector .asc and .blf, A
 
 #: Lines that must each give one frame, per python-can text format.
 _FRAME_LINE = {
-    "asc": ASC_MESSAGE_REGEX.match,
+    "asc": asc_frame_line,
     "trc": re.compile(r"\d+\)?\s+\d+(\.\d+)?\s+((\d+\s+)?(Rx|Tx)|DT|FD|FB|FE|BI|RR)\b"
                       r"|\d+\)\s+\d+\s+(?!FFFFFFFF\b)[0-9A-Fa-f]{3,8}\s+\d\s").match,
     "csv": lambda line: not line.startswith("timestamp,"),
@@ -132,10 +130,12 @@ class TraceReader:
             if self.format == "candump":
                 yield from read_candump(self._stream, self.path, self.channels)
             elif self.format == SCREEN_OUTPUT:
+                from tools.trace.screen import read_screen  # python-can's candump parser
+
                 yield from read_screen(self._stream, self.path, self.channels)
             elif self.format == "blf":
                 counted = _CountedReads(self._stream)
-                reader = READERS["blf"](counted)
+                reader = python_can_reader("blf")(counted)
                 yield from self._python_can_blocks(reader, None)
                 if reader.file_size > counted.bytes:  # the writer puts the size in the header when it closes
                     raise TruncatedTraceError(f"BLF file is truncated: its header says {reader.file_size:,} bytes, "
@@ -145,7 +145,7 @@ class TraceReader:
             else:
                 text = io.TextIOWrapper(self._stream, encoding="utf-8", newline=None)
                 lines = _WatchedLines(text, self.format, self.path)
-                yield from self._python_can_blocks(READERS[self.format](lines), lines)
+                yield from self._python_can_blocks(python_can_reader(self.format)(lines), lines)
         except (EOFError, zlib.error, gzip.BadGzipFile) as error:  # not read partially: the last chunk is lost
             raise TraceError(f"the compressed data is damaged or truncated ({error})", self.path) from None
 
@@ -154,7 +154,7 @@ class TraceReader:
         compressed = self._stream is not self._raw
         load_mf4()
         try:
-            return READERS["mf4"](io.BytesIO(self._stream.read()) if compressed else self.path)
+            return python_can_reader("mf4")(io.BytesIO(self._stream.read()) if compressed else self.path)
         except NotImplementedError as error:  # python-can without asammdf
             failure = f"cannot read MF4: {error}"
         except Exception as error:  # noqa: BLE001 - asammdf raises many kinds for a damaged file
@@ -170,6 +170,8 @@ class TraceReader:
 
     def _python_can_blocks(self, reader: can.io.generic.MessageReader,
                            lines: _WatchedLines | None) -> Iterator[FrameBlock]:
+        from can.io.blf import BLFParseError
+
         batch: list[can.Message] = []
         iterator = iter(reader)
         warnings: list[tuple[str, int | None]] = []
@@ -224,6 +226,15 @@ class TraceReader:
             return (TruncatedTraceError if at_end else TraceError)(message, self.path)
         return TraceError(f"python-can's {name} reader cannot read this line ({detail}); fix or remove it",
                           self.path, line)
+
+
+def python_can_reader(trace_format: str) -> type[can.io.generic.MessageReader]:
+    """python-can's reader class of ``trace_format`` (a key of :data:`READERS`), python-can imported here:
+    a candump log never needs it (0.1-0.2 s of start-up)."""
+    import can
+
+    reader: type[can.io.generic.MessageReader] = getattr(can, READERS[trace_format])
+    return reader
 
 
 class _CountedReads:

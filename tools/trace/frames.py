@@ -7,9 +7,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import can
 import numpy as np
+
+if TYPE_CHECKING:
+    import can
 
 CLASSIC_DATA_BYTES = 8
 

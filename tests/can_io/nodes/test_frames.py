@@ -101,8 +101,18 @@ def test_trace_statistics_and_bus_model_count_the_same_bits(batch: list[Frame]) 
     assert lengths.tolist() == [BitTiming().frame_bits(frame) for frame in batch]
 
 
-def test_tools_trace_uses_this_implementation() -> None:
-    assert bitstuff.exact_bits is exact_frame_bits and bitstuff.crc15 is crc15_bits
+@pytest.mark.parametrize(("trace_name", "frames_name"), [("exact_bits", "exact_frame_bits"), ("crc15", "crc15_bits"),
+                                                         ("unstuffed_bits", "unstuffed_bits"),
+                                                         ("worst_case_bits", "worst_case_bits")])
+def test_tools_trace_uses_this_implementation(monkeypatch: pytest.MonkeyPatch, trace_name: str,
+                                              frames_name: str) -> None:
+    """tools.trace.bitstuff imports this module on first use (python-can): its functions call these."""
+    from can_io.nodes import frames
+
+    calls = []
+    monkeypatch.setattr(frames, frames_name, lambda *args: calls.append(args) or "counted")
+    assert getattr(bitstuff, trace_name)(*range(getattr(bitstuff, trace_name).__code__.co_argcount)) == "counted"
+    assert len(calls) == 1
 
 
 def test_a_frame_message_copies_into_an_independent_can_message() -> None:

@@ -14,6 +14,7 @@ import pyarrow.parquet
 import pytest
 
 from test_trace_control_support import hil_trace
+from tools.trace.dbc import load_trace_codec
 from tools.trace.errors import TraceError
 from tools.trace.export import arrow_array, export_trace, signal_column
 
@@ -115,3 +116,19 @@ def test_decode_does_not_import_pandas(tmp_path: Path) -> None:
     code = (f"import sys; from tools.trace.export import export_trace; export_trace({str(trace)!r}, "
             f"{str(tmp_path / 'out.parquet')!r}); print('pandas' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "False\n"
+
+
+def test_rows_of_a_block_out_of_time_order_are_sorted_ties_by_message(tmp_path: Path, trace: Path) -> None:
+    """A trace merged from several loggers: rows by time, the same time stamp by the DBC's message order."""
+    lines = trace.read_text().splitlines(keepends=True)
+    lines[10:40] = lines[10:40][::-1]  # 30 frames backwards in time
+    stamp = lines[100][:lines[100].index(")") + 1]
+    for row in (101, 102, 103):  # frames of other messages with the time stamp of frame 100
+        lines[row] = stamp + lines[row][lines[row].index(")") + 1:]
+    shuffled = tmp_path / "merged.log"
+    shuffled.write_text("".join(lines))
+    order = [message.name for message in load_trace_codec()]
+    expected = sorted(cantools_rows(shuffled, scaling=True), key=lambda row: (row[0], order.index(row[1])))
+    assert [row[1] for row in expected] != [row[1] for row in cantools_rows(shuffled, scaling=True)]
+    export_trace(shuffled, tmp_path / "signals.parquet")
+    assert_table_matches(pd.read_parquet(tmp_path / "signals.parquet"), expected, raw=False)
