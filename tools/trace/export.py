@@ -19,13 +19,13 @@ carry ``unit``, ``message`` and ``signal`` in their field metadata.
 from __future__ import annotations
 
 import os
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import pyarrow as pa
-import pyarrow.csv
-import pyarrow.parquet
 
 from can_io.files import OutputError, StagedFile, check_output_location
 from tools.trace.analyse import Progress, decoded_slices
@@ -178,6 +178,29 @@ def _spread(values: np.ndarray, rows: np.ndarray, total: int, validity: tuple[pa
     return _from_buffers(column, validity)
 
 
+class TableWriter(Protocol):
+    """pyarrow's Parquet and CSV writers."""
+
+    def write_table(self, table: pa.Table) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def open_table_writer(path: Path, suffix: str, schema: pa.Schema) -> TableWriter:
+    """The writer of the table file ``path`` in the format of ``suffix`` (a key of :data:`TABLE_FORMATS`).
+
+    Parquet: Snappy-compressed with column statistics (pyarrow's defaults), dictionary encoding for
+    ``message`` alone (the only column whose values repeat: tried on every column, it costs a sixth of
+    the write for nothing); the table read back is the same."""
+    if suffix == ".parquet":
+        import pyarrow.parquet
+
+        return pyarrow.parquet.ParquetWriter(path, schema, use_dictionary=["message"])
+    import pyarrow.csv
+
+    return pyarrow.csv.CSVWriter(path, schema)
+
+
 def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], *,
                  dbc: str | os.PathLike[str] | None = None, channel: str | None = None, raw: bool = False,
                  partial: bool = False, progress: Progress | None = None) -> ExportSummary:
@@ -197,16 +220,24 @@ def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], 
         raise TraceError(str(error)) from None
     rows, messages = 0, set[str]()
     try:
-        writer = (pyarrow.parquet.ParquetWriter(staged.path, schema) if path.suffix.lower() == ".parquet"
-                  else pyarrow.csv.CSVWriter(staged.path, schema))
+        writer = open_table_writer(staged.path, path.suffix.lower(), schema)
         try:
-            for slices in decoded_slices(trace, codec, decoder, channel=channel, progress=progress, partial=partial):
-                table = block_table(decoder, slices, schema, raw)
-                if table is not None:
-                    writer.write_table(table)
+            # pyarrow writes block n (without the GIL) in a thread while block n + 1 is read and decoded
+            with ThreadPoolExecutor(1, thread_name_prefix="table-writer") as background:
+                written: Future[None] | None = None
+                for slices in decoded_slices(trace, codec, decoder, channel=channel, progress=progress,
+                                             partial=partial):
+                    table = block_table(decoder, slices, schema, raw)
+                    if table is None:
+                        continue
+                    if written is not None:
+                        written.result()  # at most one block waits: bounded memory; a write error raised here
+                    written = background.submit(writer.write_table, table)
                     rows += table.num_rows
                     messages.update(message.codec.name for message, piece in zip(decoder.messages, slices)
                                     if piece is not None and len(piece.timestamp))
+                if written is not None:
+                    written.result()
         finally:
             writer.close()
     except BaseException:

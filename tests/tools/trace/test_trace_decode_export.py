@@ -14,6 +14,8 @@ import pyarrow.parquet
 import pytest
 
 from test_trace_control_support import hil_trace
+from tools.trace import export
+from tools.trace.candump import CHUNK_BYTES
 from tools.trace.dbc import load_trace_codec
 from tools.trace.errors import TraceError
 from tools.trace.export import arrow_array, export_trace, signal_column
@@ -132,3 +134,31 @@ def test_rows_of_a_block_out_of_time_order_are_sorted_ties_by_message(tmp_path: 
     assert [row[1] for row in expected] != [row[1] for row in cantools_rows(shuffled, scaling=True)]
     export_trace(shuffled, tmp_path / "signals.parquet")
     assert_table_matches(pd.read_parquet(tmp_path / "signals.parquet"), expected, raw=False)
+
+
+def test_a_bad_line_after_blocks_already_written_leaves_no_file(tmp_path: Path, trace: Path) -> None:
+    lines = trace.read_text().splitlines(keepends=True)
+    copies = -(-2 * CHUNK_BYTES // len("".join(lines)))  # blocks written in the background before the bad line
+    long_trace = tmp_path / "long.log"
+    long_trace.write_text("".join(lines) * copies + "(1.01) can0 1G0#00\n")
+    with pytest.raises(TraceError, match=f"line {len(lines) * copies + 1}"):
+        export_trace(long_trace, tmp_path / "signals.parquet")
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["long.log"]
+
+
+def test_a_failed_write_is_raised_and_leaves_no_file(tmp_path: Path, trace: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    class FullDisk:
+        def __init__(self, path: Path, *_: object) -> None:
+            self.path = path
+
+        def write_table(self, table: pa.Table) -> None:
+            raise OSError(28, "No space left on device")
+
+        def close(self) -> None:
+            Path(self.path).write_text("half a table")
+
+    monkeypatch.setattr(export, "open_table_writer", FullDisk)
+    with pytest.raises(OSError, match="No space left"):
+        export_trace(trace, tmp_path / "signals.parquet")
+    assert not list(tmp_path.iterdir())
