@@ -235,13 +235,10 @@ class _Lines:
         width = int(np.max(np.where(ok, digits, 0)))
         if width == 0:
             return np.zeros(len(ok), np.int64)
-        values = table[self._field(end - width, width)]
-        if np.ndim(digits) == 0:
-            ok &= ~(values >= base).any(axis=1)
-        else:
-            in_field = np.arange(width) >= (width - digits)[:, None]
-            values = values * in_field
-            ok &= ~(values >= base).any(axis=1)
+        values = np.take(table, self._field(end - width, width))  # take: twice as fast as table[...]
+        if np.ndim(digits) != 0:
+            values = values * (np.arange(width) >= (width - digits)[:, None])
+        _mark_bad_rows(ok, values >= base)
         return values @ (base ** np.arange(width - 1, -1, -1, dtype=np.int64))
 
     def _hex_bytes(self, start: int | np.ndarray) -> np.ndarray:
@@ -250,10 +247,10 @@ class _Lines:
         width = int(counts[ok].max(initial=0))
         data = np.zeros((len(ok), max(CLASSIC_DATA_BYTES, width)), np.uint8)
         if width:
-            nibbles = _HEX[self._field(start, 2 * width)]
+            nibbles = np.take(_HEX, self._field(start, 2 * width))
             high, low = nibbles[:, 0::2], nibbles[:, 1::2]
             in_field = np.arange(width) < counts[:, None]
-            ok &= ~(in_field & ((high | low) > 15)).any(axis=1)
+            _mark_bad_rows(ok, in_field & ((high | low) > 15))
             data[:, :width] = ((high << 4) | low) * in_field
         return data
 
@@ -293,6 +290,13 @@ class _Lines:
         unique, inverse = np.unique(matrix.view(f"V{width}").ravel(), return_inverse=True)
         names = [channels.index(bytes(u).rstrip(b"\0").decode("utf-8", "replace")) for u in unique]
         return np.array(names, np.int16)[inverse.ravel()]
+
+
+def _mark_bad_rows(ok: np.ndarray, bad: np.ndarray) -> None:
+    """Clear ``ok`` of every row of the (lines, width) matrix ``bad`` that has a true element; one flat
+    reduction when none has (the common case: a row-wise ``any`` over a few columns is far slower)."""
+    if bad.any():
+        ok &= ~bad.any(axis=1)
 
 
 def _scalar_if_constant(values: int | np.ndarray) -> int | np.ndarray:
