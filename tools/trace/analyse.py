@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
@@ -23,8 +23,10 @@ from tools.trace.decode import ColumnCollector, DecodedMessage, MessageSlice, Tr
 from tools.trace.errors import TraceError
 from tools.trace.formats import TraceReader
 from tools.trace.frames import FrameBlock
-from tools.trace.signals import ControlCollector, SignalColumns
 from tools.trace.stats import BusStatistics, BusSummary, FrameCensus
+
+if TYPE_CHECKING:  # the control metrics' collector: only for control_columns (not for `trace decode`)
+    from tools.trace.signals import SignalColumns
 
 #: progress(bytes read, bytes in the file, frames so far)
 Progress = Callable[[int, int, int], None]
@@ -101,6 +103,8 @@ def control_columns(path: str | os.PathLike[str], dbc: str | os.PathLike[str] | 
                     partial: bool = False) -> dict[str, SignalColumns]:
     """The columns the control metrics read (:class:`ControlCollector`), by message name; options
     as for :func:`decode_trace`, in a fraction of its memory."""
+    from tools.trace.signals import ControlCollector
+
     codec = load_trace_codec(dbc)
     decoder = TraceDecoder(codec)
     collector = ControlCollector()

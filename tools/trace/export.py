@@ -172,8 +172,8 @@ def _scattered(parts: list[np.ndarray], positions: list[np.ndarray], total: int)
 
 def _spread(values: np.ndarray, rows: np.ndarray, total: int, validity: tuple[pa.Buffer, int]) -> pa.Array:
     """``values`` at ``rows`` of a column of ``total`` rows whose other rows are null (``validity`` marks
-    ``rows``)."""
-    column = np.zeros(total, values.dtype)
+    ``rows``; the values under a null are not set: Arrow leaves them undefined, no writer reads them)."""
+    column = np.empty(total, values.dtype)
     column[rows] = values
     return _from_buffers(column, validity)
 
