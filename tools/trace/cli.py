@@ -82,7 +82,7 @@ class _DeferredOptions(argparse._SubParsersAction):
 
     def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
                  values: Sequence[Any] | str | None, option_string: str | None = None) -> None:
-        name = values[0] if isinstance(values, list) and values else None
+        name = values[0] if isinstance(values, list) and values else ""
         add_options = self.deferred.pop(name, None)  # popped: a second parse finds the options added
         if add_options is not None:
             add_options(self._name_parser_map[name])

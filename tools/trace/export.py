@@ -1,8 +1,10 @@
 """`ladder trace decode TRACE --to OUT.parquet|OUT.csv`: the decoded signals as a table, for pandas/polars.
 
-One row per frame of a DBC message with the DBC's length, in time order, streamed
-block by block (bounded memory) through pyarrow into a hidden file that replaces
-``OUT`` when complete. Columns:
+One row per frame of a DBC message with the DBC's length, in time order (within each block
+the reader yields; frames with the same time stamp in the DBC's message order, then in file
+order), streamed block by block (bounded memory) through pyarrow into a hidden file that
+replaces ``OUT`` when complete; pyarrow writes one block in a background thread while the
+next is read and decoded. Columns:
 
 - ``timestamp [s]`` float64, the trace's time stamp; ``message`` the DBC message's name;
   ``crc_ok`` the E2E CRC-8 check (use ``crc_ok`` rows for trusted values; true for a

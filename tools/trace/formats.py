@@ -27,7 +27,7 @@ import warnings
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 from can_io.mf4 import load_mf4
 
@@ -228,12 +228,12 @@ class TraceReader:
                           self.path, line)
 
 
-def python_can_reader(trace_format: str) -> type[can.io.generic.MessageReader]:
-    """python-can's reader class of ``trace_format`` (a key of :data:`READERS`), python-can imported here:
-    a candump log never needs it (0.1-0.2 s of start-up)."""
+def python_can_reader(trace_format: str) -> type[Any]:
+    """python-can's reader class of ``trace_format`` (a key of :data:`READERS`, e.g. ``can.ASCReader``),
+    python-can imported here: a candump log never needs it (0.1-0.2 s of start-up)."""
     import can
 
-    reader: type[can.io.generic.MessageReader] = getattr(can, READERS[trace_format])
+    reader: type[Any] = getattr(can, READERS[trace_format])
     return reader
 
 
