@@ -82,11 +82,38 @@ def table_schema(decoder: TraceDecoder, raw: bool) -> pa.Schema:
     return pa.schema(fields)
 
 
+class ColumnBuffers:
+    """The numpy buffers of the signal columns, used again every other block.
+
+    A fresh array per column and block costs more in page faults than the scatter into it
+    (0.14 ms against 0.005 ms for a column of 23,000 rows); the buffers of block n serve
+    block n + 2, which :func:`export_trace` builds only once block n is written (pyarrow's
+    writers keep no reference to a table they have written).
+    """
+
+    def __init__(self) -> None:
+        self._turns: tuple[dict[str, np.ndarray], dict[str, np.ndarray]] = ({}, {})
+        self._turn = 0
+
+    def next_block(self) -> None:
+        """The buffers of the block before the last one are free again."""
+        self._turn ^= 1
+
+    def column(self, name: str, rows: int, dtype: np.dtype) -> np.ndarray:
+        """An array of ``rows`` elements for the column ``name`` in this block (its content undefined)."""
+        buffers = self._turns[self._turn]
+        found = buffers.get(name)
+        if found is None or len(found) < rows or found.dtype != dtype:
+            found = buffers[name] = np.empty(rows, dtype)
+        return found[:rows]
+
+
 def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema: pa.Schema,
-                raw: bool) -> pa.Table | None:
+                raw: bool, buffers: ColumnBuffers | None = None) -> pa.Table | None:
     """The rows of one block, in time order (frames of the same time stamp by message in DBC order, then in
     file order), None when it holds no decodable frame. Each message's values are scattered into its
-    columns at the rows of its frames: no sort or gather when the block is in time order already."""
+    columns at the rows of its frames: no sort or gather when the block is in time order already.
+    The signal columns are arrays of ``buffers`` (see :class:`ColumnBuffers`), or new ones."""
     present = [(number, decoder.messages[number], piece) for number, piece in enumerate(slices)
                if piece is not None and len(piece.timestamp)]
     if not present:
@@ -112,14 +139,22 @@ def block_table(decoder: TraceDecoder, slices: list[MessageSlice | None], schema
         "crc_ok": arrow_array(_scattered([piece.crc_ok for _, _, piece in present], positions, len(timestamp))),
     }
     total = len(timestamp)
+
+    def spread(column: str, values: np.ndarray, rows: np.ndarray, validity: tuple[pa.Buffer, int]) -> None:
+        """``values`` at ``rows`` of ``column``, null elsewhere (the values under a null are not set: Arrow
+        leaves them undefined, no writer reads them)."""
+        array = np.empty(total, values.dtype) if buffers is None else buffers.column(column, total, values.dtype)
+        array[rows] = values
+        columns[column] = _from_buffers(array, validity)
+
     for (number, message, piece), rows in zip(present, positions):
         valid = _validity(message_number == number)
         name, counter = message.codec.name, message.codec.counter_name
         if counter is not None:
-            columns[f"{name}.{counter}"] = _spread(piece.counter, rows, total, valid)
+            spread(f"{name}.{counter}", piece.counter, rows, valid)
         for signal, values in piece.raw.items():
-            shown = values if raw else message.physical(signal, values)
-            columns[signal_column(name, signal, message.units[signal], raw)] = _spread(shown, rows, total, valid)
+            spread(signal_column(name, signal, message.units[signal], raw),
+                   values if raw else message.physical(signal, values), rows, valid)
     arrays = [columns[field.name] if field.name in columns else pa.nulls(total, field.type) for field in schema]
     return pa.Table.from_arrays(arrays, schema=schema)
 
@@ -172,14 +207,6 @@ def _scattered(parts: list[np.ndarray], positions: list[np.ndarray], total: int)
     return joined
 
 
-def _spread(values: np.ndarray, rows: np.ndarray, total: int, validity: tuple[pa.Buffer, int]) -> pa.Array:
-    """``values`` at ``rows`` of a column of ``total`` rows whose other rows are null (``validity`` marks
-    ``rows``; the values under a null are not set: Arrow leaves them undefined, no writer reads them)."""
-    column = np.empty(total, values.dtype)
-    column[rows] = values
-    return _from_buffers(column, validity)
-
-
 class TableWriter(Protocol):
     """pyarrow's Parquet and CSV writers."""
 
@@ -227,14 +254,16 @@ def export_trace(trace: str | os.PathLike[str], target: str | os.PathLike[str], 
             # pyarrow writes block n (without the GIL) in a thread while block n + 1 is read and decoded
             with ThreadPoolExecutor(1, thread_name_prefix="table-writer") as background:
                 written: Future[None] | None = None
+                buffers = ColumnBuffers()
                 for slices in decoded_slices(trace, codec, decoder, channel=channel, progress=progress,
                                              partial=partial):
-                    table = block_table(decoder, slices, schema, raw)
+                    table = block_table(decoder, slices, schema, raw, buffers)
                     if table is None:
                         continue
                     if written is not None:
                         written.result()  # at most one block waits: bounded memory; a write error raised here
                     written = background.submit(writer.write_table, table)
+                    buffers.next_block()  # the next block's buffers: those of the block just written
                     rows += table.num_rows
                     messages.update(message.codec.name for message, piece in zip(decoder.messages, slices)
                                     if piece is not None and len(piece.timestamp))

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import can
@@ -18,7 +19,8 @@ from tools.trace import export
 from tools.trace.candump import CHUNK_BYTES
 from tools.trace.dbc import load_trace_codec
 from tools.trace.errors import TraceError
-from tools.trace.export import arrow_array, export_trace, signal_column
+from tools.trace.export import arrow_array, export_trace, open_table_writer, signal_column
+from tools.trace.synth import synthetic_frames, write_candump
 
 REPO = Path(__file__).resolve().parents[3]
 DBC = cantools.database.load_file(REPO / "dbc" / "ladder.dbc")
@@ -162,3 +164,31 @@ def test_a_failed_write_is_raised_and_leaves_no_file(tmp_path: Path, trace: Path
     with pytest.raises(OSError, match="No space left"):
         export_trace(trace, tmp_path / "signals.parquet")
     assert not list(tmp_path.iterdir())
+
+
+def test_blocks_written_while_the_next_ones_are_built_keep_their_values(tmp_path: Path, codec,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random values over several blocks, with a writer slow enough that block n + 1 is built while block n
+    is written: each row as cantools decodes it (the column buffers are reused only once their block is out)."""
+    frames = list(synthetic_frames(codec, 3 * CHUNK_BYTES // 36, seed=11))  # about 36 bytes a line: 3 blocks
+    trace = write_candump(tmp_path / "random.log", frames)
+    slow_writes = []
+
+    def slow_writer(path: Path, suffix: str, schema: pa.Schema) -> export.TableWriter:
+        writer = open_table_writer(path, suffix, schema)
+
+        class Slow:
+            def write_table(self, table: pa.Table) -> None:
+                time.sleep(0.05)
+                slow_writes.append(table.num_rows)
+                writer.write_table(table)
+
+            def close(self) -> None:
+                writer.close()
+
+        return Slow()
+
+    monkeypatch.setattr(export, "open_table_writer", slow_writer)
+    export_trace(trace, tmp_path / "signals.parquet")
+    assert len(slow_writes) >= 3
+    assert_table_matches(pd.read_parquet(tmp_path / "signals.parquet"), cantools_rows(trace, scaling=True), raw=False)
