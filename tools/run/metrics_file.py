@@ -7,17 +7,18 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Sequence
+from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.core.scenario import Scenario
 from tools.run.table import Row, row_json
-from tools.version import project_version
 
 SCHEMA = "ladder.run.metrics/1"
 #: the committed tables (``ladder tables generate`` writes them)
 GENERATED_TABLES = Path(__file__).resolve().parents[2] / "firmware_ref" / "generated"
+PROJECT = "ladder-ecu"
 
 
 def sha256_of(path: Path) -> str:
@@ -32,6 +33,14 @@ def tables_sha256(folder: Path = GENERATED_TABLES) -> str:
         if path.is_file() and path.suffix in (".py", ".h"):
             digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
+
+
+def project_version() -> str:
+    """The installed project's version (importlib.metadata); "unknown" when it is not installed."""
+    try:
+        return metadata.version(PROJECT)
+    except metadata.PackageNotFoundError:
+        return "unknown"
 
 
 def provenance(scenario: Scenario, command_line: str) -> dict[str, Any]:

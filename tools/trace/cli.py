@@ -176,9 +176,13 @@ def main(args: argparse.Namespace) -> int:
 
 
 @contextlib.contextmanager
-def _progress(args: argparse.Namespace, name: str) -> Iterator[Callable[[int, int, int], None]]:
+def _progress(args: argparse.Namespace, name: str) -> Iterator[Callable[[int, int, int], None] | None]:
     """A bar of the bytes read of ``name`` on stderr (``tools.progress``: none with --quiet or
-    off a terminal); yields the reader's callback (bytes read, bytes in the file, frames)."""
+    off a terminal); yields the reader's callback (bytes read, bytes in the file, frames), None when
+    no bar is drawn (tqdm is then not imported: 0.01-0.02 s of start-up)."""
+    if progress.is_quiet(args) or not sys.stderr.isatty():
+        yield None
+        return
     with progress.bar(total=None, desc=f"trace {name}", unit="B", quiet=progress.is_quiet(args), unit_scale=True,
                       unit_divisor=1024) as shown:
         def update(done: int, total: int, frames: int) -> None:

@@ -10,7 +10,8 @@ messages, jitter and gaps for messages without a cycle time.
 
 A :class:`TraceCodec` is plain data (no cantools object): :func:`load_trace_codec` keeps it as
 JSON in the user cache folder (``platformdirs.user_cache_dir("ladder-ecu")/trace-dbc``, e.g.
-``~/.cache/ladder-ecu/trace-dbc``), keyed by the DBC file's SHA-256 and the project version, so
+``~/.cache/ladder-ecu/trace-dbc``), keyed by the DBC file's SHA-256 and that of the code that reads
+it (:data:`CACHE_SOURCES`: a new project version that changes it invalidates the cache), so
 that a trace tool run against a DBC it has seen before imports neither cantools nor the ECU
 codec (0.1-0.2 s of start-up). A cache file that cannot be read or written is ignored: the DBC
 is then parsed as before, and a DBC that cantools refuses is never cached.
@@ -30,7 +31,6 @@ from typing import TYPE_CHECKING, Any
 from can_io.dbc import resolve_dbc_path
 from can_io.e2e import E2EConfig
 from can_io.errors import DbcError
-from tools.version import PROJECT, project_version
 
 if TYPE_CHECKING:
     from cantools.database.can import Message, Signal
@@ -38,9 +38,11 @@ if TYPE_CHECKING:
     from can_io.codec import Codec, MessageCodec
 
 US_PER_MS = 1000
-#: the layout of the cache files; a file of another format (or project version) is parsed again
+#: the layout of the cache files; a file of another format is parsed again
 CACHE_FORMAT = 1
 CACHE_FOLDER = "trace-dbc"
+#: the code that makes a :class:`TraceCodec` from a DBC: a cache file made by other code is parsed again
+CACHE_SOURCES = (Path(__file__), Path(__file__).resolve().parents[2] / "can_io" / "codec.py")
 
 
 @dataclass(frozen=True)
@@ -153,14 +155,17 @@ def as_trace_codec(codec: Codec | TraceCodec) -> TraceCodec:
 
 def load_trace_codec(path: str | os.PathLike[str] | None = None) -> TraceCodec:
     """Every message of the DBC at ``path`` (default ``dbc/ladder.dbc``), from the cache when this DBC
-    (same bytes, same project version) was read before; DbcError for a file that is no readable DBC."""
+    (same bytes, same code reading it) was read before; DbcError for a file that is no readable DBC."""
     resolved = resolve_dbc_path(path)
     try:
         content = resolved.read_bytes()
     except OSError as error:
         raise DbcError(f"cannot read DBC file {resolved}: {error.strerror}; check its permissions") from None
     cache = cache_file(hashlib.sha256(content).hexdigest())
-    key = {"format": CACHE_FORMAT, "project": project_version()}
+    try:
+        key = {"format": CACHE_FORMAT, "code": code_version()}
+    except OSError:  # sources that cannot be read (a zipped install): no cache
+        return parse_trace_codec(resolved)
     with contextlib.suppress(OSError, ValueError, KeyError, TypeError, AttributeError):
         document = json.loads(cache.read_bytes())
         if {name: document.get(name) for name in key} == key:
@@ -185,7 +190,17 @@ def cache_file(dbc_sha256: str) -> Path:
     """The cache file of the DBC whose content has the hex SHA-256 ``dbc_sha256``."""
     from platformdirs import user_cache_dir
 
-    return Path(user_cache_dir(PROJECT)) / CACHE_FOLDER / f"{dbc_sha256}.json"
+    return Path(user_cache_dir("ladder-ecu")) / CACHE_FOLDER / f"{dbc_sha256}.json"
+
+
+def code_version() -> str:
+    """Hex SHA-256 of :data:`CACHE_SOURCES`: what invalidates the cache besides the DBC (any change of
+    the code that reads the DBC, a new project version's included; importlib.metadata would cost
+    0.02 s of start-up)."""
+    digest = hashlib.sha256()
+    for source in CACHE_SOURCES:
+        digest.update(source.read_bytes())
+    return digest.hexdigest()
 
 
 def _store(cache: Path, document: dict[str, Any]) -> None:

@@ -17,7 +17,7 @@ from tools.trace.dbc import TraceCodec, as_trace_codec, load_trace_codec, parse_
 from tools.trace.synth import synthetic_frames, write_candump
 
 REPO = Path(__file__).resolve().parents[3]
-HEAVY = ("can", "cantools", "pyarrow.compute", "pandas")
+HEAVY = ("can", "cantools", "pyarrow.compute", "pandas", "tqdm")
 
 #: runs `ladder ARGV...`, then prints which of HEAVY it imported, as JSON
 RUN_AND_LIST = """
@@ -72,7 +72,7 @@ def test_the_cached_codec_is_the_parsed_one(tmp_path: Path, monkeypatch: pytest.
     assert any(message.e2e is not None for message in cached)
 
 
-def test_the_cache_is_keyed_by_content_and_project_version(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_cache_is_keyed_by_content_and_code(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
     copy = tmp_path / "bus.dbc"
     copy.write_bytes(DEFAULT_DBC.read_bytes())
@@ -81,8 +81,8 @@ def test_the_cache_is_keyed_by_content_and_project_version(tmp_path: Path, monke
     assert "Joystick" in {message.name for message in load_trace_codec(copy)}  # new content, parsed again
     monkeypatch.setattr(dbc, "parse_trace_codec", lambda path: TraceCodec((), {}, 1))
     assert [m.name for m in load_trace_codec(copy)] == [m.name for m in load_trace_codec(copy)]  # from the cache
-    monkeypatch.setattr(dbc, "project_version", lambda: "another version")
-    assert list(load_trace_codec(copy)) == []  # another version: parsed again (by the stand-in)
+    monkeypatch.setattr(dbc, "CACHE_SOURCES", (*dbc.CACHE_SOURCES, copy))  # other code reading the DBC
+    assert list(load_trace_codec(copy)) == []  # parsed again (by the stand-in)
     assert before.messages
 
 
