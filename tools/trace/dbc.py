@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import can_io
 from can_io.dbc import resolve_dbc_path
 from can_io.e2e import E2EConfig
 from can_io.errors import DbcError
@@ -42,7 +43,7 @@ US_PER_MS = 1000
 CACHE_FORMAT = 1
 CACHE_FOLDER = "trace-dbc"
 #: the code that makes a :class:`TraceCodec` from a DBC: a cache file made by other code is parsed again
-CACHE_SOURCES = (Path(__file__), Path(__file__).resolve().parents[2] / "can_io" / "codec.py")
+CACHE_SOURCES = (Path(__file__), Path(can_io.__file__).with_name("codec.py"))
 
 
 @dataclass(frozen=True)
