@@ -9,7 +9,6 @@ physical values are ``raw * factor + offset`` with the DBC's factor and offset.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
 from typing import TYPE_CHECKING
 
 import numpy as np

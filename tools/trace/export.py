@@ -219,7 +219,7 @@ def open_table_writer(path: Path, suffix: str, schema: pa.Schema) -> TableWriter
     """The writer of the table file ``path`` in the format of ``suffix`` (a key of :data:`TABLE_FORMATS`).
 
     Parquet: Snappy-compressed with column statistics (pyarrow's defaults), dictionary encoding for
-    ``message`` alone (the only column whose values repeat: tried on every column, it costs a sixth of
+    ``message`` alone (the only column whose values repeat: tried on every column, it costs an eighth of
     the write for nothing); the table read back is the same."""
     if suffix == ".parquet":
         import pyarrow.parquet
