@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import can
@@ -14,8 +15,12 @@ import pyarrow.parquet
 import pytest
 
 from test_trace_control_support import hil_trace
+from tools.trace import export
+from tools.trace.candump import CHUNK_BYTES
+from tools.trace.dbc import load_trace_codec
 from tools.trace.errors import TraceError
-from tools.trace.export import arrow_array, export_trace, signal_column
+from tools.trace.export import arrow_array, export_trace, open_table_writer, signal_column
+from tools.trace.synth import synthetic_frames, write_candump
 
 REPO = Path(__file__).resolve().parents[3]
 DBC = cantools.database.load_file(REPO / "dbc" / "ladder.dbc")
@@ -115,3 +120,75 @@ def test_decode_does_not_import_pandas(tmp_path: Path) -> None:
     code = (f"import sys; from tools.trace.export import export_trace; export_trace({str(trace)!r}, "
             f"{str(tmp_path / 'out.parquet')!r}); print('pandas' in sys.modules)")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout == "False\n"
+
+
+def test_rows_of_a_block_out_of_time_order_are_sorted_ties_by_message(tmp_path: Path, trace: Path) -> None:
+    """A trace merged from several loggers: rows by time, the same time stamp by the DBC's message order."""
+    lines = trace.read_text().splitlines(keepends=True)
+    lines[10:40] = lines[10:40][::-1]  # 30 frames backwards in time
+    stamp = lines[100][:lines[100].index(")") + 1]
+    for row in (101, 102, 103):  # frames of other messages with the time stamp of frame 100
+        lines[row] = stamp + lines[row][lines[row].index(")") + 1:]
+    shuffled = tmp_path / "merged.log"
+    shuffled.write_text("".join(lines))
+    order = [message.name for message in load_trace_codec()]
+    expected = sorted(cantools_rows(shuffled, scaling=True), key=lambda row: (row[0], order.index(row[1])))
+    assert [row[1] for row in expected] != [row[1] for row in cantools_rows(shuffled, scaling=True)]
+    export_trace(shuffled, tmp_path / "signals.parquet")
+    assert_table_matches(pd.read_parquet(tmp_path / "signals.parquet"), expected, raw=False)
+
+
+def test_a_bad_line_after_blocks_already_written_leaves_no_file(tmp_path: Path, trace: Path) -> None:
+    lines = trace.read_text().splitlines(keepends=True)
+    copies = -(-2 * CHUNK_BYTES // len("".join(lines)))  # blocks written in the background before the bad line
+    long_trace = tmp_path / "long.log"
+    long_trace.write_text("".join(lines) * copies + "(1.01) can0 1G0#00\n")
+    with pytest.raises(TraceError, match=f"line {len(lines) * copies + 1}"):
+        export_trace(long_trace, tmp_path / "signals.parquet")
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["long.log"]
+
+
+def test_a_failed_write_is_raised_and_leaves_no_file(tmp_path: Path, trace: Path,
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    class FullDisk:
+        def __init__(self, path: Path, *_: object) -> None:
+            self.path = path
+
+        def write_table(self, table: pa.Table) -> None:
+            raise OSError(28, "No space left on device")
+
+        def close(self) -> None:
+            Path(self.path).write_text("half a table")
+
+    monkeypatch.setattr(export, "open_table_writer", FullDisk)
+    with pytest.raises(OSError, match="No space left"):
+        export_trace(trace, tmp_path / "signals.parquet")
+    assert not list(tmp_path.iterdir())
+
+
+def test_blocks_written_while_the_next_ones_are_built_keep_their_values(tmp_path: Path, codec,
+                                                                        monkeypatch: pytest.MonkeyPatch) -> None:
+    """Random values over several blocks, with a writer slow enough that block n + 1 is built while block n
+    is written: each row as cantools decodes it (the column buffers are reused only once their block is out)."""
+    frames = list(synthetic_frames(codec, 3 * CHUNK_BYTES // 36, seed=11))  # about 36 bytes a line: 3 blocks
+    trace = write_candump(tmp_path / "random.log", frames)
+    slow_writes = []
+
+    def slow_writer(path: Path, suffix: str, schema: pa.Schema) -> export.TableWriter:
+        writer = open_table_writer(path, suffix, schema)
+
+        class Slow:
+            def write_table(self, table: pa.Table) -> None:
+                time.sleep(0.05)
+                slow_writes.append(table.num_rows)
+                writer.write_table(table)
+
+            def close(self) -> None:
+                writer.close()
+
+        return Slow()
+
+    monkeypatch.setattr(export, "open_table_writer", slow_writer)
+    export_trace(trace, tmp_path / "signals.parquet")
+    assert len(slow_writes) >= 3
+    assert_table_matches(pd.read_parquet(tmp_path / "signals.parquet"), cantools_rows(trace, scaling=True), raw=False)
