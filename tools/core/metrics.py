@@ -165,7 +165,14 @@ def spectral_peaks(signal: np.ndarray, ts_s: float, expected_hz: tuple[float, ..
     size = padding * samples.size
     weights = np.hanning(samples.size) if window else 1.0
     magnitude = np.abs(np.fft.rfft(samples * weights, n=size))
-    freqs = np.fft.rfftfreq(size, ts_s)
+    return peaks_in_spectrum(np.fft.rfftfreq(size, ts_s), magnitude, expected_hz)
+
+
+def peaks_in_spectrum(freqs: np.ndarray, magnitude: np.ndarray,
+                      expected_hz: tuple[float, ...]) -> list[tuple[float, float]]:
+    """(frequency in Hz, magnitude) of the largest peak of a magnitude spectrum on the evenly
+    spaced ``freqs`` (Hz) within +-25 % of each expected frequency, refined between bins by
+    a parabola through the log magnitudes (:func:`spectral_peaks`)."""
     found = []
     for expected in expected_hz:
         band = np.flatnonzero((freqs >= 0.75 * expected) & (freqs <= 1.25 * expected))

@@ -53,12 +53,11 @@ from typing import Literal
 import numpy as np
 
 from firmware_ref.design.trajectory import TS_S, WINDOWS
-from tools.core.metrics import crossing_time, settling_time_of, spectral_peaks
+from tools.core.metrics import crossing_time, peaks_in_spectrum, settling_time_of
 from tools.trace.choices import SwaySource
-from tools.trace.errors import TraceError
+from tools.trace.bounded import AveragedSpectrum
 from tools.trace.signals import (
-    MessageColumns, ScheduleModes, Series, TraceSignals, cage_angle_deg, choose_sway, schedule_modes, trace_signals,
-    uniform,
+    MessageColumns, ScheduleModes, Series, TraceSignals, cage_angle_deg, schedule_modes, uniform,
 )
 
 #: settling: |v| stays below this share of the window's largest sway
@@ -174,9 +173,11 @@ def settling_time_s(sway: Series, threshold: float, after_s: float) -> float:
 
 @dataclass(frozen=True)
 class MoveMetrics:
-    """The metrics of one move (m, s, deg; None where the trace cannot give them)."""
+    """The metrics of one move (m, s, deg; None where the trace cannot give them); ``period0_s``
+    the T0 its settling is counted in (the schedule at its window's median length and load)."""
 
     move: Move
+    period0_s: float
     move_deg: float | None
     peak_during_m: float | None
     peak_after_m: float | None
@@ -186,8 +187,24 @@ class MoveMetrics:
     tracking_delay_s: float | None
 
 
-def move_metrics(move: Move, sway: Series, signals: TraceSignals, period0_s: float) -> MoveMetrics:
-    """Every metric of ``move`` from the ``sway`` series."""
+def window_length_load(move: Move, signals: TraceSignals) -> tuple[float, float]:
+    """The median length (m) and load (kg) of the LengthLoad frames in the move's window (the
+    latest before it when none is in it; the trace's medians without their series)."""
+    def median(series: Series | None, whole: float | None) -> float:
+        if series is None:
+            return whole  # type: ignore[return-value]
+        inside = series.window(move.start_s, move.end_s).value
+        return float(np.median(inside)) if len(inside) else float(series.value[max(
+            int(np.searchsorted(series.t, move.start_s, side="right")) - 1, 0)])
+
+    return median(signals.lengths_m, signals.length_m), median(signals.payloads_kg, signals.payload_kg)
+
+
+def move_metrics(move: Move, sway: Series, signals: TraceSignals) -> MoveMetrics:
+    """Every metric of ``move`` from the ``sway`` series; T0 and L from :func:`window_length_load`."""
+    length_m, payload_kg = window_length_load(move, signals)
+    period0_s = 1.0 / schedule_modes(length_m, payload_kg).f0_hz
+
     def peak(start: float, end: float) -> float | None:
         part = sway.window(start, end)
         return float(np.max(np.abs(part.value))) if len(part.t) else None
@@ -200,14 +217,14 @@ def move_metrics(move: Move, sway: Series, signals: TraceSignals, period0_s: flo
         settling = settle / period0_s if math.isfinite(settle) else None
     stop, moving = move.stop_s, move.detected_by != "none"
     return MoveMetrics(
-        move=move,
+        move=move, period0_s=period0_s,
         move_deg=_move_size(move, signals) if moving else None,
         peak_during_m=peak(move.start_s, stop if stop is not None else move.end_s) if moving else None,
         peak_after_m=peak(stop, move.end_s) if stop is not None else None,
         first_swing_m=peak(move.start_s, move.start_s + period0_s) if moving else None,
         settling_periods=settling,
         decay=free_decay(sway.window(stop, move.end_s), period0_s) if stop is not None else None,
-        tracking_delay_s=_tracking_delay(move, sway, signals) if moving else None,
+        tracking_delay_s=_tracking_delay(move, sway, signals, length_m) if moving else None,
     )
 
 
@@ -218,8 +235,8 @@ def _move_size(move: Move, signals: TraceSignals) -> float | None:
     return float(reference.at(move.stop_s if move.stop_s is not None else move.end_s) - reference.at(move.start_s))
 
 
-def _tracking_delay(move: Move, sway: Series, signals: TraceSignals) -> float | None:
-    cage, reference = cage_angle_deg(signals, sway), signals.z1_ref_deg
+def _tracking_delay(move: Move, sway: Series, signals: TraceSignals, length_m: float) -> float | None:
+    cage, reference = cage_angle_deg(signals.angle_deg, sway, length_m), signals.z1_ref_deg
     if cage is None or reference is None or move.stop_s is None:
         return None
     cage, reference = cage.window(move.start_s, move.end_s), reference.window(move.start_s, move.end_s)
@@ -240,20 +257,17 @@ class SpectralPeak:
     amplitude: float
 
 
-def peaks_near(series: Series | None, expected_hz: tuple[float, ...]) -> list[SpectralPeak | None] | None:
-    """Spectral peaks of ``series`` near each expected frequency: None for a frequency whose
-    band (+-25 %) has its maximum at an edge (no peak there); None for all when the series is
-    too short to resolve them."""
-    if series is None or len(series.t) < 16:
+def peaks_near(spectrum: AveragedSpectrum | None, expected_hz: tuple[float, ...]) -> list[SpectralPeak | None] | None:
+    """Spectral peaks of a signal's averaged ``spectrum`` near each expected frequency: None for a
+    frequency whose band (+-25 %) has its maximum at an edge (no peak there); None for all when
+    the signal is too short to resolve them."""
+    if spectrum is None:
         return None
-    values, step = uniform(series)
-    padding = 8
     try:
-        found = spectral_peaks(values, step, expected_hz, padding)
+        found = peaks_in_spectrum(spectrum.peak_frequency_hz, spectrum.peak_magnitude, expected_hz)
     except ValueError:
         return None
-    bin_hz = 1.0 / (padding * len(values) * step)
-    to_amplitude = 2.0 / float(np.hanning(len(values)).sum())
+    bin_hz, to_amplitude = spectrum.peak_bin_hz, spectrum.to_amplitude
     return [SpectralPeak(expected, frequency, magnitude * to_amplitude)
             if 0.75 * expected + bin_hz < frequency < 1.25 * expected - bin_hz else None
             for expected, (frequency, magnitude) in zip(expected_hz, found)]
@@ -261,7 +275,9 @@ def peaks_near(series: Series | None, expected_hz: tuple[float, ...]) -> list[Sp
 
 @dataclass(frozen=True, eq=False)
 class ControlReport:
-    """The control metrics of one trace, with the signals they came from (for plots)."""
+    """The control metrics of one trace, with what its figures draw: ``signals`` (the plotted
+    series, decimated: :class:`tools.trace.bounded.Decimated`), the ``sway`` series likewise, and
+    the averaged spectra of the tip gyro and the strain gauge (``spectra``, None: too short)."""
 
     signals: TraceSignals
     sway_source: Literal["strain", "v0_hat"]
@@ -271,6 +287,7 @@ class ControlReport:
     gyro_peaks: list[SpectralPeak | None] | None
     strain_peaks: list[SpectralPeak | None] | None
     notes: tuple[str, ...]
+    spectra: Mapping[str, AveragedSpectrum | None]
 
     @property
     def period0_s(self) -> float:
@@ -278,30 +295,14 @@ class ControlReport:
 
     @property
     def cage_angle_deg(self) -> Series | None:
-        return cage_angle_deg(self.signals, self.sway)
+        return cage_angle_deg(self.signals.angle_deg, self.sway, self.signals.length_m)
 
 
 def control_report(columns: Mapping[str, MessageColumns], sway_source: SwaySource = "auto",
                    path: str | os.PathLike[str] | None = None) -> ControlReport:
-    """Every control metric of a decoded trace (see the module doc); ``path`` names it in errors."""
-    where = None if path is None else str(path)
-    signals = trace_signals(columns, where)
-    source, sway = choose_sway(signals, sway_source, where)
-    notes = []
-    if signals.length_m is None or signals.payload_kg is None:
-        raise TraceError("the control metrics need the ladder length and load (LengthLoad frames) for f0 and the "
-                         "strain conversion; this trace has none", where)
-    modes = schedule_modes(signals.length_m, signals.payload_kg)
-    moves = detect_moves(signals)
-    if not moves:
-        notes.append("no move: neither lever activity nor a moving reference; the whole trace is one window")
-        moves = [Move(0.0, None, 0.0, signals.duration_s, "none")]
-    if signals.z1_ref_deg is None:
-        notes.append("no EcuDiagReference frames: no tracking delay (it needs z1_ref)")
-    expected = (modes.f0_hz, modes.f1_hz)
-    return ControlReport(
-        signals=signals, sway_source=source, sway=sway, modes=modes,
-        moves=tuple(move_metrics(move, sway, signals, 1.0 / modes.f0_hz) for move in moves),
-        gyro_peaks=peaks_near(signals.gyro_deg_s, expected), strain_peaks=peaks_near(signals.strain_microstrain, expected),
-        notes=tuple(notes),
-    )
+    """Every control metric of a decoded trace (see the module doc); ``path`` names it in errors.
+    The columns are fed in time order to the streaming analyser of ``ladder trace report``
+    (:class:`tools.trace.stream.ControlStream`), so that both give the same figures."""
+    from tools.trace.stream import replay
+
+    return replay(columns, sway_source, path)

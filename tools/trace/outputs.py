@@ -18,10 +18,9 @@ from typing import TYPE_CHECKING, Any
 from can_io.files import check_output_location, write_files
 from tools.trace.analyse import Progress, analyse_trace
 from tools.trace.choices import SwaySource
-from tools.trace.control import control_report
 from tools.trace.errors import TraceError
 from tools.trace.report import control_json, control_text, report_json, report_text
-from tools.trace.signals import ControlCollector
+from tools.trace.stream import ControlStream
 
 if TYPE_CHECKING:
     from tools.trace.html import Section
@@ -53,7 +52,7 @@ def trace_report(trace: str | os.PathLike[str], *, dbc: str | os.PathLike[str] |
     a note says why it is left out); with ``figures`` its PNG figures too. The report
     names the trace ``shown_as`` (default: its path as read); ``partial`` reads a truncated trace
     up to its last whole frame."""
-    collector = ControlCollector() if control is not False else None
+    collector = ControlStream(sway_source, trace) if control is not False else None
     report = analyse_trace(trace, dbc, channel=channel, bitrate=bitrate, progress=progress, partial=partial,
                            also=collector)
     if shown_as is not None:
@@ -62,7 +61,7 @@ def trace_report(trace: str | os.PathLike[str], *, dbc: str | os.PathLike[str] |
     if collector is None:
         return ReportOutput(bus_text, document, sections={"Bus": bus_text})
     try:
-        metrics = control_report(collector.columns(), sway_source, trace)
+        metrics = collector.report()
     except TraceError as error:
         if control:
             raise

@@ -11,12 +11,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from tools.figures import Line, amplitude_spectrum, finish_axis, lines_figure, panels_figure, png_bytes
+from tools.figures import Line, finish_axis, lines_figure, panels_figure, png_bytes
 
 import matplotlib.pyplot as plt  # noqa: E402  (after tools.figures has chosen the backend)
 
 from tools.trace.control import ControlReport  # noqa: E402
-from tools.trace.signals import Series, uniform  # noqa: E402
+from tools.trace.signals import Series  # noqa: E402
 
 Labelled = Sequence[tuple[str, ControlReport]]
 SPECTRUM_MAX_HZ = 4.0
@@ -63,17 +63,16 @@ def figure_sway(reports: Labelled) -> bytes:
 
 
 def figure_spectrum(reports: Labelled) -> bytes:
-    """Fig. 2 style: amplitude spectra of the tip gyro and the strain gauge over each
-    whole trace (log scale, signal units), the schedule's f0 and f1 marked."""
+    """Fig. 2 style: amplitude spectra of the tip gyro and the strain gauge over each whole
+    trace (segment-averaged: ``ControlReport.spectra``; log scale, signal units), the
+    schedule's f0 and f1 marked."""
     figure, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    for axis, (title, unit, pick) in zip(axes, (("tip gyro", "deg/s", lambda r: r.signals.gyro_deg_s),
-                                               ("strain gauge", "ustrain", lambda r: r.signals.strain_microstrain))):
+    for axis, (title, unit, name) in zip(axes, (("tip gyro", "deg/s", "gyro"), ("strain gauge", "ustrain", "strain"))):
         for label, report in reports:
-            series: Series | None = pick(report)
-            if series is None or len(series.t) < 16:
+            spectrum = report.spectra.get(name)
+            if spectrum is None:
                 continue
-            values, step = uniform(series)
-            frequency, amplitude = amplitude_spectrum(values, step)
+            frequency, amplitude = spectrum.frequency_hz, spectrum.amplitude
             shown = (frequency > 0.0) & (frequency <= SPECTRUM_MAX_HZ)
             axis.semilogy(frequency[shown], amplitude[shown], linewidth=0.9, label=label)
         for name, frequency in (("f0", reports[0][1].modes.f0_hz), ("f1", reports[0][1].modes.f1_hz)):

@@ -137,7 +137,7 @@ def _aligned(cells: list[str], columns: tuple[tuple[str, int, Any], ...] = _COLU
 
 
 # -- the control section (``--control``) --------------------------------------------------
-CONTROL_SCHEMA = "ladder.trace.control/1"
+CONTROL_SCHEMA = "ladder.trace.control/2"
 SWAY_SOURCE_TEXT = {"v0_hat": "the ECU's observer estimate v0_hat (EcuDiagObserver)",
                     "strain": "the strain gauge as deflection (gain schedule's strain_to_deflection)"}
 
@@ -152,7 +152,8 @@ def move_row(metrics: MoveMetrics) -> dict[str, Any]:
     move, decay = metrics.move, metrics.decay
     return {
         "detected_by": move.detected_by, "start_s": move.start_s, "release_s": move.release_s,
-        "stop_s": move.stop_s, "end_s": move.end_s, "move_deg": finite(metrics.move_deg),
+        "stop_s": move.stop_s, "end_s": move.end_s, "period0_s": metrics.period0_s,
+        "move_deg": finite(metrics.move_deg),
         "peak_during_m": finite(metrics.peak_during_m), "peak_after_m": finite(metrics.peak_after_m),
         "first_swing_m": finite(metrics.first_swing_m), "settling_periods": finite(metrics.settling_periods),
         "damping_ratio": finite(decay.damping_ratio) if decay else None,

@@ -17,7 +17,8 @@ m); where a signal or the frames it needs are missing it is None.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+import functools
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Literal, Protocol
 
@@ -63,7 +64,23 @@ class SignalColumns:
     physical: dict[str, np.ndarray]
 
 
-def _joined(parts: list[SignalColumns]) -> SignalColumns:
+def kept_columns(decoder: TraceDecoder, slices: list[MessageSlice | None]) -> Iterator[tuple[str, SignalColumns]]:
+    """(message name, its frames with a good CRC) of one block's ``slices`` (``decoder.messages``
+    order), with the :data:`CONTROL_SIGNALS` columns only (other messages: the time stamps alone)."""
+    for message, piece in zip(decoder.messages, slices):
+        if piece is None or not piece.crc_ok.any():
+            continue
+        name, good = message.codec.name, piece.crc_ok
+        times = piece.timestamp[good]
+        physical_names, raw_names = ((signal for signal in names if signal in piece.raw)
+                                     for names in CONTROL_SIGNALS.get(name, ((), ())))
+        yield name, SignalColumns(
+            times, np.ones(len(times), bool),
+            raw={signal: piece.raw[signal][good] for signal in raw_names},
+            physical={signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names})
+
+
+def joined(parts: list[SignalColumns]) -> SignalColumns:
     """``parts`` of one message, one after the other."""
     return SignalColumns(
         timestamp=np.concatenate([part.timestamp for part in parts]),
@@ -88,23 +105,14 @@ class ControlCollector:
 
     def add(self, decoder: TraceDecoder, slices: list[MessageSlice | None]) -> None:
         """One block's slices (``decoder.messages`` order)."""
-        for message, piece in zip(decoder.messages, slices):
-            if piece is None or not piece.crc_ok.any():
+        for name, kept in kept_columns(decoder, slices):
+            if not kept.raw and not kept.physical:
+                self._ends.setdefault(name, [float(kept.timestamp[0])])[1:] = [float(kept.timestamp[-1])]
                 continue
-            name, good = message.codec.name, piece.crc_ok
-            times = piece.timestamp[good]
-            wanted = CONTROL_SIGNALS.get(name)
-            if wanted is None:
-                self._ends.setdefault(name, [float(times[0])])[1:] = [float(times[-1])]
-                continue
-            physical_names, raw_names = ((signal for signal in names if signal in piece.raw) for names in wanted)
             parts = self._parts.setdefault(name, [])
-            parts.append(SignalColumns(
-                times, np.ones(len(times), bool),
-                raw={signal: piece.raw[signal][good] for signal in raw_names},
-                physical={signal: message.physical(signal, piece.raw[signal][good]) for signal in physical_names}))
+            parts.append(kept)
             if len(parts) == self.JOIN_EVERY:
-                self._chunks.setdefault(name, []).append(_joined(parts))
+                self._chunks.setdefault(name, []).append(joined(parts))
                 parts.clear()
 
     def columns(self) -> dict[str, SignalColumns]:
@@ -113,7 +121,7 @@ class ControlCollector:
                   for name, ends in self._ends.items()}
         while self._parts:  # joined one message at a time, its parts freed: at most one message held twice
             name, parts = self._parts.popitem()
-            result[name] = _joined(self._chunks.pop(name, []) + parts)
+            result[name] = joined(self._chunks.pop(name, []) + parts)
         return result
 
 
@@ -144,8 +152,10 @@ class ScheduleModes:
     strain_to_deflection: float
 
 
+@functools.lru_cache(maxsize=4096)
 def schedule_modes(length_m: float, payload_kg: float) -> ScheduleModes:
-    """f0 from ``inv_w0_sq``, f1 from the eigenvalues z of the mode-1 ZOH block (|ln z| / Ts)."""
+    """f0 from ``inv_w0_sq``, f1 from the eigenvalues z of the mode-1 ZOH block (|ln z| / Ts);
+    remembered for the last 4096 (length, load) pairs."""
     schedule = load_default()
     coefficient = dict(zip(SHARED_COEFFICIENTS, schedule.coefficients(length_m, payload_kg, "mimo")))
     block = np.array([[coefficient["ad22"], coefficient["ad23"]], [coefficient["ad32"], coefficient["ad33"]]])
@@ -160,7 +170,8 @@ class TraceSignals:
 
     lever_active (1.0/0.0), angle_deg (encoder), strain_m (strain gauge as deflection),
     v0_hat_m, gyro_deg_s, strain_microstrain, z1_ref_deg, reference_at_rest (1.0/0.0,
-    from z2_ref and z3_ref); length_m / payload_kg: medians over the LengthLoad frames.
+    from z2_ref and z3_ref); length_m / payload_kg: medians over the LengthLoad frames,
+    lengths_m / payloads_kg their series.
     """
 
     duration_s: float
@@ -174,9 +185,11 @@ class TraceSignals:
     gyro_deg_s: Series | None
     z1_ref_deg: Series | None
     reference_at_rest: Series | None
+    lengths_m: Series | None = None
+    payloads_kg: Series | None = None
 
 
-def _seconds_after(origin_s: float, timestamps: np.ndarray | float) -> np.ndarray:
+def seconds_after(origin_s: float, timestamps: np.ndarray | float) -> np.ndarray:
     """``timestamps`` (s) as s after ``origin_s``, both taken to the microsecond from the whole
     second of ``origin_s``: the decimals a trace file holds, whatever that second (float64 keeps
     only 0.24 us of a time stamp near 1.8e9 s)."""
@@ -188,55 +201,85 @@ def _seconds_after(origin_s: float, timestamps: np.ndarray | float) -> np.ndarra
     return within_second(timestamps) - within_second(origin_s)
 
 
-def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None) -> TraceSignals:
-    """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin."""
-    present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
+def trace_span(columns: Mapping[str, MessageColumns], path: str | None = None) -> tuple[float, float]:
+    """(first, last) time stamp (s) of the frames of ``columns`` with a good CRC; refuses none."""
+    present = [message.timestamp[message.crc_ok] for message in columns.values() if np.any(message.crc_ok)]
     if not present:
         raise TraceError("no frame of the trace passes its CRC: nothing to measure", path)
-    origin = min(float(message.timestamp[message.crc_ok][0]) for message in present.values())
-    end = max(float(message.timestamp[message.crc_ok][-1]) for message in present.values())
-    times: dict[str, np.ndarray] = {}  # one time column per message, shared by its signals
+    return min(float(stamps[0]) for stamps in present), max(float(stamps[-1]) for stamps in present)
 
-    def series(message: str, signal: str, raw: bool = False) -> Series | None:
-        found = present.get(message)
+
+class _SignalTable:
+    """The CRC-checked series of ``columns``, in s after ``origin_s``: one time column per message,
+    shared by its signals."""
+
+    def __init__(self, columns: Mapping[str, MessageColumns], origin_s: float) -> None:
+        self.present = {name: message for name, message in columns.items() if np.any(message.crc_ok)}
+        self.origin_s = origin_s
+        self._times: dict[str, np.ndarray] = {}
+
+    def series(self, message: str, signal: str, raw: bool = False) -> Series | None:
+        found = self.present.get(message)
         table = None if found is None else found.raw if raw else found.physical
         if table is None or signal not in table:
             return None
         good = found.crc_ok
-        if message not in times:
-            times[message] = _seconds_after(origin, found.timestamp[good])
+        if message not in self._times:
+            self._times[message] = seconds_after(self.origin_s, found.timestamp[good])
         values = table[signal] if good.all() else table[signal][good]
-        return Series(times[message], values.astype(np.float64, copy=False))
+        return Series(self._times[message], values.astype(np.float64, copy=False))
 
-    lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
-    length_m = float(np.median(lengths.value)) if lengths is not None else None
-    payload_kg = float(np.median(loads.value)) if loads is not None else None
-    strain = series("StrainGauge", "Strain_BaseStrain")
-    strain_m = None
-    if strain is not None and lengths is not None and loads is not None:
-        strain_m = Series(strain.t, strain.value * _held_strain_gain(strain.t, lengths, loads))
-    position, deadman = series("HandLever", "Lever_Position", raw=True), series("HandLever", "Lever_Deadman", raw=True)
-    lever_active = None
-    if position is not None and deadman is not None:
-        lever_active = Series(position.t, ((position.value != 0) & (deadman.value == 1)).astype(np.float64))
-    z2 = series("EcuDiagReference", "DiagRef_Z2Ref", raw=True)
-    z3 = series("EcuDiagControl", "DiagCtl_Z3Ref", raw=True)
-    at_rest = None
-    if z2 is not None:
+    def lever_active(self) -> Series | None:
+        position, deadman = self.series("HandLever", "Lever_Position", True), self.series("HandLever", "Lever_Deadman", True)
+        if position is None or deadman is None:
+            return None
+        return Series(position.t, ((position.value != 0) & (deadman.value == 1)).astype(np.float64))
+
+    def reference_at_rest(self) -> Series | None:
+        z2, z3 = self.series("EcuDiagReference", "DiagRef_Z2Ref", True), self.series("EcuDiagControl", "DiagCtl_Z3Ref", True)
+        if z2 is None:
+            return None
         still = z2.value == 0
         if z3 is not None:
             still &= np.round(z3.at(z2.t)) == 0
-        at_rest = Series(z2.t, still.astype(np.float64))
+        return Series(z2.t, still.astype(np.float64))
+
+
+def move_signals(columns: Mapping[str, MessageColumns], origin_s: float, end_s: float) -> TraceSignals:
+    """The signals moves are detected from (lever activity, reference at rest; the others None),
+    in s after ``origin_s``, the trace ending at the time stamp ``end_s``."""
+    table = _SignalTable(columns, origin_s)
     return TraceSignals(
-        duration_s=float(_seconds_after(origin, end)), length_m=length_m, payload_kg=payload_kg,
-        lever_active=lever_active,
+        duration_s=float(seconds_after(origin_s, end_s)), length_m=None, payload_kg=None,
+        lever_active=table.lever_active(), angle_deg=None, strain_microstrain=None, strain_m=None, v0_hat_m=None,
+        gyro_deg_s=None, z1_ref_deg=None, reference_at_rest=table.reference_at_rest())
+
+
+def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None,
+                  span: tuple[float, float] | None = None) -> TraceSignals:
+    """Trusted (CRC-checked) signals of ``columns`` (decoded from ``path``), on a common time origin:
+    the first time stamp of ``span`` (s; default :func:`trace_span`), the trace ending at its second."""
+    origin, end = span if span is not None else trace_span(columns, path)
+    table = _SignalTable(columns, origin)
+    series = table.series
+    lengths, loads = series("LengthLoad", "LengthLoad_LadderLength"), series("LengthLoad", "LengthLoad_CageLoad")
+    strain = series("StrainGauge", "Strain_BaseStrain")
+    strain_m = None
+    if strain is not None and lengths is not None and loads is not None:
+        strain_m = Series(strain.t, strain.value * held_strain_gain(strain.t, lengths, loads))
+    return TraceSignals(
+        duration_s=float(seconds_after(origin, end)),
+        length_m=float(np.median(lengths.value)) if lengths is not None else None,
+        payload_kg=float(np.median(loads.value)) if loads is not None else None,
+        lever_active=table.lever_active(),
         angle_deg=series("AngleEncoder", "Encoder_RaiseAngle"), strain_microstrain=strain, strain_m=strain_m,
         v0_hat_m=series("EcuDiagObserver", "DiagObs_V0Hat"), gyro_deg_s=series("TipGyro", "Gyro_PitchRate"),
-        z1_ref_deg=series("EcuDiagReference", "DiagRef_Z1Ref"), reference_at_rest=at_rest,
+        z1_ref_deg=series("EcuDiagReference", "DiagRef_Z1Ref"), reference_at_rest=table.reference_at_rest(),
+        lengths_m=lengths, payloads_kg=loads,
     )
 
 
-def _held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
+def held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
     """strain_to_deflection at the latest LengthLoad frame of each time (the first before it)."""
     latest = np.maximum(np.searchsorted(lengths.t, t, side="right") - 1, 0)
     pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value)), axis=0, return_inverse=True)
@@ -251,12 +294,12 @@ def uniform(series: Series) -> tuple[np.ndarray, float]:
     return series.at(grid), step
 
 
-def cage_angle_deg(signals: TraceSignals, sway: Series) -> Series | None:
-    """phi_A + v/L (deg) at the encoder's frames; None without encoder or length."""
-    if signals.angle_deg is None or not signals.length_m:
+def cage_angle_deg(angle: Series | None, sway: Series, length_m: float | None) -> Series | None:
+    """phi_A + v/L (deg) at the encoder's frames ``angle``, L = ``length_m``; None without encoder,
+    sway or length."""
+    if angle is None or not length_m or not len(sway.t):
         return None
-    angle = signals.angle_deg
-    return Series(angle.t, angle.value + np.degrees(sway.at(angle.t) / signals.length_m))
+    return Series(angle.t, angle.value + np.degrees(sway.at(angle.t) / length_m))
 
 
 def choose_sway(signals: TraceSignals, source: SwaySource,

@@ -25,7 +25,7 @@ from tools.trace.signals import Series, TraceSignals, schedule_modes
 
 CONTROL_KEYS = {"schema", "sway_source", "length_m", "payload_kg", "f0_schedule_hz", "f1_schedule_hz", "period0_s",
                 "spectrum", "moves", "notes"}
-MOVE_KEYS = {"index", "detected_by", "start_s", "release_s", "stop_s", "end_s", "move_deg", "peak_during_m",
+MOVE_KEYS = {"index", "detected_by", "start_s", "release_s", "stop_s", "end_s", "period0_s", "move_deg", "peak_during_m",
              "peak_after_m", "first_swing_m", "settling_periods", "damping_ratio", "log_decrement", "decay_extrema",
              "tracking_delay_s"}
 F0_HZ = 0.3166
