@@ -271,7 +271,8 @@ def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndar
     """Exact length on the wire (bits, intermission included) of classical frames, as an
     int64 array. ``data`` (frames x at least 8 bytes) holds the payloads; a remote frame
     sends its DLC code (0..8) but no data. Frames are grouped by ID format and data
-    length and each group runs through the tables at once."""
+    length and each group runs through the tables at once; the header's state is computed
+    once per distinct (ID, DLC, RTR) of a group."""
     frame_id, dlc = np.asarray(frame_id, np.int64), np.asarray(dlc, np.int64)
     extended, remote = np.asarray(extended, bool), np.asarray(remote, bool)
     data_bytes = np.where(remote, 0, dlc)
@@ -280,8 +281,9 @@ def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndar
         chosen = extended == is_extended
         for size in np.unique(data_bytes[chosen]).tolist():
             rows = np.flatnonzero(chosen & (data_bytes == size))
-            header = header_bits(frame_id[rows], is_extended, dlc[rows], remote[rows])
-            start = _data_start(header, size, _ARRAY_TABLES)
+            headers, inverse = np.unique((frame_id[rows] << 5) | (dlc[rows] << 1) | remote[rows], return_inverse=True)
+            header = header_bits(headers >> 5, is_extended, (headers >> 1) & 0xF, headers & 1)
+            start = tuple(part[inverse.ravel()] for part in _data_start(header, size, _ARRAY_TABLES))
             payload = np.asarray(data[rows, :size], np.int64).T
             lengths[rows] = unstuffed_bits(is_extended, size) + _stuff_bits(start, payload, _ARRAY_TABLES)
     return lengths

@@ -191,19 +191,27 @@ class Decimated:
     def add(self, t: np.ndarray, value: np.ndarray) -> None:
         """Samples ``t`` (s from the trace's start, ascending) and their values."""
         self.count += len(t)
+        if self._bucket_s:  # the new samples on their own first (a bucket they share keeps up to four)
+            t, value = self._reduced(t, value)
         self._t, self._v = np.concatenate((self._t, t)), np.concatenate((self._v, value))
         while len(self._t) > self.limit:
             span = float(self._t[-1] - self._t[0])
             self._bucket_s = 2.0 * self._bucket_s if self._bucket_s else 4.0 * span / self.limit
-            self._reduce()
+            self._t, self._v = self._reduced(self._t, self._v)
 
-    def _reduce(self) -> None:
-        bucket = np.floor(self._t / self._bucket_s)
-        order = np.lexsort((self._v, bucket))  # by bucket, then by value
-        edges = np.flatnonzero(np.diff(bucket[order])) + 1
-        firsts, lasts = np.concatenate(([0], edges)), np.concatenate((edges - 1, [len(order) - 1]))
-        keep = np.unique(np.concatenate((order[firsts], order[lasts])))
-        self._t, self._v = self._t[keep], self._v[keep]
+    def _reduced(self, t: np.ndarray, value: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Of each run of samples in one bucket its (first) smallest and largest sample, in time order."""
+        if not len(t):
+            return t, value
+        bucket = np.floor(t / self._bucket_s)
+        starts = np.flatnonzero(np.concatenate(([True], bucket[1:] != bucket[:-1])))
+        counts = np.diff(np.append(starts, len(t)))
+        keep = []
+        for extreme in (np.minimum, np.maximum):
+            hits = np.flatnonzero(value == np.repeat(extreme.reduceat(value, starts), counts))
+            keep.append(hits[np.concatenate(([True], bucket[hits][1:] != bucket[hits][:-1]))])
+        chosen = np.unique(np.concatenate(keep))
+        return t[chosen], value[chosen]
 
     def series(self) -> Series | None:
         """The kept samples (None: none fed)."""

@@ -152,16 +152,27 @@ class ScheduleModes:
     strain_to_deflection: float
 
 
-@functools.lru_cache(maxsize=4096)
+@functools.lru_cache(maxsize=2 ** 16)
 def schedule_modes(length_m: float, payload_kg: float) -> ScheduleModes:
     """f0 from ``inv_w0_sq``, f1 from the eigenvalues z of the mode-1 ZOH block (|ln z| / Ts);
-    remembered for the last 4096 (length, load) pairs."""
+    remembered for the last 65,536 (length, load) pairs (the raw values are integers: a trace
+    has few distinct ones)."""
     schedule = load_default()
     coefficient = dict(zip(SHARED_COEFFICIENTS, schedule.coefficients(length_m, payload_kg, "mimo")))
     block = np.array([[coefficient["ad22"], coefficient["ad23"]], [coefficient["ad32"], coefficient["ad33"]]])
     omega1 = float(np.abs(np.log(np.linalg.eigvals(block).astype(complex))).max()) / schedule.ts_s
     return ScheduleModes(f0_hz=1.0 / (2.0 * math.pi * math.sqrt(coefficient["inv_w0_sq"])),
                          f1_hz=omega1 / (2.0 * math.pi), strain_to_deflection=coefficient["strain_to_deflection"])
+
+
+_STRAIN_GAIN = SHARED_COEFFICIENTS.index("strain_to_deflection")
+
+
+@functools.lru_cache(maxsize=2 ** 16)
+def strain_gain(length_m: float, payload_kg: float) -> float:
+    """The schedule's strain_to_deflection (m per microstrain) at one length and load (as in
+    :func:`schedule_modes`, without the modes); remembered like it."""
+    return load_default().coefficients(length_m, payload_kg, "mimo")[_STRAIN_GAIN]
 
 
 @dataclass(frozen=True, eq=False)
@@ -282,9 +293,8 @@ def trace_signals(columns: Mapping[str, MessageColumns], path: str | None = None
 def held_strain_gain(t: np.ndarray, lengths: Series, loads: Series) -> np.ndarray:
     """strain_to_deflection at the latest LengthLoad frame of each time (the first before it)."""
     latest = np.maximum(np.searchsorted(lengths.t, t, side="right") - 1, 0)
-    pairs, inverse = np.unique(np.column_stack((lengths.value, loads.value)), axis=0, return_inverse=True)
-    gains = np.array([schedule_modes(length, load).strain_to_deflection for length, load in pairs])
-    return gains[inverse.ravel()][latest]  # the pairs of the LengthLoad frames: 10x fewer rows to sort
+    gains = np.array([strain_gain(length, load) for length, load in zip(lengths.value.tolist(), loads.value.tolist())])
+    return gains[latest]
 
 
 def uniform(series: Series) -> tuple[np.ndarray, float]:
