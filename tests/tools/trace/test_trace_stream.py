@@ -51,13 +51,14 @@ def _damaged(source: Path, target: Path) -> Path:
 
 @pytest.mark.parametrize("source", ["v0_hat", "strain"])
 @pytest.mark.parametrize("damage", [False, True])
-def test_kept_columns_measure_what_every_column_measures(paper_off: Path, tmp_path: Path, source: str,
-                                                         damage: bool) -> None:
+def test_the_streamed_report_measures_what_every_column_measures(paper_off: Path, tmp_path: Path, source: str,
+                                                                 damage: bool) -> None:
     path = _damaged(paper_off, tmp_path / "damaged.log") if damage else paper_off
-    kept = control_json(control_report(control_columns(path), source))
-    assert kept == control_json(control_report(decode_trace(path), source))
+    streamed = trace_report(path, control=True, sway_source=source).document["control"]
+    assert streamed == control_json(control_report(decode_trace(path), source))
+    assert streamed == control_json(control_report(control_columns(path), source))
     if damage:  # the damaged first frame moves the time origin to the second one
-        assert kept != control_json(control_report(control_columns(paper_off), source))
+        assert streamed != control_json(control_report(control_columns(paper_off), source))
 
 
 def test_the_collector_keeps_the_control_signals_and_the_ends_of_the_others(paper_off: Path) -> None:
