@@ -191,8 +191,6 @@ class Decimated:
     def add(self, t: np.ndarray, value: np.ndarray) -> None:
         """Samples ``t`` (s from the trace's start, ascending) and their values."""
         self.count += len(t)
-        if self._bucket_s:  # the new samples on their own first (a bucket they share keeps up to four)
-            t, value = self._reduced(t, value)
         self._t, self._v = np.concatenate((self._t, t)), np.concatenate((self._v, value))
         while len(self._t) > self.limit:
             span = float(self._t[-1] - self._t[0])
