@@ -192,7 +192,9 @@ class Decimated:
         """Samples ``t`` (s from the trace's start, ascending) and their values."""
         self.count += len(t)
         self._t, self._v = np.concatenate((self._t, t)), np.concatenate((self._v, value))
-        while len(self._t) > self.limit:
+        if len(self._t) > self.limit and self._bucket_s:  # the new samples into the buckets so far
+            self._t, self._v = self._reduced(self._t, self._v)
+        while len(self._t) > self.limit:  # then wider buckets while over the limit
             span = float(self._t[-1] - self._t[0])
             self._bucket_s = 2.0 * self._bucket_s if self._bucket_s else 4.0 * span / self.limit
             self._t, self._v = self._reduced(self._t, self._v)
