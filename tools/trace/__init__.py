@@ -9,9 +9,10 @@
   :mod:`tools.trace.candump`;
 - :mod:`tools.trace.bitstuff`: CRC-15, exact and worst-case frame lengths;
 - :mod:`tools.trace.report`: text table and JSON;
-- :mod:`tools.trace.signals` (the physical signals and the sway of a decoded trace, the
-  :class:`~tools.trace.signals.ControlCollector` of ``trace report``'s single pass) and
-  :mod:`tools.trace.control` (the control metrics), :mod:`tools.trace.plots` (figures),
+- :mod:`tools.trace.signals` (the physical signals and the sway of a decoded trace),
+  :mod:`tools.trace.control` (the control metrics), :mod:`tools.trace.stream` (the
+  :class:`~tools.trace.stream.ControlStream` of ``trace report``'s single pass, bounded
+  memory) with :mod:`tools.trace.bounded` (its whole-trace figures), :mod:`tools.trace.plots` (figures),
   :mod:`tools.trace.compare`, :mod:`tools.trace.replay`, :mod:`tools.trace.monitor`;
   the verb is :mod:`tools.trace.cli`. See ``docs/trace.md``.
 """

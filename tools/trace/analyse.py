@@ -2,7 +2,7 @@
 
 ``analyse_trace`` keeps only running statistics (memory bounded whatever the file
 size) and hands each block's decoded slices to an optional consumer in the same pass
-(``ladder trace report``: a :class:`tools.trace.signals.ControlCollector` for the
+(``ladder trace report``: a :class:`tools.trace.stream.ControlStream` for the
 control section); ``decode_trace`` gathers every message's columns (numpy arrays, 8
 bytes per raw and 8 per physical value), ``control_columns`` only those the control
 metrics read. All refuse a DBC that does not fit the trace.

@@ -15,7 +15,10 @@ exist, written here for arrays):
 - *the reference stops*: the first frame at or after the release with z2_ref and
   z3_ref both 0 (raw); without those diagnostics, the release plus the trajectory
   generator's settle time (1.28 + 0.64 + 0.32 s).
-- per move, window [start, end) with end = the next move's start or the trace's end:
+- per move, window [start, end) with end = the next move's start, the stop +
+  ``tools.trace.stream.WINDOW_AFTER_STOP_S`` or the trace's end, whichever comes first
+  (set by :class:`tools.trace.stream.ControlStream`; T0 and L of the move's metrics at its
+  window's median length and load, :func:`window_length_load`):
   *peak during* max |v| over [start, stop]; *peak after* (residual) max |v| over
   [stop, end); *first swing* max |v| over [start, start + T0];
   *settling* the time from the window's largest |v| until |v| stays below
@@ -35,12 +38,13 @@ exist, written here for arrays):
   sigma, the extrema's spacing the damped frequency w_d = pi / half period: zeta =
   sigma / sqrt(sigma^2 + w_d^2), log decrement (per period) delta = 2 pi sigma / w_d.
   At least two extrema, else none.
-- no move in the trace: one window over the whole trace (``detected_by`` "none"), with
-  the free decay and settling from its largest sway.
+- no move in the trace: one window over its first ``WINDOW_AFTER_STOP_S`` (``detected_by``
+  "none"), with the free decay and settling from its largest sway.
 - *spectral peaks* of gyro and strain gauge near f0 and f1 over the whole trace:
-  ``tools.core.metrics.spectral_peaks`` on the signal resampled linearly to its median frame
-  interval; a maximum at the edge of the +-25 % band is no peak (None); magnitudes are
-  given as amplitudes (x 2 / sum of the Hann window).
+  ``tools.core.metrics.peaks_in_spectrum`` of the segment-averaged spectrum of
+  :class:`tools.trace.bounded.SegmentSpectrum` (one segment: the whole trace, as
+  ``spectral_peaks`` gives it); a maximum at the edge of the +-25 % band is no peak (None);
+  magnitudes are given as amplitudes (x 2 / sum of the Hann window).
 """
 from __future__ import annotations
 

@@ -1,8 +1,9 @@
 """The physical signals of a decoded ladder trace that the control metrics use.
 
-Input: the columns of :func:`tools.trace.analyse.decode_trace`, or the few a
-:class:`ControlCollector` keeps while the report reads the trace (:data:`CONTROL_SIGNALS`,
-frames with a good CRC only); only frames with a good CRC count. Every signal is a
+Input: the columns of :func:`tools.trace.analyse.decode_trace`, the few a
+:class:`ControlCollector` keeps (:data:`CONTROL_SIGNALS`, frames with a good CRC only), or
+the window of them a :class:`tools.trace.stream.ControlStream` holds while the report reads
+the trace; only frames with a good CRC count. Every signal is a
 :class:`Series` in s from the trace's first decoded frame, counted in whole microseconds (so
 that a trace's figures do not depend on the second it starts in: simulated time from 0 or
 from the lock-step epoch, or the wall clock), and in its DBC unit (deg, deg/s, microstrain,
