@@ -10,7 +10,7 @@ decimated series for the figures.
   segment is one segment of all its samples: the whole-trace spectrum.
 - :class:`Decimated`: the samples of a series while they are at most :data:`FIGURE_SAMPLES`;
   beyond that, of each time bucket its smallest and largest sample (the bucket doubling in
-  width as the trace grows), which keeps a plot's envelope.
+  width as the trace grows, to half the limit each time), which keeps a plot's envelope.
 """
 from __future__ import annotations
 
@@ -192,9 +192,11 @@ class Decimated:
         """Samples ``t`` (s from the trace's start, ascending) and their values."""
         self.count += len(t)
         self._t, self._v = np.concatenate((self._t, t)), np.concatenate((self._v, value))
-        if len(self._t) > self.limit and self._bucket_s:  # the new samples into the buckets so far
+        if len(self._t) <= self.limit:
+            return
+        if self._bucket_s:  # the new samples into the buckets so far
             self._t, self._v = self._reduced(self._t, self._v)
-        while len(self._t) > self.limit:  # then wider buckets while over the limit
+        while len(self._t) > self.limit // 2:  # then wider buckets, to room for as many again
             span = float(self._t[-1] - self._t[0])
             self._bucket_s = 2.0 * self._bucket_s if self._bucket_s else 4.0 * span / self.limit
             self._t, self._v = self._reduced(self._t, self._v)
@@ -206,12 +208,16 @@ class Decimated:
         bucket = np.floor(t / self._bucket_s)
         starts = np.flatnonzero(np.concatenate(([True], bucket[1:] != bucket[:-1])))
         counts = np.diff(np.append(starts, len(t)))
-        keep = []
+        keep = np.zeros(len(t), bool)
         for extreme in (np.minimum, np.maximum):
             hits = np.flatnonzero(value == np.repeat(extreme.reduceat(value, starts), counts))
-            keep.append(hits[np.concatenate(([True], bucket[hits][1:] != bucket[hits][:-1]))])
-        chosen = np.unique(np.concatenate(keep))
-        return t[chosen], value[chosen]
+            keep[hits[np.concatenate(([True], bucket[hits][1:] != bucket[hits][:-1]))]] = True
+        return t[keep], value[keep]
+
+    @property
+    def bucket_s(self) -> float:
+        """The width of the buckets now (s; 0: every sample kept)."""
+        return self._bucket_s
 
     def series(self) -> Series | None:
         """The kept samples (None: none fed)."""

@@ -155,7 +155,9 @@ def test_a_decimated_series_keeps_its_envelope_in_bounded_samples() -> None:
     kept = long.series()
     assert len(kept.t) <= 1000 and np.all(np.diff(kept.t) > 0) and long.count == len(t)
     assert kept.value.max() == value.max() and kept.value.min() == value.min()
-    for start in range(0, 500, 50):  # every 50 s keeps the extremes of its buckets (under 2 s wide here)
-        inner = (t >= start + 2) & (t < start + 48)
+    width = long.bucket_s
+    assert 0 < width < 50
+    for start in range(0, 500, 50):  # every 50 s keeps the extremes of the buckets within it
+        inner = (t >= start + width) & (t < start + 50 - width)
         window = (kept.t >= start) & (kept.t < start + 50)
         assert kept.value[window].max() >= value[inner].max() and kept.value[window].min() <= value[inner].min()
