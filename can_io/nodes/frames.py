@@ -242,6 +242,12 @@ def _data_frame_start(frame_id: int, extended: bool, dlc: int) -> tuple[int, int
     return crc, step, unstuffed_bits(extended, dlc) + count
 
 
+@functools.lru_cache(maxsize=4096)
+def _header_start(frame_id: int, extended: bool, dlc: int, remote: int, data_bytes: int) -> tuple[int, int, int]:
+    """:func:`_data_start` of one frame header (on int tables), for :func:`exact_frame_bits`."""
+    return _data_start(header_bits(frame_id, extended, dlc, remote), data_bytes, _TABLES)
+
+
 def _exact_bits(frame: Frame) -> int:
     """Exact length of ``frame`` on the wire (bits, intermission included): :func:`_stuff_bits`
     for one frame, on int-typed tables (the bus model's per-frame path: compiled, it is C
@@ -272,7 +278,7 @@ def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndar
     int64 array. ``data`` (frames x at least 8 bytes) holds the payloads; a remote frame
     sends its DLC code (0..8) but no data. Frames are grouped by ID format and data
     length and each group runs through the tables at once; the header's state is computed
-    once per distinct (ID, DLC, RTR) of a group."""
+    once per distinct (ID, DLC, RTR) (remembered)."""
     frame_id, dlc = np.asarray(frame_id, np.int64), np.asarray(dlc, np.int64)
     extended, remote = np.asarray(extended, bool), np.asarray(remote, bool)
     data_bytes = np.where(remote, 0, dlc)
@@ -282,8 +288,9 @@ def exact_frame_bits(frame_id: np.ndarray, extended: np.ndarray, remote: np.ndar
         for size in np.unique(data_bytes[chosen]).tolist():
             rows = np.flatnonzero(chosen & (data_bytes == size))
             headers, inverse = np.unique((frame_id[rows] << 5) | (dlc[rows] << 1) | remote[rows], return_inverse=True)
-            header = header_bits(headers >> 5, is_extended, (headers >> 1) & 0xF, headers & 1)
-            start = tuple(part[inverse.ravel()] for part in _data_start(header, size, _ARRAY_TABLES))
+            starts = np.array([_header_start(key >> 5, is_extended, (key >> 1) & 0xF, key & 1, size)
+                               for key in headers.tolist()], np.int64).T
+            start = (starts[0][inverse.ravel()], starts[1][inverse.ravel()], starts[2][inverse.ravel()])
             payload = np.asarray(data[rows, :size], np.int64).T
             lengths[rows] = unstuffed_bits(is_extended, size) + _stuff_bits(start, payload, _ARRAY_TABLES)
     return lengths
