@@ -161,3 +161,15 @@ def test_a_decimated_series_keeps_its_envelope_in_bounded_samples() -> None:
         inner = (t >= start + width) & (t < start + 50 - width)
         window = (kept.t >= start) & (kept.t < start + 50)
         assert kept.value[window].max() >= value[inner].max() and kept.value[window].min() <= value[inner].min()
+
+
+def test_a_trace_without_moves_is_measured_over_its_first_minute() -> None:
+    idle = decode_trace(hil_trace("idle", lever="idle", duration_s=3.0))
+    stream, most = _fed(_repeated(idle, 40))  # 120 s at rest
+    report = stream.report()
+    (window,) = report.moves
+    assert window.move.detected_by == "none" and window.move.end_s == WINDOW_AFTER_STOP_S
+    assert report.notes[0].startswith("no move") and report.signals.duration_s > 119.0
+    frames_per_second = sum(len(m.timestamp) for m in idle.values() if m.raw or m.physical) / 3.0
+    assert most < (WINDOW_AFTER_STOP_S + 2 * MARGIN_S + 5.0) * frames_per_second  # the head, then cut
+    assert stream.retained_frames() < 10 * frames_per_second
