@@ -149,9 +149,21 @@ class _Histogram:
         self.values = np.zeros(0, np.int64)
         self.counts = np.zeros(0, np.int64)
 
+    #: samples spread over at most this many values are counted densely (np.bincount) before merging
+    DENSE_SPREAD = 1 << 16
+
     def add(self, samples: np.ndarray) -> None:
+        if not len(samples):
+            return
+        low = int(samples.min())
+        if int(samples.max()) - low < self.DENSE_SPREAD:
+            dense = np.bincount(samples - low)
+            found = np.flatnonzero(dense)
+            samples, weights = found + low, dense[found]
+        else:
+            weights = np.ones(len(samples), np.int64)
         values, inverse = np.unique(np.concatenate((self.values, samples)), return_inverse=True)
-        weights = np.concatenate((self.counts, np.ones(len(samples), np.int64)))
+        weights = np.concatenate((self.counts, weights))
         self.values, self.counts = values, np.bincount(inverse.ravel(), weights, len(values)).astype(np.int64)
 
     def percentile(self, percent: int) -> int | None:
