@@ -71,7 +71,8 @@ def kept_columns(decoder: TraceDecoder, slices: list[MessageSlice | None]) -> It
     for message, piece in zip(decoder.messages, slices):
         if piece is None or not piece.crc_ok.any():
             continue
-        name, good = message.codec.name, piece.crc_ok
+        name = message.codec.name
+        good = slice(None) if piece.crc_ok.all() else piece.crc_ok  # all good: no copies
         times = piece.timestamp[good]
         physical_names, raw_names = ((signal for signal in names if signal in piece.raw)
                                      for names in CONTROL_SIGNALS.get(name, ((), ())))

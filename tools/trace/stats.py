@@ -323,6 +323,8 @@ class BusStatistics:
             if piece is not None:
                 accumulator.add(piece)
         classic = ~block.is_error & ~block.is_fd
+        if classic.all():  # the usual trace: no copies
+            classic = slice(None)
         extended, remote, dlc = block.is_extended[classic], block.is_remote[classic], block.dlc[classic]
         dlc = np.minimum(dlc, 8)
         data_bytes = np.where(remote, 0, dlc).astype(np.int64)
