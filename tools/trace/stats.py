@@ -149,9 +149,21 @@ class _Histogram:
         self.values = np.zeros(0, np.int64)
         self.counts = np.zeros(0, np.int64)
 
+    #: samples spread over at most this many values are counted densely (np.bincount) before merging
+    DENSE_SPREAD = 1 << 16
+
     def add(self, samples: np.ndarray) -> None:
+        if not len(samples):
+            return
+        low = int(samples.min())
+        if int(samples.max()) - low < self.DENSE_SPREAD:
+            dense = np.bincount(samples - low)
+            found = np.flatnonzero(dense)
+            samples, weights = found + low, dense[found]
+        else:
+            weights = np.ones(len(samples), np.int64)
         values, inverse = np.unique(np.concatenate((self.values, samples)), return_inverse=True)
-        weights = np.concatenate((self.counts, np.ones(len(samples), np.int64)))
+        weights = np.concatenate((self.counts, weights))
         self.values, self.counts = values, np.bincount(inverse.ravel(), weights, len(values)).astype(np.int64)
 
     def percentile(self, percent: int) -> int | None:
@@ -311,6 +323,8 @@ class BusStatistics:
             if piece is not None:
                 accumulator.add(piece)
         classic = ~block.is_error & ~block.is_fd
+        if classic.all():  # the usual trace: no copies
+            classic = slice(None)
         extended, remote, dlc = block.is_extended[classic], block.is_remote[classic], block.dlc[classic]
         dlc = np.minimum(dlc, 8)
         data_bytes = np.where(remote, 0, dlc).astype(np.int64)
