@@ -25,14 +25,18 @@ from tools.trace.stream import MARGIN_S, WINDOW_AFTER_STOP_S, ControlStream, rep
 
 @pytest.fixture(scope="module")
 def move_trace() -> Path:
-    """A 12 s lock-step HIL trace with the paper's move at 1 s (the reference stops at 5.56 s)."""
+    """A 12 s lock-step HIL trace with the paper's move at 1 s (the reference stops 3.2 s after the release)."""
     return hil_trace("paper_off", mode="off", duration_s=12.0)
 
 
+def _copy_shift(columns: dict) -> float:
+    """The time shift of one copy in :func:`_repeated` (s): the trace's span + 10 ms."""
+    return max(float(m.timestamp[-1]) for m in columns.values()) - min(float(m.timestamp[0]) for m in columns.values()) + 0.01
+
+
 def _repeated(columns: dict, copies: int) -> dict[str, SignalColumns]:
-    """``copies`` of the decoded trace one after the other, each shifted by the trace's span + 10 ms."""
-    span = max(float(m.timestamp[-1]) for m in columns.values()) - min(float(m.timestamp[0]) for m in columns.values())
-    shifts = (span + 0.01) * np.arange(copies)
+    """``copies`` of the decoded trace one after the other, each shifted by :func:`_copy_shift`."""
+    shifts = _copy_shift(columns) * np.arange(copies)
     return {name: SignalColumns(
         np.concatenate([message.timestamp + shift for shift in shifts]), np.tile(message.crc_ok, copies),
         {signal: np.tile(values, copies) for signal, values in message.raw.items()},
@@ -65,10 +69,10 @@ def test_many_moves_are_measured_one_by_one_in_a_window_as_small_as_for_one(move
     stream, most = _fed(_repeated(decoded, 40))
     moves = control_json(stream.report())["moves"]
     assert len(moves) == 40
-    shift = moves[1]["start_s"] - moves[0]["start_s"]
+    shift = _copy_shift(decoded)
     for index, move in enumerate(moves[:-1]):  # each as the single move, its window ending where the next starts
         assert move["peak_during_m"] == one["peak_during_m"] and move["move_deg"] == pytest.approx(one["move_deg"])
-        assert move["start_s"] == pytest.approx(one["start_s"] + index * shift, abs=2e-6)
+        assert move["start_s"] == pytest.approx(one["start_s"] + index * shift, abs=2e-6)  # JSON: whole us
         assert move["end_s"] == pytest.approx(moves[index + 1]["start_s"])
     frames_per_copy = sum(len(m.timestamp) for m in decoded.values() if m.raw or m.physical)
     # held: a move's window and up to STEP_S of frames not yet looked at (12 s a copy), not the 40 copies
