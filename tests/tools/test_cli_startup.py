@@ -10,6 +10,7 @@ import pytest
 
 from can_io.codec import load_codec
 from tools import cli
+from tools.bench import BENCHMARKS
 from tools.trace.synth import synthetic_frames, write_candump
 
 REPO = Path(__file__).resolve().parents[2]
@@ -59,3 +60,12 @@ def test_usage_errors_still_exit_2(argv: list[str]) -> None:
     with pytest.raises(SystemExit) as stopped:
         cli.main(argv)
     assert stopped.value.code == 2
+
+
+@pytest.mark.parametrize("name", sorted(BENCHMARKS))
+def test_a_benchmark_help_imports_no_plotting_no_bus_and_no_scientific_stack(name: str) -> None:
+    """`ladder bench NAME --help` loads the benchmark's options, not what it measures (numpy at most)."""
+    modules = imported_by("bench", name, "--help")
+    assert BENCHMARKS[name][0] in modules
+    heavy = {"matplotlib", "scipy", "can", "cantools", "pyarrow", "tools.core.nodes", "tools.trace.analyse"}
+    assert not modules & heavy

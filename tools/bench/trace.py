@@ -40,13 +40,10 @@ import sys
 import tempfile
 from pathlib import Path
 
-from can_io.codec import load_codec
 from can_io.dbc import resolve_dbc_path
 from tools import argtypes, progress
 from tools.bench import add_repeats
 from tools.bench.trace_control import record_hil_trace
-from tools.trace.dbc import load_trace_codec
-from tools.trace.synth import frames_per_second, synthetic_frames, write_candump
 
 ROOT = Path(__file__).resolve().parents[2]
 #: frames -> least speed-up of the report over ``cantools decode`` (wall, start-up included)
@@ -154,6 +151,10 @@ def write_sized(source: Path, frames: int, target: Path) -> None:
 def bench_trace(sizes: list[int], repeats: int = 3, seed: int = 1, log: str | Path = "hil",
                 quiet: bool = False) -> dict[str, float]:
     """Measure and print the figures; returns them by ``COMMAND_FRAMES_wall_s`` / ``_rss_mib``."""
+    from can_io.codec import load_codec  # numpy and the codecs: not for `--help`
+    from tools.trace.dbc import load_trace_codec
+    from tools.trace.synth import frames_per_second, synthetic_frames, write_candump
+
     dbc = resolve_dbc_path()
     load_trace_codec(dbc)  # the DBC cache the trace tools start from
     python = sys.executable

@@ -14,20 +14,20 @@ import tempfile
 import time
 from pathlib import Path
 
-from can_io.nodes.trace import TraceWriter
 from tools import argtypes
 from tools.bench import add_repeats, median_of
-from tools.core.nodes import run_hil
-from tools.core.scenario import Scenario
-from tools.trace.analyse import decode_trace
-from tools.trace.control import control_report
-from tools.trace.plots import all_figures
-from tools.trace.replay import replay_trace
+
+# The lock-step run, the trace analysis and matplotlib are imported by the functions that use
+# them, so that `ladder bench trace-control --help` and `ladder bench trace --help` stay light.
 
 
 def record_hil_trace(path: Path, seconds: float) -> int:
     """Record the paper's scenario for ``seconds`` of simulated time into the candump log ``path``;
     returns its frames."""
+    from can_io.nodes.trace import TraceWriter
+    from tools.core.nodes import run_hil
+    from tools.core.scenario import Scenario
+
     with TraceWriter(path) as writer:
         run_hil(Scenario(duration_s=seconds), on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
     return writer.frames
@@ -35,6 +35,11 @@ def record_hil_trace(path: Path, seconds: float) -> int:
 
 def bench_control(seconds: float = 60.0, repeats: int = 3) -> dict[str, float]:
     """Measure and print the figures; returns them by name (s, cycles/s)."""
+    from tools.trace.analyse import decode_trace
+    from tools.trace.control import control_report
+    from tools.trace.plots import all_figures
+    from tools.trace.replay import replay_trace
+
     with tempfile.TemporaryDirectory(prefix="trace-control-bench-") as folder:
         trace = Path(folder) / "hil.log"
         start = time.perf_counter()
