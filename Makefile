@@ -47,6 +47,12 @@ test-browser: $(NATIVE)
 bench: $(NATIVE)
 	$(BIN)/ladder bench
 
+# Branch coverage of the C twin by the controller vectors alone (gcc --coverage, gcovr; docs/vectors.md):
+# prints the figures and the branches not taken, fails below 100 % of the reachable branches.
+.PHONY: coverage
+coverage: $(NATIVE)
+	$(BIN)/python -m tools.vectors.coverage --build-dir build/coverage
+
 clean:
 	LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --clean
 	rm -rf $(VENV) out build *.egg-info
