@@ -135,6 +135,43 @@ def _saturation() -> _Run:
                      start_angle_deg=60.0, duration_s=cycle_time_s(cycles)), tuple(events))
 
 
+def _rate_limit() -> _Run:
+    """The strain and gyro words at their plausible limits (no fault) at 72 deg, the deadman
+    pressed and the lever at 0: the observer's residual drives the feedback to a full valve
+    of either sign, where k_A(72 deg) > max rate / full valve."""
+    strain, gyro = 300_000, 30_000  # LADDER_MAX_STRAIN, LADDER_MAX_GYRO: in range
+    events = (Event(100, 139, set_to(strain=strain)), Event(140, 179, set_to(strain=-strain)),
+              Event(400, 439, set_to(gyro=gyro)), Event(440, 479, set_to(gyro=-gyro)))
+    return _Run("rate_limit", "strain, then gyro, at + and - their plausible limits at 72 deg, deadman pressed, "
+                "lever at 0: full valve both ways at an angle where |k_A u| exceeds the max rate (rate limit "
+                "and its sign)",
+                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 8.0, "pressed_rest")), events)
+
+
+def _fault_deadman_held() -> _Run:
+    """A stale strain frame mid-move with the deadman held through and beyond the recovery
+    count: FAULT waits for the release, then STANDBY."""
+    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (2.0, 0.0, True),
+                         (5.0, 0.0, False), (7.0, 0.0, False)])
+    stale_from = round(1.5 / cycle_time_s(1))
+    return _Run("fault_deadman_held", "a fault mid-move with the deadman held for 3 s after it: the recovery "
+                "count completes but FAULT holds until the deadman is released",
+                dict(length_m=45.0, payload_kg=200.0, start_angle_deg=40.0, duration_s=7.0,
+                     lever=lever_profile(points, "fault_deadman_held")),
+                (Event(stale_from, stale_from + 5, set_to(strain_fresh=0)),))
+
+
+def _reference_pulses() -> _Run:
+    """Lever pulses of one LSB (w = +1, then -1 195 cycles later, at 72 deg where the cruise
+    fraction is 0.9): the reference's velocity crosses 0 exactly with its acceleration
+    not 0 (not at rest although snap and velocity are 0)."""
+    pulse = round(2.0 / cycle_time_s(1))
+    return _Run("reference_pulses", "one-LSB lever pulses 195 cycles apart at 72 deg: the reference velocity "
+                "exactly 0 with acceleration not 0 (not at rest)",
+                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 6.0, "pressed_rest")),
+                (Event(pulse, pulse, set_to(lever=1)), Event(pulse + 195, pulse + 195, set_to(lever=-1))))
+
+
 def _runs() -> list[_Run]:
     from plant_emulator.disturbances import LoadStep, Telescope
 
@@ -144,6 +181,8 @@ def _runs() -> list[_Run]:
                 lever=lever_profile([(0.0, 0.0, False), (0.5, 0.0, False), (0.5, 0.0, True)], "rest_pressed"))
     both_ways = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (4.0, -1.0, True), (7.0, 0.0, True),
                         (12.0, 0.0, True)])
+    down_up = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, -1.0, True), (4.0, 1.0, True), (7.0, 0.0, True),
+                          (12.0, 0.0, True)])
     return [
         _Run("paper_move_53m", "the paper's move 65 -> 71 deg at 53.2 m, 300 kg: full law, MIMO observer",
              dict(duration_s=12.0)),
@@ -163,9 +202,16 @@ def _runs() -> list[_Run]:
              dict(length_m=12.0, payload_kg=0.0, start_angle_deg=-9.0, lever=lever_move(1.0, 8.0, -1.0, 8.0, "down_7s"))),
         _Run("end_stop_upper_law_off", "full lever up from 72.5 deg, law off: the command stops at the window's edge",
              dict(mode="off", start_angle_deg=72.5, lever=lever_move(1.0, 6.0, 0.9, 6.0, "up_5s"))),
+        _Run("end_stop_lower_law_off", "full lever down from -9 deg, law off: the command stops at the window's "
+                                       "lower edge",
+             dict(length_m=12.0, payload_kg=0.0, mode="off", start_angle_deg=-9.0,
+                  lever=lever_move(1.0, 6.0, -0.9, 6.0, "down_5s"))),
         _Run("full_lever_both_ways", "full lever up for 3 s, straight to full down for 3 s, at 35 m: "
                                      "acceleration-limited reversal",
              dict(length_m=35.0, payload_kg=300.0, start_angle_deg=45.0, lever=lever_profile(both_ways, "both_ways"))),
+        _Run("full_lever_down_up", "full lever down for 3 s, straight to full up for 3 s, at 35 m: the upward "
+                                   "acceleration limit",
+             dict(length_m=35.0, payload_kg=300.0, start_angle_deg=45.0, lever=lever_profile(down_up, "down_up"))),
         _Run("deadman_release", "full lever up at 45 m; the deadman released mid-move (valve ramps to 0, STANDBY) "
                                 "and pressed again with the lever still full (ACTIVE, reference from rest)",
              dict(length_m=45.0, payload_kg=200.0, start_angle_deg=40.0,
@@ -183,6 +229,9 @@ def _runs() -> list[_Run]:
         _fault_range(),
         _fault_jump(),
         _saturation(),
+        _rate_limit(),
+        _fault_deadman_held(),
+        _reference_pulses(),
     ]
 
 
