@@ -162,14 +162,19 @@ def _fault_deadman_held() -> _Run:
 
 
 def _reference_pulses() -> _Run:
-    """Lever pulses of one LSB (w = +1, then -1 195 cycles later, at 72 deg where the cruise
-    fraction is 0.9): the reference's velocity crosses 0 exactly with its acceleration
-    not 0 (not at rest although snap and velocity are 0)."""
-    pulse = round(2.0 / cycle_time_s(1))
-    return _Run("reference_pulses", "one-LSB lever pulses 195 cycles apart at 72 deg: the reference velocity "
-                "exactly 0 with acceleration not 0 (not at rest)",
-                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 6.0, "pressed_rest")),
-                (Event(pulse, pulse, set_to(lever=1)), Event(pulse + 195, pulse + 195, set_to(lever=-1))))
+    """Short lever pulses at 72 deg, where the cruise fraction is 0.9 and the committed
+    command w = round(0.9 lever): w = +1, then -1 195 cycles later, makes the reference's
+    velocity 0 exactly with its acceleration not 0; w = -2, +7, -11 on three cycles in a
+    row (lever -2, 8, -12) makes velocity and acceleration 0 with the jerk not 0. Neither
+    is at rest although snap and velocity are 0."""
+    first = round(2.0 / cycle_time_s(1))
+    second = first + 600  # after the first pair's response (N1 + N2 + N3 cycles) and the re-anchoring
+    return _Run("reference_pulses", "lever pulses at 72 deg: the reference velocity exactly 0 with acceleration "
+                "not 0, then velocity and acceleration 0 with jerk not 0 (neither at rest)",
+                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 10.0, "pressed_rest")),
+                (Event(first, first, set_to(lever=1)), Event(first + 195, first + 195, set_to(lever=-1)),
+                 Event(second, second, set_to(lever=-2)), Event(second + 1, second + 1, set_to(lever=8)),
+                 Event(second + 2, second + 2, set_to(lever=-12))))
 
 
 def _runs() -> list[_Run]:
