@@ -51,7 +51,7 @@ bench: $(NATIVE)
 # prints the figures and the branches not taken, fails below 100 % of the reachable branches.
 .PHONY: coverage
 coverage: $(NATIVE)
-	$(BIN)/python -m tools.vectors.coverage --build-dir build/coverage
+	$(BIN)/ladder vectors coverage --build-dir build/coverage
 
 clean:
 	LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --clean

@@ -4,6 +4,7 @@ an implementation against them (docs/vectors.md).
   ladder vectors generate --target iir_lowpass --implementation python --out vectors
   ladder vectors verify vectors --implementation c
   ladder vectors verify vectors --implementation ./my_harness
+  ladder vectors coverage --build-dir build/coverage
 
 --implementation is python (the target's Python reference), c (its C harness, built
 with gcc) or the command line of any harness that speaks the line protocol.
@@ -52,6 +53,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        help="case folders, or folders holding case folders")
     check.add_argument("--implementation", required=True, metavar="python|c|EXE",
                        help=IMPLEMENTATION_HELP)
+    measure = actions.add_parser("coverage", help="branch coverage of the C twin by the controller vectors",
+                                 description="Generates the controller vectors, runs them through the C "
+                                             "harness built with gcc --coverage and prints gcovr's branch "
+                                             "figures (docs/vectors.md); exit 1 below 100 %% of the "
+                                             "reachable branches.")
+    measure.add_argument("--build-dir", type=Path, metavar="DIR",
+                         help="folder for the vectors and the two builds (its vectors, per_line and as_built "
+                              "folders are replaced; default: a temporary folder)")
+    measure.add_argument("--seed", type=argtypes.seed, default=1, metavar="N",
+                         help="seed of the cases' plant noise (default 1)")
     for action in (make, check):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
@@ -62,6 +73,10 @@ def main(args: argparse.Namespace) -> int:
     """Runs the action: 0 all good, 1 a mismatch. Bad vectors or usage raise
     VectorFormatError or UserError (exit 2), an implementation that cannot be run
     ImplementationError (exit 3); ``ladder`` prints them as one line."""
+    if args.action == "coverage":
+        from tools.vectors import coverage  # gcovr and the builds: only for this action
+
+        return coverage.run(args.build_dir, args.seed)
     return _generate(args) if args.action == "generate" else _verify(args)
 
 

@@ -1,6 +1,6 @@
 """Branch coverage of the C twin by the controller vectors (tools/vectors/coverage.py):
 the list of unreachable branches checked against a measurement, and the measurement
-itself (every reachable branch taken, `make coverage`)."""
+itself (every reachable branch taken, `ladder vectors coverage`, `make coverage`)."""
 from __future__ import annotations
 
 import importlib.util
@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from tools import cli
 from tools.errors import UserError
 from tools.vectors import coverage
 from tools.vectors.coverage import Branch, Unreachable, load_unreachable, reachable_untaken, stale_entries
@@ -71,7 +72,7 @@ def test_the_vectors_take_every_reachable_branch(tmp_path: Path, capsys: pytest.
     require_gcc()
     if importlib.util.find_spec("gcovr") is None:
         pytest.fail("gcovr is not installed: pip install gcovr (the test extra); this test never skips")
-    assert coverage.main(["--build-dir", str(tmp_path / "coverage")]) == 0
+    assert cli.main(["vectors", "coverage", "--build-dir", str(tmp_path / "coverage")]) == 0
     printed = capsys.readouterr().out
     taken, reachable = map(int, re.search(r"reachable branches taken: (\d+) of (\d+)", printed).groups())
     assert taken == reachable > 0
