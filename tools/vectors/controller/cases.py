@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from firmware_ref.fixed.cycle import Inputs
 from tools.vectors.controller.script import (
@@ -15,6 +15,9 @@ from tools.vectors.controller.script import (
     schedule_walk, set_to, step_from_previous, toward,
 )
 from tools.vectors.spec import Case
+
+if TYPE_CHECKING:
+    from plant_emulator.lever import LeverProfile
 
 
 @dataclass(frozen=True)
@@ -135,6 +138,11 @@ def _saturation() -> _Run:
                      start_angle_deg=60.0, duration_s=cycle_time_s(cycles)), tuple(events))
 
 
+def _rest_pressed() -> LeverProfile:
+    """The lever at 0, the deadman pressed from 0.5 s on (ACTIVE at rest)."""
+    return lever_profile([(0.0, 0.0, False), (0.5, 0.0, False), (0.5, 0.0, True)], "rest_pressed")
+
+
 def _rate_limit() -> _Run:
     """The strain and gyro words at their plausible limits (no fault) at 72 deg, the deadman
     pressed and the lever at 0: the observer's residual drives the feedback to a full valve
@@ -145,7 +153,7 @@ def _rate_limit() -> _Run:
     return _Run("rate_limit", "strain, then gyro, at + and - their plausible limits at 72 deg, deadman pressed, "
                 "lever at 0: full valve both ways at an angle where |k_A u| exceeds the max rate (rate limit "
                 "and its sign)",
-                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 8.0, "pressed_rest")), events)
+                dict(start_angle_deg=72.0, lever=_rest_pressed(), duration_s=8.0), events)
 
 
 def _fault_deadman_held() -> _Run:
@@ -171,7 +179,7 @@ def _reference_pulses() -> _Run:
     second = first + 600  # after the first pair's response (N1 + N2 + N3 cycles) and the re-anchoring
     return _Run("reference_pulses", "lever pulses at 72 deg: the reference velocity exactly 0 with acceleration "
                 "not 0, then velocity and acceleration 0 with jerk not 0 (neither at rest)",
-                dict(start_angle_deg=72.0, lever=lever_move(0.5, 0.5, 0.0, 10.0, "pressed_rest")),
+                dict(start_angle_deg=72.0, lever=_rest_pressed(), duration_s=10.0),
                 (Event(first, first, set_to(lever=1)), Event(first + 195, first + 195, set_to(lever=-1)),
                  Event(second, second, set_to(lever=-2)), Event(second + 1, second + 1, set_to(lever=8)),
                  Event(second + 2, second + 2, set_to(lever=-12))))
@@ -183,11 +191,10 @@ def _runs() -> list[_Run]:
     grid_length_mm = 30_000
     walk, walk_cycles = schedule_walk(grid_length_mm)
     grid = dict(length_m=grid_length_mm / 1000, payload_kg=100.0, start_angle_deg=50.0, duration_s=cycle_time_s(walk_cycles),
-                lever=lever_profile([(0.0, 0.0, False), (0.5, 0.0, False), (0.5, 0.0, True)], "rest_pressed"))
+                lever=_rest_pressed())
     both_ways = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (4.0, -1.0, True), (7.0, 0.0, True),
                         (12.0, 0.0, True)])
-    down_up = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, -1.0, True), (4.0, 1.0, True), (7.0, 0.0, True),
-                          (12.0, 0.0, True)])
+    down_up = [(t_s, -position, deadman) for t_s, position, deadman in both_ways]
     return [
         _Run("paper_move_53m", "the paper's move 65 -> 71 deg at 53.2 m, 300 kg: full law, MIMO observer",
              dict(duration_s=12.0)),
