@@ -19,6 +19,10 @@ the trajectory generator gets, divided by k_A(phi) and passed through a valve ra
 OFF_RAMP_PER_S; it stops at the angle window's edge by the measured angle),
 ``feedforward`` and ``full``.
 The trajectory generator and the observer run in every mode.
+
+``state_machine=True`` adds the firmware's mode logic (modes.py: INIT, STANDBY, ACTIVE,
+no faults): the lever reaches the generator and the law the valve only in ACTIVE, as in
+the fixed-point cycle. Off by default: the design model damps whatever the deadman.
 """
 from __future__ import annotations
 
@@ -28,6 +32,7 @@ from typing import NamedTuple
 
 from firmware_ref.design.flatness import feedforward_rate, reference_base_angle
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
+from firmware_ref.design.modes import ModeLogic, ModeName
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.design.trajectory import LEVER_FULL_RAW, TrajectoryGenerator
 
@@ -54,11 +59,13 @@ class Measurements(NamedTuple):
 @dataclass(frozen=True)
 class ControllerConfig:
     """mode: off | feedforward | full; observer: mimo | paper; fixed_k3 (1/s^2):
-    replaces the scheduled feedback gain (for studies), None = scheduled."""
+    replaces the scheduled feedback gain (for studies), None = scheduled;
+    state_machine: gate the lever and the valve by the firmware's mode logic (modes.py)."""
 
     mode: Mode = "full"
     observer: ObserverVariant = "mimo"
     fixed_k3: float | None = None
+    state_machine: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -74,7 +81,8 @@ class ControlOutput(NamedTuple):
     feedback parts before the limit (valve units; 0 where the mode does not apply
     them); z_ref (rad, rad/s, rad/s^2, rad/s^3), nu (rad/s^4); observer estimates
     v0_hat, v1_hat (m) and offset_hat (m/s); strain_deflection: the strain gauge
-    converted to deflection (m, the observer's first input); reference_at_rest."""
+    converted to deflection (m, the observer's first input); reference_at_rest; state:
+    the cycle's mode with ``state_machine`` (INIT, STANDBY, ACTIVE), else None."""
 
     u: float
     z_ref: tuple[float, float, float, float]
@@ -86,6 +94,7 @@ class ControlOutput(NamedTuple):
     u_fb: float
     strain_deflection: float
     reference_at_rest: bool
+    state: ModeName | None = None
 
 
 class DesignController:
@@ -109,6 +118,9 @@ class DesignController:
         self._x = [0.0] * 5
         self._u_off = 0.0
         self._reference_angle = 0.0
+        self._modes = ModeLogic() if config.state_machine else None
+        self._reset_reference = False
+        self._u = 0.0
 
     def step(self, measurements: Measurements) -> ControlOutput:
         """One control cycle: sensors sampled at t_k -> valve command u_k."""
@@ -127,6 +139,11 @@ class DesignController:
         if not self._started:
             self._phi_m = self._reference_angle = m.angle_rad
             self._started = True
+        modes = self._modes
+        if self._reset_reference:  # STANDBY -> ACTIVE: the reference at rest at the encoder angle
+            self._generator.reset()
+            self._reference_angle = m.angle_rad
+            self._reset_reference = False
 
         # actuator model, corrected by the encoder
         error = m.angle_rad - self._phi_m
@@ -134,7 +151,8 @@ class DesignController:
         dphi_m = self._dphi_m + self._gain_dphi * error
 
         # reference
-        lever_raw = math.floor(m.lever * LEVER_FULL_RAW + 0.5) if m.deadman else 0
+        lever_on = m.deadman and (modes is None or modes.active)
+        lever_raw = math.floor(m.lever * LEVER_FULL_RAW + 0.5) if lever_on else 0
         command_raw = math.floor(lever_raw * self.schedule.cruise_at(self._reference_angle) + 0.5)
         reference = self._generator.step(command_raw, m.angle_rad)
         z, nu = reference.z, reference.nu
@@ -172,6 +190,11 @@ class DesignController:
             if mode == "full":
                 u_fb = k3 * tau * inv_l_eff * (x0 - kappa0 * z[2]) / ka_reference
             u = max(-limit, min(limit, u_ff + u_fb))
+        state = None
+        if modes is not None:
+            u = modes.applied(self._u, u)
+            self._u, state = u, modes.mode
+            self._reset_reference = modes.advance(m.deadman)
 
         # prediction: actuator model with the applied u, observer with its mean acceleration
         rate_command = ka_measured * u
@@ -188,6 +211,6 @@ class DesignController:
         ]
         return ControlOutput(
             u=u, z_ref=z, nu=nu, v0_hat=x0, v1_hat=x2, offset_hat=x4, u_ff=u_ff, u_fb=u_fb,
-            strain_deflection=strain_deflection, reference_at_rest=reference.at_rest,
+            strain_deflection=strain_deflection, reference_at_rest=reference.at_rest, state=state,
         )
 

@@ -90,11 +90,12 @@ class TrajectoryGenerator:
         self._step_rad = cruise_rad_s * TS_S / LEVER_FULL_RAW  # committed rad per raw step
         self._angle_min = angle_min_rad
         self._angle_max = angle_max_rad
-        self._history = [0] * _HISTORY  # ring buffer of w
+        self._history: list[int] = []  # ring buffer of w
         self._head = 0
-        self._idle_cycles = _HISTORY  # consecutive zero commands (>= _HISTORY: at rest)
+        self._idle_cycles = 0  # consecutive zero commands (>= _HISTORY: at rest)
+        self._jerk = self._accel = self._vel = self._pos = 0  # reference counts
+        self.reset()
         self._anchor_rad = 0.0
-        self._jerk = self._accel = self._vel = self._pos = 0
         self._committed = 0  # sum of w since the anchor
         self._committed_lo = self._committed_hi = 0
 
@@ -153,6 +154,14 @@ class TrajectoryGenerator:
         self._accel = accel + 2 * jerk + d
         self._jerk = jerk + d
         return reference
+
+    def reset(self) -> None:
+        """Back to rest: the command history and every derivative zero; the next
+        ``step`` anchors at its measured angle (the firmware's STANDBY -> ACTIVE)."""
+        self._history = [0] * _HISTORY
+        self._head = 0
+        self._idle_cycles = _HISTORY
+        self._jerk = self._accel = self._vel = self._pos = 0
 
     def _anchor(self, angle_rad: float) -> None:
         self._anchor_rad = angle_rad
