@@ -127,12 +127,14 @@ def run_loop(scenario: Scenario, controller: LoopController) -> RunResult:
 
 
 class DesignLoop:
-    """The float design controller (firmware_ref.design) with the scenario's tables."""
+    """The float design controller (firmware_ref.design) with the scenario's tables;
+    ``state_machine``: gated by the firmware's mode logic (firmware_ref/design/modes.py)."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, state_machine: bool = False) -> None:
         try:
             self._controller = DesignController(
-                ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3), design_schedule(scenario))
+                ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3, state_machine),
+                design_schedule(scenario))
         except ValueError as error:
             raise UserError(f"scenario: {error}") from None
         self._outputs: list[ControlOutput] = []
@@ -201,10 +203,11 @@ class FixedLoop:
         )
 
 
-def simulate(scenario: Scenario) -> RunResult:
-    """Run ``scenario`` with the design controller; UserError for an invalid scenario."""
+def simulate(scenario: Scenario, state_machine: bool = False) -> RunResult:
+    """Run ``scenario`` with the design controller (``state_machine``: gated by the
+    firmware's mode logic, as the fixed-point cycle is); UserError for an invalid scenario."""
     resolve(scenario)  # the scenario's own mistakes first, then the controller's
-    return run_loop(scenario, DesignLoop(scenario))
+    return run_loop(scenario, DesignLoop(scenario, state_machine))
 
 
 def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] | None = None,

@@ -1,0 +1,106 @@
+"""The fixed-point cycle against the float design model, compared fairly: the gap and its bound.
+
+Both controllers run the same scenario (plant, seed, timing: tools/core/loop.py); the
+design model is gated by the firmware's mode logic (firmware_ref/design/modes.py), so
+both start to feed back in the same cycle and the gap left is the fixed-point
+arithmetic's. The gap of a run is the largest |v_fixed - v_design| of the tip deflection
+(truth) and |v0_hat_fixed - v0_hat_design| of the observer's estimate over the run.
+
+``python -m tools.core.fixed_vs_float [--seeds N]`` measures it on the paper scenario and
+the workspace grid for seeds 0..N-1 (default 20) and prints the largest gap of each
+scenario and of all (docs/fixed_point.md "Against the design controller"; about 4 min
+interpreted on this machine).
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import sys
+from collections.abc import Iterable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from firmware_ref.fixed.state_machine import MODE_NAMES
+from plant_emulator.lever import LeverPoint, LeverProfile
+from tools.core.loop import simulate, simulate_fixed
+from tools.core.scenario import Scenario, with_changes
+
+PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
+
+
+def reversal(start_angle_deg: float) -> LeverProfile:
+    """Full lever up 3 s, straight to full down for 3 s, rest: the largest reference
+    derivatives (a reversal within the windows) and both end-stop windows from the
+    outer start angles."""
+    seconds = [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0), (4.0, 1.0), (4.0, -1.0), (7.0, -1.0), (7.0, 0.0)]
+    points = [LeverPoint(int(t * 1e6), position, True) for t, position in seconds]
+    return LeverProfile("reversal", points, 10_000_000, start_angle_deg)
+
+
+#: the workspace: length x cage mass x start angle x lever (reversal, overtone-rich), and
+#: the stiffness +-10 % pair
+WORKSPACE = [Scenario(length_m=length, payload_kg=payload, lever=lever(angle), start_angle_deg=angle)
+             for length, payload, angle, lever in itertools.product(
+                 (12.0, 20.0, 30.0, 40.0, 53.2), (0.0, 300.0), (-8.0, 30.0, 70.0),
+                 (reversal, lambda angle: "overtone_rich"))]
+WORKSPACE += [Scenario(length_m=53.2, payload_kg=300.0, lever=reversal(30.0), start_angle_deg=30.0,
+                       stiffness_factor=f) for f in (0.9, 1.1)]
+
+
+def scenario_name(scenario: Scenario) -> str:
+    """A short name: length, cage load, start angle, lever, stiffness when not nominal."""
+    lever = scenario.lever if isinstance(scenario.lever, str) else scenario.lever.name
+    start = "" if scenario.start_angle_deg is None else f"-{scenario.start_angle_deg:g}deg"
+    return (f"{scenario.length_m:g}m-{scenario.payload_kg:.0f}kg{start}-{lever}"
+            f"{'' if scenario.stiffness_factor == 1.0 else f'-stiff{scenario.stiffness_factor:g}'}")
+
+
+class Gap(NamedTuple):
+    """One run's gap: deflection_m, estimate_m (largest |fixed - design|, m); peak_s (s)
+    and peak_mode (the fixed cycle's mode there) where the deflection gap peaks."""
+
+    deflection_m: float
+    estimate_m: float
+    peak_s: float
+    peak_mode: str
+
+
+def gap(scenario: Scenario) -> Gap:
+    """Run ``scenario`` with both controllers (the design one gated) and measure the gap."""
+    design, fixed = simulate(scenario, state_machine=True), simulate_fixed(scenario)
+    deflection = np.abs(design.v - fixed.v)
+    peak = int(np.argmax(deflection))
+    return Gap(float(deflection[peak]), float(np.max(np.abs(design.v0_hat - fixed.v0_hat))),
+               float(fixed.t[peak]), MODE_NAMES[int(fixed.mode[peak])])
+
+
+def largest_gap(scenario: Scenario, seeds: Iterable[int]) -> tuple[Gap, Gap]:
+    """The runs of ``scenario`` at ``seeds`` with the largest deflection gap and the
+    largest estimate gap (in that order)."""
+    gaps = [gap(with_changes(scenario, seed=seed)) for seed in seeds]
+    return max(gaps, key=lambda g: g.deflection_m), max(gaps, key=lambda g: g.estimate_m)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the largest gap per scenario and over all (mm); exit 0."""
+    parser = argparse.ArgumentParser(prog="python -m tools.core.fixed_vs_float", description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
+    args = parser.parse_args(argv)
+    if args.seeds < 1:
+        parser.error(f"--seeds {args.seeds}: give at least 1 seed")
+    worst_deflection = worst_estimate = 0.0
+    for scenario in [PAPER, *WORKSPACE]:
+        deflection, estimate = largest_gap(scenario, range(args.seeds))
+        worst_deflection = max(worst_deflection, deflection.deflection_m)
+        worst_estimate = max(worst_estimate, estimate.estimate_m)
+        print(f"{scenario_name(scenario)}: deflection {deflection.deflection_m * 1e3:.4f} mm at "
+              f"{deflection.peak_s:.2f} s ({deflection.peak_mode}), estimate {estimate.estimate_m * 1e3:.4f} mm",
+              flush=True)
+    print(f"largest over {1 + len(WORKSPACE)} scenarios x {args.seeds} seeds: deflection "
+          f"{worst_deflection * 1e3:.4f} mm, estimate {worst_estimate * 1e3:.4f} mm")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
