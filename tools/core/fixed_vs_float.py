@@ -23,10 +23,13 @@ import numpy as np
 
 from firmware_ref.fixed.state_machine import MODE_NAMES
 from plant_emulator.lever import LeverPoint, LeverProfile
-from tools.core.loop import simulate, simulate_fixed
+from tools.core.loop import FixedRunResult, RunResult, simulate, simulate_fixed
 from tools.core.scenario import Scenario, with_changes
 
 PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
+#: the gap's bound (m), deflection and estimate alike: the largest measured, BOUND_MEASURED_M,
+#: with a margin for seeds not run (docs/fixed_point.md "Against the design controller")
+GAP_BOUND_M = 0.3e-3
 
 
 def reversal(start_angle_deg: float) -> LeverProfile:
@@ -68,7 +71,11 @@ class Gap(NamedTuple):
 
 def gap(scenario: Scenario) -> Gap:
     """Run ``scenario`` with both controllers (the design one gated) and measure the gap."""
-    design, fixed = simulate(scenario, state_machine=True), simulate_fixed(scenario)
+    return gap_of(simulate(scenario, state_machine=True), simulate_fixed(scenario))
+
+
+def gap_of(design: RunResult, fixed: FixedRunResult) -> Gap:
+    """The gap between a design run and a fixed-point run of the same scenario."""
     deflection = np.abs(design.v - fixed.v)
     peak = int(np.argmax(deflection))
     return Gap(float(deflection[peak]), float(np.max(np.abs(design.v0_hat - fixed.v0_hat))),
@@ -83,7 +90,7 @@ def largest_gap(scenario: Scenario, seeds: Iterable[int]) -> tuple[Gap, Gap]:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Print the largest gap per scenario and over all (mm); exit 0."""
+    """Print the largest gap per scenario and over all (mm); exit 1 when it is over GAP_BOUND_M."""
     parser = argparse.ArgumentParser(prog="python -m tools.core.fixed_vs_float", description=__doc__.split("\n")[0])
     parser.add_argument("--seeds", type=int, default=20, help="seeds 0..N-1 (default 20)")
     args = parser.parse_args(argv)
@@ -97,9 +104,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"{scenario_name(scenario)}: deflection {deflection.deflection_m * 1e3:.4f} mm at "
               f"{deflection.peak_s:.2f} s ({deflection.peak_mode}), estimate {estimate.estimate_m * 1e3:.4f} mm",
               flush=True)
+    within = max(worst_deflection, worst_estimate) <= GAP_BOUND_M
     print(f"largest over {1 + len(WORKSPACE)} scenarios x {args.seeds} seeds: deflection "
-          f"{worst_deflection * 1e3:.4f} mm, estimate {worst_estimate * 1e3:.4f} mm")
-    return 0
+          f"{worst_deflection * 1e3:.4f} mm, estimate {worst_estimate * 1e3:.4f} mm "
+          f"({'within' if within else 'OVER'} the bound {GAP_BOUND_M * 1e3:g} mm)")
+    return 0 if within else 1
 
 
 if __name__ == "__main__":

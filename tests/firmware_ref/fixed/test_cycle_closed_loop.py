@@ -1,7 +1,8 @@
 """The fixed-point cycle in closed loop against the float design controller (issue 3, §2).
 
 Same scenarios, plant, seed and timing (tools/core/loop.py: one loop, two controller adapters):
-the tip deflection and the observer's v0 estimate stay within 1 mm of the design run,
+the tip deflection and the observer's v0 estimate stay within fixed_vs_float.GAP_BOUND_M of
+the design run gated by the firmware's mode logic (both feed back from the same cycle),
 and the acceptance figures of tools/core/metrics.py and tools/run/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so
 the design's lever-idle tip push is run with the deadman held. Figures print with -rP.
@@ -20,15 +21,17 @@ from plant_emulator.beam import modal_set
 from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
 from tools.bench import fixed_cycle as bench_fixed_cycle
-from tools.core import metrics
+from tools.core import fixed_vs_float, metrics
+from tools.core.fixed_vs_float import GAP_BOUND_M, gap_of, largest_gap
 from tools.core.loop import simulate, simulate_fixed
 from tools.core.scenario import Scenario, with_changes
 from tools.run import experiments
 
 MAX_RATE = math.radians(3.0)
-PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
+PAPER = fixed_vs_float.PAPER
 HELD = LeverProfile("deadman_held", [LeverPoint(0, 0.0, True)], 12_000_000)
 design_run = functools.lru_cache(maxsize=None)(simulate)
+gated_design_run = functools.lru_cache(maxsize=None)(functools.partial(simulate, state_machine=True))
 fixed_run = functools.lru_cache(maxsize=None)(simulate_fixed)
 
 
@@ -57,19 +60,37 @@ SCENARIOS = {
 
 
 @pytest.mark.parametrize("name", SCENARIOS)
-def test_deflection_and_estimate_stay_within_1_mm_of_the_design_run(name: str) -> None:
+def test_deflection_and_estimate_stay_within_the_bound_of_the_gated_design_run(name: str) -> None:
     scenario = SCENARIOS[name]
-    design, fixed = design_run(scenario), fixed_run(scenario)
-    deflection = float(np.max(np.abs(design.v - fixed.v)))
-    estimate = float(np.max(np.abs(design.v0_hat - fixed.v0_hat)))
-    print(f"{name}: |v - v_design| <= {deflection * 1e3:.3f} mm, |v0_hat - design| <= {estimate * 1e3:.3f} mm, "
+    design, fixed = gated_design_run(scenario), fixed_run(scenario)
+    found = gap_of(design, fixed)
+    print(f"{name}: |v - v_design| <= {found.deflection_m * 1e3:.4f} mm at {found.peak_s:.2f} s "
+          f"({found.peak_mode}), |v0_hat - design| <= {found.estimate_m * 1e3:.4f} mm, "
           f"peak {metrics.peak(fixed):.4f} m (design {metrics.peak(design):.4f} m), "
           f"largest valve step {np.max(np.abs(np.diff(fixed.valve)))} LSB")
-    assert deflection <= 1e-3 and estimate <= 1e-3
+    assert found.deflection_m <= GAP_BOUND_M and found.estimate_m <= GAP_BOUND_M
     assert fixed.saturations[-1] == 0 and fixed.div_by_zero[-1] == 0
     assert sm.FAULT not in fixed.mode and sm.ACTIVE in fixed.mode
     assert np.max(np.abs(np.diff(fixed.valve))) < sm.SLEW_ACTIVE  # the rate limit never bends the design law
     assert metrics.is_stable(fixed) and fixed.end_stop_hits == design.end_stop_hits == 0
+
+
+def test_the_gap_stays_within_the_bound_over_20_seeds_of_the_paper_move() -> None:
+    deflection, estimate = largest_gap(PAPER, range(20))
+    print(f"paper move, seeds 0..19: deflection gap {deflection.deflection_m * 1e3:.4f} mm at {deflection.peak_s:.2f} s "
+          f"({deflection.peak_mode}), estimate gap {estimate.estimate_m * 1e3:.4f} mm")
+    assert deflection.deflection_m <= GAP_BOUND_M and estimate.estimate_m <= GAP_BOUND_M
+    assert deflection.peak_mode == "ACTIVE"  # no longer the start-up
+
+
+def test_ungated_the_design_feeds_back_before_the_fixed_cycle_is_active() -> None:
+    scenario = with_changes(PAPER, seed=3)  # the seed of issue 13's 3.7 mm
+    fixed = fixed_run(scenario)
+    ungated, gated = gap_of(design_run(scenario), fixed), gap_of(gated_design_run(scenario), fixed)
+    print(f"paper move, seed 3: ungated gap {ungated.deflection_m * 1e3:.3f} mm at {ungated.peak_s:.2f} s "
+          f"({ungated.peak_mode}), gated {gated.deflection_m * 1e3:.4f} mm")
+    assert ungated.deflection_m > 1e-3 and ungated.peak_mode in ("INIT", "STANDBY")
+    assert gated.deflection_m <= GAP_BOUND_M
 
 
 def move_figures(runs: dict) -> dict[str, float]:

@@ -2,40 +2,24 @@
 
 Closed loop over a grid of ladder length x cage mass x start angle x lever profile
 (plus a stiffness +-10 % pair): the saturation and division-by-zero counts stay 0, no
-int64 accumulator overflows (ops.mac would raise), no fault cause after INIT, and every
-state and output stays inside the range qformats.py declares for it. The counter's
+int64 accumulator overflows (ops.mac would raise), no fault cause after INIT, every
+state and output stays inside the range qformats.py declares for it, and the tip
+deflection and v0 estimate stay within fixed_vs_float.GAP_BOUND_M of the design run
+gated by the firmware's mode logic (seed 0; `python -m tools.core.fixed_vs_float` runs
+the grid over 20 seeds). The counter's
 positive case (saturation provoked on purpose) is in test_cycle_steps.py and
 test_cycle_closed_loop.py. The smallest headroom per quantity prints with -rP.
 """
 from __future__ import annotations
-
-import itertools
 
 import pytest
 
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.cycle import Outputs, State, state_values
 from firmware_ref.fixed.qformats import OUTPUTS, STATES
-from plant_emulator.lever import LeverPoint, LeverProfile
-from tools.core.loop import simulate_fixed
+from tools.core.fixed_vs_float import GAP_BOUND_M, WORKSPACE, gap_of, scenario_name
+from tools.core.loop import simulate, simulate_fixed
 from tools.core.scenario import Scenario
-
-
-def reversal(start_angle_deg: float) -> LeverProfile:
-    """Full lever up 3 s, straight to full down for 3 s, rest: the largest reference
-    derivatives (a reversal within the windows) and both end-stop windows from the
-    outer start angles."""
-    seconds = [(0.0, 0.0), (0.5, 0.0), (1.0, 1.0), (4.0, 1.0), (4.0, -1.0), (7.0, -1.0), (7.0, 0.0)]
-    points = [LeverPoint(int(t * 1e6), position, True) for t, position in seconds]
-    return LeverProfile("reversal", points, 10_000_000, start_angle_deg)
-
-
-GRID = [Scenario(length_m=length, payload_kg=payload, lever=lever(angle), start_angle_deg=angle)
-        for length, payload, angle, lever in itertools.product(
-            (12.0, 20.0, 30.0, 40.0, 53.2), (0.0, 300.0), (-8.0, 30.0, 70.0),
-            (reversal, lambda angle: "overtone_rich"))]
-GRID += [Scenario(length_m=53.2, payload_kg=300.0, lever=reversal(30.0), start_angle_deg=30.0, stiffness_factor=f)
-         for f in (0.9, 1.1)]
 
 
 class RangeTracker:
@@ -70,20 +54,18 @@ class RangeTracker:
                 / OUTPUTS[index[name]].maximum for name in names}
 
 
-def grid_id(scenario: Scenario) -> str:
-    lever = scenario.lever if isinstance(scenario.lever, str) else scenario.lever.name
-    return (f"{scenario.length_m:g}m-{scenario.payload_kg:.0f}kg-{scenario.start_angle_deg:g}deg-{lever}"
-            f"{'' if scenario.stiffness_factor == 1.0 else f'-stiff{scenario.stiffness_factor:g}'}")
-
-
-@pytest.mark.parametrize("scenario", GRID, ids=grid_id)
-def test_no_saturation_and_every_word_inside_its_declared_range(scenario: Scenario) -> None:
+@pytest.mark.parametrize("scenario", WORKSPACE, ids=scenario_name)
+def test_no_saturation_every_word_inside_its_declared_range_and_the_gap_bounded(scenario: Scenario) -> None:
     tracker = RangeTracker()
     run = simulate_fixed(scenario, observe=tracker)  # an int64 overflow would raise OverflowError
     active = run.mode == sm.ACTIVE
     usage = tracker.headroom(("v0_hat", "v1_hat", "offset_hat", "z3_ref", "nu_ref", "u_ff"))
-    print(f"{grid_id(scenario)}: used of the declared range " + ", ".join(f"{k} {v:.1%}" for k, v in usage.items()))
+    found = gap_of(simulate(scenario, state_machine=True), run)
+    used = ", ".join(f"{k} {v:.1%}" for k, v in usage.items())
+    print(f"{scenario_name(scenario)}: used of the declared range {used}; gap to the gated design: deflection "
+          f"{found.deflection_m * 1e3:.4f} mm, estimate {found.estimate_m * 1e3:.4f} mm")
     assert run.saturations[-1] == 0 and run.div_by_zero[-1] == 0
     assert active.any() and not (run.mode == sm.FAULT).any()
     assert not run.causes[sm.INIT_CYCLES:].any()
     assert tracker.outside() == []
+    assert found.deflection_m <= GAP_BOUND_M and found.estimate_m <= GAP_BOUND_M
