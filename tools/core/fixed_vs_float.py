@@ -27,9 +27,14 @@ from tools.core.loop import FixedRunResult, RunResult, simulate, simulate_fixed
 from tools.core.scenario import Scenario, with_changes
 
 PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
-#: the gap's bound (m), deflection and estimate alike: the largest measured, BOUND_MEASURED_M,
-#: with a margin for seeds not run (docs/fixed_point.md "Against the design controller")
-GAP_BOUND_M = 0.3e-3
+#: the gap's bound (m), deflection and estimate alike, with the law feeding back (feedforward,
+#: full) and in law off (open loop: the sensors never reach the valve, so the gap is the
+#: valve command's rounding, integrated by the plant): the largest measured (the paper move
+#: and the workspace x 20 seeds by ``main``; the 12 scenarios of test_cycle_closed_loop.py
+#: x 20 seeds, the largest ones x 60), with a margin for the seeds not run
+#: (docs/fixed_point.md "Against the design controller")
+GAP_BOUND_M = 0.15e-3
+GAP_BOUND_OFF_M = 0.35e-3
 
 
 def reversal(start_angle_deg: float) -> LeverProfile:
@@ -74,6 +79,11 @@ def gap(scenario: Scenario) -> Gap:
     return gap_of(simulate(scenario, state_machine=True), simulate_fixed(scenario))
 
 
+def gap_bound_m(scenario: Scenario) -> float:
+    """The bound (m) the gap of ``scenario`` must stay within: GAP_BOUND_OFF_M in law off."""
+    return GAP_BOUND_OFF_M if scenario.mode == "off" else GAP_BOUND_M
+
+
 def gap_of(design: RunResult, fixed: FixedRunResult) -> Gap:
     """The gap between a design run and a fixed-point run of the same scenario."""
     deflection = np.abs(design.v - fixed.v)
@@ -97,18 +107,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.seeds < 1:
         parser.error(f"--seeds {args.seeds}: give at least 1 seed")
     worst_deflection = worst_estimate = 0.0
+    over = []
     for scenario in [PAPER, *WORKSPACE]:
         deflection, estimate = largest_gap(scenario, range(args.seeds))
         worst_deflection = max(worst_deflection, deflection.deflection_m)
         worst_estimate = max(worst_estimate, estimate.estimate_m)
+        if max(deflection.deflection_m, estimate.estimate_m) > gap_bound_m(scenario):
+            over.append(scenario_name(scenario))
         print(f"{scenario_name(scenario)}: deflection {deflection.deflection_m * 1e3:.4f} mm at "
               f"{deflection.peak_s:.2f} s ({deflection.peak_mode}), estimate {estimate.estimate_m * 1e3:.4f} mm",
               flush=True)
-    within = max(worst_deflection, worst_estimate) <= GAP_BOUND_M
     print(f"largest over {1 + len(WORKSPACE)} scenarios x {args.seeds} seeds: deflection "
-          f"{worst_deflection * 1e3:.4f} mm, estimate {worst_estimate * 1e3:.4f} mm "
-          f"({'within' if within else 'OVER'} the bound {GAP_BOUND_M * 1e3:g} mm)")
-    return 0 if within else 1
+          f"{worst_deflection * 1e3:.4f} mm, estimate {worst_estimate * 1e3:.4f} mm; "
+          + (f"OVER the bound {GAP_BOUND_M * 1e3:g} mm: {', '.join(over)}" if over
+             else f"within the bound {GAP_BOUND_M * 1e3:g} mm"))
+    return 1 if over else 0
 
 
 if __name__ == "__main__":
