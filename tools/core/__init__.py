@@ -4,7 +4,10 @@
   choice and its tables), its checks, and the plant and tables it stands for;
 - :mod:`tools.core.scenario_file`: the scenario file (TOML) that gives a ``Scenario``;
 - :mod:`tools.core.loop`: the closed loop without a bus over a controller adapter, with
-  the design controller (``simulate``) and the fixed-point cycle (``simulate_fixed``);
+  the design controller (``simulate``, gated by the firmware's mode logic with
+  ``state_machine=True``) and the fixed-point cycle (``simulate_fixed``);
+- :mod:`tools.core.fixed_vs_float`: the gap between the two and its bound, over seeds
+  and the workspace grid (``python -m tools.core.fixed_vs_float``);
 - :mod:`tools.core.metrics`: every acceptance figure, once (``ladder run``, the trace
   report and the tests use the same functions).
 
