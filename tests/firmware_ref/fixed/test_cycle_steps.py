@@ -236,7 +236,7 @@ def test_the_reference_is_the_design_generators_to_the_lsb(segments) -> None:
     cruise fraction is exactly 0.9: the same commands enter both generators. The distance
     to the window's edge is not a whole number of committed steps (0.03 mdeg): at a whole
     number the float floor and the Q33 one may differ by a step, and so the end-stop clip
-    (from 75.5 deg: 50,000 steps; fixed 50,001)."""
+    (from 75.5 deg: -50,000 steps; fixed -50,001; docs/fixed_point.md, "Known difference")."""
     levers = [level for level, cycles in segments for _ in range(cycles)] + [0] * (DEFAULT.at_rest_cycles + 35)
     pairs = design_and_fixed_references(levers, 75_501)
     assert_references_agree(pairs)
