@@ -8,8 +8,8 @@ arithmetic's. The gap of a run is the largest |v_fixed - v_design| of the tip de
 
 ``python -m tools.core.fixed_vs_float [--seeds N]`` measures it on the paper scenario and
 the workspace grid for seeds 0..N-1 (default 20) and prints the largest gap of each
-scenario and of all (docs/fixed_point.md "Against the design controller"; about 4 min
-interpreted on this machine).
+scenario and of all (docs/fixed_point.md "Against the design controller"; about 8 min
+interpreted on the shared 2-core machine: 502 s).
 """
 from __future__ import annotations
 
