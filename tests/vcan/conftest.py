@@ -159,6 +159,11 @@ PROBE = can.Message(arbitration_id=0x7FF, is_extended_id=False, data=b"vcanprob"
 PROBE_LINE_END = f" {PROBE.arbitration_id:03X}#{PROBE.data.hex().upper()}"
 
 
+#: candump's socket receive buffer (``-r``; beyond the system's limit as root): a recorder
+#: descheduled in a 1-CPU emulated VM queues a burst (cangen's 1 ms frames) instead of dropping it
+CANDUMP_RECEIVE_BUFFER_BYTES = 8 << 20
+
+
 class CandumpLog:
     """``candump -L <channel>`` recording into ``path`` (line-buffered), proven to listen.
 
@@ -172,7 +177,8 @@ class CandumpLog:
         self.path = path
         self._output = open(path, "w")  # noqa: SIM115 - closed by stop()
         self.process = subprocess.Popen(
-            [CanUtils._resolve("stdbuf"), "-oL", CanUtils._resolve("candump"), "-L", channel],
+            [CanUtils._resolve("stdbuf"), "-oL", CanUtils._resolve("candump"), "-L",
+             "-r", str(CANDUMP_RECEIVE_BUFFER_BYTES), channel],
             stdout=self._output, stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True,
         )  # fmt: skip
         try:
