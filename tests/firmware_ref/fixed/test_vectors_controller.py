@@ -1,9 +1,9 @@
 """The controller's bit-exact test vectors (target ``controller``, tools/vectors/controller.py).
 
 Through the ``ladder vectors`` command: generating twice gives identical files; the
-Python reference and the C twin (gcc -O2 and -fsanitize=undefined,address) pass every
-output of every cycle of every case (exit 0); a C build whose shr_round calls in the cycle
-round ties toward -inf instead of +inf fails (exit 1), each failing case reported with its first
+Python reference and the C twin (gcc -O2, -O0, -O1, -O3, -Os and -fsanitize=undefined,address)
+pass every output of every cycle of every case (exit 0); a C build whose shr_round calls in
+the cycle round ties toward -inf instead of +inf fails (exit 1), each failing case reported with its first
 divergence (cycle, signal, expected/actual hex, LSB difference) as the vector files hold
 it. The case list is the one documented in docs/c_twin.md, and each case exercises what
 it says: laws and observers, modes and every fault transition, at-limit values without
@@ -90,10 +90,16 @@ def test_the_reference_and_the_c_twin_pass_every_vector(vectors: Path, implement
     assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
 
 
-def test_the_sanitized_c_twin_passes_every_vector(vectors: Path, tmp_path: Path) -> None:
-    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, SANITIZE)
+@pytest.mark.parametrize("flags", [SANITIZE, ("-O0",), ("-O1",), ("-O3",), ("-Os",)],
+                         ids=["sanitized", "O0", "O1", "O3", "Os"])
+def test_the_c_twin_passes_every_vector_at_every_optimization_level(vectors: Path, tmp_path: Path,
+                                                                     flags: tuple[str, ...]) -> None:
+    """The firmware team's builds (-O2 above): no result may depend on the optimizer (undefined
+    behaviour would show here first; the sanitized build names it)."""
+    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, flags)
     code, text, err = ladder("verify", vectors, "--implementation", harness)
     assert code == 0, text + err
+    assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
 
 
 def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_path: Path) -> None:
