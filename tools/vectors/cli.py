@@ -3,7 +3,8 @@ an implementation against them (docs/vectors.md).
 
   ladder vectors generate --target iir_lowpass --implementation python --out vectors
   ladder vectors verify vectors --implementation c
-  ladder vectors verify vectors --implementation ./my_harness
+  ladder vectors verify --implementation ./my_harness        # the committed sets
+  ladder vectors regenerate                                  # their outputs, from their inputs
   ladder vectors coverage --build-dir build/coverage
 
 --implementation is python (the target's Python reference), c (its C harness, built
@@ -15,14 +16,18 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-from collections.abc import Iterator
+import shutil
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from tools import argtypes, progress
 from tools.errors import UserError
-from tools.vectors.engine import CaseDone, CaseResult, Report, generate, verify
+from tools.vectors.engine import CaseDone, CaseResult, Report, change, generate, verify
 from tools.vectors.format import VectorCase, find_cases, read_case
-from tools.vectors.targets import TARGETS, Target, open_implementation
+from tools.vectors.manifest import MANIFEST_NAME
+from tools.vectors.spec import VectorFormatError
+from tools.vectors.targets import TARGETS, Target, committed_sets, open_implementation
+from tools.vectors.vector_set import is_set, write_index
 
 IMPLEMENTATION_HELP = ("python (the target's Python reference), c (its C harness, built "
                        "with gcc) or a harness command line, e.g. ./build/my_harness")
@@ -46,13 +51,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                       help="version written into the manifests (default: the target's)")
     make.add_argument("--case", action="append", dest="cases", metavar="NAME",
                       help="only this case (repeatable; default all)")
+    make.add_argument("--set", action="store_true", dest="as_set",
+                      help="write DIR as a vector set: data files gzip-compressed and an index.json "
+                           "pinning every case (implied when DIR already is one); with every case "
+                           "generated, a case of the target no longer in its list is removed")
     check = actions.add_parser("verify", help="check an implementation against vectors",
                                description="Runs the implementation on every case and "
                                            "reports the first divergence of each.")
-    check.add_argument("paths", nargs="+", type=Path, metavar="CASE_DIR",
-                       help="case folders, or folders holding case folders")
+    check.add_argument("paths", nargs="*", type=Path, metavar="CASE_DIR",
+                       help="case folders, folders holding case folders, or vector sets "
+                            f"(default: the committed sets, {_committed_text()})")
     check.add_argument("--implementation", required=True, metavar="python|c|EXE",
                        help=IMPLEMENTATION_HELP)
+    again = actions.add_parser("regenerate", help="rewrite the outputs of vectors from their inputs",
+                               description="Runs the reference on the recorded inputs of every case "
+                                           "and rewrites the outputs (no plant, no numpy: integers "
+                                           "only), printing what changed in each case for review; "
+                                           "a set's index is rewritten too.")
+    again.add_argument("paths", nargs="*", type=Path, metavar="CASE_DIR",
+                       help=f"case folders or vector sets (default: the committed sets, {_committed_text()})")
+    again.add_argument("--implementation", default="python", metavar="python|c|EXE",
+                       help="the reference to run (default python, the target's Python reference)")
     measure = actions.add_parser("coverage", help="branch coverage of the C twin by the controller vectors",
                                  description="Generates the controller vectors, runs them through the C "
                                              "harness built with gcc --coverage and prints gcovr's branch "
@@ -63,7 +82,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                               "folders are replaced; default: a temporary folder)")
     measure.add_argument("--seed", type=argtypes.seed, default=1, metavar="N",
                          help="seed of the cases' plant noise (default 1)")
-    for action in (make, check):
+    for action in (make, check, again):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
         progress.add_quiet_argument(action)
@@ -77,7 +96,12 @@ def main(args: argparse.Namespace) -> int:
         from tools.vectors import coverage  # gcovr and the builds: only for this action
 
         return coverage.run(args.build_dir, args.seed)
-    return _generate(args) if args.action == "generate" else _verify(args)
+    return {"generate": _generate, "verify": _verify, "regenerate": _regenerate}[args.action](args)
+
+
+def _committed_text() -> str:
+    return ", ".join(str(path.relative_to(Path.cwd())) if path.is_relative_to(Path.cwd()) else str(path)
+                     for path in committed_sets())
 
 
 def _generate(args: argparse.Namespace) -> int:
@@ -90,23 +114,64 @@ def _generate(args: argparse.Namespace) -> int:
             raise UserError(f"no case {unknown} in target '{args.target}'; its cases: "
                             f"{', '.join(sorted(known))}")
         cases = [case for case in cases if case.name in args.cases]
+    as_set = args.as_set or is_set(args.out)
+    before = {case.name: _previous(args.out / case.name) for case in cases}
     with open_implementation(args.implementation, target, args.timeout) as implementation, \
             _case_bar(args, len(cases)) as on_case:
         written = generate(cases, implementation, args.out, spec=target.spec,
                            generator=args.target,
                            generator_version=args.generator_version or target.version,
-                           seed=args.seed, on_case=on_case)
+                           seed=args.seed, on_case=on_case, compress=as_set)
     for case, path in zip(cases, written):
-        print(f"wrote {path} ({len(case.inputs)} cycles)")
+        print(f"wrote {path} ({len(case.inputs)} cycles): {change(before[case.name], read_case(path))}")
+    if as_set:
+        if not args.cases:
+            _remove_stale(args.out, args.target, {case.name for case in cases})
+        print(f"wrote {write_index(args.out)}")
+    return 0
+
+
+def _previous(folder: Path) -> VectorCase | None:
+    """The case as it was before it is rewritten (None when new or not readable)."""
+    try:
+        return read_case(folder) if (folder / MANIFEST_NAME).is_file() else None
+    except VectorFormatError:
+        return None
+
+
+def _remove_stale(folder: Path, generator: str, current: set[str]) -> None:
+    """Removes the set's cases of ``generator`` that are no longer among its cases."""
+    for path in find_cases([folder]) if is_set(folder) else []:
+        if path.name not in current and read_case(path).provenance.generator == generator:
+            shutil.rmtree(path)
+            print(f"removed {path} (no longer a case of target '{generator}')")
+
+
+def _regenerate(args: argparse.Namespace) -> int:
+    paths = args.paths or committed_sets()
+    vectors = [read_case(path) for path in find_cases(paths)]
+    rewritten = []
+    with _case_bar(args, len(vectors)) as on_case:
+        for generator, group in _by_generator(vectors).items():
+            target = _target_of(generator, group, inputs_only=True)
+            with open_implementation(args.implementation, target, args.timeout) as implementation:
+                for vector in group:
+                    path, = generate([vector.case], implementation, vector.path.parent, spec=target.spec,
+                                     generator=generator, generator_version=target.version,
+                                     seed=vector.provenance.seed, compress=vector.compressed)
+                    rewritten.append((vector, path))
+                    on_case(vector.case.name)
+    for vector, path in rewritten:
+        print(f"wrote {path} ({len(vector.outputs)} cycles): {change(vector, read_case(path))}")
+    for folder in sorted({Path(path) for path in paths if is_set(Path(path))}):
+        print(f"wrote {write_index(folder)}")
     return 0
 
 
 def _verify(args: argparse.Namespace) -> int:
-    vectors = [read_case(path) for path in find_cases(args.paths)]
-    groups: dict[str, list[VectorCase]] = {}
-    for vector in vectors:  # python and c are chosen per case, by its generator
-        key = vector.provenance.generator if args.implementation in ("python", "c") else ""
-        groups.setdefault(key, []).append(vector)
+    vectors = [read_case(path) for path in find_cases(args.paths or committed_sets())]
+    # python and c are chosen per case, by its generator
+    groups = _by_generator(vectors) if args.implementation in ("python", "c") else {"": vectors}
     results: dict[Path, CaseResult] = {}
     labels = []
     with _case_bar(args, len(vectors)) as on_case:
@@ -135,15 +200,29 @@ def _case_bar(args: argparse.Namespace, cases: int) -> Iterator[CaseDone]:
         yield done
 
 
-def _target_of(generator: str, vectors: list[VectorCase]) -> Target:
-    """The registered target that made these cases; their spec must still be its spec."""
+def _by_generator(vectors: Sequence[VectorCase]) -> dict[str, list[VectorCase]]:
+    groups: dict[str, list[VectorCase]] = {}
+    for vector in vectors:
+        groups.setdefault(vector.provenance.generator, []).append(vector)
+    return groups
+
+
+def _target_of(generator: str, vectors: list[VectorCase], inputs_only: bool = False) -> Target:
+    """The registered target that made these cases; their spec must still be its spec
+    (``inputs_only``: their inputs and parameters, to rewrite the outputs)."""
     target = TARGETS.get(generator)
     if target is None:
         raise UserError(f"{vectors[0].path}: made by generator '{generator}', which is not a "
                         f"registered target ({', '.join(sorted(TARGETS))}); verify it with "
                         "--implementation EXE")
     for vector in vectors:
-        if vector.spec != target.spec:
+        if inputs_only:
+            if (vector.spec.inputs, vector.spec.parameters) != (target.spec.inputs, target.spec.parameters):
+                raise UserError(f"{vector.path}: its input or parameter columns differ from target "
+                                f"'{generator}' (version {target.version}); its inputs cannot be replayed: "
+                                f"record the case again with 'ladder vectors generate --target {generator} "
+                                f"--case {vector.case.name} --set --out {vector.path.parent}'")
+        elif vector.spec != target.spec:
             raise UserError(f"{vector.path}: its columns, parameters, Ts or rounding differ "
                             f"from target '{generator}' (case version "
                             f"{vector.provenance.version}, target version {target.version});"

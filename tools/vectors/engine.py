@@ -17,11 +17,12 @@ CaseDone = Callable[[str], None]
 
 def generate(cases: Sequence[Case], implementation: Implementation | Executable,
              out_dir: Path, *, spec: CycleSpec, generator: str, generator_version: str,
-             seed: int, on_case: CaseDone | None = None) -> list[Path]:
+             seed: int, on_case: CaseDone | None = None, compress: bool = False) -> list[Path]:
     """Runs ``implementation`` on every case (``on_case(name)`` after each) and writes the
-    case folders into ``out_dir``; returns their paths. All cases run before the first is
-    written, and each folder is written atomically, so an error leaves no partial case
-    behind. Same arguments, same bytes (no time stamps)."""
+    case folders into ``out_dir`` (data files gzip-compressed if ``compress``); returns
+    their paths. All cases run before the first is written, and each folder is written
+    atomically, so an error leaves no partial case behind. Same arguments, same bytes (no
+    time stamps)."""
     duplicates = repeated([case.name for case in cases])
     if duplicates:
         raise VectorFormatError(f"case names {duplicates} appear more than once; each "
@@ -32,8 +33,33 @@ def generate(cases: Sequence[Case], implementation: Implementation | Executable,
         results.append((case, run_case(implementation, spec, case)))
         if on_case is not None:
             on_case(case.name)
-    return [write_case(Path(out_dir), spec, case, outputs, provenance)
+    return [write_case(Path(out_dir), spec, case, outputs, provenance, compress=compress)
             for case, outputs in results]
+
+
+def change(before: VectorCase | None, after: VectorCase) -> str:
+    """What rewriting a case changed, in one line for review: ``new``, ``unchanged``, or the
+    parts that differ (description, parameters, cycle count, and for inputs and outputs the
+    first divergence and how many cycles differ)."""
+    if before is None:
+        return "new"
+    if before.spec.inputs != after.spec.inputs or before.spec.outputs != after.spec.outputs:
+        return "columns changed"
+    parts = []
+    if before.case.description != after.case.description:
+        parts.append("description changed")
+    if before.case.params != after.case.params:
+        parts.append(f"parameters {before.case.params} -> {after.case.params}")
+    if len(before.outputs) != len(after.outputs):
+        parts.append(f"{len(before.outputs)} -> {len(after.outputs)} cycles")
+    for group, columns, old, new in (("inputs", after.spec.inputs, before.case.inputs, after.case.inputs),
+                                     ("outputs", after.spec.outputs, before.outputs, after.outputs)):
+        divergence = first_divergence(columns, old, new)
+        if divergence is not None:
+            parts.append(f"{group} differ from cycle {divergence.cycle} ({divergence.signal} "
+                         f"{divergence.expected_hex} -> {divergence.actual_hex}), "
+                         f"{divergence.mismatched_cycles} cycles differ")
+    return "; ".join(parts) or "unchanged"
 
 
 @dataclass(frozen=True)

@@ -1,18 +1,22 @@
 """Vector case folders: atomic write, validated read (docs/vectors.md, schema version 1).
 
 A case folder holds ``manifest.json`` (manifest.py) and two data files, ``inputs.hex``
-and ``outputs.hex``: a header line ``# name name ...`` and then one row per control
-cycle in the hex row format of spec.py, LF line ends. Row k (line k + 2) is cycle k;
-the output row holds what the implementation returns for cycle k's inputs (outputs and
-internal states).
+and ``outputs.hex`` (or, compressed, ``inputs.hex.gz`` and ``outputs.hex.gz``): a header
+line ``# name name ...`` and then one row per control cycle in the hex row format of
+spec.py, LF line ends. Row k (line k + 2) is cycle k; the output row holds what the
+implementation returns for cycle k's inputs (outputs and internal states). The manifest's
+SHA-256 of a data file is that of its text (after decompression for ``.gz``), so a
+compressed and a plain copy of a case have the same manifest but for the file names.
 
 Every read problem raises :class:`VectorFormatError` naming the file, line (cycle) and
 column, what was expected and what to do.
 """
 from __future__ import annotations
 
+import gzip
 import hashlib
 import re
+import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,9 +26,12 @@ from tools.vectors.manifest import MANIFEST_NAME, REGENERATE, Manifest, manifest
 from tools.vectors.spec import (
     Case, Column, CycleSpec, Provenance, RowError, VectorFormatError, format_row, parse_row, range_error,
 )
+from tools.vectors.vector_set import indexed_cases, is_set
 
 INPUTS_NAME = "inputs.hex"
 OUTPUTS_NAME = "outputs.hex"
+#: the suffix of a gzip-compressed data file (RFC 1952; zcat reads it)
+GZIP_SUFFIX = ".gz"
 
 _CASE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
@@ -39,23 +46,32 @@ class VectorCase:
     case: Case
     outputs: tuple[tuple[int, ...], ...]
     provenance: Provenance
+    compressed: bool = False  # the data files are gzip streams
 
 
 # --- writing ---------------------------------------------------------------------
 
 def write_case(out_dir: Path, spec: CycleSpec, case: Case,
-               outputs: Sequence[Sequence[int]], provenance: Provenance) -> Path:
+               outputs: Sequence[Sequence[int]], provenance: Provenance, *,
+               compress: bool = False) -> Path:
     """Writes the folder ``out_dir/case.name`` atomically (temporary folder, then
     rename; a previous version of the case is replaced) and returns its path.
 
     Everything is checked before a byte is written: case name, parameters, every input
     and output value against its column. The bytes depend only on the arguments.
+    ``compress``: the data files gzip-compressed (level 9, no name, no time stamp); a
+    previous file whose text is unchanged keeps its bytes, so another zlib never shows
+    as a change in version control.
     """
     folder = Path(out_dir) / case.name
-    inputs_text, outputs_text, manifest_text = _render(spec, case, outputs, provenance)
     if folder.exists() and not (folder / MANIFEST_NAME).is_file():
         raise VectorFormatError(f"{folder}: exists and is not a vector case (no "
                                 f"{MANIFEST_NAME}); remove it or choose another output folder")
+    suffix = GZIP_SUFFIX if compress else ""
+    names = (INPUTS_NAME + suffix, OUTPUTS_NAME + suffix)
+    inputs_text, outputs_text, manifest_text = _render(spec, case, outputs, provenance, names)
+    inputs_data, outputs_data = (_stored(folder / name, text, compress)
+                                 for name, text in zip(names, (inputs_text, outputs_text)))
     try:
         folder.parent.mkdir(parents=True, exist_ok=True)
     except OSError as error:
@@ -63,8 +79,8 @@ def write_case(out_dir: Path, spec: CycleSpec, case: Case,
                                 "choose another output folder") from None
     try:
         with staged_folder(folder) as staging:
-            (staging / INPUTS_NAME).write_bytes(inputs_text)
-            (staging / OUTPUTS_NAME).write_bytes(outputs_text)
+            (staging / names[0]).write_bytes(inputs_data)
+            (staging / names[1]).write_bytes(outputs_data)
             (staging / MANIFEST_NAME).write_bytes(manifest_text)
     except (OSError, OutputError) as error:
         reason = error.strerror if isinstance(error, OSError) else error.reason
@@ -73,9 +89,35 @@ def write_case(out_dir: Path, spec: CycleSpec, case: Case,
     return folder
 
 
+def _stored(path: Path, text: bytes, compress: bool) -> bytes:
+    """The bytes of a data file holding ``text``: itself, or its gzip stream (the previous
+    file's, when that holds the same text)."""
+    if not compress:
+        return text
+    try:
+        previous = path.read_bytes()
+        if _decompressed(path, previous) == text:
+            return previous
+    except (OSError, VectorFormatError):  # no previous file, or not a readable one
+        pass
+    return gzip.compress(text, compresslevel=9, mtime=0)
+
+
+def _decompressed(path: Path, data: bytes) -> bytes:
+    """The text of a data file's bytes: gunzipped when its name ends in .gz."""
+    if path.name.endswith(GZIP_SUFFIX):
+        try:
+            return gzip.decompress(data)
+        except (OSError, EOFError, zlib.error) as error:  # gzip.BadGzipFile is an OSError
+            raise VectorFormatError(f"{path}: not a complete gzip stream ({error}); "
+                                    f"{REGENERATE}") from None
+    return data
+
+
 def _render(spec: CycleSpec, case: Case, outputs: Sequence[Sequence[int]],
-            provenance: Provenance) -> tuple[bytes, bytes, bytes]:
-    """The three files' bytes, after checking every value."""
+            provenance: Provenance, names: tuple[str, str]) -> tuple[bytes, bytes, bytes]:
+    """The data files' text and the manifest's bytes (naming the data files ``names``),
+    after checking every value."""
     where = f"case '{case.name}'"
     if not isinstance(case.name, str) or not _CASE_NAME.fullmatch(case.name):
         raise VectorFormatError(f"{where}: the name must be letters, digits, '_', '.' or "
@@ -88,8 +130,8 @@ def _render(spec: CycleSpec, case: Case, outputs: Sequence[Sequence[int]],
                                 f"{len(case.inputs)} input rows; one output row per cycle")
     inputs_text = _render_rows(spec.inputs, case.inputs, f"{where}, inputs")
     outputs_text = _render_rows(spec.outputs, outputs, f"{where}, outputs")
-    manifest_text = manifest_bytes(spec, case, provenance, (INPUTS_NAME, inputs_text),
-                                   (OUTPUTS_NAME, outputs_text))
+    manifest_text = manifest_bytes(spec, case, provenance, (names[0], inputs_text),
+                                   (names[1], outputs_text))
     return inputs_text, outputs_text, manifest_text
 
 
@@ -129,12 +171,16 @@ def _render_rows(columns: Sequence[Column], rows: Sequence[Sequence[int]], where
 # --- reading ---------------------------------------------------------------------
 
 def find_cases(paths: Sequence[Path]) -> list[Path]:
-    """Case folders named by ``paths``: a folder with a manifest is a case, any other
-    folder stands for its sub-folders that are cases (sorted by name)."""
+    """Case folders named by ``paths``: a folder with a manifest is a case, a vector set
+    stands for the cases of its index (checked, vector_set.py), any other folder for its
+    sub-folders that are cases (sorted by name)."""
     found: list[Path] = []
     for path in map(Path, paths):
         if (path / MANIFEST_NAME).is_file():
             found.append(path)
+            continue
+        if is_set(path):
+            found.extend(indexed_cases(path))
             continue
         if not path.is_dir():
             raise VectorFormatError(f"{path}: no such folder; give a case folder (with "
@@ -168,7 +214,8 @@ def read_case(folder: Path) -> VectorCase:
     case = Case(name=name, description=manifest.text("description"), params=params,
                 inputs=inputs)
     return VectorCase(path=folder, spec=spec, case=case, outputs=outputs,
-                      provenance=provenance)
+                      provenance=provenance,
+                      compressed=manifest.text("outputs.file").endswith(GZIP_SUFFIX))
 
 
 def _read_rows(folder: Path, manifest: Manifest, group: str, columns: tuple[Column, ...],
@@ -184,6 +231,7 @@ def _read_rows(folder: Path, manifest: Manifest, group: str, columns: tuple[Colu
                                 f"{REGENERATE}") from None
     except OSError as error:
         raise VectorFormatError(f"{path}: cannot be read ({error.strerror})") from None
+    data = _decompressed(path, data)
 
     def fail(line_no: int, problem: str) -> VectorFormatError:
         cycle = f" (cycle {line_no - 2})" if line_no >= 2 else " (header)"

@@ -18,6 +18,8 @@ from tools.vectors.protocol import Executable, Implementation, ImplementationErr
 from tools.vectors.spec import Case, CycleSpec
 
 C_OPS_DIR = Path(firmware_ref.__file__).parent / "c"
+#: the committed reference vector sets, one folder a target (docs/vectors.md, "The committed set")
+COMMITTED_SETS_DIR = Path(firmware_ref.__file__).parent / "vectors"
 #: the folders a C twin build includes from: the hand-written C and the generated ladder_tables.h
 C_INCLUDE_FLAGS = (f"-I{C_OPS_DIR}", f"-I{GENERATED_DIR}")
 
@@ -38,13 +40,15 @@ STRICT_C99 = makefile_flags(C_OPS_DIR / "Makefile", "STRICT")
 @dataclass(frozen=True)
 class Target:
     """A cycle under test: its spec, version, Python reference (a factory of fresh
-    implementations), its cases (seed -> cases) and the C harness source, if any."""
+    implementations), its cases (seed -> cases), the C harness source and the committed
+    vector set (vector_set.py), if any."""
 
     spec: CycleSpec
     version: str
     python: Callable[[], Implementation]
     cases: Callable[[int], list[Case]]
     c_harness: Path | None = None
+    committed_set: Path | None = None
 
 
 #: name -> target. The name is the generator name written into the manifests, so
@@ -53,8 +57,14 @@ TARGETS: dict[str, Target] = {
     "iir_lowpass": Target(iir.SPEC, iir.VERSION, iir.IirLowpass, iir.cases,
                           Path(__file__).with_name("harness_example.c")),
     "controller": Target(controller.SPEC, controller.VERSION, controller.ControllerCycle, controller.cases,
-                         C_OPS_DIR / "ladder_harness.c"),
+                         C_OPS_DIR / "ladder_harness.c", COMMITTED_SETS_DIR / "controller"),
 }
+
+
+def committed_sets() -> list[Path]:
+    """The committed vector sets of the registered targets (the default of ``verify`` and
+    ``regenerate``)."""
+    return [target.committed_set for target in TARGETS.values() if target.committed_set is not None]
 
 
 def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)) -> Path:
