@@ -2,13 +2,15 @@
 #
 #   make -C firmware_ref/c              harness linked from the cycle's objects (-O2), a sanitized one and a
 #                                       portable one (-DFXP_PORTABLE: fxp_ops.h without compiler builtins)
-#   make -C firmware_ref/c verify VECTORS=DIR     the three harnesses against vector case folders
+#   make -C firmware_ref/c verify [VECTORS=DIR]   the three harnesses against vector case folders
+#                                                 (default: the committed set, firmware_ref/vectors/controller)
 #   make -C firmware_ref/c clean
 #
 # Builds go to BUILD (default: build/c at the repository root, removed by `make clean` there).
 CC = gcc
 BUILD ?= ../../build/c
 LADDER ?= ../../.venv/bin/ladder
+VECTORS ?= ../vectors/controller
 STRICT = -std=c99 -Wall -Wextra -Werror -pedantic -Wconversion -Wsign-conversion -Wshadow
 SANITIZE = -O1 -g -fsanitize=undefined,address -fno-sanitize-recover=all
 GENERATED = ../generated
@@ -40,7 +42,6 @@ $(BUILD)/ladder_harness_portable: ladder_harness.c $(CYCLE_SOURCES) $(HEADERS)
 	$(CC) $(STRICT) $(INCLUDE) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
 
 verify: all
-	@test -n "$(VECTORS)" || { echo "usage: make verify VECTORS=DIR (case folders from ladder vectors generate)"; exit 2; }
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_sanitized
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_portable

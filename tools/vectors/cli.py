@@ -73,15 +73,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     again.add_argument("--implementation", default="python", metavar="python|c|EXE",
                        help="the reference to run (default python, the target's Python reference)")
     measure = actions.add_parser("coverage", help="branch coverage of the C twin by the controller vectors",
-                                 description="Generates the controller vectors, runs them through the C "
-                                             "harness built with gcc --coverage and prints gcovr's branch "
-                                             "figures (docs/vectors.md); exit 1 below 100 %% of the "
-                                             "reachable branches.")
+                                 description="Runs the controller vectors through the C harness built "
+                                             "with gcc --coverage and prints gcovr's branch figures "
+                                             "(docs/vectors.md); exit 1 below 100 %% of the reachable "
+                                             "branches.")
     measure.add_argument("--build-dir", type=Path, metavar="DIR",
-                         help="folder for the vectors and the two builds (its vectors, per_line and as_built "
-                              "folders are replaced; default: a temporary folder)")
-    measure.add_argument("--seed", type=argtypes.seed, default=1, metavar="N",
-                         help="seed of the cases' plant noise (default 1)")
+                         help="folder for the two builds (its per_line and as_built folders are replaced; "
+                              "default: a temporary folder)")
+    measure.add_argument("--vectors", type=Path, metavar="DIR",
+                         help="the controller vectors to measure (default: the committed set, "
+                              f"{_committed_text()})")
     for action in (make, check, again):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
@@ -95,7 +96,7 @@ def main(args: argparse.Namespace) -> int:
     if args.action == "coverage":
         from tools.vectors import coverage  # gcovr and the builds: only for this action
 
-        return coverage.run(args.build_dir, args.seed)
+        return coverage.run(args.build_dir, args.vectors)
     return {"generate": _generate, "verify": _verify, "regenerate": _regenerate}[args.action](args)
 
 
