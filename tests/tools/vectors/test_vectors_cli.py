@@ -42,7 +42,7 @@ def generated(tmp_path_factory: pytest.TempPathFactory) -> Path:
                              "--target", "iir_lowpass", "--implementation", "python",
                              "--out", str(out)], capture_output=True, text=True, check=False)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.splitlines()[0] == f"wrote {out / 'step_1hz'} (620 cycles)"
+    assert result.stdout.splitlines()[0] == f"wrote {out / 'step_1hz'} (620 cycles): new"
     return out
 
 
