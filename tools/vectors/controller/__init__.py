@@ -9,7 +9,7 @@ Columns come from the Q-format table (firmware_ref/fixed/qformats.py):
 - outputs: ``qformats.OUTPUTS`` (valve, status, fault bits, saturation counts,
   reference, estimates), then the internal state after the cycle in ``qformats.STATES``
   order. Left out: ``law`` and ``observer`` (the parameters) and the states that equal
-  an output of the same name. The 256-entry trajectory ring is checked through
+  an output of the same name. The 512-entry trajectory ring (RING_SIZE) is checked through
   ``history_newest`` (the entry written this cycle): every entry is compared the cycle
   it is written.
 
