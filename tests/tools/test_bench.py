@@ -72,3 +72,10 @@ def test_every_benchmark_under_a_bar_of_benchmarks(monkeypatch: pytest.MonkeyPat
     assert "figures, quiet True" in capsys.readouterr().out and quiet_terminal.getvalue() == ""
     assert cli.main(["bench", "first", "--quiet"]) == 0  # after the benchmark's name as well
     assert capsys.readouterr().out == "figures, quiet True\n"
+
+
+def test_the_cycle_bench_judges_each_c_build_on_its_target() -> None:
+    from tools.bench import cycle as cycle_bench
+    row = {"-O2": 1.2e7, "-O3": 0.9e7}
+    assert cycle_bench._c_verdicts(row, cycle_bench.C_TARGET) == "-O2 met, -O3 NOT met"
+    assert cycle_bench._c_verdicts(row, 1.3e7) == "-O2 NOT met, -O3 NOT met"

@@ -15,7 +15,8 @@ them every cycle, so the schedule is interpolated every cycle: the worst case), 
 
 Run ``ladder bench cycle [--repeats N] [--c-repeats M]``; prints medians (C:
 over 5 rounds of M replays, the builds interleaved), the C -O2 / Python ratio and the
-issue's targets (Python 1e5, C 1e7 cycles/s) on the bus stream.
+issues' targets, met or not per build: Python 1e5 and C 1e7 cycles/s on the bus stream, C 5e6
+with the schedule interpolated every cycle (judged on -O2, the firmware's build; -O3 printed too).
 """
 from __future__ import annotations
 
@@ -43,7 +44,9 @@ HARNESS = Path(firmware_ref.__file__).parent / "c" / "ladder_harness.c"
 MAX_C_REPEATS = 64  # ladder_harness.c MAX_BENCH_REPEATS
 C_ROUNDS = 5
 DURATION_S = 60.0  # the recorded paper run: 6000 cycles
-PYTHON_TARGET, C_TARGET = 1e5, 1e7  # issue 3, cycles/s
+PYTHON_TARGET, C_TARGET = 1e5, 1e7  # issue 3, cycles/s, on the bus stream
+INTERPOLATED_STREAM = "schedule interpolated every cycle"
+C_INTERPOLATED_TARGET = 5e6  # issue 13, cycles/s, the schedule interpolated every cycle
 #: label -> gcc flags
 C_BUILDS = {"-O2": ("-O2",), "-O3": ("-O3",)}
 
@@ -97,11 +100,21 @@ def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, 
                            f"Python compiled {row['python']:,.0f} (interpreted {row['python interpreted']:,.0f})")
             print(f"{label} ({len(inputs)} cycles): {python_text}, {c_text} cycles/s "
                   f"(medians of {repeats} / {C_ROUNDS} x {c_repeats} replays); C -O2 / Python {row['ratio']:,.0f}x")
-    bus = figures[BUS_STREAM]
+    bus, interpolated = figures[BUS_STREAM], figures[INTERPOLATED_STREAM]
     print(f"targets, on the bus stream: Python ({FIXED.implementation}) >= {PYTHON_TARGET:,.0f}: "
-          f"{'met' if bus['python'] >= PYTHON_TARGET else 'NOT met'}; C -O2 >= {C_TARGET:,.0f}: "
-          f"{'met' if bus['-O2'] >= C_TARGET else 'NOT met'}")
+          f"{_verdict(bus['python'], PYTHON_TARGET)}; C >= {C_TARGET:,.0f}: {_c_verdicts(bus, C_TARGET)}; "
+          f"interpolated every cycle: C >= {C_INTERPOLATED_TARGET:,.0f}: "
+          f"{_c_verdicts(interpolated, C_INTERPOLATED_TARGET)} (judged on -O2, the firmware's build)")
     return figures
+
+
+def _verdict(figure: float, target: float) -> str:
+    return "met" if figure >= target else "NOT met"
+
+
+def _c_verdicts(row: dict[str, float], target: float) -> str:
+    """The verdict of each C build on ``target`` cycles/s: "-O2 met, -O3 NOT met"."""
+    return ", ".join(f"{build} {_verdict(row[build], target)}" for build in C_BUILDS)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
