@@ -155,6 +155,16 @@
 #error "the Q formats and constants of ladder_tables.h do not fit the cycle's MAC chains (conditions above)"
 #endif
 
+/* LADDER_UNROLL(n) before a loop: unroll it n times (gcc >= 8 and clang; nothing elsewhere, and
+ * nothing at -Os: the unrolled schedule is 4.5 KB more Cortex-M4 code). A speed hint only: the
+ * loop computes the same either way. */
+#if (defined(__clang__) || (defined(__GNUC__) && __GNUC__ >= 8)) && !defined(__OPTIMIZE_SIZE__)
+#define LADDER_PRAGMA_(text) _Pragma(#text)
+#define LADDER_UNROLL(n) LADDER_PRAGMA_(GCC unroll n)
+#else
+#define LADDER_UNROLL(n)
+#endif
+
 /* --- state machine (state_machine.py) ---------------------------------------------- */
 #define INIT LADDER_SM_INIT
 #define STANDBY LADDER_SM_STANDBY

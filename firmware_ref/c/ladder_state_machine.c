@@ -22,11 +22,6 @@ static const int32_t fault_limits[][3] = {
     {LOAD_JUMP_MIN, LADDER_SM_LOAD_JUMP_RAW, LADDER_SM_LOAD_JUMP},
 };
 #define N_FAULT_BITS ((int)(sizeof fault_limits / sizeof fault_limits[0]))
-#if defined(__GNUC__) && (__GNUC__ >= 8 || defined(__clang__))
-#define LADDER_UNROLL_FAULT_BITS _Pragma("GCC unroll 14")
-#else
-#define LADDER_UNROLL_FAULT_BITS
-#endif
 
 /* Fault bits of this cycle's latched inputs (stale, out of range, jumping): the bit of
  * each checked value outside its range (fault_limits). */
@@ -40,7 +35,7 @@ uint16_t ladder_fault_causes(fxp_counter_t *st, const ladder_state_t *s)
     unsigned causes = 0u;
     int k;
     /* unrolled, the table's limits become immediates and `checked` lives in registers */
-    LADDER_UNROLL_FAULT_BITS
+    LADDER_UNROLL(N_FAULT_BITS)
     for (k = 0; k < N_FAULT_BITS; ++k) {
         const int32_t low = fault_limits[k][0], high = fault_limits[k][1], bit = fault_limits[k][2];
         /* low <= value <= high as one unsigned comparison (low <= high): value - low wraps
