@@ -55,7 +55,7 @@ void ladder_schedule_coefficients(fxp_counter_t *st, int32_t length, int32_t loa
     int32_t k3_inv_l_eff;
     int k;
     /* unrolled: no loop counter, table offsets as immediates (about 90 instructions fewer), and
-     * gcc -O3 no longer vectorizes it into SSE2 emulations of the 64-bit products (1.6x slower) */
+     * gcc -O3 no longer vectorizes it into SSE2 emulations of the 64-bit products (1.7x the instructions) */
     LADDER_UNROLL(N_NODE)
     for (k = 0; k < N_NODE; ++k) {
         coef[k] = fxp_interp2(n00[k], n01[k], n10[k], n11[k], fi, LENGTH_SHIFT, fj, LOAD_SHIFT);
