@@ -22,6 +22,12 @@ static const int32_t fault_limits[][3] = {
     {LOAD_JUMP_MIN, LADDER_SM_LOAD_JUMP_RAW, LADDER_SM_LOAD_JUMP},
 };
 #define N_FAULT_BITS ((int)(sizeof fault_limits / sizeof fault_limits[0]))
+#if STALE_LIMIT_CYCLES < 0 || LADDER_MIN_LEVER > LADDER_MAX_LEVER || LADDER_MIN_ANGLE > LADDER_MAX_ANGLE \
+    || LADDER_MIN_STRAIN > LADDER_MAX_STRAIN || LADDER_MIN_GYRO > LADDER_MAX_GYRO \
+    || LADDER_MIN_LENGTH > LADDER_MAX_LENGTH || LADDER_MIN_LOAD > LADDER_MAX_LOAD \
+    || LADDER_SM_ANGLE_JUMP_MDEG < 0 || LADDER_SM_LENGTH_JUMP_MM < 0 || LADDER_SM_LOAD_JUMP_RAW < 0
+#error "a fault range of ladder_tables.h has low > high (ladder_fault_causes' unsigned range test needs low <= high)"
+#endif
 
 /* Fault bits of this cycle's latched inputs (stale, out of range, jumping): the bit of
  * each checked value outside its range (fault_limits). */
