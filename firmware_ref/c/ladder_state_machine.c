@@ -22,6 +22,12 @@ static const int32_t fault_limits[][3] = {
     {LOAD_JUMP_MIN, LADDER_SM_LOAD_JUMP_RAW, LADDER_SM_LOAD_JUMP},
 };
 #define N_FAULT_BITS ((int)(sizeof fault_limits / sizeof fault_limits[0]))
+#if STALE_LIMIT_CYCLES < 0 || LADDER_MIN_LEVER > LADDER_MAX_LEVER || LADDER_MIN_ANGLE > LADDER_MAX_ANGLE \
+    || LADDER_MIN_STRAIN > LADDER_MAX_STRAIN || LADDER_MIN_GYRO > LADDER_MAX_GYRO \
+    || LADDER_MIN_LENGTH > LADDER_MAX_LENGTH || LADDER_MIN_LOAD > LADDER_MAX_LOAD \
+    || LADDER_SM_ANGLE_JUMP_MDEG < 0 || LADDER_SM_LENGTH_JUMP_MM < 0 || LADDER_SM_LOAD_JUMP_RAW < 0
+#error "a fault range of ladder_tables.h has low > high (ladder_fault_causes' unsigned range test needs low <= high)"
+#endif
 
 /* Fault bits of this cycle's latched inputs (stale, out of range, jumping): the bit of
  * each checked value outside its range (fault_limits). */
@@ -34,12 +40,14 @@ uint16_t ladder_fault_causes(fxp_counter_t *st, const ladder_state_t *s)
         fxp_sub_sat(st, s->load, s->prev_load, 32)};
     unsigned causes = 0u;
     int k;
+    /* unrolled, the table's limits become immediates and `checked` lives in registers */
+    LADDER_UNROLL(N_FAULT_BITS)
     for (k = 0; k < N_FAULT_BITS; ++k) {
         const int32_t low = fault_limits[k][0], high = fault_limits[k][1], bit = fault_limits[k][2];
-        const int32_t value = checked[k];
-        if (value < low || value > high) {
-            causes |= (unsigned)bit;
-        }
+        /* low <= value <= high as one unsigned comparison (low <= high): value - low wraps
+         * modulo 2^32 past high - low exactly when value < low or value > high; no branch */
+        const unsigned outside = (uint32_t)checked[k] - (uint32_t)low > (uint32_t)high - (uint32_t)low;
+        causes |= (unsigned)bit & (0u - outside);
     }
     return (uint16_t)causes;
 }
