@@ -1,0 +1,121 @@
+"""The C twin built for an ARM Cortex-M4 (docs/pil.md): code size, worst-case stack,
+instructions per control cycle under QEMU and the cycle time they mean at 168 MHz.
+
+    ladder bench m4 [--vectors DIR] [--level O2] [--mhz 168]
+
+Method:
+
+- size: ``arm-none-eabi-size`` (text, data, bss in bytes) of the cycle's objects
+  (``CYCLE_SOURCES``: what the firmware links) and of the whole harness image (with
+  picolibc, stdio and the harness's 1.5 MB benchmark buffer in bss: not the firmware's);
+- stack: the deepest call path from ``ladder_step`` (and from the harness's ``main``),
+  gcc's ``-fstack-usage`` frames along gcc's ``-fcallgraph-info`` edges, library
+  functions' frames from the image's disassembly (tools/pil/stack.py);
+- instructions: every case of the vector folder through the counting build under
+  ``qemu-system-arm -icount shift=10`` (each instruction 2^10 ns of virtual time, counted
+  by SysTick around each ``ladder_step`` call, calibrated on a loop of known length:
+  tools/pil/instructions.py); mean and worst per case and over all;
+- cycle time: instructions x CPI / clock. CPI 1.0 is the floor of the Cortex-M4
+  (single-issue, one instruction per clock at best). The ceiling CPI 2.0 assumes code
+  and tables in flash behind 5 wait states at 168 MHz (an STM32F4's) with its
+  prefetch and cache (ART) hiding most of them; loads 2 cycles (1 when pipelined);
+  taken branches 2-4 cycles (pipeline refill); MUL/MLA/SMULL/SMLAL 1 cycle (the M4's
+  single-cycle 32x32 -> 64 multiplier); 64-bit divisions in software (libgcc's
+  __aeabi_ldivmod, its instructions counted). It is an estimate, not a measurement on
+  silicon: QEMU counts instructions, not clock cycles.
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from pathlib import Path
+
+from tools.errors import UserError
+from tools.pil import stack
+from tools.pil.build import OPT_LEVELS, SIZE, build_m4, tool
+from tools.pil.instructions import ICOUNT_SHIFT, TickReport, count_instructions
+from tools.testtier import REPO_ROOT
+from tools.vectors.format import find_cases, read_case
+from tools.vectors.spec import VectorFormatError
+
+DEFAULT_VECTORS = REPO_ROOT / "firmware_ref" / "vectors" / "controller"
+PERIOD_US = 10_000.0  # the 10 ms control cycle
+CPI_RANGE = (1.0, 2.0)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--vectors", type=Path, default=DEFAULT_VECTORS, metavar="DIR",
+                        help="controller vector cases whose inputs are counted (default "
+                             "firmware_ref/vectors/controller)")  # fmt: skip
+    parser.add_argument("--level", default="O2", choices=[level.lstrip("-") for level in OPT_LEVELS],
+                        help="gcc optimization level of the build (default O2)")
+    parser.add_argument("--mhz", type=float, default=168.0, help="the M4's clock for the estimate (default 168)")
+
+
+def sizes(paths: list[Path]) -> dict[Path, tuple[int, int, int]]:
+    """text, data and bss bytes of each object or image (arm-none-eabi-size, Berkeley format)."""
+    size = tool(SIZE, "binutils-arm-none-eabi")
+    output = subprocess.run([size, *map(str, paths)], capture_output=True, text=True, check=True).stdout
+    rows = output.splitlines()[1:]
+    return {path: (int(text), int(data), int(bss)) for path, (text, data, bss, *_) in
+            zip(paths, (row.split() for row in rows))}  # fmt: skip
+
+
+def _print_sizes(build_paths: list[Path], image: Path) -> None:
+    figures = sizes([*build_paths, image])
+    print(f"  {'size (bytes)':<34}{'text':>8}{'data':>8}{'bss':>10}")
+    for path, (text, data, bss) in figures.items():
+        print(f"  {path.name:<34}{text:>8}{data:>8}{bss:>10}")
+    cycle = [sum(figures[path][k] for path in build_paths) for k in range(3)]
+    print(f"  {'the cycle (its objects)':<34}{cycle[0]:>8}{cycle[1]:>8}{cycle[2]:>10}")
+
+
+def _print_stack(build_su: list[Path], image: Path) -> None:
+    frames, edges = stack.merged_graph(build_su, [path.with_suffix(".ci") for path in build_su], image)
+    for function, what in (("ladder_step", "the cycle"), ("main", "the harness")):
+        path = stack.deepest_path(function, frames, edges)
+        print(f"  worst-case stack of {function} ({what}): {path.total_bytes} bytes: {path.describe(frames)}")
+    dynamic = sorted(name for name, frame in frames.items() if "dynamic" in frame.source)
+    print(f"  frames not static (-fstack-usage): {', '.join(dynamic) or 'none'}")
+
+
+def _print_instructions(reports: dict[str, TickReport], mhz: float) -> None:
+    print(f"  instructions per ladder_step (QEMU -icount shift={ICOUNT_SHIFT}, SysTick, "
+          f"{next(iter(reports.values())).ticks_per_instruction:.3f} ticks per instruction):")  # fmt: skip
+    print(f"    {'case':<28}{'cycles':>8}{'mean':>9}{'min':>9}{'max':>9}  longest at cycle")
+    for name, report in reports.items():
+        print(f"    {name:<28}{report.cycles:>8}{report.mean_instructions:>9.0f}{report.min_instructions:>9.0f}"
+              f"{report.max_instructions:>9.0f}  {report.max_cycle}")  # fmt: skip
+    cycles = sum(report.cycles for report in reports.values())
+    mean = sum(report.mean_instructions * report.cycles for report in reports.values()) / cycles
+    worst_case, worst = max(reports.items(), key=lambda item: item[1].max_instructions)
+    print(f"    {'all cases':<28}{cycles:>8}{mean:>9.0f}"
+          f"{min(report.min_instructions for report in reports.values()):>9.0f}{worst.max_instructions:>9.0f}"
+          f"  {worst_case}, cycle {worst.max_cycle}")  # fmt: skip
+    for label, instructions in (("mean", mean), ("worst", worst.max_instructions)):
+        low, high = (instructions * cpi / mhz for cpi in CPI_RANGE)
+        print(f"  cycle time at {mhz:g} MHz, {label}: {instructions:.0f} instructions x CPI "
+              f"{CPI_RANGE[0]:g}..{CPI_RANGE[1]:g} = {low:.1f}..{high:.1f} us = "
+              f"{100 * low / PERIOD_US:.2f}..{100 * high / PERIOD_US:.2f} % of the 10 ms period")  # fmt: skip
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        vectors = [read_case(path) for path in find_cases([args.vectors])]
+    except VectorFormatError as error:
+        print(f"ladder bench m4: error: {error} (pass --vectors DIR: `ladder vectors generate --target "
+              "controller --implementation python --out DIR`)", file=sys.stderr)  # fmt: skip
+        return 2
+    try:
+        build = build_m4(f"-{args.level}")
+        print(f"M4 build -{args.level}: {build.harness} (arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
+              "-mfloat-abi=soft, picolibc; docs/pil.md)")  # fmt: skip
+        _print_sizes(list(build.cycle_objects), build.harness)
+        _print_stack(list(build.stack_usage_files), build.harness)
+        reports = {vector.case.name: count_instructions(build.counting_harness, vector) for vector in vectors}
+    except UserError as error:
+        print(f"ladder bench m4: error: {error}", file=sys.stderr)
+        return error.exit_code
+    _print_instructions(reports, args.mhz)
+    return 0
