@@ -6,14 +6,18 @@ is set; pytest collecting nothing (exit 5) is a failure with a message, never a 
 """
 from __future__ import annotations
 
+import argparse
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 PYTEST_NO_TESTS_COLLECTED = 5
 EXIT_FAILED = 1
+EXIT_ENVIRONMENT = 3
+EXIT_INTERRUPTED = 130
 
 
 def env_flag(name: str, environ: dict[str, str] | None = None) -> bool:
@@ -40,3 +44,26 @@ def run_pytest(marker: str, test_dir: str, required_env: str, pytest_args: list[
     env = {**os.environ, required_env: "1"}
     command = [sys.executable, "-m", "pytest", "-m", marker, "--durations=5", test_dir, *pytest_args]
     return subprocess.run(command, cwd=REPO_ROOT, env=env, check=False).returncode
+
+
+def unavailable_verdict(tier: str, required_env: str, lacking: str, error: Exception) -> int:
+    """The tier's exit code when what it needs cannot be had: it fails (3) where it must run,
+    else it skips (0); one line on stderr says which and why (``lacking``: what is missing)."""
+    if tier_required(required_env):
+        print(f"test-{tier}: FAILED: the {tier} tier must run here (CI=true or {required_env}=1), but {error}",
+              file=sys.stderr)  # fmt: skip
+        return EXIT_ENVIRONMENT
+    print(f"test-{tier}: SKIPPED ({lacking}): {error}", file=sys.stderr)
+    return 0
+
+
+def tier_main(tier: str, description: str, run_tier: Callable[[list[str]], int], argv: list[str] | None) -> int:
+    """``python -m tools.<tier> [-- PYTEST_ARGS]``: ``run_tier(pytest_args)``'s exit code, 130 on Ctrl-C."""
+    parser = argparse.ArgumentParser(prog=f"python -m tools.{tier}", description=description)
+    parser.add_argument("pytest_args", nargs=argparse.REMAINDER, help="after '--': extra pytest arguments")
+    pytest_args = parser.parse_args(argv).pytest_args
+    try:
+        return run_tier(pytest_args[1:] if pytest_args[:1] == ["--"] else pytest_args)
+    except KeyboardInterrupt:
+        print(f"test-{tier}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED

@@ -9,10 +9,8 @@ none was collected, 2 usage, 3 environment (no Chromium can be had in CI).
 """
 from __future__ import annotations
 
-import argparse
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 from tools import testtier
@@ -22,7 +20,7 @@ TEST_DIR = "tests/browser"
 INSTALL_SCRIPT = testtier.REPO_ROOT / "tools" / "browser" / "install.sh"
 #: environment variable that makes the browser fixtures fail instead of skip
 REQUIRED_ENV = "LADDER_BROWSER_REQUIRED"
-EXIT_ENVIRONMENT = 3
+EXIT_ENVIRONMENT = testtier.EXIT_ENVIRONMENT
 #: executable -> the Debian package that has it
 EXECUTABLES = {"chromium": "chromium", "chromedriver": "chromium-driver"}
 NOTHING_COLLECTED_HINT = (
@@ -62,22 +60,10 @@ def run_tier(pytest_args: list[str]) -> int:
         install()
         browser_paths()
     except BrowserUnavailable as error:
-        if testtier.tier_required(REQUIRED_ENV):
-            print(f"test-browser: FAILED: the browser tier must run here (CI=true or {REQUIRED_ENV}=1), "
-                  f"but {error}", file=sys.stderr)  # fmt: skip
-            return EXIT_ENVIRONMENT
-        print(f"test-browser: SKIPPED (no headless Chromium here): {error}", file=sys.stderr)
-        return 0
+        return testtier.unavailable_verdict("browser", REQUIRED_ENV, "no headless Chromium here", error)
     pytest_exit = testtier.run_pytest("browser", TEST_DIR, REQUIRED_ENV, pytest_args)
     return testtier.pytest_verdict("browser", TEST_DIR, pytest_exit, NOTHING_COLLECTED_HINT)
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m tools.browser", description=__doc__.split("\n\n")[0])
-    parser.add_argument("pytest_args", nargs=argparse.REMAINDER, help="after '--': extra pytest arguments")
-    pytest_args = parser.parse_args(argv).pytest_args
-    try:
-        return run_tier(pytest_args[1:] if pytest_args[:1] == ["--"] else pytest_args)
-    except KeyboardInterrupt:
-        print("test-browser: interrupted", file=sys.stderr)
-        return 130
+    return testtier.tier_main("browser", __doc__.split("\n\n")[0], run_tier, argv)

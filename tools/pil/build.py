@@ -49,10 +49,14 @@ EXIT_ENVIRONMENT = 3
 
 
 class ToolchainError(UserError):
-    """The ARM toolchain or QEMU is missing, or the build failed (exit 3); the message says what to do."""
+    """The build or QEMU failed (exit 3); the message says where."""
 
     def __init__(self, message: str) -> None:
         super().__init__(message, exit_code=EXIT_ENVIRONMENT)
+
+
+class ToolchainMissing(ToolchainError):
+    """The ARM toolchain, picolibc or QEMU is not installed; the message names the installer."""
 
 
 @dataclass(frozen=True)
@@ -75,10 +79,10 @@ class M4Build:
 
 
 def tool(name: str, package: str) -> str:
-    """The path of ``name`` on PATH; :class:`ToolchainError` names the installer if it is missing."""
+    """The path of ``name`` on PATH; :class:`ToolchainMissing` names the installer if it is missing."""
     path = shutil.which(name)
     if path is None:
-        raise ToolchainError(f"{name} not found: run 'bash {INSTALLER}' as root "
+        raise ToolchainMissing(f"{name} not found: run 'bash {INSTALLER}' as root "
                              f"(or apt-get install {package}), then 'make test-pil'")  # fmt: skip
     return path
 
@@ -88,14 +92,15 @@ def _compile(gcc: str, arguments: Sequence[str], what: str) -> None:
     if done.returncode == 0:
         return
     if "picolibc.specs" in done.stderr:
-        raise ToolchainError(f"picolibc for arm-none-eabi is missing ({done.stderr.strip().splitlines()[0]}): "
+        raise ToolchainMissing(f"picolibc for arm-none-eabi is missing ({done.stderr.strip().splitlines()[0]}): "
                              f"run 'bash {INSTALLER}' as root (or apt-get install picolibc-arm-none-eabi)")
     raise ToolchainError(f"{GCC} failed on {what} (exit status {done.returncode}):\n{done.stderr.strip()}")
 
 
 def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
     """Compile and link the M4 harness and its counting twin at ``opt_level`` into
-    ``build_dir/<level>``; :class:`ToolchainError` when the toolchain is missing or fails."""
+    ``build_dir/<level>``; :class:`ToolchainMissing` when the toolchain is missing,
+    :class:`ToolchainError` when it fails."""
     if opt_level not in OPT_LEVELS:
         raise UserError(f"optimization level {opt_level!r} is not one of {', '.join(OPT_LEVELS)}")
     gcc = tool(GCC, "gcc-arm-none-eabi")
