@@ -44,6 +44,13 @@ browser-deps:
 test-browser: $(NATIVE)
 	$(BIN)/python -m tools.browser $(BROWSER_ARGS)
 
+# Processor-in-the-loop tier (tests/pil): the C twin built for an ARM Cortex-M4 (arm-none-eabi-gcc,
+# picolibc) passes every controller vector under QEMU (MPS2 AN386, semihosting; docs/pil.md).
+# tools/pil/install.sh installs the Debian packages (as root, a no-op when present). PIL_ARGS="-- -k bench".
+.PHONY: test-pil
+test-pil: $(NATIVE)
+	$(BIN)/python -m tools.pil $(PIL_ARGS)
+
 bench: $(NATIVE)
 	$(BIN)/ladder bench
 

@@ -42,9 +42,10 @@ MEMORY_MAP = {"__flash": 0x00000000, "__flash_size": 0x400000, "__ram": 0x200000
 OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 CYCLE_SOURCES = makefile_flags(C_OPS_DIR / "Makefile", "CYCLE_SOURCES")
 HARNESS_SOURCE = C_OPS_DIR / "ladder_harness.c"
-#: QEMU's machine: no display, monitor or UART; semihosting opens the host's files (stdin, stdout)
-QEMU_MACHINE = ("-M", "mps2-an386", "-cpu", "cortex-m4", "-display", "none", "-monitor", "none",
-                "-serial", "none", "-semihosting-config", "enable=on,target=native")  # fmt: skip
+#: QEMU's machine: no display, monitor or UART
+QEMU_MACHINE = ("-M", "mps2-an386", "-cpu", "cortex-m4", "-display", "none", "-monitor", "none", "-serial", "none")
+#: semihosting on, the guest's file calls on the host's files (stdin, stdout: m4/m4_support.c)
+SEMIHOSTING = "enable=on,target=native"
 EXIT_ENVIRONMENT = 3
 
 
@@ -129,12 +130,13 @@ def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
 def qemu_command(elf: Path, icount_shift: int | None = None, arguments: Sequence[str] = ()) -> list[str]:
     """The QEMU command that runs ``elf`` with its stdin and stdout on QEMU's own, its exit
     status QEMU's; ``icount_shift``: each instruction takes 2^shift ns of virtual time
-    (``-icount shift=N``); ``arguments``: the program's argv[1:] (semihosting's command line)."""
-    command = [tool(QEMU, "qemu-system-arm"), *QEMU_MACHINE]
+    (``-icount shift=N``); ``arguments``: the program's argv[1:], as semihosting's ``arg=``
+    (picolibc's crt0 puts a placeholder in argv[0]; without ``arg=`` QEMU passes the ELF's
+    path as argv[1], which the harness ignores)."""
+    semihosting = SEMIHOSTING + "".join(f",arg={argument.replace(',', ',,')}" for argument in arguments)
+    command = [tool(QEMU, "qemu-system-arm"), *QEMU_MACHINE, "-semihosting-config", semihosting]
     if icount_shift is not None:
         command += ["-icount", f"shift={icount_shift}"]
-    if arguments:
-        command += ["-append", shlex.join(arguments)]
     return [*command, "-kernel", str(elf)]
 
 

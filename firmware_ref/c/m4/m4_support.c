@@ -24,7 +24,7 @@
 
 typedef struct {
     const char *path; /* the host file */
-    int mode;         /* SH_OPEN_R or SH_OPEN_W */
+    int mode;         /* SH_OPEN_R; SH_OPEN_A: appends, truncates nothing QEMU's caller wrote */
     int handle;       /* semihosting handle, -1 until opened */
     char buffer[STREAM_BUFFER_BYTES];
     size_t used;      /* input: bytes in buffer; output: bytes waiting */
@@ -32,8 +32,8 @@ typedef struct {
 } host_stream_t;
 
 static host_stream_t host_in = {"/dev/stdin", SH_OPEN_R, -1, {0}, 0, 0};
-static host_stream_t host_out = {"/dev/stdout", SH_OPEN_W, -1, {0}, 0, 0};
-static host_stream_t host_err = {"/dev/stderr", SH_OPEN_W, -1, {0}, 0, 0};
+static host_stream_t host_out = {"/dev/stdout", SH_OPEN_A, -1, {0}, 0, 0};
+static host_stream_t host_err = {"/dev/stderr", SH_OPEN_A, -1, {0}, 0, 0};
 
 static int opened(host_stream_t *stream)
 {

@@ -1,0 +1,74 @@
+"""The C twin built for a Cortex-M4 (arm-none-eabi-gcc, picolibc) passes every controller
+vector bit for bit under QEMU (MPS2 AN386, semihosting), at every optimization level the
+firmware team builds; a wrong expected value fails; the harness's exit status under QEMU
+surfaces as ``ladder vectors verify``'s exit 3; ``ladder bench m4`` prints its figures."""
+from __future__ import annotations
+
+import re
+import shlex
+from pathlib import Path
+
+import pytest
+from pil_support import ladder
+
+from tools.pil.build import OPT_LEVELS, qemu_command
+from tools.pil.instructions import ICOUNT_SHIFT
+from tools.vectors.format import find_cases, read_case, write_case
+
+#: SysTick's 25 MHz (the AN386's processor clock in QEMU) times 2^shift ns per instruction
+TICKS_PER_INSTRUCTION = 25e6 * 2**ICOUNT_SHIFT * 1e-9
+
+
+@pytest.mark.parametrize("level", OPT_LEVELS)
+def test_the_m4_build_passes_every_controller_vector(m4_build, qemu_implementation, controller_vectors: Path,
+                                                     level: str) -> None:
+    code, text, err = ladder("vectors", "verify", controller_vectors, "--implementation",
+                             qemu_implementation(m4_build(level).harness))  # fmt: skip
+    assert code == 0, text + err
+    assert text.count("PASS ") == len(find_cases([controller_vectors])) and "FAIL" not in text
+
+
+def test_a_wrong_expected_value_fails_under_qemu(m4_build, qemu_implementation, controller_vectors: Path,
+                                                 tmp_path: Path) -> None:
+    vector = read_case(find_cases([controller_vectors])[0])
+    valve = vector.spec.outputs.index(next(column for column in vector.spec.outputs if column.name == "valve"))
+    outputs = [list(row) for row in vector.outputs]
+    cycle = len(outputs) // 2
+    outputs[cycle][valve] += 1 if outputs[cycle][valve] < 0 else -1
+    write_case(tmp_path, vector.spec, vector.case, outputs, vector.provenance)
+    code, text, _ = ladder("vectors", "verify", tmp_path, "--implementation", qemu_implementation(m4_build().harness))
+    assert code == 1
+    assert f"FAIL {vector.case.name}: cycle {cycle}, signal valve" in text
+
+
+def test_the_harness_exit_status_under_qemu_is_verify_exit_3(m4_build, controller_vectors: Path) -> None:
+    """argv through semihosting (-append), stderr and the exit status through SYS_EXIT_EXTENDED."""
+    command = shlex.join(qemu_command(m4_build().harness, arguments=["--bench", "0", "1", "1"]))
+    code, _, err = ladder("vectors", "verify", find_cases([controller_vectors])[0], "--implementation", command)
+    assert code == 3
+    assert "exited before answering RESET" in err and "exit status 2" in err
+    assert "--bench: REPEATS '0' is not 1..64" in err
+
+
+def test_bench_m4_prints_size_stack_instructions_and_cycle_time(m4_build, controller_vectors: Path,
+                                                                tmp_path: Path) -> None:
+    m4_build()
+    for folder in find_cases([controller_vectors])[:2]:
+        (tmp_path / folder.name).symlink_to(folder.resolve())
+    code, text, err = ladder("bench", "m4", "--vectors", tmp_path)
+    assert code == 0, err
+    cycle_size = re.search(r"the cycle \(its objects\)\s+(\d+)\s+(\d+)\s+(\d+)", text)
+    assert cycle_size is not None and int(cycle_size[1]) > 0, text
+    stack = re.search(r"worst-case stack of ladder_step \(the cycle\): (\d+) bytes: ladder_step \((\d+)\)", text)
+    assert stack is not None and int(stack[1]) >= int(stack[2]) > 0, text
+    ticks = re.search(r"SysTick, ([\d.]+) ticks per instruction", text)
+    assert ticks is not None and float(ticks[1]) == pytest.approx(TICKS_PER_INSTRUCTION, rel=1e-3), text
+    counted = re.search(r"all cases\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)", text)
+    assert counted is not None, text
+    cycles, mean, least, most = map(int, counted.groups())
+    assert cycles == sum(len(read_case(path).case.inputs) for path in tmp_path.iterdir())
+    assert 0 < least <= mean <= most
+    worst = re.search(r"worst: (\d+) instructions x CPI 1\.\.2 = ([\d.]+)\.\.([\d.]+) us = ", text)
+    assert worst is not None and int(worst[1]) == most, text
+    assert float(worst[2]) == pytest.approx(most / 168.0, abs=0.06)
+    assert float(worst[3]) == pytest.approx(2 * most / 168.0, abs=0.06)
