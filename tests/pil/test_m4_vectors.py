@@ -11,9 +11,10 @@ from pathlib import Path
 import pytest
 from pil_support import ladder
 
-from tools.pil.build import OPT_LEVELS, qemu_command
+from tools.pil.build import OPT_LEVELS, build_m4_single, qemu_command
 from tools.pil.instructions import ICOUNT_SHIFT
 from tools.vectors.format import find_cases, read_case, write_case
+from tools.vectors.targets import TARGETS
 
 #: SysTick's 25 MHz (the AN386's processor clock in QEMU) times 2^shift ns per instruction
 TICKS_PER_INSTRUCTION = 25e6 * 2**ICOUNT_SHIFT * 1e-9
@@ -72,3 +73,14 @@ def test_bench_m4_prints_size_stack_instructions_and_cycle_time(m4_build, contro
     assert worst is not None and int(worst[1]) == most, text
     assert float(worst[2]) == pytest.approx(most / 168.0, abs=0.06)
     assert float(worst[3]) == pytest.approx(2 * most / 168.0, abs=0.06)
+
+
+def test_the_example_harness_passes_its_vectors_on_the_m4(m4_build, qemu_implementation, tmp_path: Path) -> None:
+    """tools/vectors/harness_example.c, unchanged, built with the same port: a harness of one file."""
+    m4_build()
+    elf = build_m4_single(TARGETS["iir_lowpass"].c_harness)
+    code, _, err = ladder("vectors", "generate", "--target", "iir_lowpass", "--implementation", "python", "--out", tmp_path)
+    assert code == 0, err
+    code, text, err = ladder("vectors", "verify", tmp_path, "--implementation", qemu_implementation(elf))
+    assert code == 0, text + err
+    assert text.count("PASS ") == len(find_cases([tmp_path])) > 0

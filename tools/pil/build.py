@@ -92,22 +92,35 @@ def _compile(gcc: str, arguments: Sequence[str], what: str) -> None:
     done = subprocess.run([gcc, *arguments], capture_output=True, text=True, check=False)
     if done.returncode == 0:
         return
-    if "picolibc.specs" in done.stderr:
+    if "cannot read spec file 'picolibc.specs'" in done.stderr:
         raise ToolchainMissing(f"picolibc for arm-none-eabi is missing ({done.stderr.strip().splitlines()[0]}): "
                              f"run 'bash {INSTALLER}' as root (or apt-get install picolibc-arm-none-eabi)")
     raise ToolchainError(f"{GCC} failed on {what} (exit status {done.returncode}):\n{done.stderr.strip()}")
+
+
+def _level_dir(opt_level: str, build_dir: Path) -> Path:
+    if opt_level not in OPT_LEVELS:
+        raise UserError(f"optimization level {opt_level!r} is not one of {', '.join(OPT_LEVELS)}")
+    out = build_dir / opt_level.lstrip("-")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _compile_flags(opt_level: str) -> tuple[str, ...]:
+    """The C twin's strict C99 at ``opt_level`` for the M4 (the picolibc specs and CPU come with LINK_FLAGS)."""
+    return (*STRICT_C99, opt_level, *C_INCLUDE_FLAGS)
+
+
+#: picolibc's start-up and semihosting, the board's memory map
+LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()))
 
 
 def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
     """Compile and link the M4 harness and its counting twin at ``opt_level`` into
     ``build_dir/<level>``; :class:`ToolchainMissing` when the toolchain is missing,
     :class:`ToolchainError` when it fails."""
-    if opt_level not in OPT_LEVELS:
-        raise UserError(f"optimization level {opt_level!r} is not one of {', '.join(OPT_LEVELS)}")
+    out = _level_dir(opt_level, build_dir)
     gcc = tool(GCC, "gcc-arm-none-eabi")
-    out = build_dir / opt_level.lstrip("-")
-    out.mkdir(parents=True, exist_ok=True)
-    compile_flags = (PICOLIBC_SPECS, *CPU_FLAGS, *STRICT_C99, opt_level, *C_INCLUDE_FLAGS)
     objects = {}
     sources = {Path(name).stem: (C_OPS_DIR / name, ()) for name in CYCLE_SOURCES}
     sources["ladder_harness"] = (HARNESS_SOURCE, ("-DLADDER_HARNESS_LINKED", "-include", str(M4_DIR / "m4_port.h")))
@@ -115,16 +128,25 @@ def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
     sources["cycle_counter"] = (M4_DIR / "cycle_counter.c", ())
     for stem, (source, extra) in sources.items():
         objects[stem] = out / f"{stem}.o"
-        _compile(gcc, [*compile_flags, *extra, "-fstack-usage", "-fcallgraph-info=su", "-c", str(source),
+        _compile(gcc, [PICOLIBC_SPECS, *CPU_FLAGS, *_compile_flags(opt_level), *extra, "-fstack-usage", "-fcallgraph-info=su", "-c", str(source),
                        "-o", str(objects[stem])], str(source))  # fmt: skip
-    link_flags = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()))
     cycle_objects = tuple(objects[Path(name).stem] for name in CYCLE_SOURCES)
     linked = [str(path) for path in (objects["ladder_harness"], *cycle_objects, objects["m4_support"])]
     harness, counting = out / "ladder_harness.elf", out / "ladder_harness_counting.elf"
-    _compile(gcc, [*link_flags, *linked, "-o", str(harness)], f"the link of {harness.name}")
-    _compile(gcc, [*link_flags, "-Wl,--wrap=ladder_step", *linked, str(objects["cycle_counter"]), "-o", str(counting)],
+    _compile(gcc, [*LINK_FLAGS, *linked, "-o", str(harness)], f"the link of {harness.name}")
+    _compile(gcc, [*LINK_FLAGS, "-Wl,--wrap=ladder_step", *linked, str(objects["cycle_counter"]), "-o", str(counting)],
              f"the link of {counting.name}")  # fmt: skip
     return M4Build(opt_level, harness, counting, cycle_objects)
+
+
+def build_m4_single(source: Path, opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> Path:
+    """A harness that is one translation unit (``tools/vectors/harness_example.c``: it holds
+    its cycle) built for the M4 with m4_support.c at ``opt_level``; its ELF."""
+    out = _level_dir(opt_level, build_dir)
+    elf = out / f"{source.stem}.elf"
+    _compile(tool(GCC, "gcc-arm-none-eabi"), [*_compile_flags(opt_level), *LINK_FLAGS, str(source),
+                                              str(M4_DIR / "m4_support.c"), "-o", str(elf)], str(source))  # fmt: skip
+    return elf
 
 
 def qemu_command(elf: Path, icount_shift: int | None = None, arguments: Sequence[str] = ()) -> list[str]:
