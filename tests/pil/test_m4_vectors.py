@@ -58,8 +58,8 @@ def test_bench_m4_prints_size_stack_instructions_and_cycle_time(m4_build, contro
         (tmp_path / folder.name).symlink_to(folder.resolve())
     code, text, err = ladder("bench", "m4", "--vectors", tmp_path)
     assert code == 0, err
-    cycle_size = re.search(r"the cycle \(its objects\)\s+(\d+)\s+(\d+)\s+(\d+)", text)
-    assert cycle_size is not None and int(cycle_size[1]) > 0, text
+    cycle_size = re.search(r"the cycle \(its objects\)\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)", text)
+    assert cycle_size is not None and int(cycle_size[1]) >= int(cycle_size[2]) > 0, text  # text holds .rodata
     stack = re.search(r"worst-case stack of ladder_step \(the cycle\): (\d+) bytes: ladder_step \((\d+)\)", text)
     assert stack is not None and int(stack[1]) >= int(stack[2]) > 0, text
     ticks = re.search(r"SysTick, ([\d.]+) ticks per instruction", text)

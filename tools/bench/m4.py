@@ -5,7 +5,7 @@ instructions per control cycle under QEMU and the cycle time they mean at 168 MH
 
 Method:
 
-- size: ``arm-none-eabi-size`` (text, data, bss in bytes) of the cycle's objects
+- size: ``arm-none-eabi-size`` (text, of which .rodata, data, bss in bytes) of the cycle's objects
   (``CYCLE_SOURCES``: what the firmware links) and of the whole harness image (with
   picolibc, stdio and the harness's 1.5 MB benchmark buffer in bss: not the firmware's);
 - stack: the deepest call path from ``ladder_step`` (and from the harness's ``main``),
@@ -53,22 +53,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--mhz", type=float, default=168.0, help="the M4's clock for the estimate (default 168)")
 
 
-def sizes(paths: list[Path]) -> dict[Path, tuple[int, int, int]]:
-    """text, data and bss bytes of each object or image (arm-none-eabi-size, Berkeley format)."""
+def sizes(paths: list[Path]) -> dict[Path, tuple[int, int, int, int]]:
+    """text, .rodata (part of text), data and bss bytes of each object or image (arm-none-eabi-size)."""
     size = tool(SIZE, "binutils-arm-none-eabi")
-    output = subprocess.run([size, *map(str, paths)], capture_output=True, text=True, check=True).stdout
-    rows = output.splitlines()[1:]
-    return {path: (int(text), int(data), int(bss)) for path, (text, data, bss, *_) in
-            zip(paths, (row.split() for row in rows))}  # fmt: skip
+    berkeley = subprocess.run([size, *map(str, paths)], capture_output=True, text=True, check=True).stdout
+    figures = {}
+    for path, row in zip(paths, berkeley.splitlines()[1:]):
+        text, data, bss = (int(value) for value in row.split()[:3])
+        sections = subprocess.run([size, "-A", str(path)], capture_output=True, text=True, check=True).stdout
+        rodata = sum(int(line.split()[1]) for line in sections.splitlines() if line.startswith(".rodata"))
+        figures[path] = (text, rodata, data, bss)
+    return figures
 
 
 def _print_sizes(build_paths: list[Path], image: Path) -> None:
     figures = sizes([*build_paths, image])
-    print(f"  {'size (bytes)':<34}{'text':>8}{'data':>8}{'bss':>10}")
-    for path, (text, data, bss) in figures.items():
-        print(f"  {path.name:<34}{text:>8}{data:>8}{bss:>10}")
-    cycle = [sum(figures[path][k] for path in build_paths) for k in range(3)]
-    print(f"  {'the cycle (its objects)':<34}{cycle[0]:>8}{cycle[1]:>8}{cycle[2]:>10}")
+    print(f"  {'size (bytes)':<34}{'text':>8}{'.rodata':>9}{'data':>8}{'bss':>10}")
+    for path, row in figures.items():
+        print(f"  {path.name:<34}" + "".join(f"{value:>{width}}" for value, width in zip(row, (8, 9, 8, 10))))
+    cycle = [sum(figures[path][k] for path in build_paths) for k in range(4)]
+    print(f"  {'the cycle (its objects)':<34}" + "".join(f"{value:>{width}}" for value, width in zip(cycle, (8, 9, 8, 10))))
+    print("  (text includes .rodata: the cycle's tables; the image's .rodata is merged into its text)")
 
 
 def _print_stack(build_su: list[Path], image: Path) -> None:

@@ -37,8 +37,10 @@ PICOLIBC_SPECS = "--specs=picolibc.specs"
 #: picolibc's crt0 that takes argv from semihosting and exits through it; its semihosting library
 PICOLIBC_LINK_FLAGS = (PICOLIBC_SPECS, "--crt0=semihost", "--oslib=semihost")
 #: the MPS2 AN386 board (QEMU -M mps2-an386): 4 MiB code SRAM at 0, 4 MiB data SRAM at 0x20000000,
-#: given to picolibc.ld as its symbols (stack at the top of RAM)
-MEMORY_MAP = {"__flash": 0x00000000, "__flash_size": 0x400000, "__ram": 0x20000000, "__ram_size": 0x400000}
+#: given to picolibc.ld as its symbols; the stack at the top of RAM, 16 KiB reserved for it (the
+#: harness's deepest path takes under 8 KiB, `ladder bench m4`; picolibc's default is 2 KiB)
+MEMORY_MAP = {"__flash": 0x00000000, "__flash_size": 0x400000, "__ram": 0x20000000, "__ram_size": 0x400000,
+              "__stack_size": 0x4000}
 OPT_LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 CYCLE_SOURCES = makefile_flags(C_OPS_DIR / "Makefile", "CYCLE_SOURCES")
 HARNESS_SOURCE = C_OPS_DIR / "ladder_harness.c"
