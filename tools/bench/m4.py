@@ -31,6 +31,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from tools import argtypes
 from tools.errors import UserError
 from tools.pil import stack
 from tools.pil.build import OPT_LEVELS, SIZE, build_m4, tool
@@ -50,7 +51,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "firmware_ref/vectors/controller)")  # fmt: skip
     parser.add_argument("--level", default="O2", choices=[level.lstrip("-") for level in OPT_LEVELS],
                         help="gcc optimization level of the build (default O2)")
-    parser.add_argument("--mhz", type=float, default=168.0, help="the M4's clock for the estimate (default 168)")
+    parser.add_argument("--mhz", type=argtypes.finite_number(0.0, unit="MHz", exclusive_low=True), default=168.0,
+                        help="the M4's clock for the estimate (default 168)")
 
 
 def sizes(paths: list[Path]) -> dict[Path, tuple[int, int, int, int]]:

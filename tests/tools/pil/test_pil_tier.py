@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from tools import testtier
+from tools import cli, testtier
 from tools.pil import build, tier
 
 
@@ -65,3 +65,19 @@ def test_nothing_collected_fails_and_pytest_arguments_pass_through(monkeypatch, 
     assert tier.main(["--", "-k", "no_such_test"]) == testtier.EXIT_FAILED
     assert asked == [("pil", "tests/pil", tier.REQUIRED_ENV, ["-k", "no_such_test"])]
     assert "test-pil: FAILED: pytest collected no pil test in tests/pil" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("argv", "problem"), [
+    (["--vectors", "no/such/folder"], "no/such/folder: no such folder"),
+    (["--mhz", "0"], "--mhz: 0 is"),
+    (["--level", "O9"], "invalid choice: 'O9'"),
+])  # fmt: skip
+def test_bench_m4_refuses_bad_input_in_one_line(argv: list[str], problem: str, capsys) -> None:
+    """Before any build: exit 2, one line saying what and what to do."""
+    try:
+        code = cli.main(["bench", "m4", *argv])
+    except SystemExit as stopped:
+        code = stopped.code
+    error = capsys.readouterr().err.strip()
+    assert code == 2 and problem in error and "Traceback" not in error
+    assert len(error.splitlines()) == 1
