@@ -1,11 +1,13 @@
 """The C twin built for a Cortex-M4 (arm-none-eabi-gcc, picolibc) passes every controller
 vector bit for bit under QEMU (MPS2 AN386, semihosting), at every optimization level the
 firmware team builds; a wrong expected value fails; the harness's exit status under QEMU
-surfaces as ``ladder vectors verify``'s exit 3; ``ladder bench m4`` prints its figures."""
+surfaces as ``ladder vectors verify``'s exit 3; hand-made protocol input gets the host build's
+answers; the example harness passes too; ``ladder bench m4`` prints its figures."""
 from __future__ import annotations
 
 import re
 import shlex
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -14,7 +16,7 @@ from pil_support import ladder
 from tools.pil.build import OPT_LEVELS, build_m4_single, qemu_command
 from tools.pil.instructions import ICOUNT_SHIFT
 from tools.vectors.format import find_cases, read_case, write_case
-from tools.vectors.targets import TARGETS
+from tools.vectors.targets import TARGETS, build_c_harness
 
 #: SysTick's 25 MHz (the AN386's processor clock in QEMU) times 2^shift ns per instruction
 TICKS_PER_INSTRUCTION = 25e6 * 2**ICOUNT_SHIFT * 1e-9
@@ -84,3 +86,19 @@ def test_the_example_harness_passes_its_vectors_on_the_m4(m4_build, qemu_impleme
     code, text, err = ladder("vectors", "verify", tmp_path, "--implementation", qemu_implementation(elf))
     assert code == 0, text + err
     assert text.count("PASS ") == len(find_cases([tmp_path])) > 0
+
+
+@pytest.mark.parametrize("protocol_input", [
+    "",
+    "RESET a law=1 observer=0\nEND",
+    "RESET a law=1 observer=0\n" + "0" * 5000 + "\n",
+    "RESET a law=3 observer=0\n",
+    "END\n",
+], ids=["empty", "last_line_without_newline", "line_too_long", "unknown_law", "end_before_reset"])  # fmt: skip
+def test_the_m4_harness_answers_hand_made_input_as_the_host_build(m4_build, tmp_path: Path,
+                                                                   protocol_input: str) -> None:
+    """The port (streams over semihosting, the standard fgets) changes nothing the protocol sees."""
+    host = build_c_harness(TARGETS["controller"].c_harness, tmp_path)
+    answers = [subprocess.run(command, input=protocol_input, capture_output=True, text=True, timeout=60, check=False)
+               for command in ([str(host)], qemu_command(m4_build().harness))]  # fmt: skip
+    assert [(done.stdout, done.returncode) for done in answers[1:]] == [(answers[0].stdout, answers[0].returncode)]

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from tools.errors import UserError, user_facing
+from tools.errors import UserError
 from tools.testtier import REPO_ROOT
 from tools.vectors.targets import C_INCLUDE_FLAGS, C_OPS_DIR, STRICT_C99, makefile_flags
 
@@ -113,8 +113,9 @@ def _compile_flags(opt_level: str) -> tuple[str, ...]:
     return (*STRICT_C99, opt_level, *C_INCLUDE_FLAGS)
 
 
-#: picolibc's start-up and semihosting, the board's memory map
-LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()))
+#: picolibc's start-up and semihosting, the board's memory map, m4_support.c's standard fgets
+LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()),
+              "-Wl,--wrap=fgets")  # fmt: skip
 
 
 def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
@@ -173,9 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         build = build_m4(f"-{args.level}")
         command = shlex.join(qemu_command(build.harness))
     except UserError as error:
-        message, exit_code = user_facing(error) or (str(error), 2)
-        print(f"python -m tools.pil.build: error: {message}", file=sys.stderr)
-        return exit_code
+        print(f"python -m tools.pil.build: error: {error}", file=sys.stderr)
+        return error.exit_code
     print(f"built {build.harness} and {build.counting_harness.name}")
     print(f"ladder vectors verify DIR --implementation {shlex.quote(command)}")
     return 0

@@ -13,6 +13,7 @@
  * byte, and blocks only when it holds nothing), output is written a line at a time,
  * so a harness answers each line without waiting for more input (docs/vectors.md).
  * The exit status reaches QEMU's through picolibc's exit(): SYS_EXIT_EXTENDED.
+ * fgets is the C standard's (see __wrap_fgets), as on the host.
  */
 #include <semihost.h>
 #include <stdio.h>
@@ -43,20 +44,20 @@ static int opened(host_stream_t *stream)
     return stream->handle >= 0;
 }
 
-/* SYS_READ returns the number of bytes NOT read: 0 read is the end of input. */
+/* SYS_READ returns the number of bytes NOT read: none read is the end of input. */
 static int host_getc(host_stream_t *stream)
 {
     if (stream->next == stream->used) {
         if (!opened(stream)) {
             return _FDEV_ERR;
         }
-        stream->used = sizeof stream->buffer
-                       - (size_t)sys_semihost_read(stream->handle, stream->buffer, sizeof stream->buffer);
+        const uintptr_t unread = sys_semihost_read(stream->handle, stream->buffer, sizeof stream->buffer);
         stream->next = 0;
-        if (stream->used == 0 || stream->used > sizeof stream->buffer) {
+        if (unread >= sizeof stream->buffer) { /* nothing read: the end, or (all ones) an error */
             stream->used = 0;
-            return _FDEV_EOF;
+            return unread == sizeof stream->buffer ? _FDEV_EOF : _FDEV_ERR;
         }
+        stream->used = sizeof stream->buffer - (size_t)unread;
     }
     return (unsigned char)stream->buffer[stream->next++];
 }
@@ -104,6 +105,33 @@ static void __attribute__((destructor)) flush_streams(void)
 {
     (void)host_flush(&host_out);
     (void)host_flush(&host_err);
+}
+
+/* picolibc's fgets returns NULL at the end of input even after reading characters, so a
+ * last line without '\n' would be lost; the C standard (and the host's C library) return
+ * it. Linked with -Wl,--wrap=fgets, the harness gets the standard behaviour. */
+char *__wrap_fgets(char *line, int size, FILE *stream);
+char *__wrap_fgets(char *line, int size, FILE *stream)
+{
+    int length = 0;
+    if (size < 1) {
+        return NULL;
+    }
+    while (length < size - 1) {
+        const int c = getc(stream);
+        if (c == EOF) {
+            break;
+        }
+        line[length++] = (char)c;
+        if (c == '\n') {
+            break;
+        }
+    }
+    if (length == 0 || ferror(stream)) {
+        return NULL;
+    }
+    line[length] = '\0';
+    return line;
 }
 
 /* The host's clock through semihosting (microseconds): the benchmark mode's timer. */
