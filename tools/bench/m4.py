@@ -34,7 +34,7 @@ from pathlib import Path
 from tools import argtypes
 from tools.errors import UserError
 from tools.pil import stack
-from tools.pil.build import OPT_LEVELS, SIZE, build_m4, tool
+from tools.pil.build import OPT_LEVELS, SIZE, WRAPPED, build_m4, tool
 from tools.pil.instructions import ICOUNT_SHIFT, TickReport, count_instructions
 from tools.testtier import REPO_ROOT
 from tools.vectors.format import find_cases, read_case
@@ -79,7 +79,7 @@ def _print_sizes(build_paths: list[Path], image: Path) -> None:
 
 
 def _print_stack(build_su: list[Path], image: Path) -> None:
-    frames, edges = stack.merged_graph(build_su, [path.with_suffix(".ci") for path in build_su], image)
+    frames, edges = stack.merged_graph(build_su, [path.with_suffix(".ci") for path in build_su], image, WRAPPED)
     for function, what in (("ladder_step", "the cycle"), ("main", "the harness")):
         path = stack.deepest_path(function, frames, edges)
         print(f"  worst-case stack of {function} ({what}): {path.total_bytes} bytes: {path.describe(frames)}")

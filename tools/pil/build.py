@@ -65,20 +65,19 @@ class ToolchainMissing(ToolchainError):
 @dataclass(frozen=True)
 class M4Build:
     """One optimization level's build: the harness, its counting twin, the cycle's objects
-    and their ``-fstack-usage`` (.su) and ``-fcallgraph-info`` (.ci) files."""
+    and the objects linked into the harness (each with its ``-fstack-usage`` .su and
+    ``-fcallgraph-info`` .ci file beside it)."""
 
     opt_level: str
     harness: Path
     counting_harness: Path
     cycle_objects: tuple[Path, ...]
+    linked_objects: tuple[Path, ...]
 
     @property
     def stack_usage_files(self) -> tuple[Path, ...]:
-        return tuple(obj.with_suffix(".su") for obj in (*self.cycle_objects, self.harness_object))
-
-    @property
-    def harness_object(self) -> Path:
-        return self.harness.with_suffix(".o")
+        """The .su files of the harness image's objects."""
+        return tuple(obj.with_suffix(".su") for obj in self.linked_objects)
 
 
 def tool(name: str, package: str) -> str:
@@ -113,9 +112,11 @@ def _compile_flags(opt_level: str) -> tuple[str, ...]:
     return (*STRICT_C99, opt_level, *C_INCLUDE_FLAGS)
 
 
+#: functions m4_support.c replaces (-Wl,--wrap=NAME: calls of NAME land in __wrap_NAME)
+WRAPPED = ("fgets",)
 #: picolibc's start-up and semihosting, the board's memory map, m4_support.c's standard fgets
 LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()),
-              "-Wl,--wrap=fgets")  # fmt: skip
+              *(f"-Wl,--wrap={name}" for name in WRAPPED))  # fmt: skip
 
 
 def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
@@ -134,12 +135,12 @@ def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
         _compile(gcc, [PICOLIBC_SPECS, *CPU_FLAGS, *_compile_flags(opt_level), *extra, "-fstack-usage", "-fcallgraph-info=su", "-c", str(source),
                        "-o", str(objects[stem])], str(source))  # fmt: skip
     cycle_objects = tuple(objects[Path(name).stem] for name in CYCLE_SOURCES)
-    linked = [str(path) for path in (objects["ladder_harness"], *cycle_objects, objects["m4_support"])]
+    linked = (objects["ladder_harness"], *cycle_objects, objects["m4_support"])
     harness, counting = out / "ladder_harness.elf", out / "ladder_harness_counting.elf"
-    _compile(gcc, [*LINK_FLAGS, *linked, "-o", str(harness)], f"the link of {harness.name}")
-    _compile(gcc, [*LINK_FLAGS, "-Wl,--wrap=ladder_step", *linked, str(objects["cycle_counter"]), "-o", str(counting)],
-             f"the link of {counting.name}")  # fmt: skip
-    return M4Build(opt_level, harness, counting, cycle_objects)
+    _compile(gcc, [*LINK_FLAGS, *map(str, linked), "-o", str(harness)], f"the link of {harness.name}")
+    _compile(gcc, [*LINK_FLAGS, "-Wl,--wrap=ladder_step", *map(str, linked), str(objects["cycle_counter"]),
+                   "-o", str(counting)], f"the link of {counting.name}")  # fmt: skip
+    return M4Build(opt_level, harness, counting, cycle_objects, linked)
 
 
 def build_m4_single(source: Path, opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> Path:

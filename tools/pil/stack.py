@@ -150,12 +150,15 @@ def deepest_path(function: str, frames: Mapping[str, Frame], edges: Mapping[str,
     return walk(function, ())
 
 
-def merged_graph(su_files: Iterable[Path], ci_files: Iterable[Path],
-                 elf: Path) -> tuple[dict[str, Frame], dict[str, set[str]]]:
+def merged_graph(su_files: Iterable[Path], ci_files: Iterable[Path], elf: Path,
+                 wrapped: Iterable[str] = ()) -> tuple[dict[str, Frame], dict[str, set[str]]]:
     """gcc's frames and edges for the compiled sources, the disassembly's for the rest
-    (``__builtin_memset`` is ``memset``)."""
+    (``__builtin_memset`` is ``memset``; a call of a ``wrapped`` function, linked with
+    ``-Wl,--wrap=NAME``, lands in ``__wrap_NAME``)."""
     frames, edges = disassembly_graph(elf)
     frames.update(read_su(su_files))
+    renamed = {name: f"__wrap_{name}" for name in wrapped}
     for caller, callees in read_ci_edges(ci_files).items():
-        edges[caller] = {callee.removeprefix("__builtin_") for callee in callees}
+        plain = (callee.removeprefix("__builtin_") for callee in callees)
+        edges[caller] = {renamed.get(callee, callee) for callee in plain}
     return frames, edges

@@ -24,26 +24,22 @@ def test_qemu_gets_the_program_arguments_through_semihosting(monkeypatch: pytest
     assert command[command.index("-icount") + 1] == "shift=10"
 
 
-@pytest.fixture
-def no_toolchain(monkeypatch: pytest.MonkeyPatch) -> None:
-    def install() -> None:
-        raise build.ToolchainMissing("installing the ARM toolchain and QEMU failed (no root)")
+def _no_root() -> None:
+    raise build.ToolchainMissing("installing the ARM toolchain and QEMU failed (no root)")
 
-    monkeypatch.setattr(tier, "install", install)
-    monkeypatch.delenv("CI", raising=False)
+
+@pytest.mark.parametrize(("ci", "exit_code", "verdict"), [
+    ("", 0, "test-pil: SKIPPED (no ARM toolchain or QEMU here): installing"),
+    ("true", tier.EXIT_ENVIRONMENT, "test-pil: FAILED: the pil tier must run here (CI=true or LADDER_PIL_REQUIRED=1), but"),
+])  # fmt: skip
+def test_without_a_toolchain_the_tier_skips_outside_ci_and_fails_in_ci(monkeypatch, capsys, ci: str, exit_code: int,
+                                                                       verdict: str) -> None:
+    monkeypatch.setattr(tier, "install", _no_root)
+    monkeypatch.setenv("CI", ci)
     monkeypatch.delenv(tier.REQUIRED_ENV, raising=False)
-
-
-def test_without_a_toolchain_the_tier_skips_with_its_reason_outside_ci(no_toolchain, capsys) -> None:
-    assert tier.main([]) == 0
-    assert "test-pil: SKIPPED (no ARM toolchain or QEMU here): installing the ARM toolchain" in capsys.readouterr().err
-
-
-def test_without_a_toolchain_the_tier_fails_in_one_line_in_ci(no_toolchain, monkeypatch, capsys) -> None:
-    monkeypatch.setenv("CI", "true")
-    assert tier.main([]) == tier.EXIT_ENVIRONMENT
+    assert tier.main([]) == exit_code
     error = capsys.readouterr().err
-    assert error.count("\n") == 1 and error.startswith("test-pil: FAILED: the pil tier must run here (CI=true")
+    assert error.count("\n") == 1 and error.startswith(verdict) and error.rstrip().endswith("failed (no root)")
 
 
 def test_a_failed_build_is_exit_3_with_the_compiler_message(monkeypatch, capsys) -> None:

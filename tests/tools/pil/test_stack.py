@@ -58,3 +58,16 @@ def test_recursion_and_unknown_frames_are_errors() -> None:
         stack.deepest_path("f", frames, {"f": {"g"}, "g": {"f"}})
     with pytest.raises(ValueError, match="no stack figure for h .called by g"):
         stack.deepest_path("f", frames, {"f": {"g"}, "g": {"h"}})
+
+
+def test_gcc_figures_override_the_disassembly_and_wrapped_calls_land_in_their_wrapper(tmp_path: Path,
+                                                                                      monkeypatch) -> None:
+    library = {"memset": Frame(0, "disassembly"), "__wrap_fgets": Frame(12, "disassembly"),
+               "main": Frame(4, "disassembly")}  # fmt: skip
+    monkeypatch.setattr(stack, "disassembly_graph", lambda elf: (dict(library), {"__wrap_fgets": {"memset"}}))
+    (tmp_path / "m.su").write_text("/src/m.c:1:5:main\t24\tstatic\n")
+    (tmp_path / "m.ci").write_text('edge: { sourcename: "main" targetname: "fgets" }\n'
+                                   'edge: { sourcename: "main" targetname: "__builtin_memset" }\n')
+    frames, edges = stack.merged_graph([tmp_path / "m.su"], [tmp_path / "m.ci"], tmp_path / "image.elf", ["fgets"])
+    assert frames["main"] == Frame(24, "su static") and edges["main"] == {"__wrap_fgets", "memset"}
+    assert stack.deepest_path("main", frames, edges).functions == ("main", "__wrap_fgets", "memset")
