@@ -81,7 +81,8 @@ def test_the_example_harness_passes_its_vectors_on_the_m4(m4_build, qemu_impleme
     """tools/vectors/harness_example.c, unchanged, built with the same port: a harness of one file."""
     m4_build()
     elf = build_m4_single(TARGETS["iir_lowpass"].c_harness)
-    code, _, err = ladder("vectors", "generate", "--target", "iir_lowpass", "--implementation", "python", "--out", tmp_path)
+    code, _, err = ladder("vectors", "generate", "--target", "iir_lowpass", "--implementation", "python",
+                          "--out", tmp_path)  # fmt: skip
     assert code == 0, err
     code, text, err = ladder("vectors", "verify", tmp_path, "--implementation", qemu_implementation(elf))
     assert code == 0, text + err

@@ -43,6 +43,7 @@ from tools.vectors.spec import VectorFormatError
 DEFAULT_VECTORS = REPO_ROOT / "firmware_ref" / "vectors" / "controller"
 PERIOD_US = 10_000.0  # the 10 ms control cycle
 CPI_RANGE = (1.0, 2.0)
+SIZE_COLUMN_WIDTHS = (8, 9, 8, 10)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -68,13 +69,18 @@ def sizes(paths: list[Path]) -> dict[Path, tuple[int, int, int, int]]:
     return figures
 
 
+def _columns(row: tuple[int, ...]) -> str:
+    return "".join(f"{value:>{width}}" for value, width in zip(row, SIZE_COLUMN_WIDTHS))
+
+
 def _print_sizes(build_paths: list[Path], image: Path) -> None:
     figures = sizes([*build_paths, image])
-    print(f"  {'size (bytes)':<34}{'text':>8}{'.rodata':>9}{'data':>8}{'bss':>10}")
+    print(f"  {'size (bytes)':<34}" + "".join(f"{name:>{width}}" for name, width in
+                                            zip(("text", ".rodata", "data", "bss"), SIZE_COLUMN_WIDTHS)))  # fmt: skip
     for path, row in figures.items():
-        print(f"  {path.name:<34}" + "".join(f"{value:>{width}}" for value, width in zip(row, (8, 9, 8, 10))))
-    cycle = [sum(figures[path][k] for path in build_paths) for k in range(4)]
-    print(f"  {'the cycle (its objects)':<34}" + "".join(f"{value:>{width}}" for value, width in zip(cycle, (8, 9, 8, 10))))
+        print(f"  {path.name:<34}{_columns(row)}")
+    cycle = tuple(sum(figures[path][k] for path in build_paths) for k in range(4))
+    print(f"  {'the cycle (its objects)':<34}{_columns(cycle)}")
     print("  (text includes .rodata: the cycle's tables; the image's .rodata is merged into its text)")
 
 

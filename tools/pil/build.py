@@ -115,7 +115,8 @@ def _compile_flags(opt_level: str) -> tuple[str, ...]:
 #: functions m4_support.c replaces (-Wl,--wrap=NAME: calls of NAME land in __wrap_NAME)
 WRAPPED = ("fgets",)
 #: picolibc's start-up and semihosting, the board's memory map, m4_support.c's standard fgets
-LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS, *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()),
+LINK_FLAGS = (*PICOLIBC_LINK_FLAGS, *CPU_FLAGS,
+              *(f"-Wl,--defsym={name}={value:#x}" for name, value in MEMORY_MAP.items()),
               *(f"-Wl,--wrap={name}" for name in WRAPPED))  # fmt: skip
 
 
@@ -125,15 +126,18 @@ def build_m4(opt_level: str = "-O2", build_dir: Path = BUILD_DIR) -> M4Build:
     :class:`ToolchainError` when it fails."""
     out = _level_dir(opt_level, build_dir)
     gcc = tool(GCC, "gcc-arm-none-eabi")
-    objects = {}
-    sources = {Path(name).stem: (C_OPS_DIR / name, ()) for name in CYCLE_SOURCES}
+    objects: dict[str, Path] = {}
+    # object stem -> (source, its own flags)
+    sources: dict[str, tuple[Path, tuple[str, ...]]] = {
+        Path(name).stem: (C_OPS_DIR / name, ()) for name in CYCLE_SOURCES
+    }
     sources["ladder_harness"] = (HARNESS_SOURCE, ("-DLADDER_HARNESS_LINKED", "-include", str(M4_DIR / "m4_port.h")))
     sources["m4_support"] = (M4_DIR / "m4_support.c", ())
     sources["cycle_counter"] = (M4_DIR / "cycle_counter.c", ())
     for stem, (source, extra) in sources.items():
         objects[stem] = out / f"{stem}.o"
-        _compile(gcc, [PICOLIBC_SPECS, *CPU_FLAGS, *_compile_flags(opt_level), *extra, "-fstack-usage", "-fcallgraph-info=su", "-c", str(source),
-                       "-o", str(objects[stem])], str(source))  # fmt: skip
+        _compile(gcc, [PICOLIBC_SPECS, *CPU_FLAGS, *_compile_flags(opt_level), *extra, "-fstack-usage",
+                       "-fcallgraph-info=su", "-c", str(source), "-o", str(objects[stem])], str(source))  # fmt: skip
     cycle_objects = tuple(objects[Path(name).stem] for name in CYCLE_SOURCES)
     linked = (objects["ladder_harness"], *cycle_objects, objects["m4_support"])
     harness, counting = out / "ladder_harness.elf", out / "ladder_harness_counting.elf"

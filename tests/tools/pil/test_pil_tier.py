@@ -30,7 +30,8 @@ def _no_root() -> None:
 
 @pytest.mark.parametrize(("ci", "exit_code", "verdict"), [
     ("", 0, "test-pil: SKIPPED (no ARM toolchain or QEMU here): installing"),
-    ("true", tier.EXIT_ENVIRONMENT, "test-pil: FAILED: the pil tier must run here (CI=true or LADDER_PIL_REQUIRED=1), but"),
+    ("true", tier.EXIT_ENVIRONMENT,
+     "test-pil: FAILED: the pil tier must run here (CI=true or LADDER_PIL_REQUIRED=1), but"),
 ])  # fmt: skip
 def test_without_a_toolchain_the_tier_skips_outside_ci_and_fails_in_ci(monkeypatch, capsys, ci: str, exit_code: int,
                                                                        verdict: str) -> None:
