@@ -1,8 +1,11 @@
-"""What the test tiers outside ``make test`` share (``make test-vcan``, ``make test-browser``).
+"""What the test tiers outside ``make test`` share (``make test-vcan``, ``make test-browser``,
+``make test-pil``).
 
 A tier is a pytest marker with its tests in one folder. It must run, not skip, in CI
-(``CI=true``) or when its own variable (``LADDER_VCAN_REQUIRED``, ``LADDER_BROWSER_REQUIRED``)
-is set; pytest collecting nothing (exit 5) is a failure with a message, never a pass.
+(``CI=true``) or when its own variable (``LADDER_VCAN_REQUIRED``, ``LADDER_BROWSER_REQUIRED``,
+``LADDER_PIL_REQUIRED``) is set; pytest collecting nothing (exit 5) is a failure with a
+message, never a pass. Without what it needs a tier skips with the reason, or fails in CI
+(:func:`unavailable_verdict`).
 """
 from __future__ import annotations
 
