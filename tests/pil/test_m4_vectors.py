@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 from pil_support import ladder
 
+from tools.bench.fixed_cycle import input_streams
 from tools.pil.build import OPT_LEVELS, build_m4_single, qemu_command
 from tools.pil.instructions import ICOUNT_SHIFT
 from tools.vectors.format import find_cases, read_case, write_case
@@ -58,7 +59,7 @@ def test_bench_m4_prints_size_stack_instructions_and_cycle_time(m4_build, contro
     m4_build()
     for folder in find_cases([controller_vectors])[:2]:
         (tmp_path / folder.name).symlink_to(folder.resolve())
-    code, text, err = ladder("bench", "m4", "--vectors", tmp_path)
+    code, text, err = ladder("bench", "m4", "--vectors", tmp_path, "--duration", "1")
     assert code == 0, err
     cycle_size = re.search(r"the cycle \(its objects\)\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)", text)
     assert cycle_size is not None and int(cycle_size[1]) >= int(cycle_size[2]) > 0, text  # text holds .rodata
@@ -66,15 +67,19 @@ def test_bench_m4_prints_size_stack_instructions_and_cycle_time(m4_build, contro
     assert stack is not None and int(stack[1]) >= int(stack[2]) > 0, text
     ticks = re.search(r"SysTick, ([\d.]+) ticks per instruction", text)
     assert ticks is not None and float(ticks[1]) == pytest.approx(TICKS_PER_INSTRUCTION, rel=1e-3), text
-    counted = re.search(r"all cases\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)", text)
+    counted = re.search(r"\n    all\s+(\d+)\s+(\d+)\s+(\d+)\s+(\d+)", text)
     assert counted is not None, text
     cycles, mean, least, most = map(int, counted.groups())
     assert cycles == sum(len(read_case(path).case.inputs) for path in tmp_path.iterdir())
     assert 0 < least <= mean <= most
-    worst = re.search(r"worst: (\d+) instructions x CPI 1\.\.2 = ([\d.]+)\.\.([\d.]+) us = ", text)
+    worst = re.search(r"worst \(vector cases\): (\d+) instructions x CPI 1\.\.2 = ([\d.]+)\.\.([\d.]+) us = ", text)
     assert worst is not None and int(worst[1]) == most, text
     assert float(worst[2]) == pytest.approx(most / 168.0, abs=0.06)
     assert float(worst[3]) == pytest.approx(2 * most / 168.0, abs=0.06)
+    streams = [re.search(rf"\n    {re.escape(label)}\s+100\s+(\d+)", text) for label in input_streams(1.0)]
+    assert all(streams), text
+    every_cycle, on_the_bus, held = (int(match[1]) for match in streams if match is not None)
+    assert every_cycle > on_the_bus > held, "each interpolation of the schedule costs instructions"
 
 
 def test_the_example_harness_passes_its_vectors_on_the_m4(m4_build, qemu_implementation, tmp_path: Path) -> None:

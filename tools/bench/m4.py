@@ -1,7 +1,7 @@
 """The C twin built for an ARM Cortex-M4 (docs/pil.md): code size, worst-case stack,
 instructions per control cycle under QEMU and the cycle time they mean at 168 MHz.
 
-    ladder bench m4 [--vectors DIR] [--level O2] [--mhz 168]
+    ladder bench m4 [--vectors DIR] [--level O2] [--duration 20] [--mhz 168]
 
 Method:
 
@@ -31,14 +31,17 @@ import subprocess
 import sys
 from pathlib import Path
 
+from firmware_ref.fixed import cycle
 from tools import argtypes
+from tools.bench.fixed_cycle import BUS_STREAM, input_streams
 from tools.errors import UserError
 from tools.pil import stack
 from tools.pil.build import OPT_LEVELS, SIZE, WRAPPED, build_m4, tool
 from tools.pil.instructions import ICOUNT_SHIFT, TickReport, count_instructions
 from tools.testtier import REPO_ROOT
+from tools.vectors.controller import SPEC
 from tools.vectors.format import find_cases, read_case
-from tools.vectors.spec import VectorFormatError
+from tools.vectors.spec import Case, VectorFormatError
 
 DEFAULT_VECTORS = REPO_ROOT / "firmware_ref" / "vectors" / "controller"
 PERIOD_US = 10_000.0  # the 10 ms control cycle
@@ -52,6 +55,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "firmware_ref/vectors/controller)")  # fmt: skip
     parser.add_argument("--level", default="O2", choices=[level.lstrip("-") for level in OPT_LEVELS],
                         help="gcc optimization level of the build (default O2)")
+    parser.add_argument("--duration", type=argtypes.positive_seconds, default=20.0, metavar="S",
+                        help="simulated s of the recorded paper run whose three streams are counted (default 20)")
     parser.add_argument("--mhz", type=argtypes.finite_number(0.0, unit="MHz", exclusive_low=True), default=168.0,
                         help="the M4's clock for the estimate (default 168)")
 
@@ -93,24 +98,37 @@ def _print_stack(build_su: list[Path], image: Path) -> None:
     print(f"  frames not static (-fstack-usage): {', '.join(dynamic) or 'none'}")
 
 
-def _print_instructions(reports: dict[str, TickReport], mhz: float) -> None:
-    print(f"  instructions per ladder_step (QEMU -icount shift={ICOUNT_SHIFT}, SysTick, "
-          f"{next(iter(reports.values())).ticks_per_instruction:.3f} ticks per instruction):")  # fmt: skip
-    print(f"    {'case':<28}{'cycles':>8}{'mean':>9}{'min':>9}{'max':>9}  longest at cycle")
+def _print_counts(heading: str, reports: dict[str, TickReport], total: bool) -> tuple[float, float]:
+    """One row per report (and with ``total`` one for all): cycles, mean, min, max instructions per
+    cycle, where the longest was; returns the mean and the most over all."""
+    width = max(len(heading), *map(len, reports)) + 2
+    print(f"    {heading:<{width}}{'cycles':>8}{'mean':>9}{'min':>9}{'max':>9}  longest at cycle")
     for name, report in reports.items():
-        print(f"    {name:<28}{report.cycles:>8}{report.mean_instructions:>9.0f}{report.min_instructions:>9.0f}"
+        print(f"    {name:<{width}}{report.cycles:>8}{report.mean_instructions:>9.0f}{report.min_instructions:>9.0f}"
               f"{report.max_instructions:>9.0f}  {report.max_cycle}")  # fmt: skip
     cycles = sum(report.cycles for report in reports.values())
     mean = sum(report.mean_instructions * report.cycles for report in reports.values()) / cycles
-    worst_case, worst = max(reports.items(), key=lambda item: item[1].max_instructions)
-    print(f"    {'all cases':<28}{cycles:>8}{mean:>9.0f}"
-          f"{min(report.min_instructions for report in reports.values()):>9.0f}{worst.max_instructions:>9.0f}"
-          f"  {worst_case}, cycle {worst.max_cycle}")  # fmt: skip
-    for label, instructions in (("mean", mean), ("worst", worst.max_instructions)):
-        low, high = (instructions * cpi / mhz for cpi in CPI_RANGE)
-        print(f"  cycle time at {mhz:g} MHz, {label}: {instructions:.0f} instructions x CPI "
-              f"{CPI_RANGE[0]:g}..{CPI_RANGE[1]:g} = {low:.1f}..{high:.1f} us = "
-              f"{100 * low / PERIOD_US:.2f}..{100 * high / PERIOD_US:.2f} % of the 10 ms period")  # fmt: skip
+    worst_name, worst = max(reports.items(), key=lambda item: item[1].max_instructions)
+    if total:
+        print(f"    {'all':<{width}}{cycles:>8}{mean:>9.0f}"
+              f"{min(report.min_instructions for report in reports.values()):>9.0f}{worst.max_instructions:>9.0f}"
+              f"  {worst_name}, cycle {worst.max_cycle}")  # fmt: skip
+    return mean, worst.max_instructions
+
+
+def _print_cycle_time(label: str, instructions: float, mhz: float) -> None:
+    low, high = (instructions * cpi / mhz for cpi in CPI_RANGE)
+    print(f"  cycle time at {mhz:g} MHz, {label}: {instructions:.0f} instructions x CPI "
+          f"{CPI_RANGE[0]:g}..{CPI_RANGE[1]:g} = {low:.1f}..{high:.1f} us = "
+          f"{100 * low / PERIOD_US:.2f}..{100 * high / PERIOD_US:.2f} % of the 10 ms period")  # fmt: skip
+
+
+def paper_run_cases(duration_s: float) -> dict[str, Case]:
+    """The three streams of ``ladder bench cycle`` (a recorded paper run: length and load as
+    recorded, new every 10th cycle as on the bus, held), full law and MIMO observer."""
+    params = {"law": cycle.LAW_FULL, "observer": cycle.OBSERVER_MIMO}
+    return {label: Case(f"paper_run_{index}", label, params, [tuple(row) for row in inputs])
+            for index, (label, inputs) in enumerate(input_streams(duration_s).items())}  # fmt: skip
 
 
 def run(args: argparse.Namespace) -> int:
@@ -120,15 +138,24 @@ def run(args: argparse.Namespace) -> int:
         print(f"ladder bench m4: error: {error} (pass --vectors DIR: `ladder vectors generate --target "
               "controller --implementation python --out DIR`)", file=sys.stderr)  # fmt: skip
         return 2
+    streams = paper_run_cases(args.duration)
     try:
         build = build_m4(f"-{args.level}")
         print(f"M4 build -{args.level}: {build.harness} (arm-none-eabi-gcc -mcpu=cortex-m4 -mthumb "
               "-mfloat-abi=soft, picolibc; docs/pil.md)")  # fmt: skip
         _print_sizes(list(build.cycle_objects), build.harness)
         _print_stack(list(build.stack_usage_files), build.harness)
-        reports = {vector.case.name: count_instructions(build.counting_harness, vector) for vector in vectors}
+        cases = {vector.case.name: count_instructions(build.counting_harness, vector.spec, vector.case)
+                 for vector in vectors}  # fmt: skip
+        runs = {label: count_instructions(build.counting_harness, SPEC, case) for label, case in streams.items()}
     except UserError as error:
         print(f"ladder bench m4: error: {error}", file=sys.stderr)
         return error.exit_code
-    _print_instructions(reports, args.mhz)
+    print(f"  instructions per ladder_step (QEMU -icount shift={ICOUNT_SHIFT}, SysTick, "
+          f"{next(iter(cases.values())).ticks_per_instruction:.3f} ticks per instruction):")  # fmt: skip
+    cases_mean, cases_most = _print_counts("vector case", cases, total=True)
+    _print_counts(f"paper run of {args.duration:g} s (full law, MIMO observer)", runs, total=False)
+    _print_cycle_time("worst (vector cases)", cases_most, args.mhz)
+    _print_cycle_time("mean (vector cases)", cases_mean, args.mhz)
+    _print_cycle_time("mean (paper run, bus stream)", runs[BUS_STREAM].mean_instructions, args.mhz)
     return 0

@@ -15,8 +15,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from tools.pil.build import ToolchainError, qemu_command
-from tools.vectors.format import VectorCase
-from tools.vectors.spec import format_row
+from tools.vectors.spec import Case, CycleSpec, format_row
 
 #: 2^10 ns per instruction: SysTick at the board's 25 MHz ticks 25.6 times per instruction
 ICOUNT_SHIFT = 10
@@ -76,31 +75,31 @@ class TickReport:
         return self.instructions(self.min_ticks)
 
 
-def protocol_input(vector: VectorCase) -> str:
+def protocol_input(spec: CycleSpec, case: Case) -> str:
     """The harness protocol's lines for one case: RESET, its input rows, END."""
-    params = "".join(f" {column.name}={vector.case.params[column.name]}" for column in vector.spec.parameters)
-    rows = "".join(format_row(vector.spec.inputs, row) + "\n" for row in vector.case.inputs)
-    return f"RESET {vector.case.name}{params}\n{rows}END\n"
+    params = "".join(f" {column.name}={case.params[column.name]}" for column in spec.parameters)
+    rows = "".join(format_row(spec.inputs, row) + "\n" for row in case.inputs)
+    return f"RESET {case.name}{params}\n{rows}END\n"
 
 
-def count_instructions(counting_elf: Path, vector: VectorCase, icount_shift: int = ICOUNT_SHIFT,
+def count_instructions(counting_elf: Path, spec: CycleSpec, case: Case, icount_shift: int = ICOUNT_SHIFT,
                        timeout_s: float = 300.0) -> TickReport:
-    """Run ``vector``'s inputs through the counting build under QEMU; its report.
+    """Run ``case``'s inputs through the counting build under QEMU; its report.
     :class:`ToolchainError` when QEMU or the harness fails."""
     command = qemu_command(counting_elf, icount_shift=icount_shift)
     try:
-        done = subprocess.run(command, input=protocol_input(vector), capture_output=True, text=True,
+        done = subprocess.run(command, input=protocol_input(spec, case), capture_output=True, text=True,
                               timeout=timeout_s, check=False)  # fmt: skip
     except subprocess.TimeoutExpired:
-        raise ToolchainError(f"QEMU did not finish case '{vector.case.name}' within {timeout_s:g} s") from None
+        raise ToolchainError(f"QEMU did not finish case '{case.name}' within {timeout_s:g} s") from None
     if done.returncode != 0:
-        raise ToolchainError(f"the counting build failed on case '{vector.case.name}' (exit status "
+        raise ToolchainError(f"the counting build failed on case '{case.name}' (exit status "
                              f"{done.returncode}): {(done.stderr or done.stdout).strip()[-500:]}")  # fmt: skip
     try:
         report = TickReport.parse(done.stdout)
     except ValueError as error:
-        raise ToolchainError(f"case '{vector.case.name}': {error}") from None
-    if report.cycles != len(vector.case.inputs):
-        raise ToolchainError(f"case '{vector.case.name}': {report.cycles} calls of ladder_step counted, "
-                             f"{len(vector.case.inputs)} cycles sent")  # fmt: skip
+        raise ToolchainError(f"case '{case.name}': {error}") from None
+    if report.cycles != len(case.inputs):
+        raise ToolchainError(f"case '{case.name}': {report.cycles} calls of ladder_step counted, "
+                             f"{len(case.inputs)} cycles sent")  # fmt: skip
     return report

@@ -7,8 +7,7 @@ import pytest
 
 from tools.pil.instructions import TickReport, protocol_input
 from tools.vectors.controller import SPEC
-from tools.vectors.format import VectorCase
-from tools.vectors.spec import Case, Provenance
+from tools.vectors.spec import Case
 
 LINE = ("# m4_ticks calibration_instructions=4000 calibration_ticks=102400 overhead_ticks=51 cycles=4 "
         "total_ticks=409804 min_ticks=25651 max_ticks=256051 max_cycle=2")
@@ -35,8 +34,6 @@ def test_a_missing_incomplete_or_coarse_report_is_an_error(output: str, problem:
 
 def test_a_case_becomes_its_protocol_lines() -> None:
     inputs = [tuple(0 for _ in SPEC.inputs)] * 2
-    case = Case("two", "two cycles", {"law": 2, "observer": 1}, inputs)
-    vector = VectorCase(path=None, spec=SPEC, case=case, outputs=(), provenance=Provenance("controller", "1", 0))
-    lines = protocol_input(vector).splitlines()
+    lines = protocol_input(SPEC, Case("two", "two cycles", {"law": 2, "observer": 1}, inputs)).splitlines()
     assert lines[0] == "RESET two law=2 observer=1" and lines[-1] == "END"
     assert len(lines) == 4 and len(lines[1].split()) == len(SPEC.inputs)
