@@ -13,7 +13,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
-from pil_support import ladder
 
 from tools import testtier
 from tools.bench.m4 import DEFAULT_VECTORS
@@ -56,12 +55,6 @@ def qemu_implementation() -> Callable[[Path], str]:
 
 
 @pytest.fixture(scope="session")
-def controller_vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """The committed reference set (firmware_ref/vectors/controller) once it exists, else
-    the set generated from the Python reference."""
-    if DEFAULT_VECTORS.is_dir():
-        return DEFAULT_VECTORS
-    out = tmp_path_factory.mktemp("pil") / "controller"
-    code, _, err = ladder("vectors", "generate", "--target", "controller", "--implementation", "python", "--out", out)
-    assert code == 0, err
-    return out
+def controller_vectors() -> Path:
+    """The committed reference set (firmware_ref/vectors/controller)."""
+    return DEFAULT_VECTORS

@@ -38,12 +38,13 @@ from tools.errors import UserError
 from tools.pil import stack
 from tools.pil.build import OPT_LEVELS, SIZE, WRAPPED, build_m4, tool
 from tools.pil.instructions import ICOUNT_SHIFT, TickReport, count_instructions
-from tools.testtier import REPO_ROOT
 from tools.vectors.controller import SPEC
 from tools.vectors.format import find_cases, read_case
 from tools.vectors.spec import Case, VectorFormatError
+from tools.vectors.targets import TARGETS
 
-DEFAULT_VECTORS = REPO_ROOT / "firmware_ref" / "vectors" / "controller"
+#: the controller's committed reference set (docs/vectors.md)
+DEFAULT_VECTORS = TARGETS["controller"].committed_set
 PERIOD_US = 10_000.0  # the 10 ms control cycle
 CPI_RANGE = (1.0, 2.0)
 SIZE_COLUMN_WIDTHS = (8, 9, 8, 10)
@@ -135,8 +136,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         vectors = [read_case(path) for path in find_cases([args.vectors])]
     except VectorFormatError as error:
-        print(f"ladder bench m4: error: {error} (pass --vectors DIR: `ladder vectors generate --target "
-              "controller --implementation python --out DIR`)", file=sys.stderr)  # fmt: skip
+        print(f"ladder bench m4: error: {error} (pass --vectors DIR, a folder of controller cases, or "
+              "restore firmware_ref/vectors/controller)", file=sys.stderr)  # fmt: skip
         return 2
     streams = paper_run_cases(args.duration)
     try:
