@@ -5,6 +5,7 @@ an implementation against them (docs/vectors.md).
   ladder vectors verify vectors --implementation c
   ladder vectors verify vectors --implementation ./my_harness
   ladder vectors coverage --build-dir build/coverage
+  ladder vectors mutation --vectors DIR --build-dir build/mutation
 
 --implementation is python (the target's Python reference), c (its C harness, built
 with gcc) or the command line of any harness that speaks the line protocol.
@@ -63,6 +64,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                               "folders are replaced; default: a temporary folder)")
     measure.add_argument("--seed", type=argtypes.seed, default=1, metavar="N",
                          help="seed of the cases' plant noise (default 1)")
+    mutate = actions.add_parser("mutation", help="mutation check of the C twin by the controller vectors",
+                                description="Applies each mutant of tools/vectors/mutants.toml alone to a copy of "
+                                            "the C twin, builds it and verifies it against the controller vectors "
+                                            "(docs/vectors.md); exit 1 when a mutant not listed equivalent "
+                                            "survives.")
+    mutate.add_argument("--vectors", type=Path, metavar="DIR", default=None,
+                        help="folder of the controller's case folders (default: the committed reference set, "
+                             "firmware_ref/vectors/controller)")
+    mutate.add_argument("--build-dir", type=Path, metavar="DIR",
+                        help="folder for the mutants' copies and builds (one folder each, replaced; default: a "
+                             "temporary folder)")
+    mutate.add_argument("--mutant", action="append", dest="mutants", metavar="ID",
+                        help="only this mutant (repeatable; default all)")
+    progress.add_quiet_argument(mutate)
     for action in (make, check):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
@@ -77,6 +92,8 @@ def main(args: argparse.Namespace) -> int:
         from tools.vectors import coverage  # gcovr and the builds: only for this action
 
         return coverage.run(args.build_dir, args.seed)
+    if args.action == "mutation":
+        return _mutation(args)
     return _generate(args) if args.action == "generate" else _verify(args)
 
 
@@ -120,6 +137,19 @@ def _verify(args: argparse.Namespace) -> int:
                     results=tuple(results[vector.path] for vector in vectors))
     print(report.text())
     return 0 if report.passed else 1
+
+
+def _mutation(args: argparse.Namespace) -> int:
+    from tools.vectors import mutation  # the catalogue and the builds: only for this action
+
+    total = len(args.mutants) if args.mutants else len(mutation.load_catalogue())
+    with progress.bar(total=total + 1, desc="ladder vectors mutation", unit="mutant",
+                      quiet=progress.is_quiet(args)) as shown:
+        def done(mutant_id: str) -> None:
+            shown.set_postfix_str(mutant_id, refresh=False)
+            shown.update(1)
+
+        return mutation.run(args.vectors or mutation.DEFAULT_VECTORS, args.build_dir, args.mutants, done)
 
 
 @contextlib.contextmanager

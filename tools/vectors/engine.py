@@ -103,9 +103,12 @@ class Report:
 
 
 def verify(cases: Iterable[Path | VectorCase],
-           implementation: Implementation | Executable, on_case: CaseDone | None = None) -> Report:
+           implementation: Implementation | Executable, on_case: CaseDone | None = None,
+           fail_fast: bool = False) -> Report:
     """Runs ``implementation`` on each case (a folder, or a case already read;
-    ``on_case(name)`` after each) and compares every output column of every cycle. Raises VectorFormatError on a bad case
+    ``on_case(name)`` after each) and compares every output column of every cycle; with
+    ``fail_fast`` it stops after the first failing case (the report then holds the cases
+    run so far). Raises VectorFormatError on a bad case
     folder (all are read before anything runs) and ImplementationError when the
     implementation cannot be run."""
     loaded = [case if isinstance(case, VectorCase) else read_case(case) for case in cases]
@@ -118,6 +121,8 @@ def verify(cases: Iterable[Path | VectorCase],
                                                               vector.outputs, actual)))
         if on_case is not None:
             on_case(vector.case.name)
+        if fail_fast and not results[-1].passed:
+            break
     return Report(implementation=label(implementation), results=tuple(results))
 
 
