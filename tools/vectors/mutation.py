@@ -66,15 +66,19 @@ class Mutant:
 
 @dataclass(frozen=True)
 class Outcome:
-    """What the vectors did to a mutant: ``killed`` and by what (``detail``)."""
+    """What the vectors did to a mutant: ``killed`` and by what (``detail``); a
+    ``stillborn`` mutant did not compile (``detail``: gcc's first error)."""
 
     mutant: Mutant
     killed: bool
     detail: str
+    stillborn: bool = False
 
     @property
     def verdict(self) -> str:
-        """killed, survived, equivalent, or KILLED BUT LISTED EQUIVALENT / SURVIVED."""
+        """killed, equivalent, or (an error) SURVIVED, STILLBORN, KILLED BUT LISTED EQUIVALENT."""
+        if self.stillborn:
+            return "STILLBORN"
         if self.mutant.equivalent is not None:
             return "KILLED BUT LISTED EQUIVALENT" if self.killed else "equivalent"
         return "killed" if self.killed else "SURVIVED"
@@ -82,7 +86,7 @@ class Outcome:
     @property
     def ok(self) -> bool:
         """Killed, or equivalent and not killed."""
-        return self.killed != (self.mutant.equivalent is not None)
+        return not self.stillborn and self.killed != (self.mutant.equivalent is not None)
 
 
 def source_files() -> dict[str, Path]:
@@ -175,16 +179,9 @@ def kill_detail(folder: Path, mutant: Mutant | None, sources: dict[str, Path],
                 vectors: Sequence[VectorCase]) -> str | None:
     """Writes one copy into the emptied ``folder`` (``mutant`` None: unmutated), builds it
     (MUTANT_FLAGS) and verifies it, stopping at the first failing case: what failed (case,
-    cycle, signal, or the harness's failure), or None when every case passes. A copy gcc
-    rejects is stillborn: UserError (exit 2) for a mutant, ImplementationError (exit 3)
-    for the unmutated copy."""
-    try:
-        executable = build_c_harness(write_sources(_fresh(folder), mutant, sources), folder, MUTANT_FLAGS)
-    except ImplementationError as error:
-        if mutant is None:
-            raise
-        raise UserError(f"{CATALOGUE}: mutant '{mutant.id}' ({mutant.file}) does not compile (stillborn); "
-                        f"fix its replacement:\n{error}") from None
+    cycle, signal, or the harness's failure), or None when every case passes. gcc's
+    failure raises ImplementationError."""
+    executable = build_c_harness(write_sources(_fresh(folder), mutant, sources), folder, MUTANT_FLAGS)
     try:
         with Executable([str(executable)], timeout_s=ANSWER_TIMEOUT_S,
                         name="unmutated" if mutant is None else mutant.id) as harness:
@@ -202,7 +199,11 @@ def kill_detail(folder: Path, mutant: Mutant | None, sources: dict[str, Path],
 def run_mutant(folder: Path, mutant: Mutant, sources: dict[str, Path],
                vectors: Sequence[VectorCase]) -> Outcome:
     """The outcome of one mutant, built and verified in ``folder`` (replaced)."""
-    detail = kill_detail(folder, mutant, sources, vectors)
+    try:
+        detail = kill_detail(folder, mutant, sources, vectors)
+    except ImplementationError as error:  # gcc rejects the mutant
+        errors = [line for line in str(error).splitlines() if "error:" in line]
+        return Outcome(mutant, False, (errors or ["gcc failed"])[0].strip(), stillborn=True)
     return Outcome(mutant, detail is not None, detail or f"all {len(vectors)} cases pass")
 
 
@@ -220,7 +221,7 @@ def select(mutants: Sequence[Mutant], ids: Sequence[str] | None) -> list[Mutant]
     known = {mutant.id for mutant in mutants}
     unknown = [name for name in ids if name not in known]
     if unknown:
-        raise UserError(f"--mutant {', '.join(unknown)}: no such mutant in {CATALOGUE.name}; "
+        raise UserError(f"--mutant {', '.join(unknown)}: no such mutant in the catalogue; "
                         f"its ids: {', '.join(sorted(known))}")
     return [mutant for mutant in mutants if mutant.id in ids]
 
@@ -261,14 +262,15 @@ def _build_root(build_dir: Path | None) -> Iterator[Path]:
 
 
 def run(vectors_dir: Path, build_dir: Path | None, ids: Sequence[str] | None,
-        on_mutant: Callable[[str], None] | None = None) -> int:
+        on_mutant: Callable[[str], None] | None = None, catalogue: Path = CATALOGUE) -> int:
     """Runs the check and prints the table and the score; 0 when every non-equivalent
     mutant is killed and no equivalent one is, else 1. ``on_mutant(id)`` after each build
-    (a progress bar's step). Bad catalogues and vectors raise UserError (exit 2), a
-    failing unmutated build ImplementationError or UserError with exit 3."""
+    (a progress bar's step); ``catalogue``: the TOML file of mutants. Bad catalogues and
+    vectors, and stillborn mutants (after the table), raise UserError (exit 2), a failing
+    unmutated build ImplementationError or UserError with exit 3."""
     started = time.perf_counter()
     sources = source_files()
-    mutants = select(load_catalogue(sources=sources), ids)
+    mutants = select(load_catalogue(catalogue, sources), ids)
     vectors = read_vectors(vectors_dir)
     outcomes = []
     with _build_root(build_dir) as root:
@@ -284,4 +286,8 @@ def run(vectors_dir: Path, build_dir: Path | None, ids: Sequence[str] | None,
                 on_mutant(mutant.id)
     print(table(outcomes))
     print(score_line(outcomes, time.perf_counter() - started))
+    stillborn = [outcome.mutant.id for outcome in outcomes if outcome.stillborn]
+    if stillborn:
+        raise UserError(f"{catalogue}: mutants {', '.join(stillborn)} do not compile (stillborn, gcc's error "
+                        "in the table); fix their replacements")
     return 0 if all(outcome.ok for outcome in outcomes) else 1

@@ -185,6 +185,79 @@ def _reference_pulses() -> _Run:
                  Event(second + 2, second + 2, set_to(lever=-12))))
 
 
+def _when_pressed(change: Change) -> Change:
+    """``change`` on the cycle the deadman goes from released to pressed only."""
+    def pressed(actual: Inputs, current: Inputs, previous: Inputs) -> Inputs:
+        return change(actual, current, previous) if current.deadman and not previous.deadman else current
+    return pressed
+
+
+def _press_edges() -> _Run:
+    """Episodes during moves: a cause on the very cycle the deadman is pressed (STANDBY must
+    fault, not go ACTIVE); the lever frame stale for 2 cycles with its deadman bit released
+    (held: still ACTIVE); one cycle of an extreme strain word (the feedback saturates) in
+    either sign during a move either way."""
+    extreme = ((1 << 23) - 1, -(1 << 23))
+    episodes = [Episode(((0, 5, _when_pressed(set_to(strain=300_001))),)),
+                Episode(((20, 21, set_to(lever_fresh=0, deadman=0)),), -1.0)]
+    episodes += [Episode(((20, 20, set_to(strain=strain)),), direction)
+                 for direction in (1.0, -1.0) for strain in extreme]
+    points, events, cycles = episode_blocks(episodes)
+    return _Run("press_edges", "a cause on the deadman's press cycle, the lever frame stale with its deadman bit "
+                "released, one extreme strain word of either sign while moving either way",
+                dict(length_m=45.0, payload_kg=200.0, lever=lever_profile(points, "press_edges"),
+                     start_angle_deg=30.0, duration_s=cycle_time_s(cycles)), tuple(events))
+
+
+def _valve_clamp() -> _Run:
+    """The strain at + and - its plausible limit at 10 deg, deadman pressed, lever at 0: the
+    feedback asks for more than a full valve where k_A is small enough that the rate limit
+    does not apply, so the valve clamp alone holds the command."""
+    events = tuple(Event(first, first + 39, set_to(strain=strain))
+                   for first, strain in ((100, 300_000), (300, -300_000)))
+    return _Run("valve_clamp", "strain at + and - its plausible limit at 10 deg, deadman pressed, lever at 0: "
+                "full valve both ways held by the valve clamp, below the rate limit",
+                dict(start_angle_deg=10.0, lever=_rest_pressed(), duration_s=5.0), events)
+
+
+def _ring_wrap_fault() -> _Run:
+    """A long full-lever move: the ring's first slot is written again 512 cycles after the
+    press, with the move's command; a fault 40 cycles later resets the reference, which
+    must clear every slot, the first included."""
+    stale_from = 600
+    return _Run("ring_wrap_fault", "a full-lever move past one turn of the trajectory ring, then a fault (stale "
+                "strain) that resets the reference: every ring slot cleared",
+                dict(length_m=30.0, payload_kg=100.0, start_angle_deg=30.0, duration_s=9.0,
+                     lever=lever_move(1.0, 7.0, 1.0, 9.0, "up_6s")),
+                (Event(stale_from, stale_from + 4, set_to(strain_fresh=0)),))
+
+
+def _law_off_edges() -> _Run:
+    """Law off at -5 deg, full lever down: a fault mid-move (the restart clears the ramped
+    command); the angle brought to exactly the window's lower edge (-11 deg) with the lever
+    down (the command stops there)."""
+    edge = -11_000  # LADDER_ANGLE_WINDOW[0] / 2^8, mdeg
+    episodes = [Episode((_stale("strain", 5),), -1.0),
+                Episode(((1, 20, toward("angle", edge, 400)), (21, 35, set_to(angle=edge)),
+                         (36, 90, toward("angle", None, 400))), -1.0)]
+    points, events, cycles = episode_blocks(episodes)
+    return _Run("law_off_edges", "law off at -5 deg, full lever down: a fault mid-move (the ramped command "
+                "restarted), the angle exactly at the window's lower edge (the command stopped)",
+                dict(length_m=20.0, payload_kg=100.0, mode="off", start_angle_deg=-5.0,
+                     lever=lever_profile(points, "law_off_edges"), duration_s=cycle_time_s(cycles)), tuple(events))
+
+
+def _law_off_encoder_low() -> _Run:
+    """Law off, full lever down from 72 deg with the encoder's angle brought down to 5 deg
+    (490 mdeg a cycle, below the jump limit) while the reference is still high: the ramped
+    command is the cruise fraction at the reference (about 0.8) over k_A at the encoder's
+    angle (small), more than a full valve, below the rate limit: the valve clamp holds it."""
+    return _Run("law_off_encoder_low", "law off, full lever down from 72 deg, the encoder angle brought down "
+                "to 5 deg: the ramped command passes a full valve (the clamp), below the rate limit",
+                dict(mode="off", start_angle_deg=72.0, duration_s=5.0, lever=lever_move(1.0, 4.0, -1.0, 5.0, "down_3s")),
+                (Event(100, 400, toward("angle", 5_000, 490)),))
+
+
 def _runs() -> list[_Run]:
     from plant_emulator.disturbances import LoadStep, Telescope
 
@@ -244,6 +317,11 @@ def _runs() -> list[_Run]:
         _rate_limit(),
         _fault_deadman_held(),
         _reference_pulses(),
+        _press_edges(),
+        _valve_clamp(),
+        _ring_wrap_fault(),
+        _law_off_edges(),
+        _law_off_encoder_low(),
     ]
 
 
