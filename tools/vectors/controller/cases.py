@@ -195,16 +195,21 @@ def _when_pressed(change: Change) -> Change:
 def _press_edges() -> _Run:
     """Episodes during moves: a cause on the very cycle the deadman is pressed (STANDBY must
     fault, not go ACTIVE); the lever frame stale for 2 cycles with its deadman bit released
-    (held: still ACTIVE); one cycle of an extreme strain word (the feedback saturates) in
-    either sign during a move either way."""
+    (held: still ACTIVE); one cycle of an extreme strain word in either sign during a move
+    either way; the lever word at its maximum for one cycle (the command beyond full scale,
+    clipped); the strain at its plausible limit for 32 cycles in the move's direction (the
+    feedback saturates with the feedforward of the same sign: their sum saturates)."""
     extreme = ((1 << 23) - 1, -(1 << 23))
     episodes = [Episode(((0, 5, _when_pressed(set_to(strain=300_001))),)),
                 Episode(((20, 21, set_to(lever_fresh=0, deadman=0)),), -1.0)]
     episodes += [Episode(((20, 20, set_to(strain=strain)),), direction)
                  for direction in (1.0, -1.0) for strain in extreme]
+    episodes += [Episode(((20, 20, set_to(lever=(1 << 15) - 1)),)),
+                 Episode(((8, 39, set_to(strain=300_000)),)), Episode(((8, 39, set_to(strain=-300_000)),), -1.0)]
     points, events, cycles = episode_blocks(episodes)
     return _Run("press_edges", "a cause on the deadman's press cycle, the lever frame stale with its deadman bit "
-                "released, one extreme strain word of either sign while moving either way",
+                "released, one extreme strain word of either sign while moving either way, the lever word at its "
+                "maximum while moving, the strain at its limit while moving (feedback and feedforward saturated)",
                 dict(length_m=45.0, payload_kg=200.0, lever=lever_profile(points, "press_edges"),
                      start_angle_deg=30.0, duration_s=cycle_time_s(cycles)), tuple(events))
 
