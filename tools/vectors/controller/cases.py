@@ -263,6 +263,36 @@ def _law_off_encoder_low() -> _Run:
                 (Event(100, 400, toward("angle", 5_000, 490)),))
 
 
+def _held_angle(first: int, last: int, angle: int) -> tuple[Event, ...]:
+    """The encoder angle brought to ``angle`` (mdeg, 400 a cycle) from ``first`` - 20, held
+    there from ``first`` to ``last``, then back to the plant's value."""
+    return (Event(first - 20, first - 1, toward("angle", angle, 400)), Event(first, last, set_to(angle=angle)),
+            Event(last + 1, last + 40, toward("angle", None, 400)))
+
+
+def _cruise_rounding() -> _Run:
+    """Two lever pulses from rest where the command's rounding depends on the last LSB of a
+    cruise table entry: at -6.294 deg the cruise fraction is CRUISE[1] interpolated
+    (439835122 in Q30) and 592 x it lies within 592 of a half-integer step of 2^30; at
+    -10.032 deg the same for -921 (found by searching every angle and lever word)."""
+    events = (*_held_angle(200, 205, -6_294), Event(203, 203, set_to(lever=592)),
+              *_held_angle(600, 605, -10_032), Event(603, 603, set_to(lever=-921)))
+    return _Run("cruise_rounding", "lever pulses from rest at -6.294 and -10.032 deg, where the command's rounding "
+                "tells a cruise table entry from its neighbour LSB",
+                dict(length_m=20.0, payload_kg=100.0, start_angle_deg=-8.0, lever=_rest_pressed(), duration_s=9.0),
+                events)
+
+
+def _rate_limit_quotient() -> _Run:
+    """The rate limit at 72.821 deg (encoder held there), where the limited valve
+    LIMIT_NUMERATOR / k_A = 29050 has a remainder below 2^17: a numerator off by 2^17
+    gives 29049 (found by searching every angle where a full valve exceeds the max rate)."""
+    return _Run("rate_limit_quotient", "the rate limit at 72.821 deg, where the limited valve's quotient is within "
+                "2^17 of its integer part: the numerator's exact value",
+                dict(start_angle_deg=72.8, lever=_rest_pressed(), duration_s=4.0),
+                (*_held_angle(100, 140, 72_821), Event(100, 139, set_to(strain=300_000))))
+
+
 def _runs() -> list[_Run]:
     from plant_emulator.disturbances import LoadStep, Telescope
 
@@ -327,6 +357,8 @@ def _runs() -> list[_Run]:
         _ring_wrap_fault(),
         _law_off_edges(),
         _law_off_encoder_low(),
+        _cruise_rounding(),
+        _rate_limit_quotient(),
     ]
 
 
