@@ -53,6 +53,14 @@ bench: $(NATIVE)
 coverage: $(NATIVE)
 	$(BIN)/ladder vectors coverage --build-dir build/coverage
 
+# Mutation check of the C twin by the controller vectors alone (docs/vectors.md): each mutant of
+# tools/vectors/mutants.toml built alone and verified against the committed reference vectors
+# (MUTATION_ARGS="--vectors DIR --mutant ID"); prints the table and the score, fails when a
+# mutant not listed equivalent survives.
+.PHONY: mutation
+mutation: $(NATIVE)
+	$(BIN)/ladder vectors mutation --build-dir build/mutation $(MUTATION_ARGS)
+
 clean:
 	LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --clean
 	rm -rf $(VENV) out build *.egg-info

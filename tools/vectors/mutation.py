@@ -20,8 +20,8 @@ import shutil
 import tempfile
 import time
 import tomllib
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -57,8 +57,8 @@ class Mutant:
     ``replacement``; ``equivalent`` is the reason no input can tell it apart, if any."""
 
     id: str
-    file: str
-    kind: str
+    file: str  # a name in SOURCE_DIRS
+    kind: str  # its class, one of CLASSES
     original: str
     replacement: str
     equivalent: str | None = None
@@ -246,19 +246,17 @@ def score_line(outcomes: Sequence[Outcome], elapsed_s: float) -> str:
             f"listed equivalent; {elapsed_s:.0f} s")
 
 
-@contextmanager
-def _build_root(build_dir: Path | None) -> Iterator[Path]:
-    """``build_dir`` (created; its mutant folders replaced one by one), or a temporary folder."""
+def _build_root(build_dir: Path | None, stack: ExitStack) -> Path:
+    """``build_dir`` (created; each mutant's folder in it is replaced), or a temporary
+    folder that ``stack`` removes."""
     if build_dir is None:
-        with tempfile.TemporaryDirectory(prefix="ladder-mutation-") as temporary:
-            yield Path(temporary)
-        return
+        return Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="ladder-mutation-")))
     try:
         build_dir.mkdir(parents=True, exist_ok=True)
     except OSError as error:
         raise UserError(f"--build-dir {build_dir}: cannot create it ({error.strerror}); give a folder "
                         "you can write") from None
-    yield build_dir
+    return build_dir
 
 
 def run(vectors_dir: Path, build_dir: Path | None, ids: Sequence[str] | None,
@@ -273,7 +271,8 @@ def run(vectors_dir: Path, build_dir: Path | None, ids: Sequence[str] | None,
     mutants = select(load_catalogue(catalogue, sources), ids)
     vectors = read_vectors(vectors_dir)
     outcomes = []
-    with _build_root(build_dir) as root:
+    with ExitStack() as stack:
+        root = _build_root(build_dir, stack)
         failure = kill_detail(root / "unmutated", None, sources, vectors)
         if failure is not None:
             raise UserError(f"the unmutated C twin fails the vectors ({failure}): the vectors or the build "

@@ -126,7 +126,7 @@ def test_the_documented_case_list_is_the_generated_one(vectors: Path) -> None:
     documented = re.findall(r"^\| `([\w.-]+)` \|", DOC.read_text(encoding="utf-8"), re.M)
     assert sorted(documented) == sorted(path.name for path in vectors.iterdir())
     cycles = [len(read_case(path).outputs) for path in vectors.iterdir()]
-    assert max(cycles) <= 3000 and sum(cycles) <= 20_000
+    assert max(cycles) <= 3000 and sum(cycles) <= 24_000
 
 
 def test_the_cases_cover_every_mode_transition_and_fault_bit(outputs) -> None:

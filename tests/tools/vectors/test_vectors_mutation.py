@@ -20,6 +20,8 @@ from vectors_support import require_gcc
 #: the mutants that survived the vectors before issue 13's cases (its text names them)
 ISSUE_SURVIVORS = ("rate_limit_sign", "accel_limit_up", "recovery_ignores_valve",
                    "standby_active_before_fault_check", "law_off_valve_clamp")
+#: the sign test of the output rate limit in ladder_cycle.c
+RATE_LIMIT_SIGN = "if (rate_target < 0) {"
 
 
 def _catalogue(tmp_path: Path, original: str, replacement: str = "int g;", file: str = "twin.c") -> Path:
@@ -124,11 +126,9 @@ def test_a_survivor_fails_the_check(controller_vectors: Path, tmp_path: Path,
                                     capsys: pytest.CaptureFixture[str]) -> None:
     """A change the vectors cannot see (a comment), not listed equivalent: exit 1."""
     require_gcc()
-    catalogue = tmp_path / "mutants.toml"
-    catalogue.write_text("[[mutant]]\nid = 'comment'\nfile = 'ladder_cycle.c'\nclass = 'limit'\n"
-                         "original = 'if (rate_target < 0) {'\nreplacement = 'if (rate_target < 0) { /* */'\n")
+    catalogue = _catalogue(tmp_path, RATE_LIMIT_SIGN, RATE_LIMIT_SIGN + " /* */", "ladder_cycle.c")
     assert mutation.run(controller_vectors, tmp_path / "build", None, catalogue=catalogue) == 1
-    assert re.search(r"^comment +limit +SURVIVED +all 2 cases pass", capsys.readouterr().out, re.MULTILINE)
+    assert re.search(r"^m1 +limit +SURVIVED +all 2 cases pass", capsys.readouterr().out, re.MULTILINE)
 
 
 @pytest.mark.slow
@@ -138,8 +138,7 @@ def test_an_unmutated_copy_that_fails_stops_the_check(controller_vectors: Path, 
     require_gcc()
     sources = mutation.source_files()
     broken = tmp_path / "ladder_cycle.c"
-    broken.write_text(sources["ladder_cycle.c"].read_text().replace("if (rate_target < 0) {",
-                                                                    "if (rate_target > 0) {"))
+    broken.write_text(sources["ladder_cycle.c"].read_text().replace(RATE_LIMIT_SIGN, "if (rate_target > 0) {"))
     monkeypatch.setattr(mutation, "source_files", lambda: {**sources, "ladder_cycle.c": broken})
     with pytest.raises(UserError, match=r"the unmutated C twin fails the vectors \(") as raised:
         mutation.run(controller_vectors, tmp_path / "build", ["rate_limit_sign"])
@@ -150,10 +149,8 @@ def test_an_unmutated_copy_that_fails_stops_the_check(controller_vectors: Path, 
 def test_a_stillborn_mutant_is_a_catalogue_error(controller_vectors: Path, tmp_path: Path,
                                                  capsys: pytest.CaptureFixture[str]) -> None:
     require_gcc()
-    catalogue = tmp_path / "mutants.toml"
-    catalogue.write_text("[[mutant]]\nid = 'broken'\nfile = 'ladder_cycle.c'\nclass = 'limit'\n"
-                         "original = 'if (rate_target < 0) {'\nreplacement = 'if (rate_target < ) {'\n")
-    with pytest.raises(UserError, match="mutants broken do not compile") as raised:
+    catalogue = _catalogue(tmp_path, RATE_LIMIT_SIGN, "if (rate_target < ) {", "ladder_cycle.c")
+    with pytest.raises(UserError, match="mutants m1 do not compile") as raised:
         mutation.run(controller_vectors, tmp_path / "build", None, catalogue=catalogue)
     assert raised.value.exit_code == 2
-    assert re.search(r"^broken +limit +STILLBORN +.*error:", capsys.readouterr().out, re.MULTILINE)
+    assert re.search(r"^m1 +limit +STILLBORN +.*error:", capsys.readouterr().out, re.MULTILINE)

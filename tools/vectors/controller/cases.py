@@ -185,6 +185,13 @@ def _reference_pulses() -> _Run:
                  Event(second + 2, second + 2, set_to(lever=-12))))
 
 
+def _episodes(name: str, description: str, episodes: list[Episode], **scenario: Any) -> _Run:
+    """A case of fault episodes (script.episode_blocks) in the scenario ``scenario``."""
+    points, events, cycles = episode_blocks(episodes)
+    return _Run(name, description, dict(scenario, lever=lever_profile(points, name), duration_s=cycle_time_s(cycles)),
+                tuple(events))
+
+
 def _when_pressed(change: Change) -> Change:
     """``change`` on the cycle the deadman goes from released to pressed only."""
     def pressed(actual: Inputs, current: Inputs, previous: Inputs) -> Inputs:
@@ -206,12 +213,10 @@ def _press_edges() -> _Run:
                  for direction in (1.0, -1.0) for strain in extreme]
     episodes += [Episode(((20, 20, set_to(lever=(1 << 15) - 1)),)),
                  Episode(((8, 39, set_to(strain=300_000)),)), Episode(((8, 39, set_to(strain=-300_000)),), -1.0)]
-    points, events, cycles = episode_blocks(episodes)
-    return _Run("press_edges", "a cause on the deadman's press cycle, the lever frame stale with its deadman bit "
-                "released, one extreme strain word of either sign while moving either way, the lever word at its "
-                "maximum while moving, the strain at its limit while moving (feedback and feedforward saturated)",
-                dict(length_m=45.0, payload_kg=200.0, lever=lever_profile(points, "press_edges"),
-                     start_angle_deg=30.0, duration_s=cycle_time_s(cycles)), tuple(events))
+    return _episodes("press_edges", "a cause on the deadman's press cycle, the lever frame stale with its deadman "
+                     "bit released, one extreme strain word of either sign while moving either way, the lever word "
+                     "at its maximum while moving, the strain at its limit while moving (feedback and feedforward "
+                     "saturated)", episodes, length_m=45.0, payload_kg=200.0, start_angle_deg=30.0)
 
 
 def _valve_clamp() -> _Run:
@@ -219,10 +224,10 @@ def _valve_clamp() -> _Run:
     feedback asks for more than a full valve where k_A is small enough that the rate limit
     does not apply, so the valve clamp alone holds the command."""
     events = tuple(Event(first, first + 39, set_to(strain=strain))
-                   for first, strain in ((100, 300_000), (300, -300_000)))
+                   for first, strain in ((100, 300_000), (200, -300_000)))
     return _Run("valve_clamp", "strain at + and - its plausible limit at 10 deg, deadman pressed, lever at 0: "
                 "full valve both ways held by the valve clamp, below the rate limit",
-                dict(start_angle_deg=10.0, lever=_rest_pressed(), duration_s=5.0), events)
+                dict(start_angle_deg=10.0, lever=_rest_pressed(), duration_s=3.0), events)
 
 
 def _ring_wrap_fault() -> _Run:
@@ -232,8 +237,8 @@ def _ring_wrap_fault() -> _Run:
     stale_from = 600
     return _Run("ring_wrap_fault", "a full-lever move past one turn of the trajectory ring, then a fault (stale "
                 "strain) that resets the reference: every ring slot cleared",
-                dict(length_m=30.0, payload_kg=100.0, start_angle_deg=30.0, duration_s=9.0,
-                     lever=lever_move(1.0, 7.0, 1.0, 9.0, "up_6s")),
+                dict(length_m=30.0, payload_kg=100.0, start_angle_deg=30.0, duration_s=7.0,
+                     lever=lever_move(1.0, 7.0, 1.0, 7.0, "up_6s")),
                 (Event(stale_from, stale_from + 4, set_to(strain_fresh=0)),))
 
 
@@ -245,11 +250,9 @@ def _law_off_edges() -> _Run:
     episodes = [Episode((_stale("strain", 5),), -1.0),
                 Episode(((1, 20, toward("angle", edge, 400)), (21, 35, set_to(angle=edge)),
                          (36, 90, toward("angle", None, 400))), -1.0)]
-    points, events, cycles = episode_blocks(episodes)
-    return _Run("law_off_edges", "law off at -5 deg, full lever down: a fault mid-move (the ramped command "
-                "restarted), the angle exactly at the window's lower edge (the command stopped)",
-                dict(length_m=20.0, payload_kg=100.0, mode="off", start_angle_deg=-5.0,
-                     lever=lever_profile(points, "law_off_edges"), duration_s=cycle_time_s(cycles)), tuple(events))
+    return _episodes("law_off_edges", "law off at -5 deg, full lever down: a fault mid-move (the ramped command "
+                     "restarted), the angle exactly at the window's lower edge (the command stopped)", episodes,
+                     length_m=20.0, payload_kg=100.0, mode="off", start_angle_deg=-5.0)
 
 
 def _law_off_encoder_low() -> _Run:
@@ -259,7 +262,7 @@ def _law_off_encoder_low() -> _Run:
     angle (small), more than a full valve, below the rate limit: the valve clamp holds it."""
     return _Run("law_off_encoder_low", "law off, full lever down from 72 deg, the encoder angle brought down "
                 "to 5 deg: the ramped command passes a full valve (the clamp), below the rate limit",
-                dict(mode="off", start_angle_deg=72.0, duration_s=5.0, lever=lever_move(1.0, 4.0, -1.0, 5.0, "down_3s")),
+                dict(mode="off", start_angle_deg=72.0, duration_s=4.5, lever=lever_move(1.0, 4.0, -1.0, 4.5, "down_3s")),
                 (Event(100, 400, toward("angle", 5_000, 490)),))
 
 
@@ -275,11 +278,11 @@ def _cruise_rounding() -> _Run:
     cruise table entry: at -6.294 deg the cruise fraction is CRUISE[1] interpolated
     (439835122 in Q30) and 592 x it lies within 592 of a half-integer step of 2^30; at
     -10.032 deg the same for -921 (found by searching every angle and lever word)."""
-    events = (*_held_angle(200, 205, -6_294), Event(203, 203, set_to(lever=592)),
-              *_held_angle(600, 605, -10_032), Event(603, 603, set_to(lever=-921)))
+    events = (*_held_angle(100, 105, -6_294), Event(103, 103, set_to(lever=592)),
+              *_held_angle(440, 445, -10_032), Event(443, 443, set_to(lever=-921)))
     return _Run("cruise_rounding", "lever pulses from rest at -6.294 and -10.032 deg, where the command's rounding "
                 "tells a cruise table entry from its neighbour LSB",
-                dict(length_m=20.0, payload_kg=100.0, start_angle_deg=-8.0, lever=_rest_pressed(), duration_s=9.0),
+                dict(length_m=20.0, payload_kg=100.0, start_angle_deg=-8.0, lever=_rest_pressed(), duration_s=5.0),
                 events)
 
 
@@ -289,7 +292,7 @@ def _rate_limit_quotient() -> _Run:
     gives 29049 (found by searching every angle where a full valve exceeds the max rate)."""
     return _Run("rate_limit_quotient", "the rate limit at 72.821 deg, where the limited valve's quotient is within "
                 "2^17 of its integer part: the numerator's exact value",
-                dict(start_angle_deg=72.8, lever=_rest_pressed(), duration_s=4.0),
+                dict(start_angle_deg=72.8, lever=_rest_pressed(), duration_s=2.0),
                 (*_held_angle(100, 140, 72_821), Event(100, 139, set_to(strain=300_000))))
 
 
