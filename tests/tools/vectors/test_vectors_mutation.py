@@ -134,11 +134,15 @@ def test_a_survivor_fails_the_check(controller_vectors: Path, tmp_path: Path,
 @pytest.mark.slow
 def test_an_unmutated_copy_that_fails_stops_the_check(controller_vectors: Path, tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
-    """The sources themselves broken (the rate limit's sign): no mutant is judged, exit 3."""
+    """The sources themselves broken (the limited valve's sign, outside every snippet): no
+    mutant is judged, exit 3."""
     require_gcc()
     sources = mutation.source_files()
     broken = tmp_path / "ladder_cycle.c"
-    broken.write_text(sources["ladder_cycle.c"].read_text().replace(RATE_LIMIT_SIGN, "if (rate_target > 0) {"))
+    negated = "valve_target = fxp_neg_sat(st, valve_target, 32);"
+    text = sources["ladder_cycle.c"].read_text()
+    assert negated in text
+    broken.write_text(text.replace(negated, "valve_target = fxp_sat(st, valve_target, 32);"))
     monkeypatch.setattr(mutation, "source_files", lambda: {**sources, "ladder_cycle.c": broken})
     with pytest.raises(UserError, match=r"the unmutated C twin fails the vectors \(") as raised:
         mutation.run(controller_vectors, tmp_path / "build", ["rate_limit_sign"])
