@@ -161,6 +161,10 @@ def write_sources(folder: Path, mutant: Mutant | None, sources: dict[str, Path])
 def read_vectors(folder: Path) -> list[VectorCase]:
     """The controller's vector cases under ``folder``; UserError when there are none or
     another target made them."""
+    if not folder.is_dir():
+        raise UserError(f"--vectors {folder}: no such folder; give the controller's vectors (the committed "
+                        "reference set, or one written by `ladder vectors generate --target controller "
+                        "--implementation python --out DIR`)")
     try:
         vectors = [read_case(path) for path in find_cases([folder])]
     except OSError as error:
@@ -229,10 +233,12 @@ def select(mutants: Sequence[Mutant], ids: Sequence[str] | None) -> list[Mutant]
 def table(outcomes: Sequence[Outcome]) -> str:
     """One line per mutant: id, class, verdict, what killed it (or why it survived)."""
     width = max(len(outcome.mutant.id) for outcome in outcomes)
-    lines = [f"{'mutant':<{width}}  {'class':<20} {'verdict':<12} killed by (case cycle signal) / reason"]
+    verdict_width = max(len("verdict"), *(len(outcome.verdict) for outcome in outcomes))
+    lines = [f"{'mutant':<{width}}  {'class':<20} {'verdict':<{verdict_width}} killed by (case cycle signal) / reason"]
     for outcome in outcomes:
         detail = outcome.mutant.equivalent if outcome.verdict == "equivalent" else outcome.detail
-        lines.append(f"{outcome.mutant.id:<{width}}  {outcome.mutant.kind:<20} {outcome.verdict:<12} {detail}")
+        lines.append(f"{outcome.mutant.id:<{width}}  {outcome.mutant.kind:<20} {outcome.verdict:<{verdict_width}} "
+                     f"{detail}")
     return "\n".join(lines)
 
 

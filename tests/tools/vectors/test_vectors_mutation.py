@@ -86,6 +86,12 @@ def test_a_mutant_without_a_known_class_is_refused(tmp_path: Path) -> None:
         load_catalogue(path, _sources(tmp_path))
 
 
+def test_missing_vectors_are_a_user_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code = cli.main(["vectors", "mutation", "--vectors", str(tmp_path / "none"), "--quiet"])
+    assert code == 2
+    assert f"--vectors {tmp_path / 'none'}: no such folder" in capsys.readouterr().err
+
+
 def test_a_copy_carries_exactly_the_one_change(tmp_path: Path) -> None:
     sources = _sources(tmp_path)
     (mutant,) = load_catalogue(_catalogue(tmp_path, "int f(int x) { return x > 0; }", "int f(int x) { return 1; }"),

@@ -262,7 +262,8 @@ def _law_off_encoder_low() -> _Run:
     angle (small), more than a full valve, below the rate limit: the valve clamp holds it."""
     return _Run("law_off_encoder_low", "law off, full lever down from 72 deg, the encoder angle brought down "
                 "to 5 deg: the ramped command passes a full valve (the clamp), below the rate limit",
-                dict(mode="off", start_angle_deg=72.0, duration_s=4.5, lever=lever_move(1.0, 4.0, -1.0, 4.5, "down_3s")),
+                dict(mode="off", start_angle_deg=72.0, duration_s=4.5,
+                     lever=lever_move(1.0, 4.0, -1.0, 4.5, "down_3s")),
                 (Event(100, 400, toward("angle", 5_000, 490)),))
 
 
