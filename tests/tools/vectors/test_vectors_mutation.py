@@ -92,6 +92,11 @@ def test_missing_vectors_are_a_user_error(tmp_path: Path, capsys: pytest.Capture
     assert f"--vectors {tmp_path / 'none'}: no such folder" in capsys.readouterr().err
 
 
+def test_an_unknown_mutant_id_is_a_user_error(capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["vectors", "mutation", "--mutant", "no_such_mutant", "--quiet"]) == 2
+    assert "--mutant no_such_mutant: no such mutant in the catalogue" in capsys.readouterr().err
+
+
 def test_a_copy_carries_exactly_the_one_change(tmp_path: Path) -> None:
     sources = _sources(tmp_path)
     (mutant,) = load_catalogue(_catalogue(tmp_path, "int f(int x) { return x > 0; }", "int f(int x) { return 1; }"),
