@@ -1,6 +1,6 @@
 """Mutation check of the C twin (tools/vectors/mutation.py, `ladder vectors mutation`):
 the committed catalogue well-formed against today's sources, a bad catalogue reported by
-mutant, file and snippet, and the runner on a handful of mutants (slow)."""
+mutant, file and snippet, verify's fail_fast, and the runner on a handful of mutants (slow)."""
 from __future__ import annotations
 
 import re
@@ -12,10 +12,10 @@ import pytest
 from tools import cli
 from tools.errors import UserError
 from tools.vectors import mutation
-from tools.vectors.engine import generate
+from tools.vectors.engine import generate, verify
 from tools.vectors.mutation import load_catalogue, write_sources
 from tools.vectors.targets import TARGETS
-from vectors_support import require_gcc
+from vectors_support import TiesToEvenIir, require_gcc
 
 #: the mutants that survived the vectors before issue 13's cases (its text names them)
 ISSUE_SURVIVORS = ("rate_limit_sign", "accel_limit_up", "recovery_ignores_valve",
@@ -169,3 +169,13 @@ def test_a_stillborn_mutant_is_a_catalogue_error(controller_vectors: Path, tmp_p
         mutation.run(controller_vectors, tmp_path / "build", None, catalogue=catalogue)
     assert raised.value.exit_code == 2
     assert re.search(r"^m1 +limit +STILLBORN +.*error:", capsys.readouterr().out, re.MULTILINE)
+
+
+def test_fail_fast_stops_at_the_first_failing_case(iir_vectors: list[Path]) -> None:
+    """verify's fail_fast (the mutation runner's): the cases up to the first failing one,
+    the same verdicts as a full run on those."""
+    full = verify(iir_vectors, TiesToEvenIir())
+    first_failing = next(index for index, result in enumerate(full.results) if not result.passed)
+    assert first_failing < len(full.results) - 1, "the ties-to-even double must fail before the last case"
+    fast = verify(iir_vectors, TiesToEvenIir(), fail_fast=True)
+    assert fast.results == full.results[:first_failing + 1]
