@@ -6,6 +6,7 @@ an implementation against them (docs/vectors.md).
   ladder vectors verify --implementation ./my_harness        # the committed sets
   ladder vectors regenerate                                  # their outputs, from their inputs
   ladder vectors coverage --build-dir build/coverage
+  ladder vectors mutation --vectors DIR --build-dir build/mutation
 
 --implementation is python (the target's Python reference), c (its C harness, built
 with gcc) or the command line of any harness that speaks the line protocol.
@@ -83,6 +84,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     measure.add_argument("--vectors", type=Path, metavar="DIR",
                          help="the controller vectors to measure (default: the committed set, "
                               f"{_committed_text()})")
+    mutate = actions.add_parser("mutation", help="mutation check of the C twin by the controller vectors",
+                                description="Applies each mutant of tools/vectors/mutants.toml alone to a copy of "
+                                            "the C twin, builds it and verifies it against the controller vectors "
+                                            "(docs/vectors.md); exit 1 when a mutant not listed equivalent "
+                                            "survives.")
+    mutate.add_argument("--vectors", type=Path, metavar="DIR", default=None,
+                        help="the controller vectors (default: the committed set, "
+                             f"{_committed_text()})")
+    mutate.add_argument("--build-dir", type=Path, metavar="DIR",
+                        help="folder for the mutants' copies and builds (one folder each, replaced; default: a "
+                             "temporary folder)")
+    mutate.add_argument("--mutant", action="append", dest="mutants", metavar="ID",
+                        help="only this mutant (repeatable; default all)")
+    progress.add_quiet_argument(mutate)
     for action in (make, check, again):
         action.add_argument("--timeout", type=argtypes.positive_seconds, default=10.0, metavar="S",
                             help="seconds a harness may take per answer (default 10)")
@@ -97,7 +112,8 @@ def main(args: argparse.Namespace) -> int:
         from tools.vectors import coverage  # gcovr and the builds: only for this action
 
         return coverage.run(args.build_dir, args.vectors)
-    return {"generate": _generate, "verify": _verify, "regenerate": _regenerate}[args.action](args)
+    actions = {"generate": _generate, "verify": _verify, "regenerate": _regenerate, "mutation": _mutation}
+    return actions[args.action](args)
 
 
 def _committed_text() -> str:
@@ -186,6 +202,19 @@ def _verify(args: argparse.Namespace) -> int:
                     results=tuple(results[vector.path] for vector in vectors))
     print(report.text())
     return 0 if report.passed else 1
+
+
+def _mutation(args: argparse.Namespace) -> int:
+    from tools.vectors import mutation  # the catalogue and the builds: only for this action
+
+    total = len(args.mutants) if args.mutants else len(mutation.load_catalogue())
+    with progress.bar(total=total + 1, desc="ladder vectors mutation", unit="mutant",
+                      quiet=progress.is_quiet(args)) as shown:
+        def done(mutant_id: str) -> None:
+            shown.set_postfix_str(mutant_id, refresh=False)
+            shown.update(1)
+
+        return mutation.run(args.vectors or mutation.DEFAULT_VECTORS, args.build_dir, args.mutants, done)
 
 
 @contextlib.contextmanager
