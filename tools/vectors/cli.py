@@ -28,7 +28,7 @@ from tools.vectors.format import VectorCase, find_cases, read_case
 from tools.vectors.manifest import MANIFEST_NAME
 from tools.vectors.spec import VectorFormatError
 from tools.vectors.targets import TARGETS, Target, committed_sets, open_implementation
-from tools.vectors.vector_set import is_set, write_index
+from tools.vectors.vector_set import case_folders, is_set, write_index
 
 IMPLEMENTATION_HELP = ("python (the target's Python reference), c (its C harness, built "
                        "with gcc) or a harness command line, e.g. ./build/my_harness")
@@ -158,7 +158,7 @@ def _previous(folder: Path) -> VectorCase | None:
 
 def _remove_stale(folder: Path, generator: str, current: set[str]) -> None:
     """Removes the set's cases of ``generator`` that are no longer among its cases."""
-    for path in find_cases([folder]) if is_set(folder) else []:
+    for path in case_folders(folder):
         if path.name not in current and read_case(path).provenance.generator == generator:
             shutil.rmtree(path)
             print(f"removed {path} (no longer a case of target '{generator}')")

@@ -38,7 +38,7 @@ def write_index(folder: Path) -> Path:
     """Writes (atomically) the index of the case folders now in ``folder``; returns its path."""
     folder = Path(folder)
     entries = []
-    for case in _case_folders(folder):
+    for case in case_folders(folder):
         manifest = Manifest.load(case / MANIFEST_NAME)
         entries.append({"case": case.name, "generator": manifest.text("generator.name"),
                         "cycles": manifest.integer("cycles", low=0),
@@ -59,7 +59,7 @@ def indexed_cases(folder: Path) -> list[Path]:
     path = folder / INDEX_NAME
     entries = _entries(path)
     listed = {entry["case"] for entry in entries}
-    unlisted = sorted(case.name for case in _case_folders(folder) if case.name not in listed)
+    unlisted = sorted(case.name for case in case_folders(folder) if case.name not in listed)
     if unlisted:
         raise VectorFormatError(f"{path}: case folders {unlisted} are not in the index "
                                 f"(added after the set was written); {RESTORE}")
@@ -106,7 +106,8 @@ def _entries(path: Path) -> list[dict[str, Any]]:
     return entries
 
 
-def _case_folders(folder: Path) -> list[Path]:
+def case_folders(folder: Path) -> list[Path]:
+    """The case folders (with a manifest) in ``folder``, listed or not, sorted by name."""
     try:
         return sorted(child for child in folder.iterdir() if (child / MANIFEST_NAME).is_file())
     except OSError as error:

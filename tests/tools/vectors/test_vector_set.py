@@ -164,3 +164,24 @@ def test_recording_the_cases_again_reproduces_the_committed_set(tmp_path: Path) 
                and not line.endswith(INDEX_NAME)]
     assert not changed, "\n".join(changed)
     assert files(out) == files(COMMITTED)
+
+
+def test_a_case_generated_into_a_set_joins_its_index_and_a_dropped_case_leaves_it(tmp_path: Path) -> None:
+    out = tmp_path / "iir"
+    names = [case.name for case in TARGETS["iir_lowpass"].cases(1)]
+    assert ladder("generate", "--target", "iir_lowpass", "--implementation", "python", "--out", out,
+                  "--set", "--case", names[0])[0] == 0
+    code, text, err = ladder("generate", "--target", "iir_lowpass", "--implementation", "python", "--out", out,
+                             "--case", names[1])  # the folder is a set: it stays one
+    assert code == 0, err
+    assert f"wrote {out / names[1]} (" in text and text.rstrip().endswith(f"wrote {out / INDEX_NAME}")
+    assert read_case(out / names[1]).compressed
+    assert [entry["case"] for entry in json.loads((out / INDEX_NAME).read_text())["cases"]] == sorted(names[:2])
+    shutil.copytree(out / names[0], out / "retired")  # a case the target no longer has
+    (out / "retired" / "manifest.json").write_text((out / "retired" / "manifest.json").read_text().replace(
+        f'"case": "{names[0]}"', '"case": "retired"'))
+    code, text, err = ladder("generate", "--target", "iir_lowpass", "--implementation", "python", "--out", out)
+    assert code == 0, err
+    assert f"removed {out / 'retired'} (no longer a case of target 'iir_lowpass')" in text
+    assert not (out / "retired").exists()
+    assert ladder("verify", out, "--implementation", "python")[0] == 0
