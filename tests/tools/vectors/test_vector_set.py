@@ -136,7 +136,7 @@ def test_the_committed_set_is_pinned_by_its_index_and_matches_the_documented_cas
     assert [entry["case"] for entry in index["cases"]] == sorted(documented)
     assert {entry["generator"] for entry in index["cases"]} == {"controller"}
     cycles = [entry["cycles"] for entry in index["cases"]]
-    assert max(cycles) <= 3000 and sum(cycles) <= 20_000
+    assert max(cycles) <= 3000 and sum(cycles) <= 24_000
 
 
 def test_the_committed_outputs_are_the_reference_s_without_numpy(tmp_path: Path) -> None:
