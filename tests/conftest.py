@@ -1,17 +1,26 @@
 """Suite-wide settings and fixtures: BLAS single-threaded (importing tools sets it, before
-numpy is imported); no user python-can configuration; private CAN buses."""
+numpy is imported); no user python-can configuration; private CAN buses; the C builds and the
+controller vectors, made once per test run and shared by the pytest-xdist workers."""
 from __future__ import annotations
 
 import tools  # noqa: F401 (tools/__init__.py: BLAS_THREADS; selects the compiled builds)
 
+import contextlib
+import io
 import itertools
 import os
-from collections.abc import Callable, Iterator
+import shutil
+from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
 
 import can
 import pytest
+from filelock import FileLock
 
+import tools.cli
 from can_io.bus import open_bus
+from toolchain_support import require_toolchain
+from tools.vectors.targets import cached_c_harness
 
 _ports = itertools.count(0)
 
@@ -47,3 +56,43 @@ def bus_pair(request: pytest.FixtureRequest) -> Iterator[Callable[..., tuple[can
     yield make
     for bus in opened:
         bus.shutdown()
+
+
+def run_shared_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The folder of this test run that every pytest-xdist worker sees (each worker's own
+    basetemp is a popen-gwN folder inside it); without xdist, the run's basetemp."""
+    basetemp = tmp_path_factory.getbasetemp()
+    return basetemp.parent if os.environ.get("PYTEST_XDIST_WORKER") else basetemp
+
+
+@pytest.fixture(scope="session")
+def c_build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+    """``c_build(source, flags=("-O2",), compiler="gcc")``: the harness built once per test run
+    (tools.vectors.targets.cached_c_harness, keyed by the hash of its inputs), whichever test
+    or worker asks first; a compiler missing here fails or skips the test (toolchain_support)."""
+    cache = run_shared_dir(tmp_path_factory) / "c-builds"
+
+    def build(source: Path, flags: Sequence[str] = ("-O2",), compiler: str = "gcc") -> Path:
+        require_toolchain(compiler, flags)
+        return cached_c_harness(source, cache, flags, compiler)
+    return build
+
+
+@pytest.fixture(scope="session")
+def controller_vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The controller's vector set, one folder per case; read-only. Generated once per test run
+    by the Python reference (`ladder vectors generate --target controller --implementation
+    python`, in process: the imported build) into a temporary name renamed into place."""
+    shared = run_shared_dir(tmp_path_factory)
+    vectors = shared / "controller-vectors"
+    with FileLock(shared / "controller-vectors.lock"):
+        if not vectors.exists():
+            partial = shared / "controller-vectors.partial"
+            shutil.rmtree(partial, ignore_errors=True)
+            out, err = io.StringIO(), io.StringIO()
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                code = tools.cli.main(["vectors", "generate", "--target", "controller", "--implementation",
+                                       "python", "--out", str(partial)])
+            assert code == 0, err.getvalue()
+            partial.rename(vectors)
+    return vectors

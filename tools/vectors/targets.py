@@ -2,6 +2,9 @@
 choice (``python``, ``c`` or a harness command line) becomes something to run."""
 from __future__ import annotations
 
+import functools
+import hashlib
+import os
 import shlex
 import shutil
 import subprocess
@@ -10,6 +13,8 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+
+from filelock import FileLock
 
 import firmware_ref
 from tools.tables.files import GENERATED_DIR
@@ -57,22 +62,63 @@ TARGETS: dict[str, Target] = {
 }
 
 
-def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",)) -> Path:
-    """Compiles a harness with gcc, strict C99 plus ``flags``, against fxp_ops.h and the
-    generated tables; returns the executable. Raises ImplementationError when gcc is
-    missing or fails."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        raise ImplementationError("gcc not found on PATH: '--implementation c' compiles "
-                                  f"{source.name}; install gcc (Debian: apt-get install gcc) "
-                                  "or pass the path of a built harness")
+def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",),
+                    compiler: str = "gcc") -> Path:
+    """Compiles a harness with ``compiler`` (gcc or clang), strict C99 plus ``flags``, against
+    fxp_ops.h and the generated tables; returns the executable. Raises ImplementationError
+    when the compiler is missing or fails."""
     executable = Path(out_dir) / source.stem
-    command = [gcc, *STRICT_C99, *flags, *C_INCLUDE_FLAGS, str(source), "-o", str(executable)]
+    _compile(_compiler_path(compiler, source), source, flags, ["-o", str(executable)])
+    return executable
+
+
+def cached_c_harness(source: Path, cache_dir: Path, flags: Sequence[str] = ("-O2",),
+                     compiler: str = "gcc") -> Path:
+    """``build_c_harness`` once per distinct build: the executable lives in ``cache_dir`` under
+    the hash of its inputs (the compiler's identity, ``flags`` and the preprocessed translation
+    unit: the source with every header and ``-include`` file it reads). Concurrent callers
+    (pytest-xdist workers) share it: a file lock makes one of them compile, into a temporary
+    name renamed into place, so no caller ever sees a half-written executable."""
+    path = _compiler_path(compiler, source)
+    preprocessed = _compile(path, source, flags, ["-E"])
+    digest = hashlib.sha256("\0".join([*_compiler_identity(path), *flags, preprocessed]).encode())
+    folder = Path(cache_dir) / f"{source.stem}-{compiler}-{digest.hexdigest()[:16]}"
+    executable = folder / source.stem
+    folder.mkdir(parents=True, exist_ok=True)
+    with FileLock(folder.with_suffix(".lock")):
+        if not executable.exists():
+            partial = folder / f".{source.stem}.partial"
+            _compile(path, source, flags, ["-o", str(partial)])
+            os.replace(partial, executable)
+    return executable
+
+
+def _compiler_path(compiler: str, source: Path) -> str:
+    path = shutil.which(compiler)
+    if path is None:
+        raise ImplementationError(f"{compiler} not found on PATH: '--implementation c' compiles "
+                                  f"{source.name}; install {compiler} (Debian: apt-get install {compiler}; "
+                                  "all the C targets: bash tools/toolchains/install.sh) or pass the path "
+                                  "of a built harness")
+    return path
+
+
+@functools.cache
+def _compiler_identity(path: str) -> tuple[str, str]:
+    """(resolved path, first line of ``--version``): a cache key part that changes with the compiler."""
+    version = subprocess.run([path, "--version"], capture_output=True, text=True, check=False).stdout
+    return os.path.realpath(path), version.partition("\n")[0]
+
+
+def _compile(path: str, source: Path, flags: Sequence[str], output: Sequence[str]) -> str:
+    """Runs the compiler on ``source`` with the strict flags, ``flags`` and ``output`` (``-o FILE``
+    or ``-E``); returns its standard output."""
+    command = [path, *STRICT_C99, *flags, *C_INCLUDE_FLAGS, str(source), *output]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
-        raise ImplementationError(f"gcc failed on {source} (exit status {result.returncode}):"
+        raise ImplementationError(f"{Path(path).name} failed on {source} (exit status {result.returncode}):"
                                   f"\n{result.stderr.strip()}")
-    return executable
+    return result.stdout
 
 
 @contextmanager

@@ -31,7 +31,7 @@ from tools.vectors.controller import SPEC, ControllerCycle
 from tools.vectors.engine import first_divergence
 from tools.vectors.format import Case, format_row
 from tools.vectors.protocol import Executable, run_case
-from tools.vectors.targets import C_INCLUDE_FLAGS, STRICT_C99, build_c_harness, makefile_flags
+from tools.vectors.targets import C_INCLUDE_FLAGS, STRICT_C99, makefile_flags
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 HARNESS = C_DIR / "ladder_harness.c"
@@ -52,9 +52,9 @@ def gcc() -> str:
 
 
 @pytest.fixture(scope="module", params=sorted(BUILDS))
-def built(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
-    gcc()
-    return build_c_harness(HARNESS, tmp_path_factory.mktemp(request.param), BUILDS[request.param])
+def built(request: pytest.FixtureRequest, c_build) -> Path:
+    """The harness of each build, built once per test run (tests/conftest.py)."""
+    return c_build(HARNESS, BUILDS[request.param])
 
 
 @pytest.fixture(scope="module")

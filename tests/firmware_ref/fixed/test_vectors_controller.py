@@ -1,8 +1,8 @@
 """The controller's bit-exact test vectors (target ``controller``, tools/vectors/controller.py).
 
 Through the ``ladder vectors`` command: generating twice gives identical files; the
-Python reference and the C twin (gcc -O2, -O0, -O1, -O3, -Os and -fsanitize=undefined,address)
-pass every output of every cycle of every case (exit 0); a C build whose shr_round calls in
+Python reference and the C twin (gcc -O2, -O0, -O1, -O3, -Os and -fsanitize=undefined,address; gcc -m32
+-O2 and -O0; clang -O2, -O0 and -O3) pass every output of every cycle of every case (exit 0); a C build whose shr_round calls in
 the cycle round ties toward -inf instead of +inf fails (exit 1), each failing case reported with its first
 divergence (cycle, signal, expected/actual hex, LSB difference) as the vector files hold
 it. The case list is the one documented in docs/c_twin.md, and each case exercises what
@@ -24,7 +24,6 @@ from firmware_ref.fixed import state_machine as sm
 from firmware_ref.generated.fixed_schedule import ANGLE_WINDOW, LENGTH_AXIS, LOAD_AXIS
 from tools.vectors.controller import BLOCK_CYCLES, LEAD_CYCLES, SPEC
 from tools.vectors.format import read_case
-from tools.vectors.targets import build_c_harness
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 DOC = Path(__file__).resolve().parents[3] / "docs" / "c_twin.md"
@@ -53,12 +52,9 @@ def ladder(*args: object) -> tuple[int, str, str]:
 
 
 @pytest.fixture(scope="module")
-def vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("controller") / "vectors"
-    code, text, err = ladder("generate", "--target", "controller", "--implementation", "python", "--out", out)
-    assert code == 0, err
-    assert text.count("wrote") == len(list(out.iterdir()))
-    return out
+def vectors(controller_vectors: Path) -> Path:
+    """The controller's vector set (tests/conftest.py: generated once per test run)."""
+    return controller_vectors
 
 
 @pytest.fixture(scope="module")
@@ -78,8 +74,9 @@ def files(folder: Path) -> dict[str, bytes]:
 
 
 def test_generating_twice_gives_identical_files(vectors: Path, tmp_path: Path) -> None:
-    code, _, err = ladder("generate", "--target", "controller", "--implementation", "python", "--out", tmp_path)
+    code, text, err = ladder("generate", "--target", "controller", "--implementation", "python", "--out", tmp_path)
     assert code == 0, err
+    assert text.count("wrote") == len(list(tmp_path.iterdir()))
     assert files(tmp_path) == files(vectors)
 
 
@@ -90,22 +87,31 @@ def test_the_reference_and_the_c_twin_pass_every_vector(vectors: Path, implement
     assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
 
 
-@pytest.mark.parametrize("flags", [SANITIZE, ("-O0",), ("-O1",), ("-O3",), ("-Os",)],
-                         ids=["sanitized", "O0", "O1", "O3", "Os"])
-def test_the_c_twin_passes_every_vector_at_every_optimization_level(vectors: Path, tmp_path: Path,
-                                                                     flags: tuple[str, ...]) -> None:
-    """The firmware team's builds (-O2 above): no result may depend on the optimizer (undefined
+#: (compiler, flags) of the firmware team's builds besides gcc -O2 (above): the optimization
+#: levels, sanitized, 32-bit x86 (gcc-multilib) and clang (docs/c_twin.md, "Targets")
+BUILDS = {"sanitized": ("gcc", SANITIZE), "O0": ("gcc", ("-O0",)), "O1": ("gcc", ("-O1",)),
+          "O3": ("gcc", ("-O3",)), "Os": ("gcc", ("-Os",)),
+          "m32-O2": ("gcc", ("-m32", "-O2")), "m32-O0": ("gcc", ("-m32", "-O0")),
+          "clang-O2": ("clang", ("-O2",)), "clang-O0": ("clang", ("-O0",)), "clang-O3": ("clang", ("-O3",))}
+ELF_CLASS = {1: "32-bit", 2: "64-bit"}  # e_ident[EI_CLASS], byte 4 of an ELF file
+
+
+@pytest.mark.parametrize(("compiler", "flags"), BUILDS.values(), ids=BUILDS.keys())
+def test_the_c_twin_passes_every_vector_on_every_build(vectors: Path, c_build, compiler: str,
+                                                       flags: tuple[str, ...]) -> None:
+    """No result may depend on the optimizer, the word size or the compiler (undefined
     behaviour would show here first; the sanitized build names it)."""
-    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, flags)
+    harness = c_build(C_DIR / "ladder_harness.c", flags, compiler)
+    assert ELF_CLASS[harness.read_bytes()[4]] == ("32-bit" if "-m32" in flags else "64-bit")
     code, text, err = ladder("verify", vectors, "--implementation", harness)
     assert code == 0, text + err
     assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
 
 
-def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_path: Path) -> None:
+def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_path: Path, c_build) -> None:
     perturbation = tmp_path / "ties_down.h"
     perturbation.write_text(PERTURBATION, encoding="ascii")
-    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, ("-O2", "-include", str(perturbation)))
+    harness = c_build(C_DIR / "ladder_harness.c", ("-O2", "-include", str(perturbation)))
     code, text, _ = ladder("verify", vectors, "--implementation", harness)
     assert code == 1
     failures = [FAIL_LINE.fullmatch(line) for line in text.splitlines() if line.startswith("FAIL")]

@@ -7,8 +7,7 @@ from pathlib import Path
 import pytest
 
 from tools.vectors import generate
-from vectors_support import require_gcc
-from tools.vectors.targets import TARGETS, Target, build_c_harness
+from tools.vectors.targets import TARGETS, Target
 
 SANITIZE = ("-O1", "-g", "-fsanitize=undefined,address", "-fno-sanitize-recover=all")
 
@@ -35,9 +34,6 @@ def case_copy(iir_vectors: list[Path], tmp_path: Path):
 
 
 @pytest.fixture(scope="session", params=["O2", "sanitized"])
-def c_harness(request: pytest.FixtureRequest, iir: Target,
-              tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """harness_example.c built with the strict C99 flags, plain -O2 and sanitized."""
-    require_gcc()
-    flags = ("-O2",) if request.param == "O2" else SANITIZE
-    return build_c_harness(iir.c_harness, tmp_path_factory.mktemp(request.param), flags)
+def c_harness(request: pytest.FixtureRequest, iir: Target, c_build) -> Path:
+    """harness_example.c built with the strict C99 flags, plain -O2 and sanitized, once per test run."""
+    return c_build(iir.c_harness, ("-O2",) if request.param == "O2" else SANITIZE)

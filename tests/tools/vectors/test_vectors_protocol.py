@@ -15,7 +15,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from vectors_support import double_command, require_gcc
+from vectors_support import double_command
 from tools.vectors import Case, Executable, ImplementationError, verify
 from tools.vectors.harness import serve
 from tools.vectors.iir import SPEC, IirLowpass
@@ -62,9 +62,8 @@ def iir_cases(draw: st.DrawFn) -> Case:
 
 
 @pytest.fixture(scope="module")
-def c_session(iir: Target, tmp_path_factory: pytest.TempPathFactory):
-    require_gcc()
-    executable = build_c_harness(iir.c_harness, tmp_path_factory.mktemp("twin"))
+def c_session(iir: Target, c_build):
+    executable = c_build(iir.c_harness)
     with Executable([str(executable)], timeout_s=10) as harness:
         yield harness
 
