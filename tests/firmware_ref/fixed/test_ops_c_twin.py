@@ -6,6 +6,7 @@ pipe; its output must equal the Python reference's, counters included.
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import itertools
 import re
@@ -35,6 +36,9 @@ OP_NAMES = ["sat", "sat_unsigned", "shr_floor", "shr_round", "shl_sat", "mul_req
             "mac2", "mac3", "requant", "dot2_requant", "dot3_requant", "interp2", "interp_table"]
 #: the runner takes interp_table's table last, after its length: x origin shift n t0 .. t(n-1)
 MAX_TABLE = 32  # test_ops.c
+#: calls a batch (Runner.call_many): their answers, at most 4 int64 results and 3 counters of
+#: about 20 characters each, stay below the 64 KiB of a Linux pipe
+BATCH_LINES = 256
 
 I32_EDGES = [INT32_MIN, INT32_MIN + 1, -(1 << 30), -65536, -32769, -32768, -3, -2, -1,
              0, 1, 2, 3, 32767, 32768, 65535, 1 << 30, INT32_MAX - 1, INT32_MAX]
@@ -68,14 +72,21 @@ class Runner:
                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                         text=True, bufsize=1)
 
-    def call(self, line: str) -> str:
-        self.process.stdin.write(line + "\n")
+    def call_many(self, lines: list[str]) -> list[str]:
+        """The answers to ``lines``, sent as one write (at most BATCH_LINES lines: their answers
+        fit in the pipe, so the runner never blocks on its output while we still write)."""
+        assert len(lines) <= BATCH_LINES
+        self.process.stdin.write("".join(line + "\n" for line in lines))
         self.process.stdin.flush()
-        answer = self.process.stdout.readline()
-        if not answer:
-            self.process.wait(timeout=10)
-            pytest.fail(f"C runner died on {line!r}: {self.process.stderr.read()}")
-        return answer.strip()
+        answers = []
+        for line in lines:
+            answer = self.process.stdout.readline()
+            if not answer:
+                self.process.wait(timeout=10)
+                pytest.fail(f"C runner died on {line!r} (or a line before it in its batch): "
+                            f"{self.process.stderr.read()}")
+            answers.append(answer.strip())
+        return answers
 
     def close(self) -> str:
         """Ends the process; returns its stderr (must be empty)."""
@@ -85,6 +96,12 @@ class Runner:
         self.process.stdout.close()
         self.process.stderr.close()
         return stderr
+
+
+@functools.cache
+def _takes_counter(op: str) -> bool:
+    """Whether ops.<op> takes the saturation counter first (inspected once per op: 60 us a call)."""
+    return next(iter(inspect.signature(getattr(ops, op)).parameters)) == "st"
 
 
 class Mirror:
@@ -109,7 +126,7 @@ class Mirror:
             results = [ops.interp_table(self.counter, tuple(table), x, origin, shift)]
         else:
             function = getattr(ops, op)
-            if next(iter(inspect.signature(function).parameters)) == "st":
+            if _takes_counter(op):
                 result = function(self.counter, *args)
             else:
                 result = function(*args)
@@ -141,11 +158,15 @@ class Mirror:
 
 
 def compare(runner: Runner, calls: list[tuple[str, tuple[int, ...]]]) -> None:
-    """Every call through both implementations, starting from zero counters."""
+    """Every call through both implementations, starting from zero counters; the C runner's
+    answers are read a batch at a time (one pipe round trip per batch, not per call)."""
     mirror = Mirror()
-    for op, args in [("set_counter", (0, 0, 0)), *calls]:
-        line = " ".join([op, *map(str, args)])
-        assert runner.call(line) == mirror.expected(op, args), f"on `{line}`"
+    calls = [("set_counter", (0, 0, 0)), *calls]
+    for start in range(0, len(calls), BATCH_LINES):
+        batch = calls[start:start + BATCH_LINES]
+        lines = [" ".join([op, *map(str, args)]) for op, args in batch]
+        for line, answer, (op, args) in zip(lines, runner.call_many(lines), batch):
+            assert answer == mirror.expected(op, args), f"on `{line}`"
 
 
 @pytest.fixture(scope="module", params=sorted(BUILDS))
