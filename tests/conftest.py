@@ -20,6 +20,7 @@ from filelock import FileLock
 import tools.cli
 from can_io.bus import open_bus
 from toolchain_support import require_toolchain
+from tools.vectors.format import VectorCase, read_case
 from tools.vectors.targets import cached_c_harness
 
 _ports = itertools.count(0)
@@ -96,3 +97,10 @@ def controller_vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
             assert code == 0, err.getvalue()
             partial.rename(vectors)
     return vectors
+
+
+@pytest.fixture(scope="session")
+def controller_cases(controller_vectors: Path) -> dict[str, VectorCase]:
+    """The controller's cases read once per worker (reading and checking the 15 MB of hex rows
+    takes seconds): case name -> case, in name order; read-only."""
+    return {folder.name: read_case(folder) for folder in sorted(controller_vectors.iterdir())}

@@ -23,7 +23,8 @@ import tools.cli
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.generated.fixed_schedule import ANGLE_WINDOW, LENGTH_AXIS, LOAD_AXIS
 from tools.vectors.controller import BLOCK_CYCLES, LEAD_CYCLES, SPEC
-from tools.vectors.format import read_case
+from tools.vectors.engine import verify
+from tools.vectors.protocol import Executable
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 DOC = Path(__file__).resolve().parents[3] / "docs" / "c_twin.md"
@@ -58,12 +59,11 @@ def vectors(controller_vectors: Path) -> Path:
 
 
 @pytest.fixture(scope="module")
-def outputs(vectors: Path) -> dict[str, tuple[dict[str, list[int]], dict[str, list[int]]]]:
+def outputs(controller_cases) -> dict[str, tuple[dict[str, list[int]], dict[str, list[int]]]]:
     """case -> (output columns, input columns), values per cycle."""
     table = {}
-    for folder in sorted(vectors.iterdir()):
-        vector = read_case(folder)
-        table[folder.name] = tuple({column.name: [row[index] for row in rows] for index, column in enumerate(columns)}
+    for name, vector in controller_cases.items():
+        table[name] = tuple({column.name: [row[index] for row in rows] for index, column in enumerate(columns)}
                                    for columns, rows in ((SPEC.outputs, vector.outputs),
                                                          (SPEC.inputs, vector.case.inputs)))
     return table
@@ -97,18 +97,21 @@ ELF_CLASS = {1: "32-bit", 2: "64-bit"}  # e_ident[EI_CLASS], byte 4 of an ELF fi
 
 
 @pytest.mark.parametrize(("compiler", "flags"), BUILDS.values(), ids=BUILDS.keys())
-def test_the_c_twin_passes_every_vector_on_every_build(vectors: Path, c_build, compiler: str,
+def test_the_c_twin_passes_every_vector_on_every_build(controller_cases, c_build, compiler: str,
                                                        flags: tuple[str, ...]) -> None:
     """No result may depend on the optimizer, the word size or the compiler (undefined
-    behaviour would show here first; the sanitized build names it)."""
+    behaviour would show here first; the sanitized build names it). Verified with the engine
+    of `ladder vectors verify` (tools.vectors.engine.verify) on the cases read once; the command
+    itself is tested above."""
     harness = c_build(C_DIR / "ladder_harness.c", flags, compiler)
     assert ELF_CLASS[harness.read_bytes()[4]] == ("32-bit" if "-m32" in flags else "64-bit")
-    code, text, err = ladder("verify", vectors, "--implementation", harness)
-    assert code == 0, text + err
-    assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
+    with Executable([str(harness)], name=f"{compiler} {' '.join(flags)}") as process:
+        report = verify(controller_cases.values(), process)
+    assert report.passed and len(report.results) == len(controller_cases), report.text()
 
 
-def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_path: Path, c_build) -> None:
+def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, controller_cases, tmp_path: Path,
+                                                            c_build) -> None:
     perturbation = tmp_path / "ties_down.h"
     perturbation.write_text(PERTURBATION, encoding="ascii")
     harness = c_build(C_DIR / "ladder_harness.c", ("-O2", "-include", str(perturbation)))
@@ -118,7 +121,7 @@ def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_pa
     assert failures and all(failures), text
     columns = {column.name: column for column in SPEC.outputs}
     for failure in failures:
-        vector = read_case(vectors / failure["case"])
+        vector = controller_cases[failure["case"]]
         column = columns[failure["signal"]]
         expected = vector.outputs[int(failure["cycle"])][SPEC.outputs.index(column)]
         assert failure["expected"] == column.to_hex(expected)
@@ -128,10 +131,10 @@ def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_pa
                                           f"{len(failures)} failed")
 
 
-def test_the_documented_case_list_is_the_generated_one(vectors: Path) -> None:
+def test_the_documented_case_list_is_the_generated_one(vectors: Path, controller_cases) -> None:
     documented = re.findall(r"^\| `([\w.-]+)` \|", DOC.read_text(encoding="utf-8"), re.M)
     assert sorted(documented) == sorted(path.name for path in vectors.iterdir())
-    cycles = [len(read_case(path).outputs) for path in vectors.iterdir()]
+    cycles = [len(vector.outputs) for vector in controller_cases.values()]
     assert max(cycles) <= 3000 and sum(cycles) <= 20_000
 
 
@@ -149,8 +152,8 @@ def test_the_cases_cover_every_mode_transition_and_fault_bit(outputs) -> None:
     assert max(bin(code).count("1") for code in stale["fault_code"]) >= 2  # a second cause joins in FAULT
 
 
-def test_the_cases_cover_both_observers_and_all_laws(vectors: Path) -> None:
-    params = {tuple(read_case(path).case.params.values()) for path in vectors.iterdir()}
+def test_the_cases_cover_both_observers_and_all_laws(controller_cases) -> None:
+    params = {tuple(vector.case.params.values()) for vector in controller_cases.values()}
     assert {law for law, _ in params} == {0, 1, 2} and {observer for _, observer in params} == {0, 1}
 
 
