@@ -8,8 +8,6 @@ set -euo pipefail
 repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)"
 log="$repo_root/build/browser/install.log"
 
-die() { echo "tools/browser/install.sh: error: $*" >&2; exit 3; }
-
 # file that proves the package is installed -> Debian package
 declare -A needs=(
     [/usr/bin/chromium]=chromium [/usr/bin/chromedriver]=chromium-driver
@@ -19,14 +17,5 @@ missing=()
 for file in "${!needs[@]}"; do
     [ -e "$file" ] || missing+=("${needs[$file]}")
 done
-[ "${#missing[@]}" -eq 0 ] && exit 0
-
-[ "$(id -u)" -eq 0 ] ||
-    die "missing Debian packages: ${missing[*]}; run as root, or: sudo apt-get install ${missing[*]}"
-echo "tools/browser/install.sh: installing Debian packages: ${missing[*]}"
-mkdir -p "$(dirname "$log")"
-export DEBIAN_FRONTEND=noninteractive
-{ apt-get update -q && apt-get install -y -q --no-install-recommends "${missing[@]}"; } >"$log" 2>&1 || {
-    tail -n 20 "$log" >&2
-    die "apt-get install ${missing[*]} failed (no access to Debian's package archive?); log: $log"
-}
+source "$repo_root/tools/debian_packages.sh"
+install_debian_packages tools/browser/install.sh "$log" "${missing[@]}"

@@ -22,17 +22,8 @@ if [ "$(uname -m)" = x86_64 ]; then
 else
     echo "tools/toolchains/install.sh: no gcc -m32 on $(uname -m) (gcc-multilib is x86_64's): its tests skip, and fail under CI=true" >&2
 fi
-[ "${#missing[@]}" -eq 0 ] && exit 0
-
-[ "$(id -u)" -eq 0 ] ||
-    die "missing Debian packages: ${missing[*]}; run as root, or: sudo apt-get install ${missing[*]}"
-echo "tools/toolchains/install.sh: installing Debian packages: ${missing[*]}"
-mkdir -p "$(dirname "$log")"
-export DEBIAN_FRONTEND=noninteractive
-{ apt-get update -q && apt-get install -y -q --no-install-recommends "${missing[@]}"; } >"$log" 2>&1 || {
-    tail -n 20 "$log" >&2
-    die "apt-get install ${missing[*]} failed (no access to Debian's package archive?); log: $log"
-}
+source "$repo_root/tools/debian_packages.sh"
+install_debian_packages tools/toolchains/install.sh "$log" "${missing[@]}"
 if [ "$(uname -m)" = x86_64 ] && ! links_32_bit; then
     die "gcc -m32 still cannot link after installing gcc-multilib; log: $log"
 fi
