@@ -59,19 +59,20 @@ def bus_pair(request: pytest.FixtureRequest) -> Iterator[Callable[..., tuple[can
         bus.shutdown()
 
 
-def run_shared_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_shared_dir(config: pytest.Config, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The folder of this test run that every pytest-xdist worker sees (each worker's own
-    basetemp is a popen-gwN folder inside it); without xdist, the run's basetemp."""
+    basetemp is a popen-gwN folder inside it); without xdist, the run's basetemp. (Not the
+    PYTEST_XDIST_WORKER variable: a pytest that a test starts inherits it.)"""
     basetemp = tmp_path_factory.getbasetemp()
-    return basetemp.parent if os.environ.get("PYTEST_XDIST_WORKER") else basetemp
+    return basetemp.parent if hasattr(config, "workerinput") else basetemp
 
 
 @pytest.fixture(scope="session")
-def c_build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
+def c_build(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
     """``c_build(source, flags=("-O2",), compiler="gcc")``: the harness built once per test run
     (tools.vectors.targets.cached_c_harness, keyed by the hash of its inputs), whichever test
     or worker asks first; a compiler missing here fails or skips the test (toolchain_support)."""
-    cache = run_shared_dir(tmp_path_factory) / "c-builds"
+    cache = run_shared_dir(request.config, tmp_path_factory) / "c-builds"
 
     def build(source: Path, flags: Sequence[str] = ("-O2",), compiler: str = "gcc") -> Path:
         require_toolchain(compiler, flags)
@@ -80,11 +81,11 @@ def c_build(tmp_path_factory: pytest.TempPathFactory) -> Callable[..., Path]:
 
 
 @pytest.fixture(scope="session")
-def controller_vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def controller_vectors(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The controller's vector set, one folder per case; read-only. Generated once per test run
     by the Python reference (`ladder vectors generate --target controller --implementation
     python`, in process: the imported build) into a temporary name renamed into place."""
-    shared = run_shared_dir(tmp_path_factory)
+    shared = run_shared_dir(request.config, tmp_path_factory)
     vectors = shared / "controller-vectors"
     with FileLock(shared / "controller-vectors.lock"):
         if not vectors.exists():

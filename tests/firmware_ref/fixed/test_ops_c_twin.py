@@ -1,8 +1,8 @@
 """Python reference vs C twin: every operator on edge-case and random vectors.
 
 The C vector runner (firmware_ref/c/test_ops.c around fxp_ops.h) is compiled with gcc
-twice, plain -O2 and with -fsanitize=undefined,address, and fed one op a line through a
-pipe; its output must equal the Python reference's, counters included.
+(the strict C99 flags) plain -O2, with -fsanitize=undefined,address and portable, and fed
+one op a line through a pipe; its output must equal the Python reference's, counters included.
 """
 from __future__ import annotations
 
@@ -10,7 +10,6 @@ import functools
 import inspect
 import itertools
 import re
-import shutil
 import subprocess
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,7 +21,7 @@ from hypothesis import strategies as st
 import firmware_ref
 from firmware_ref.fixed import ops
 from firmware_ref.fixed.ops import COUNTER_MAX, INT32_MAX, INT32_MIN, INT64_MAX, INT64_MIN
-from tools.vectors.targets import STRICT_C99, makefile_flags
+from tools.vectors.targets import makefile_flags
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 BUILDS = {
@@ -47,21 +46,6 @@ I64_EDGES = I32_EDGES + [INT64_MIN, INT64_MIN + 1, -(1 << 62), -(1 << 32), 1 << 
 SHIFTS = [0, 1, 2, 15, 16, 31, 32, 62, 63]
 BITS = [1, 2, 8, 16, 24, 31, 32]
 FRAC_BITS = [0, 1, 8, 15, 30]
-
-
-def compile_runner(build: str, out_dir: Path) -> Path:
-    """The vector runner built with the strict C99 flags plus BUILDS[build]."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.fail("gcc not found on PATH: the C twin comparison needs it "
-                    "(Debian: apt-get install gcc); this test never skips")
-    executable = out_dir / f"test_ops_{build}"
-    command = [gcc, *STRICT_C99, *BUILDS[build], f"-I{C_DIR}", str(C_DIR / "test_ops.c"),
-               "-o", str(executable)]
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        pytest.fail(f"gcc failed ({' '.join(command)}):\n{result.stderr}")
-    return executable
 
 
 class Runner:
@@ -170,9 +154,9 @@ def compare(runner: Runner, calls: list[tuple[str, tuple[int, ...]]]) -> None:
 
 
 @pytest.fixture(scope="module", params=sorted(BUILDS))
-def runner(request: pytest.FixtureRequest,
-           tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runner]:
-    executable = compile_runner(request.param, tmp_path_factory.mktemp("c_twin"))
+def runner(request: pytest.FixtureRequest, c_build) -> Iterator[Runner]:
+    """The runner of each build (built once per test run, tests/conftest.py) as one process."""
+    executable = c_build(C_DIR / "test_ops.c", BUILDS[request.param])
     process = Runner(executable)
     yield process
     stderr = process.close()
@@ -356,10 +340,10 @@ def test_random_cases_match(runner: Runner, calls: list[tuple[str, tuple[int, ..
     compare(runner, calls)
 
 
-def test_missing_gcc_fails_loudly(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_missing_gcc_fails_loudly(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, c_build) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(pytest.fail.Exception, match="gcc not found on PATH"):
-        compile_runner("O2", tmp_path)
+    with pytest.raises(pytest.fail.Exception, match="gcc not found on PATH.*never skip"):
+        c_build(C_DIR / "test_ops.c", BUILDS["O2"])
 
 
 def test_header_has_no_floating_point() -> None:
