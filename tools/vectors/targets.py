@@ -1,5 +1,6 @@
-"""The registry of cycles that vectors are made for, and how an ``--implementation``
-choice (``python``, ``c`` or a harness command line) becomes something to run."""
+"""The registry of cycles that vectors are made for, how an ``--implementation``
+choice (``python``, ``c`` or a harness command line) becomes something to run, and the
+C harness builds (``build_c_harness``; ``cached_c_harness``: once per distinct input)."""
 from __future__ import annotations
 
 import functools
