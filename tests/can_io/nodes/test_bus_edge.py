@@ -343,9 +343,9 @@ def test_errors_that_come_and_go_never_end_the_ecu(bus_pair) -> None:
     """ENODEV for 0.15 s, a working bus for 0.05 s, ENODEV for 0.15 s again: 0.3 s of errors, but never
     gone for 0.2 s at a stretch, so the ECU runs to its end."""
     bus, _ = bus_pair("virtual")
+    ecu = make_ecu_node(SCENARIO, CODEC)  # before the clock starts: building it can outlast the windows on a busy machine
+    errors = BusErrors(gone_after_s=0.2)
     now = time.monotonic()
     flaky = BrokenBus(bus, OSError(errno.ENODEV, "No such device"), (now, now + 0.15), (now + 0.2, now + 0.35))
-    ecu = make_ecu_node(SCENARIO, CODEC)
-    errors = BusErrors(gone_after_s=0.2)
     report = run_ecu_realtime(ecu, flaky, duration_s=0.5, errors=errors)  # type: ignore[arg-type]
     assert report.activations == 50 and errors.counts["receive OSError ENODEV"] == flaky.failures > 0
