@@ -20,7 +20,7 @@ from filelock import FileLock
 import tools.cli
 from can_io.bus import open_bus
 from toolchain_support import require_toolchain
-from tools.vectors.format import VectorCase, read_case
+from tools.vectors.format import VectorCase, find_cases, read_case
 from tools.vectors.targets import cached_c_harness
 
 _ports = itertools.count(0)
@@ -104,4 +104,4 @@ def controller_vectors(request: pytest.FixtureRequest, tmp_path_factory: pytest.
 def controller_cases(controller_vectors: Path) -> dict[str, VectorCase]:
     """The controller's cases read once per worker (reading and checking the 15 MB of hex rows
     takes seconds): case name -> case, in name order; read-only."""
-    return {folder.name: read_case(folder) for folder in sorted(controller_vectors.iterdir())}
+    return {folder.name: read_case(folder) for folder in find_cases([controller_vectors])}
