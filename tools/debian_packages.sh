@@ -1,4 +1,4 @@
-# Sourced by the tiers' installers (tools/browser/install.sh, tools/pil/install.sh):
+# Sourced by the installers (tools/browser/install.sh, tools/pil/install.sh, tools/toolchains/install.sh):
 #
 #   install_debian_packages SCRIPT LOG PACKAGE...
 #

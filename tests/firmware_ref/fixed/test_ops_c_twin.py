@@ -1,15 +1,15 @@
 """Python reference vs C twin: every operator on edge-case and random vectors.
 
 The C vector runner (firmware_ref/c/test_ops.c around fxp_ops.h) is compiled with gcc
-twice, plain -O2 and with -fsanitize=undefined,address, and fed one op a line through a
-pipe; its output must equal the Python reference's, counters included.
+(the strict C99 flags) plain -O2, with -fsanitize=undefined,address and portable, and fed
+one op a line through a pipe; its output must equal the Python reference's, counters included.
 """
 from __future__ import annotations
 
+import functools
 import inspect
 import itertools
 import re
-import shutil
 import subprocess
 from collections.abc import Iterator
 from pathlib import Path
@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 import firmware_ref
 from firmware_ref.fixed import ops
 from firmware_ref.fixed.ops import COUNTER_MAX, INT32_MAX, INT32_MIN, INT64_MAX, INT64_MIN
-from tools.vectors.targets import STRICT_C99, makefile_flags
+from tools.vectors.targets import makefile_flags
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 BUILDS = {
@@ -35,6 +35,9 @@ OP_NAMES = ["sat", "sat_unsigned", "shr_floor", "shr_round", "shl_sat", "mul_req
             "mac2", "mac3", "requant", "dot2_requant", "dot3_requant", "interp2", "interp_table"]
 #: the runner takes interp_table's table last, after its length: x origin shift n t0 .. t(n-1)
 MAX_TABLE = 32  # test_ops.c
+#: calls a batch (Runner.call_many): their answers, at most 4 int64 results and 3 counters of
+#: about 20 characters each, stay below the 64 KiB of a Linux pipe
+BATCH_LINES = 256
 
 I32_EDGES = [INT32_MIN, INT32_MIN + 1, -(1 << 30), -65536, -32769, -32768, -3, -2, -1,
              0, 1, 2, 3, 32767, 32768, 65535, 1 << 30, INT32_MAX - 1, INT32_MAX]
@@ -45,21 +48,6 @@ BITS = [1, 2, 8, 16, 24, 31, 32]
 FRAC_BITS = [0, 1, 8, 15, 30]
 
 
-def compile_runner(build: str, out_dir: Path) -> Path:
-    """The vector runner built with the strict C99 flags plus BUILDS[build]."""
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.fail("gcc not found on PATH: the C twin comparison needs it "
-                    "(Debian: apt-get install gcc); this test never skips")
-    executable = out_dir / f"test_ops_{build}"
-    command = [gcc, *STRICT_C99, *BUILDS[build], f"-I{C_DIR}", str(C_DIR / "test_ops.c"),
-               "-o", str(executable)]
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0:
-        pytest.fail(f"gcc failed ({' '.join(command)}):\n{result.stderr}")
-    return executable
-
-
 class Runner:
     """The compiled runner as a persistent process: one line in, one line out."""
 
@@ -68,14 +56,21 @@ class Runner:
                                         stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                         text=True, bufsize=1)
 
-    def call(self, line: str) -> str:
-        self.process.stdin.write(line + "\n")
+    def call_many(self, lines: list[str]) -> list[str]:
+        """The answers to ``lines``, sent as one write (at most BATCH_LINES lines: their answers
+        fit in the pipe, so the runner never blocks on its output while we still write)."""
+        assert len(lines) <= BATCH_LINES
+        self.process.stdin.write("".join(line + "\n" for line in lines))
         self.process.stdin.flush()
-        answer = self.process.stdout.readline()
-        if not answer:
-            self.process.wait(timeout=10)
-            pytest.fail(f"C runner died on {line!r}: {self.process.stderr.read()}")
-        return answer.strip()
+        answers = []
+        for line in lines:
+            answer = self.process.stdout.readline()
+            if not answer:
+                self.process.wait(timeout=10)
+                pytest.fail(f"C runner died on {line!r} (or a line before it in its batch): "
+                            f"{self.process.stderr.read()}")
+            answers.append(answer.strip())
+        return answers
 
     def close(self) -> str:
         """Ends the process; returns its stderr (must be empty)."""
@@ -85,6 +80,12 @@ class Runner:
         self.process.stdout.close()
         self.process.stderr.close()
         return stderr
+
+
+@functools.cache
+def _takes_counter(op: str) -> bool:
+    """Whether ops.<op> takes the saturation counter first (inspected once per op: 60 us a call)."""
+    return next(iter(inspect.signature(getattr(ops, op)).parameters)) == "st"
 
 
 class Mirror:
@@ -109,7 +110,7 @@ class Mirror:
             results = [ops.interp_table(self.counter, tuple(table), x, origin, shift)]
         else:
             function = getattr(ops, op)
-            if next(iter(inspect.signature(function).parameters)) == "st":
+            if _takes_counter(op):
                 result = function(self.counter, *args)
             else:
                 result = function(*args)
@@ -141,17 +142,21 @@ class Mirror:
 
 
 def compare(runner: Runner, calls: list[tuple[str, tuple[int, ...]]]) -> None:
-    """Every call through both implementations, starting from zero counters."""
+    """Every call through both implementations, starting from zero counters; the C runner's
+    answers are read a batch at a time (one pipe round trip per batch, not per call)."""
     mirror = Mirror()
-    for op, args in [("set_counter", (0, 0, 0)), *calls]:
-        line = " ".join([op, *map(str, args)])
-        assert runner.call(line) == mirror.expected(op, args), f"on `{line}`"
+    calls = [("set_counter", (0, 0, 0)), *calls]
+    for start in range(0, len(calls), BATCH_LINES):
+        batch = calls[start:start + BATCH_LINES]
+        lines = [" ".join([op, *map(str, args)]) for op, args in batch]
+        for line, answer, (op, args) in zip(lines, runner.call_many(lines), batch):
+            assert answer == mirror.expected(op, args), f"on `{line}`"
 
 
 @pytest.fixture(scope="module", params=sorted(BUILDS))
-def runner(request: pytest.FixtureRequest,
-           tmp_path_factory: pytest.TempPathFactory) -> Iterator[Runner]:
-    executable = compile_runner(request.param, tmp_path_factory.mktemp("c_twin"))
+def runner(request: pytest.FixtureRequest, c_build) -> Iterator[Runner]:
+    """The runner of each build (built once per test run, tests/conftest.py) as one process."""
+    executable = c_build(C_DIR / "test_ops.c", BUILDS[request.param])
     process = Runner(executable)
     yield process
     stderr = process.close()
@@ -335,10 +340,10 @@ def test_random_cases_match(runner: Runner, calls: list[tuple[str, tuple[int, ..
     compare(runner, calls)
 
 
-def test_missing_gcc_fails_loudly(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+def test_missing_gcc_fails_loudly(monkeypatch: pytest.MonkeyPatch, tmp_path: Path, c_build) -> None:
     monkeypatch.setenv("PATH", str(tmp_path))
-    with pytest.raises(pytest.fail.Exception, match="gcc not found on PATH"):
-        compile_runner("O2", tmp_path)
+    with pytest.raises(pytest.fail.Exception, match="gcc not found on PATH.*never skip"):
+        c_build(C_DIR / "test_ops.c", BUILDS["O2"])
 
 
 def test_header_has_no_floating_point() -> None:

@@ -1,8 +1,8 @@
 """The controller's bit-exact test vectors (target ``controller``, tools/vectors/controller.py).
 
 Through the ``ladder vectors`` command: generating twice gives identical files; the
-Python reference and the C twin (gcc -O2, -O0, -O1, -O3, -Os and -fsanitize=undefined,address)
-pass every output of every cycle of every case (exit 0); a C build whose shr_round calls in
+Python reference and the C twin (gcc -O2, -O0, -O1, -O3, -Os and -fsanitize=undefined,address; gcc -m32
+-O2 and -O0; clang -O2, -O0 and -O3) pass every output of every cycle of every case (exit 0); a C build whose shr_round calls in
 the cycle round ties toward -inf instead of +inf fails (exit 1), each failing case reported with its first
 divergence (cycle, signal, expected/actual hex, LSB difference) as the vector files hold
 it. The case list is the one documented in docs/c_twin.md, and each case exercises what
@@ -23,8 +23,8 @@ import tools.cli
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.generated.fixed_schedule import ANGLE_WINDOW, LENGTH_AXIS, LOAD_AXIS
 from tools.vectors.controller import BLOCK_CYCLES, LEAD_CYCLES, SPEC
-from tools.vectors.format import read_case
-from tools.vectors.targets import build_c_harness
+from tools.vectors.engine import verify
+from tools.vectors.protocol import Executable
 
 C_DIR = Path(firmware_ref.__file__).parent / "c"
 DOC = Path(__file__).resolve().parents[3] / "docs" / "c_twin.md"
@@ -53,79 +53,77 @@ def ladder(*args: object) -> tuple[int, str, str]:
 
 
 @pytest.fixture(scope="module")
-def vectors(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("controller") / "vectors"
-    code, text, err = ladder("generate", "--target", "controller", "--implementation", "python", "--out", out)
-    assert code == 0, err
-    assert text.count("wrote") == len(list(out.iterdir()))
-    return out
+def vectors(controller_vectors: Path) -> Path:
+    """The controller's committed vector set (tests/conftest.py)."""
+    return controller_vectors
 
 
 @pytest.fixture(scope="module")
-def outputs(vectors: Path) -> dict[str, tuple[dict[str, list[int]], dict[str, list[int]]]]:
+def outputs(controller_cases) -> dict[str, tuple[dict[str, list[int]], dict[str, list[int]]]]:
     """case -> (output columns, input columns), values per cycle."""
     table = {}
-    for folder in sorted(vectors.iterdir()):
-        vector = read_case(folder)
-        table[folder.name] = tuple({column.name: [row[index] for row in rows] for index, column in enumerate(columns)}
+    for name, vector in controller_cases.items():
+        table[name] = tuple({column.name: [row[index] for row in rows] for index, column in enumerate(columns)}
                                    for columns, rows in ((SPEC.outputs, vector.outputs),
                                                          (SPEC.inputs, vector.case.inputs)))
     return table
 
 
-def files(folder: Path) -> dict[str, bytes]:
-    return {str(path.relative_to(folder)): path.read_bytes() for path in sorted(folder.rglob("*")) if path.is_file()}
-
-
-def test_generating_twice_gives_identical_files(vectors: Path, tmp_path: Path) -> None:
-    code, _, err = ladder("generate", "--target", "controller", "--implementation", "python", "--out", tmp_path)
-    assert code == 0, err
-    assert files(tmp_path) == files(vectors)
-
-
 @pytest.mark.parametrize("implementation", ["python", "c"])
-def test_the_reference_and_the_c_twin_pass_every_vector(vectors: Path, implementation: str) -> None:
+def test_the_reference_and_the_c_twin_pass_every_vector(vectors: Path, controller_cases, implementation: str) -> None:
     code, text, err = ladder("verify", vectors, "--implementation", implementation)
     assert code == 0, text + err
-    assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
+    assert text.count("PASS ") == len(controller_cases) and "FAIL" not in text
 
 
-@pytest.mark.parametrize("flags", [SANITIZE, ("-O0",), ("-O1",), ("-O3",), ("-Os",)],
-                         ids=["sanitized", "O0", "O1", "O3", "Os"])
-def test_the_c_twin_passes_every_vector_at_every_optimization_level(vectors: Path, tmp_path: Path,
-                                                                     flags: tuple[str, ...]) -> None:
-    """The firmware team's builds (-O2 above): no result may depend on the optimizer (undefined
-    behaviour would show here first; the sanitized build names it)."""
-    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, flags)
-    code, text, err = ladder("verify", vectors, "--implementation", harness)
-    assert code == 0, text + err
-    assert text.count("PASS ") == len(list(vectors.iterdir())) and "FAIL" not in text
+#: (compiler, flags) of the firmware team's builds besides gcc -O2 (above): the optimization
+#: levels, sanitized, 32-bit x86 (gcc-multilib) and clang (docs/c_twin.md, "Targets")
+BUILDS = {"sanitized": ("gcc", SANITIZE), "O0": ("gcc", ("-O0",)), "O1": ("gcc", ("-O1",)),
+          "O3": ("gcc", ("-O3",)), "Os": ("gcc", ("-Os",)),
+          "m32-O2": ("gcc", ("-m32", "-O2")), "m32-O0": ("gcc", ("-m32", "-O0")),
+          "clang-O2": ("clang", ("-O2",)), "clang-O0": ("clang", ("-O0",)), "clang-O3": ("clang", ("-O3",))}
+ELF_CLASS = {1: "32-bit", 2: "64-bit"}  # e_ident[EI_CLASS], byte 4 of an ELF file
 
 
-def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("compiler", "flags"), BUILDS.values(), ids=BUILDS.keys())
+def test_the_c_twin_passes_every_vector_on_every_build(controller_cases, c_build, compiler: str,
+                                                       flags: tuple[str, ...]) -> None:
+    """No result may depend on the optimizer, the word size or the compiler (undefined
+    behaviour would show here first; the sanitized build names it). Verified with the engine
+    of `ladder vectors verify` (tools.vectors.engine.verify) on the cases read once; the command
+    itself is tested above."""
+    harness = c_build(C_DIR / "ladder_harness.c", flags, compiler)
+    assert ELF_CLASS[harness.read_bytes()[4]] == ("32-bit" if "-m32" in flags else "64-bit")
+    with Executable([str(harness)], name=f"{compiler} {' '.join(flags)}") as process:
+        report = verify(controller_cases.values(), process)
+    assert report.passed and len(report.results) == len(controller_cases), report.text()
+
+
+def test_a_perturbed_c_build_fails_at_its_first_divergence(vectors: Path, controller_cases, tmp_path: Path,
+                                                            c_build) -> None:
     perturbation = tmp_path / "ties_down.h"
     perturbation.write_text(PERTURBATION, encoding="ascii")
-    harness = build_c_harness(C_DIR / "ladder_harness.c", tmp_path, ("-O2", "-include", str(perturbation)))
+    harness = c_build(C_DIR / "ladder_harness.c", ("-O2", "-include", str(perturbation)))
     code, text, _ = ladder("verify", vectors, "--implementation", harness)
     assert code == 1
     failures = [FAIL_LINE.fullmatch(line) for line in text.splitlines() if line.startswith("FAIL")]
     assert failures and all(failures), text
     columns = {column.name: column for column in SPEC.outputs}
     for failure in failures:
-        vector = read_case(vectors / failure["case"])
+        vector = controller_cases[failure["case"]]
         column = columns[failure["signal"]]
         expected = vector.outputs[int(failure["cycle"])][SPEC.outputs.index(column)]
         assert failure["expected"] == column.to_hex(expected)
         assert int(failure["lsb"]) == column.from_hex(failure["actual"]) - expected != 0
         assert failure["cycles"] == str(len(vector.outputs))
-    assert text.splitlines()[-1].endswith(f"{len(list(vectors.iterdir())) - len(failures)} passed, "
+    assert text.splitlines()[-1].endswith(f"{len(controller_cases) - len(failures)} passed, "
                                           f"{len(failures)} failed")
 
 
-def test_the_documented_case_list_is_the_generated_one(vectors: Path) -> None:
+def test_the_documented_case_list_is_the_committed_one(controller_cases) -> None:
     documented = re.findall(r"^\| `([\w.-]+)` \|", DOC.read_text(encoding="utf-8"), re.M)
-    assert sorted(documented) == sorted(path.name for path in vectors.iterdir())
-    cycles = [len(read_case(path).outputs) for path in vectors.iterdir()]
+    assert sorted(documented) == sorted(controller_cases)
+    cycles = [len(vector.outputs) for vector in controller_cases.values()]
     assert max(cycles) <= 3000 and sum(cycles) <= 24_000
 
 
@@ -143,8 +141,8 @@ def test_the_cases_cover_every_mode_transition_and_fault_bit(outputs) -> None:
     assert max(bin(code).count("1") for code in stale["fault_code"]) >= 2  # a second cause joins in FAULT
 
 
-def test_the_cases_cover_both_observers_and_all_laws(vectors: Path) -> None:
-    params = {tuple(read_case(path).case.params.values()) for path in vectors.iterdir()}
+def test_the_cases_cover_both_observers_and_all_laws(controller_cases) -> None:
+    params = {tuple(vector.case.params.values()) for vector in controller_cases.values()}
     assert {law for law, _ in params} == {0, 1, 2} and {observer for _, observer in params} == {0, 1}
 
 
