@@ -25,8 +25,9 @@ $(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
 run: $(NATIVE)
 	$(BIN)/ladder run
 
+# The suite on every core (pytest-xdist); the tiers below run their own markers.
 test: $(NATIVE)
-	$(BIN)/python -m pytest -q -rs -m "not vcan and not browser"
+	$(BIN)/python -m pytest -q -rs -n auto -m "not vcan and not browser and not pil"
 
 # Real-SocketCAN tier (tests/vcan) on vcan0: this kernel's if it can have one, else a
 # QEMU VM booted once through virtme-ng (docs/vcan.md). Options: VCAN_ARGS="--cpus 2 -- -k candump".
