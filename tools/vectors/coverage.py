@@ -30,7 +30,7 @@ from pathlib import Path
 
 from tools.errors import UserError
 from tools.vectors.engine import verify
-from tools.vectors.format import find_cases
+from tools.vectors.format import VectorCase, find_cases, read_case
 from tools.vectors.protocol import Executable, ImplementationError
 from tools.vectors.targets import C_OPS_DIR, TARGETS, build_c_harness
 
@@ -105,7 +105,7 @@ def reachable_untaken(branches: Sequence[Branch], unreachable: Sequence[Unreacha
             if not branch.taken and (branch.file, branch.line, branch.number) not in listed]
 
 
-def measure(vectors: Sequence[Path], build_dir: Path, flags: Sequence[str]) -> list[Branch]:
+def measure(vectors: Sequence[Path | VectorCase], build_dir: Path, flags: Sequence[str]) -> list[Branch]:
     """Builds the controller harness with ``flags`` into the empty ``build_dir``, runs the
     vectors through it (the only run of that build) and returns gcovr's branches of
     COVERED_SOURCES. A failing vector raises UserError (exit 1)."""
@@ -208,7 +208,7 @@ def run(build_dir: Path | None, vectors_dir: Path | None = None) -> int:
     Bad lists or vectors, failing vectors and missing tools raise UserError,
     VectorFormatError or ImplementationError (``ladder`` prints them as one line)."""
     unreachable = load_unreachable()
-    vectors = find_cases([vectors_dir or TARGETS[TARGET].committed_set])
+    vectors = [read_case(path) for path in find_cases([vectors_dir or TARGETS[TARGET].committed_set])]
     with _build_root(build_dir) as root:
         builds = {}
         for name, flags in zip(BUILD_PARTS, (PER_LINE_FLAGS, AS_BUILT_FLAGS)):

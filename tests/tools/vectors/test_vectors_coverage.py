@@ -67,19 +67,12 @@ def test_the_committed_list_names_lines_that_hold_their_condition() -> None:
 
 
 @pytest.mark.slow
-def test_the_vectors_take_every_reachable_branch(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                                 monkeypatch: pytest.MonkeyPatch, controller_cases) -> None:
-    """The whole measurement (about 30 s): both builds, exit 0 and every reachable branch taken.
-    The vectors are the session's (tests/conftest.py), the set the command would generate
-    (seed 1), already read: not generated and read again."""
+def test_the_vectors_take_every_reachable_branch(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """The whole measurement on the committed set (about 30 s): both builds, exit 0 and every
+    reachable branch taken."""
     require_gcc()
     if importlib.util.find_spec("gcovr") is None:
         pytest.fail("gcovr is not installed: pip install gcovr (the test extra); this test never skips")
-
-    def session_vectors(out_dir: Path, seed: int) -> list:
-        assert seed == 1, "the session's vectors are generated with the default seed 1"
-        return list(controller_cases.values())
-    monkeypatch.setattr(coverage, "generate_vectors", session_vectors)
     assert cli.main(["vectors", "coverage", "--build-dir", str(tmp_path / "coverage")]) == 0
     printed = capsys.readouterr().out
     taken, reachable = map(int, re.search(r"reachable branches taken: (\d+) of (\d+)", printed).groups())
