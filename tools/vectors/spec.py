@@ -182,9 +182,48 @@ def format_row(columns: Sequence[Column], values: Sequence[int]) -> str:
     return " ".join(column.to_hex(value) for column, value in zip(columns, values))
 
 
+class _RowLayout:
+    """What the fast paths of :func:`parse_row` and :func:`range_error` need of one column
+    sequence, computed once: a pattern of the canonical row (fields of exactly their width,
+    one space between), the words a field's top digit can overflow, the signed words, the
+    declared ranges."""
+
+    def __init__(self, columns: Sequence[Column]) -> None:
+        self.columns = columns  # kept alive: the cache is keyed by its id
+        self.pattern = re.compile(" ".join(f"([0-9A-Fa-f]{{{column.width}}})" for column in columns))
+        self.overflowing = tuple((index, 1 << column.word_length) for index, column in enumerate(columns)
+                                 if column.word_length % 4)
+        self.signed = tuple((index, 1 << (column.word_length - 1), 1 << column.word_length)
+                            for index, column in enumerate(columns) if column.signed)
+        self.bounds = tuple((column.minimum, column.maximum) for column in columns)
+
+
+_LAYOUTS: dict[int, _RowLayout] = {}
+
+
+def _layout(columns: Sequence[Column]) -> _RowLayout:
+    layout = _LAYOUTS.get(id(columns))
+    if layout is None or layout.columns is not columns:
+        if len(_LAYOUTS) >= 64:  # many specs (the randomized tests): keep the cache small
+            _LAYOUTS.clear()
+        layout = _LAYOUTS[id(columns)] = _RowLayout(columns)
+    return layout
+
+
 def parse_row(columns: Sequence[Column], text: str) -> tuple[int, ...]:
     """The values of one row (fields separated by spaces or tabs); raises
-    :class:`RowError` on a wrong field count or a bad field. Ranges are not checked."""
+    :class:`RowError` on a wrong field count or a bad field. Ranges are not checked.
+    A canonical row (as written) is parsed in one match; any other goes field by field,
+    which names the first bad field."""
+    layout = _layout(columns)
+    match = layout.pattern.fullmatch(text)
+    if match is not None:
+        values = [int(field, 16) for field in match.groups()]
+        if all(values[index] < limit for index, limit in layout.overflowing):
+            for index, half, modulus in layout.signed:
+                if values[index] >= half:
+                    values[index] -= modulus
+            return tuple(values)
     fields = text.split()
     if len(fields) != len(columns):
         raise RowError(f"{len(fields)} fields, expected {len(columns)} "
@@ -194,6 +233,8 @@ def parse_row(columns: Sequence[Column], text: str) -> tuple[int, ...]:
 
 def range_error(columns: Sequence[Column], values: Sequence[int]) -> RowError | None:
     """The first value outside its column's declared range, as a RowError, or None."""
+    if all(low <= value <= high for (low, high), value in zip(_layout(columns).bounds, values)):
+        return None
     for column, value in zip(columns, values):
         problem = column.range_problem(value)
         if problem:

@@ -17,6 +17,7 @@ from tools.vectors import (
     Case, Column, CycleSpec, Provenance, VectorFormatError, generate, read_case, write_case,
 )
 from tools.vectors.format import find_cases
+from tools.vectors.spec import RowError, format_row, parse_row
 from tools.vectors.targets import Target
 from vectors_support import edit_manifest
 
@@ -56,6 +57,25 @@ def test_fields_are_fixed_width_twos_complement(column: Column, value: int, fiel
 def test_bad_fields_are_refused(column: Column, field: str, problem: str) -> None:
     with pytest.raises(ValueError, match=re.escape(problem)):
         column.from_hex(field)
+
+
+@settings(max_examples=80, deadline=None, derandomize=True)
+@given(data=st.data())
+def test_a_row_parses_the_same_in_one_match_as_field_by_field(data: st.DataObject) -> None:
+    """parse_row's one-match path (a canonical row) and its field-by-field path (any other
+    spacing, lower case) give the same values; a top digit beyond the word is refused by both."""
+    row_columns = data.draw(columns("c", 1))
+    values = tuple(data.draw(st.integers(*column.word_range)) for column in row_columns)
+    canonical = format_row(row_columns, values)
+    spaced = "\t" + "  ".join(field.lower() for field in canonical.split(" ")) + " "
+    assert parse_row(row_columns, canonical) == parse_row(row_columns, spaced) == values
+    odd = [index for index, column in enumerate(row_columns) if column.word_length % 4]
+    if odd:
+        fields = canonical.split(" ")
+        fields[odd[0]] = "F" * row_columns[odd[0]].width
+        for text in (" ".join(fields), "  ".join(fields)):
+            with pytest.raises(RowError, match=f"column '{row_columns[odd[0]].name}': .*does not fit"):
+                parse_row(row_columns, text)
 
 
 @st.composite
