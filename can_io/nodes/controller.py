@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import operator
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from types import MappingProxyType
 from typing import Any, NamedTuple, Protocol
 
@@ -185,11 +185,14 @@ class FixedCycle:
     INIT, STANDBY, ACTIVE, FAULT) decides what to do with stale or implausible inputs.
     Its diagnostics are requantized to the DBC scalings in integers (``can_io.contract.DIAGNOSTICS``).
     ``calibration``: the table values it runs on (``firmware_ref.fixed.calibration``; default:
-    the committed tables).
+    the committed tables). ``cycle``: another implementation of the same cycle that keeps
+    its own state, ``cycle(inputs) -> outputs`` (the C twin: tools/core/c_cycle.py), run
+    instead of ``firmware_ref.fixed.cycle.step``.
     """
 
     def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig(),
-                 calibration: Calibration = DEFAULT_CALIBRATION) -> None:
+                 calibration: Calibration = DEFAULT_CALIBRATION,
+                 cycle: Callable[[fixed_cycle.Inputs], fixed_cycle.Outputs] | None = None) -> None:
         if config.fixed_k3 is not None:
             raise ValueError("the fixed-point cycle has no fixed_k3 option: its gain is scheduled; "
                              "use the design controller for gain studies")
@@ -217,6 +220,7 @@ class FixedCycle:
         law = {"off": fixed_cycle.LAW_OFF, "feedforward": fixed_cycle.LAW_FEEDFORWARD, "full": fixed_cycle.LAW_FULL}
         observer = {"mimo": fixed_cycle.OBSERVER_MIMO, "paper": fixed_cycle.OBSERVER_PAPER}
         self.config = config
+        self._cycle = cycle
         self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer], calibration)
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = self._mode_names[self._state.mode]
@@ -233,7 +237,11 @@ class FixedCycle:
             row.extend(latched.get(message, before_any))
         for message in self._fresh_messages:
             row.append(1 if fresh[message] else 0)
-        self._state, out = fixed_cycle.step(self._state, fixed_cycle.Inputs(*self._pick_inputs(row)))
+        inputs = fixed_cycle.Inputs(*self._pick_inputs(row))
+        if self._cycle is None:
+            self._state, out = fixed_cycle.step(self._state, inputs)
+        else:
+            out = self._cycle(inputs)
         self.state = state = self._mode_names[out.mode]
         return CycleOutputs(
             out.valve, self._law, out.schedule_clamped == 1, out.saturated == 1, out.saturations,

@@ -19,8 +19,9 @@ from typing import Literal
 #: the controller's tables: generated from the scenario's parameter file, or the committed ones
 Tables = Literal["params", "committed"]
 TABLES: tuple[Tables, ...] = ("params", "committed")
-#: the controller of a run: the fixed-point firmware cycle or the floating-point design controller
-ControllerKind = Literal["fixed", "design"]
-CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("fixed", "design")
+#: the controller of a run: the fixed-point firmware cycle (in Python, or its C twin built as a
+#: shared library: tools/core/c_cycle.py) or the floating-point design controller
+ControllerKind = Literal["fixed", "c", "design"]
+CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("fixed", "c", "design")
 #: the longest run a scenario or a command line may ask for (s): a day of soak test
 MAX_DURATION_S = 24 * 3600.0

@@ -12,6 +12,7 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import can
 
@@ -22,10 +23,16 @@ from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
 from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTrajectory, TxTiming
 from can_io.nodes.sync import RemoteEcu
+from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
+from firmware_ref.fixed.calibration import Calibration
+from tools.core.loop import LAWS, OBSERVERS
 from tools.core.scenario import (
     Scenario, controller_config, design_schedule, end_us, fixed_calibration, make_plant, resolve,
 )
 from tools.errors import UserError
+
+if TYPE_CHECKING:
+    from tools.core.c_cycle import CTwinCycle
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,10 +51,25 @@ def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
     if scenario.controller == "design":
         return DesignCycle(codec, config, design_schedule(scenario))
     resolve(scenario)  # an unknown controller kind is named before the tables are built
+    calibration = fixed_calibration(scenario)
     try:
-        return FixedCycle(codec, config, fixed_calibration(scenario))
+        if scenario.controller == "c":
+            return FixedCycle(codec, config, calibration, c_twin_cycle(scenario, calibration))
+        return FixedCycle(codec, config, calibration)
     except ValueError as error:
         raise UserError(f"scenario: {error}") from None
+
+
+def c_twin_cycle(scenario: Scenario, calibration: Calibration) -> CTwinCycle:
+    """The C twin's cycle for the scenario's law and observer; UserError when the scenario's
+    tables are not the committed ones the C twin is compiled with."""
+    from tools.core.c_cycle import CTwinCycle  # gcc and ctypes: only for this controller
+
+    if calibration != DEFAULT_CALIBRATION:
+        raise UserError("scenario: the C twin runs the committed tables (firmware_ref/generated/ladder_tables.h), "
+                        "and this scenario's tables come from another parameter file; use --tables committed, or "
+                        "`ladder tables generate --params FILE` to make them the committed ones")
+    return CTwinCycle(LAWS[scenario.mode], OBSERVERS[scenario.observer])
 
 
 def make_ecu_node(scenario: Scenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:

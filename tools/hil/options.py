@@ -56,8 +56,8 @@ def add_ecu_timing_argument(parser: argparse.ArgumentParser) -> None:
 def add_controller_arguments(parser: argparse.ArgumentParser) -> argparse._ArgumentGroup:
     group = parser.add_argument_group("controller (the ECU side)")
     group.add_argument("--controller", choices=CONTROLLER_KINDS,
-                       help="the fixed-point firmware cycle or the float design controller (default: the "
-                            "scenario's, else fixed)")
+                       help="the fixed-point firmware cycle (fixed: in Python; c: its C twin, built with gcc "
+                            "as a shared library) or the float design controller (default: the scenario's, else fixed)")
     group.add_argument("--mode", choices=MODES, help="control law (default: the scenario's, else full)")
     group.add_argument("--observer", choices=OBSERVER_VARIANTS,
                        help="disturbance observer variant (default: the scenario's, else mimo)")

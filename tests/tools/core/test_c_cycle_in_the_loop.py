@@ -1,0 +1,87 @@
+"""The C twin in the loop (tools/core/c_cycle.py, ``ladder hil --controller c``): its
+structs mirror ladder_cycle.h; a lock-step run with the C cycle gives the Python fixed-point
+ECU's trace byte for byte, on the paper scenario and through bus faults and a fault
+episode; tables other than the committed ones are refused."""
+from __future__ import annotations
+
+import ctypes
+import re
+from pathlib import Path
+
+import pytest
+
+from can_io.codec import load_codec
+from can_io.nodes.plant import FrameFault
+from can_io.nodes.trace import TraceWriter
+from firmware_ref.fixed import state_machine
+from plant_emulator.params import DEFAULT_PARAMS_PATH
+from tools import cli
+from tools.core.c_cycle import CInputs, COutputs
+from tools.core.nodes import make_controller, run_hil
+from tools.core.scenario import Scenario
+from tools.errors import UserError
+from tools.vectors.targets import C_OPS_DIR
+from toolchain_support import require_toolchain
+
+#: repeats, a bad CRC, a skipped counter, a bad DLC, and a TipGyro silent long enough for a fault
+FAULTS = (FrameFault("TipGyro", "repeat", 1_000_000, 1_200_000), FrameFault("StrainGauge", "crc", 1_500_000, 1_600_000),
+          FrameFault("AngleEncoder", "skip", 2_000_000, 2_100_000), FrameFault("HandLever", "dlc", 2_500_000, 2_560_000),
+          FrameFault("TipGyro", "silent", 3_000_000, 3_300_000), FrameFault("LengthLoad", "silent", 0, 450_000))
+
+
+def declared_fields(struct: str) -> list[tuple[str, int, bool]]:
+    """(name, bits, signed) of the fields of ``typedef struct {...} struct;`` in ladder_cycle.h."""
+    header = (C_OPS_DIR / "ladder_cycle.h").read_text()
+    body = re.search(r"typedef struct \{([^{}]*)\} " + struct + ";", header).group(1)
+    return [(name, int(bits), not unsigned) for unsigned, bits, name in re.findall(r"^\s*(u?)int(\d+)_t\s+(\w+);", body, re.M)]
+
+
+def mirrored_fields(structure: type[ctypes.Structure]) -> list[tuple[str, int, bool]]:
+    return [(name, 8 * ctypes.sizeof(kind), kind(-1).value < 0) for name, kind in structure._fields_]
+
+
+@pytest.mark.parametrize("structure, struct", [(CInputs, "ladder_inputs_t"), (COutputs, "ladder_outputs_t")])
+def test_the_ctypes_structs_mirror_the_header(structure: type[ctypes.Structure], struct: str) -> None:
+    assert mirrored_fields(structure) == declared_fields(struct) != []
+
+
+def trace(path: Path, **scenario: object) -> tuple[bytes, list[int]]:
+    """The candump trace of a lock-step run in memory, and the ECU's state per cycle."""
+    with TraceWriter(path) as writer:
+        result = run_hil(Scenario(**scenario), keep_history=True,
+                         on_delivery=lambda t_us, frame: writer.record(t_us * 1e-6, frame))
+    return path.read_bytes(), [state_machine.MODE_NAMES.index(row.outputs.state) for row in result.ecu.history]
+
+
+@pytest.mark.parametrize("scenario", [
+    dict(),
+    dict(duration_s=4.0, jitter_us=700, faults=FAULTS, seed=3),
+], ids=["paper", "bus_faults"])
+def test_the_c_cycle_gives_the_python_ecu_s_trace_byte_for_byte(tmp_path: Path, scenario: dict) -> None:
+    require_toolchain("gcc", ("-O2",))
+    python_trace, python_states = trace(tmp_path / "fixed.log", controller="fixed", **scenario)
+    c_trace, c_states = trace(tmp_path / "c.log", controller="c", **scenario)
+    assert c_trace == python_trace and c_states == python_states
+    assert state_machine.ACTIVE in c_states
+    if "faults" in scenario:
+        assert state_machine.FAULT in c_states  # the silent gyro: the fault and its recovery ran in C
+
+
+def test_ladder_hil_runs_the_c_cycle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    require_toolchain("gcc", ("-O2",))
+    for controller in ("fixed", "c"):
+        assert cli.main(["hil", "--controller", controller, "--duration", "6", "--trace",
+                         str(tmp_path / f"{controller}.log"), "--quiet"]) == 0
+    assert (tmp_path / "c.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
+    capsys.readouterr()
+
+
+def test_the_c_cycle_refuses_tables_it_was_not_compiled_with(tmp_path: Path) -> None:
+    """A parameter file with another stiffness gives other tables than ladder_tables.h holds."""
+    stiffer = tmp_path / "stiffer.toml"
+    stiffer.write_text(DEFAULT_PARAMS_PATH.read_text().replace("stiffness_scale = 1.0", "stiffness_scale = 1.2", 1))
+    assert stiffer.read_text() != DEFAULT_PARAMS_PATH.read_text()
+    with pytest.raises(UserError, match=r"the C twin runs the committed tables .* use --tables committed"):
+        make_controller(Scenario(controller="c", params_path=stiffer), load_codec())
+    committed = make_controller(Scenario(controller="c", params_path=stiffer, tables="committed"), load_codec())
+    assert committed.config.mode == "full"
