@@ -6,6 +6,8 @@ is required and vcan0 is missing.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 from lockstep_support import recorded_run, run_against_ecu_process, same_run
 
@@ -31,3 +33,14 @@ def test_ecu_process_on_vcan_is_the_memory_run_to_the_bit(vcan_channel: str, in_
     run, _ = run_against_ecu_process(SCENARIO, ["-i", "socketcan", "-c", vcan_channel],
                                      lambda: open_bus("socketcan", vcan_channel), 120, 60)
     assert same_run(run, in_memory)
+
+
+def test_the_c_twin_ecu_process_on_vcan_is_the_memory_run_to_the_bit(vcan_channel: str, in_memory, tmp_path: Path,
+                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """`ladder ecu --controller c`: the C cycle (tools/core/c_cycle.py) behind the ECU node's
+    mailboxes, on the kernel's CAN stack, gives the Python ECU's run in memory to the bit."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))  # the C build's cache: this test's own
+    run, out = run_against_ecu_process(SCENARIO, ["-i", "socketcan", "-c", vcan_channel, "--controller", "c"],
+                                       lambda: open_bus("socketcan", vcan_channel), 120, 60)
+    assert same_run(run, in_memory)
+    assert list((tmp_path / "ladder-ecu" / "c-cycle").iterdir())  # the C twin was built and run
