@@ -221,6 +221,8 @@ class FixedCycle:
         observer = {"mimo": fixed_cycle.OBSERVER_MIMO, "paper": fixed_cycle.OBSERVER_PAPER}
         self.config = config
         self._cycle = cycle
+        #: what runs the cycle, for reports: "FixedCycle", or "FixedCycle: <the cycle's label>"
+        self.label = "FixedCycle" if cycle is None else f"FixedCycle: {getattr(cycle, 'label', type(cycle).__name__)}"
         self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer], calibration)
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = self._mode_names[self._state.mode]

@@ -68,6 +68,8 @@ class CTwinCycle:
     """One C twin state and its cycle: ``cycle(inputs) -> outputs``, the contract of
     ``firmware_ref.fixed.cycle.step`` with the state kept in C."""
 
+    label = "the C twin, firmware_ref/c/ladder_shared.c"
+
     def __init__(self, law: int, observer: int, library: ctypes.CDLL | None = None) -> None:
         if Inputs._fields != tuple(name for name, _ in CInputs._fields_) or \
                 Outputs._fields != tuple(name for name, _ in COutputs._fields_):

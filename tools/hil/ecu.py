@@ -32,7 +32,7 @@ def main(args: argparse.Namespace) -> int:
     ecu = make_ecu_node(setup.controller_scenario(args))
     interface = setup.interface_of(args)
     with setup.opened_buses(args, 1) as (bus,), interrupt.stoppable() as stop:
-        print(f"ladder ecu: ready on {interface} ({type(ecu.controller).__name__})", flush=True)
+        print(f"ladder ecu: ready on {interface} ({output.controller_label(ecu.controller)})", flush=True)
         if args.realtime:
             with output.bus_tap(args.trace, args) as writer, output.wall_clock(args.duration, stop) as covered, \
                     output.realtime_progress("ecu", args.duration, lambda: output.ecu_status(ecu),

@@ -137,9 +137,14 @@ def scenario_line(name: str, scenario: Scenario) -> str:
             f"lever {profile.name}, seed {scenario.seed}, {end_us(scenario) / 1e6:g} s")
 
 
+def controller_label(controller: object) -> str:
+    """What runs the ECU's cycle, for a report line: its ``label``, else its class name."""
+    return str(getattr(controller, "label", type(controller).__name__))
+
+
 def ecu_lines(ecu: EcuNode) -> list[str]:
     counts = ecu.frame_counts()
-    controller = type(ecu.controller).__name__
+    controller = controller_label(ecu.controller)
     state = getattr(ecu.controller, "state", None)
     return [
         f"  ECU ({controller}): {ecu.cycle} cycles{f', final state {state}' if state else ''}",

@@ -69,11 +69,14 @@ def test_the_c_cycle_gives_the_python_ecu_s_trace_byte_for_byte(tmp_path: Path, 
 
 def test_ladder_hil_runs_the_c_cycle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     require_toolchain("gcc", ("-O2",))
+    printed = {}
     for controller in ("fixed", "c"):
         assert cli.main(["hil", "--controller", controller, "--duration", "6", "--trace",
                          str(tmp_path / f"{controller}.log"), "--quiet"]) == 0
+        printed[controller] = capsys.readouterr().out
     assert (tmp_path / "c.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
-    capsys.readouterr()
+    assert "ECU (FixedCycle: the C twin, firmware_ref/c/ladder_shared.c): 600 cycles" in printed["c"]
+    assert "ECU (FixedCycle): 600 cycles" in printed["fixed"]
 
 
 def test_the_c_cycle_refuses_tables_it_was_not_compiled_with(tmp_path: Path) -> None:
