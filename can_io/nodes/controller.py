@@ -185,14 +185,16 @@ class FixedCycle:
     INIT, STANDBY, ACTIVE, FAULT) decides what to do with stale or implausible inputs.
     Its diagnostics are requantized to the DBC scalings in integers (``can_io.contract.DIAGNOSTICS``).
     ``calibration``: the table values it runs on (``firmware_ref.fixed.calibration``; default:
-    the committed tables). ``cycle``: another implementation of the same cycle that keeps
-    its own state, ``cycle(inputs) -> outputs`` (the C twin: tools/core/c_cycle.py), run
-    instead of ``firmware_ref.fixed.cycle.step``.
+    the committed tables). ``implementation``: another implementation of the same cycle,
+    made with the law and observer codes of ``config`` (``implementation(law, observer)``),
+    that keeps its own state and is called ``cycle(inputs) -> outputs`` (the C twin:
+    tools/core/c_cycle.py), run instead of ``firmware_ref.fixed.cycle.step``.
     """
 
     def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig(),
                  calibration: Calibration = DEFAULT_CALIBRATION,
-                 cycle: Callable[[fixed_cycle.Inputs], fixed_cycle.Outputs] | None = None) -> None:
+                 implementation: Callable[[int, int], Callable[[fixed_cycle.Inputs], fixed_cycle.Outputs]]
+                 | None = None) -> None:
         if config.fixed_k3 is not None:
             raise ValueError("the fixed-point cycle has no fixed_k3 option: its gain is scheduled; "
                              "use the design controller for gain studies")
@@ -220,10 +222,11 @@ class FixedCycle:
         law = {"off": fixed_cycle.LAW_OFF, "feedforward": fixed_cycle.LAW_FEEDFORWARD, "full": fixed_cycle.LAW_FULL}
         observer = {"mimo": fixed_cycle.OBSERVER_MIMO, "paper": fixed_cycle.OBSERVER_PAPER}
         self.config = config
-        self._cycle = cycle
-        #: what runs the cycle, for reports: "FixedCycle", or "FixedCycle: <the cycle's label>"
-        self.label = "FixedCycle" if cycle is None else f"FixedCycle: {getattr(cycle, 'label', type(cycle).__name__)}"
         self._state = fixed_cycle.initial_state(law[config.mode], observer[config.observer], calibration)
+        self._cycle = None if implementation is None else implementation(self._state.law, self._state.observer)
+        #: what runs the cycle, for reports: "FixedCycle", or "FixedCycle: <the implementation's label>"
+        self.label = ("FixedCycle" if implementation is None
+                      else f"FixedCycle: {getattr(implementation, 'label', type(self._cycle).__name__)}")
         self._law, self._observer = MODE_CODES[config.mode], OBSERVER_CODES[config.observer]
         self.state = self._mode_names[self._state.mode]
         outputs = fixed_cycle.Outputs._fields

@@ -25,7 +25,6 @@ from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTr
 from can_io.nodes.sync import RemoteEcu
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
 from firmware_ref.fixed.calibration import Calibration
-from tools.core.loop import LAWS, OBSERVERS
 from tools.core.scenario import (
     Scenario, controller_config, design_schedule, end_us, fixed_calibration, make_plant, resolve,
 )
@@ -54,22 +53,22 @@ def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
     calibration = fixed_calibration(scenario)
     try:
         if scenario.controller == "c":
-            return FixedCycle(codec, config, calibration, c_twin_cycle(scenario, calibration))
+            return FixedCycle(codec, config, calibration, c_twin(calibration))
         return FixedCycle(codec, config, calibration)
     except ValueError as error:
         raise UserError(f"scenario: {error}") from None
 
 
-def c_twin_cycle(scenario: Scenario, calibration: Calibration) -> CTwinCycle:
-    """The C twin's cycle for the scenario's law and observer; UserError when the scenario's
-    tables are not the committed ones the C twin is compiled with."""
+def c_twin(calibration: Calibration) -> type[CTwinCycle]:
+    """The C twin's cycle (made by FixedCycle with its law and observer); UserError when the
+    scenario's tables are not the committed ones the C twin is compiled with."""
     from tools.core.c_cycle import CTwinCycle  # gcc and ctypes: only for this controller
 
     if calibration != DEFAULT_CALIBRATION:
         raise UserError("scenario: the C twin runs the committed tables (firmware_ref/generated/ladder_tables.h), "
                         "and this scenario's tables come from another parameter file; use --tables committed, or "
                         "`ladder tables generate --params FILE` to make them the committed ones")
-    return CTwinCycle(LAWS[scenario.mode], OBSERVERS[scenario.observer])
+    return CTwinCycle
 
 
 def make_ecu_node(scenario: Scenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:

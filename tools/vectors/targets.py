@@ -107,10 +107,9 @@ def cached_c_harness(source: Path, cache_dir: Path, flags: Sequence[str] = ("-O2
 def _compiler_path(compiler: str, source: Path) -> str:
     path = shutil.which(compiler)
     if path is None:
-        raise ImplementationError(f"{compiler} not found on PATH: '--implementation c' compiles "
-                                  f"{source.name}; install {compiler} (Debian: apt-get install {compiler}; "
-                                  "all the C targets: bash tools/toolchains/install.sh) or pass the path "
-                                  "of a built harness")
+        raise ImplementationError(f"{compiler} not found on PATH: it compiles {source.name}; install "
+                                  f"{compiler} (Debian: apt-get install {compiler}; all the C targets: bash "
+                                  "tools/toolchains/install.sh)")
     return path
 
 
