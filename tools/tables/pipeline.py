@@ -16,7 +16,8 @@ from plant_emulator.config import ConfigError
 from plant_emulator.params import DEFAULT_PARAMS_PATH, PlantParams, load_params
 from tools import progress
 from tools.errors import UserError
-from tools.tables import c_header, contract_doc, design, fixed, qformat_doc, sensor_doc
+from can_io.codec import load_codec
+from tools.tables import c_header, contract_doc, dbc_codec, design, fixed, qformat_doc, sensor_doc
 from tools.tables.files import write_or_check, write_or_check_section
 
 
@@ -58,4 +59,8 @@ EXACT_OUTPUTS: tuple[Callable[[types.ModuleType, PlantParams, str], int], ...] =
                                                           qformat_doc.END, qformat_doc.render(), action),
     lambda tables, params, action: write_or_check_section(contract_doc.DOC_PATH, contract_doc.BEGIN,
                                                           contract_doc.END, contract_doc.render(), action),
+    lambda tables, params, action: dbc_codec.write_or_check_codec(0, action),
+    lambda tables, params, action: dbc_codec.write_or_check_codec(1, action),
+    lambda tables, params, action: write_or_check(dbc_codec.BUS_PATH, dbc_codec.render_bus(load_codec()), action,
+                                                  encoding="ascii"),
 )
