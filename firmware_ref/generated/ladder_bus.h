@@ -7,7 +7,13 @@
 #ifndef LADDER_BUS_H
 #define LADDER_BUS_H
 
-/* E2E (docs/can.md): Data ID (attribute E2EDataID) and the index of the CRC byte */
+/* E2E (docs/can.md, can_io/e2e.py): CRC-8 SAE J1850 and the alive counter's modulus */
+#define LADDER_BUS_CRC8_POLYNOMIAL 0x1du
+#define LADDER_BUS_CRC8_INITIAL 0xffu
+#define LADDER_BUS_CRC8_FINAL_XOR 0xffu
+#define LADDER_BUS_COUNTER_MODULUS 16u
+
+/* per message: E2E Data ID (attribute E2EDataID) and the index of the CRC byte */
 #define LADDER_BUS_VALVE_COMMAND_DATA_ID 0x0101u
 #define LADDER_BUS_VALVE_COMMAND_CRC_BYTE 0u
 #define LADDER_BUS_TIP_GYRO_DATA_ID 0x0201u

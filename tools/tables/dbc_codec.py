@@ -23,6 +23,7 @@ from cantools.database.can.c_source import camel_to_snake_case, generate
 from can_io.codec import Codec
 from can_io.contract import DIAGNOSTICS, INPUT_NAMES
 from can_io.dbc import DEFAULT_DBC, load_database
+from can_io.e2e import COUNTER_MODULUS, CRC8_FINAL_XOR, CRC8_INITIAL, CRC8_POLYNOMIAL
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, receive_key
 from tools.tables.files import GENERATED_DIR, marked, write_or_check
 
@@ -74,7 +75,13 @@ def render_bus(codec: Codec) -> str:
         "#ifndef LADDER_BUS_H",
         "#define LADDER_BUS_H",
         "",
-        "/* E2E (docs/can.md): Data ID (attribute E2EDataID) and the index of the CRC byte */",
+        "/* E2E (docs/can.md, can_io/e2e.py): CRC-8 SAE J1850 and the alive counter's modulus */",
+        f"#define LADDER_BUS_CRC8_POLYNOMIAL 0x{CRC8_POLYNOMIAL:02x}u",
+        f"#define LADDER_BUS_CRC8_INITIAL 0x{CRC8_INITIAL:02x}u",
+        f"#define LADDER_BUS_CRC8_FINAL_XOR 0x{CRC8_FINAL_XOR:02x}u",
+        f"#define LADDER_BUS_COUNTER_MODULUS {COUNTER_MODULUS}u",
+        "",
+        "/* per message: E2E Data ID (attribute E2EDataID) and the index of the CRC byte */",
     ]
     for message in codec:
         lines.append(f"#define LADDER_BUS_{_macro(message.name)}_DATA_ID 0x{message.e2e.data_id:04x}u")
