@@ -15,106 +15,33 @@ import functools
 import socket
 import threading
 import time
-from collections import Counter
 from collections.abc import Sequence
 
 import can
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 from can_io.bus import open_bus
-from can_io.codec import load_codec
-from can_io.contract import INPUT_NAMES
 from can_io.errors import BusFaultError
-from can_io.mailbox import REJECTED_KINDS, receive_key
 from can_io.nodes.controller import VALVE_RAW_RANGE
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import Frame
-from can_io.nodes.lockstep import EcuAtCycles, ScriptedFrames, run_lockstep
 from can_io.nodes.realtime import run_ecu_realtime, run_hil_realtime
 from can_io.nodes.sync import ServedRun, serve_lockstep_ecu
 from can_io.reception import BusErrors
 from firmware_ref.fixed import state_machine as sm
 from tools.core.nodes import make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
 from tools.core.scenario import Scenario, end_us
-
-CODEC = load_codec()
-SCENARIO = Scenario(lever="raise_full", duration_s=1.5)
-INJECT_FROM_US, INJECT_TO_US = 400_000, 1_400_000
-#: kinds a frame that is not data is counted as (ECU frame_counts keys), and the E2E rejections
-REJECTED = (*REJECTED_KINDS, "dlc", "crc", "counter_repeat")
-#: 11-bit ids the DBC does not declare (neither a message nor the lock-step protocol's HILSIM frames)
-UNKNOWN_IDS = tuple(sorted(set(range(0x500, 0x700)) - CODEC.known_ids))
-INPUTS = INPUT_NAMES
-
-
-class ControllerInjector:
-    """A node that hands frames to the ECU's CAN controller at given times, by receive key.
-
-    ``script``: (t_us, kind, input message, also) with ``also`` an extra lower-ranked flag
-    (error frames may also be 29-bit, remote ones FD, ...), which must not change the kind.
-    Each frame is built from the last frame of the message seen on the bus: the next alive
-    counter and a valid CRC, so a frame taken as data would change the latch."""
-
-    def __init__(self, ecu: EcuNode, script: Sequence[tuple[int, str, str, bool]]) -> None:
-        self.ecu = ecu
-        self.script = sorted(script)
-        self.position = 0
-        self.last: dict[int, bytes] = {}
-        self.injected: Counter[str] = Counter()
-
-    def next_activation(self) -> int:
-        return self.script[self.position][0] if self.position < len(self.script) else 1 << 62
-
-    def activate(self, t_us: int) -> list[tuple[int, Frame]]:
-        while self.position < len(self.script) and self.script[self.position][0] <= t_us:
-            _, kind, name, also = self.script[self.position]
-            self.ecu.receive(*self.frame(kind, name, also, t_us), t_us)
-            self.injected[kind] += 1
-            self.position += 1
-        return []
-
-    def receive(self, key: int, data: bytes, t_us: int) -> None:
-        self.last[key] = data
-
-    def frame(self, kind: str, name: str, also: bool, t_us: int) -> tuple[int, bytes]:
-        message = CODEC[name]
-        last = self.last[message.frame_id]
-        _, counter, values = message.decode(last)
-        assert counter is not None
-        fresh = message.encode(values, (counter + 1) % 16)
-        frame_id = message.frame_id
-        if kind == "error":
-            return receive_key(frame_id, error=True, extended=also, remote=also, fd=also), fresh
-        if kind == "remote":
-            return receive_key(frame_id, remote=True, extended=also, fd=also), b""
-        if kind == "extended":
-            return receive_key(frame_id, extended=True, fd=also), fresh
-        if kind == "fd":
-            return receive_key(frame_id, fd=True), fresh
-        if kind == "unknown_id":
-            return UNKNOWN_IDS[t_us % len(UNKNOWN_IDS)], fresh
-        if kind == "ignored":
-            return CODEC["ValveCommand"].frame_id, bytes(8)
-        if kind == "dlc":
-            return frame_id, fresh + b"\0" if also else fresh[:-1]
-        if kind == "crc":
-            return frame_id, bytes((fresh[0] ^ 0xA5,)) + fresh[1:]
-        assert kind == "counter_repeat"
-        return frame_id, last
+from bus_edge_support import (
+    CODEC, INJECT_FROM_US, INJECT_TO_US, INPUTS, REJECTED, SCENARIO, ControllerInjector, frames_of_every_kind, run_against,
+)
 
 
 def run(script: Sequence[tuple[int, str, str, bool]] = (),
         bus_frames: Sequence[tuple[int, Frame]] = ()) -> tuple[EcuNode, object, ControllerInjector]:
-    plant, ecu = make_plant_node(SCENARIO, CODEC), make_ecu_node(SCENARIO, CODEC, keep_history=True)
-    injector = ControllerInjector(ecu, script)
-    nodes = [plant, EcuAtCycles(ecu), injector]
-    if bus_frames:
-        nodes.append(ScriptedFrames(bus_frames))
-    run_lockstep(nodes, end_us(SCENARIO))
-    return ecu, plant, injector
+    ecu = make_ecu_node(SCENARIO, CODEC, keep_history=True)
+    return (ecu, *run_against(ecu, script, bus_frames))
 
 
 @functools.lru_cache(maxsize=1)
@@ -130,11 +57,6 @@ def latches(ecu: EcuNode) -> list[tuple[object, ...]]:
 def assert_valve_in_range(ecu: EcuNode) -> None:
     low, high = VALVE_RAW_RANGE
     assert all(low <= record.outputs.valve_command <= high for record in ecu.history)
-
-
-frames_of_every_kind = st.lists(
-    st.tuples(st.integers(INJECT_FROM_US, INJECT_TO_US), st.sampled_from(REJECTED), st.sampled_from(INPUTS),
-              st.booleans()), min_size=1, max_size=60)
 
 
 @settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
