@@ -9,7 +9,7 @@ import types
 from pathlib import Path
 
 import pytest
-from tables_support import run
+from tables_support import OUTPUTS, run
 
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS
 from plant_emulator.params import DEFAULT_PARAMS_PATH
@@ -39,7 +39,7 @@ def test_the_committed_tables_pass_the_check_on_this_machine(fresh, capsys):
     assert relative <= design.RELATIVE_TOLERANCE
     assert run("check") == 0
     printed = capsys.readouterr().out
-    assert printed.count(": up to date") == 6 and "largest relative difference" in printed
+    assert printed.count(": up to date") == len(OUTPUTS) and "largest relative difference" in printed
 
 
 def test_the_text_written_imports_back_as_the_tables_built(fresh, tmp_path):
@@ -111,7 +111,7 @@ def test_generate_keeps_the_design_file_within_the_tolerance_and_the_others_foll
     committed = {name: copy.read_bytes() for name, copy in copies.items()}
     assert run("generate") == 0
     printed = capsys.readouterr().out
-    assert "design_schedule.py: kept" in printed and printed.count(": unchanged") == 5
+    assert "design_schedule.py: kept" in printed and printed.count(": unchanged") == len(OUTPUTS) - 1
     assert {name: copy.read_bytes() for name, copy in copies.items()} == committed
     copies["design_schedule.py"].write_text(perturbed(design.render(fresh), 1.01), encoding="utf-8")
     assert run("check") == 1

@@ -82,9 +82,10 @@ def test_each_action_has_its_own_help_without_markup(capsys, verb):
 
 def test_every_generated_file_starts_with_the_mark():
     marks = {files.marked("#"), files.marked("/*", "*/")}
-    generated = [path for path in files.GENERATED_DIR.iterdir() if path.suffix in (".py", ".h")
+    generated = [path for path in files.GENERATED_DIR.iterdir() if path.suffix in (".py", ".h", ".c")
                  and path.name != "__init__.py"]
-    assert sorted(path.name for path in generated) == ["design_schedule.py", "fixed_schedule.py", "ladder_tables.h"]
+    assert sorted(path.name for path in generated) == ["design_schedule.py", "fixed_schedule.py", "ladder_bus.h",
+                                                       "ladder_dbc.c", "ladder_dbc.h", "ladder_tables.h"]
     for path in generated:
         assert path.read_text(encoding="utf-8").split("\n", 1)[0] in marks, path
     for section in (sensor_doc, qformat_doc):
