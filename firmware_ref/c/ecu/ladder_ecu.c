@@ -114,39 +114,36 @@ static void count_rejected(ladder_ecu_t *ecu, const ladder_ecu_frame_t *frame)
  * feeds, as FixedCycle maps them: can_io.contract.INPUT_SIGNALS); returns its alive counter */
 static uint8_t unpack_input(int input, const uint8_t *data, size_t length, ladder_inputs_t *values)
 {
+    union {
+        struct ladder_dbc_hand_lever_t lever;
+        struct ladder_dbc_tip_gyro_t gyro;
+        struct ladder_dbc_strain_gauge_t strain;
+        struct ladder_dbc_angle_encoder_t encoder;
+        struct ladder_dbc_length_load_t length_load;
+    } m;  /* the payload's message; a checked payload always unpacks */
     switch (input) {
-    case LADDER_ECU_HAND_LEVER: {
-        struct ladder_dbc_hand_lever_t message;
-        (void)ladder_dbc_hand_lever_unpack(&message, data, length);
-        values->lever = message.lever_position;
-        values->deadman = message.lever_deadman;
-        return message.lever_alive_counter;
-    }
-    case LADDER_ECU_TIP_GYRO: {
-        struct ladder_dbc_tip_gyro_t message;
-        (void)ladder_dbc_tip_gyro_unpack(&message, data, length);
-        values->gyro = message.gyro_pitch_rate;
-        return message.gyro_alive_counter;
-    }
-    case LADDER_ECU_STRAIN_GAUGE: {
-        struct ladder_dbc_strain_gauge_t message;
-        (void)ladder_dbc_strain_gauge_unpack(&message, data, length);
-        values->strain = message.strain_base_strain;
-        return message.strain_alive_counter;
-    }
-    case LADDER_ECU_ANGLE_ENCODER: {
-        struct ladder_dbc_angle_encoder_t message;
-        (void)ladder_dbc_angle_encoder_unpack(&message, data, length);
-        values->angle = message.encoder_raise_angle;
-        return message.encoder_alive_counter;
-    }
-    default: {
-        struct ladder_dbc_length_load_t message;
-        (void)ladder_dbc_length_load_unpack(&message, data, length);
-        values->length = message.length_load_ladder_length;
-        values->load = message.length_load_cage_load;
-        return message.length_load_alive_counter;
-    }
+    case LADDER_ECU_HAND_LEVER:
+        (void)ladder_dbc_hand_lever_unpack(&m.lever, data, length);
+        values->lever = m.lever.lever_position;
+        values->deadman = m.lever.lever_deadman;
+        return m.lever.lever_alive_counter;
+    case LADDER_ECU_TIP_GYRO:
+        (void)ladder_dbc_tip_gyro_unpack(&m.gyro, data, length);
+        values->gyro = m.gyro.gyro_pitch_rate;
+        return m.gyro.gyro_alive_counter;
+    case LADDER_ECU_STRAIN_GAUGE:
+        (void)ladder_dbc_strain_gauge_unpack(&m.strain, data, length);
+        values->strain = m.strain.strain_base_strain;
+        return m.strain.strain_alive_counter;
+    case LADDER_ECU_ANGLE_ENCODER:
+        (void)ladder_dbc_angle_encoder_unpack(&m.encoder, data, length);
+        values->angle = m.encoder.encoder_raise_angle;
+        return m.encoder.encoder_alive_counter;
+    default:
+        (void)ladder_dbc_length_load_unpack(&m.length_load, data, length);
+        values->length = m.length_load.length_load_ladder_length;
+        values->load = m.length_load.length_load_cage_load;
+        return m.length_load.length_load_alive_counter;
     }
 }
 
@@ -243,6 +240,11 @@ static void seal(ladder_ecu_frame_t *frame, uint32_t frame_id, int packed, uint1
     frame->data[crc_byte] = e2e_crc(frame->data, frame->len, data_id, crc_byte);
 }
 
+/* message struct *m of the DBC message NAME (ladder_dbc_<name>_pack) packed into *frame and sealed */
+#define PACK_AND_SEAL(frame, name, NAME, m) \
+    seal((frame), LADDER_DBC_##NAME##_FRAME_ID, ladder_dbc_##name##_pack((frame)->data, (m), LADDER_ECU_MAX_DATA), \
+         LADDER_BUS_##NAME##_DATA_ID, LADDER_BUS_##NAME##_CRC_BYTE)
+
 static void pack_valve(const ladder_ecu_t *ecu, uint32_t k, uint8_t alive, const ladder_outputs_t *o,
                        ladder_ecu_frame_t *frame)
 {
@@ -256,8 +258,7 @@ static void pack_valve(const ladder_ecu_t *ecu, uint32_t k, uint8_t alive, const
     m.valve_latched_strain_counter = ecu->boxes[LADDER_ECU_STRAIN_GAUGE].counter;
     m.valve_latched_encoder_counter = ecu->boxes[LADDER_ECU_ANGLE_ENCODER].counter;
     m.valve_latched_length_load_counter = ecu->boxes[LADDER_ECU_LENGTH_LOAD].counter;
-    seal(frame, LADDER_DBC_VALVE_COMMAND_FRAME_ID, ladder_dbc_valve_command_pack(frame->data, &m, LADDER_ECU_MAX_DATA),
-         LADDER_BUS_VALVE_COMMAND_DATA_ID, LADDER_BUS_VALVE_COMMAND_CRC_BYTE);
+    PACK_AND_SEAL(frame, valve_command, VALVE_COMMAND, &m);
 }
 
 static void pack_status(const ladder_ecu_t *ecu, uint32_t k, uint8_t alive, const ladder_outputs_t *o,
@@ -293,8 +294,7 @@ static void pack_status(const ladder_ecu_t *ecu, uint32_t k, uint8_t alive, cons
     m.status_fault_length_jump = FAULT_BIT(code, LENGTH_JUMP);
     m.status_fault_load_jump = FAULT_BIT(code, LOAD_JUMP);
     m.status_ecu_cycle = (uint16_t)(k & LADDER_BUS_CYCLE_MASK);
-    seal(frame, LADDER_DBC_ECU_STATUS_FRAME_ID, ladder_dbc_ecu_status_pack(frame->data, &m, LADDER_ECU_MAX_DATA),
-         LADDER_BUS_ECU_STATUS_DATA_ID, LADDER_BUS_ECU_STATUS_CRC_BYTE);
+    PACK_AND_SEAL(frame, ecu_status, ECU_STATUS, &m);
 }
 
 static void pack_diagnostics(uint8_t alive, const ladder_outputs_t *o, ladder_ecu_frame_t frames[3])
@@ -309,22 +309,16 @@ static void pack_diagnostics(uint8_t alive, const ladder_outputs_t *o, ladder_ec
     observer.diag_obs_v0_hat = (int16_t)SCALED_DIAGNOSTIC(o->v0_hat, DIAG_OBS_V0_HAT);
     observer.diag_obs_v1_hat = (int16_t)SCALED_DIAGNOSTIC(o->v1_hat, DIAG_OBS_V1_HAT);
     observer.diag_obs_offset_hat = (int16_t)SCALED_DIAGNOSTIC(o->offset_hat, DIAG_OBS_OFFSET_HAT);
-    seal(&frames[0], LADDER_DBC_ECU_DIAG_OBSERVER_FRAME_ID,
-         ladder_dbc_ecu_diag_observer_pack(frames[0].data, &observer, LADDER_ECU_MAX_DATA),
-         LADDER_BUS_ECU_DIAG_OBSERVER_DATA_ID, LADDER_BUS_ECU_DIAG_OBSERVER_CRC_BYTE);
+    PACK_AND_SEAL(&frames[0], ecu_diag_observer, ECU_DIAG_OBSERVER, &observer);
     reference.diag_ref_alive_counter = alive;
     reference.diag_ref_z1_ref = SCALED_DIAGNOSTIC(o->z1_ref, DIAG_REF_Z1_REF);
     reference.diag_ref_z2_ref = (int16_t)SCALED_DIAGNOSTIC(o->z2_ref, DIAG_REF_Z2_REF);
-    seal(&frames[1], LADDER_DBC_ECU_DIAG_REFERENCE_FRAME_ID,
-         ladder_dbc_ecu_diag_reference_pack(frames[1].data, &reference, LADDER_ECU_MAX_DATA),
-         LADDER_BUS_ECU_DIAG_REFERENCE_DATA_ID, LADDER_BUS_ECU_DIAG_REFERENCE_CRC_BYTE);
+    PACK_AND_SEAL(&frames[1], ecu_diag_reference, ECU_DIAG_REFERENCE, &reference);
     control.diag_ctl_alive_counter = alive;
     control.diag_ctl_z3_ref = (int16_t)SCALED_DIAGNOSTIC(o->z3_ref, DIAG_CTL_Z3_REF);
     control.diag_ctl_u_ff = (int16_t)SCALED_DIAGNOSTIC(o->u_ff, DIAG_CTL_U_FF);
     control.diag_ctl_u_fb = (int16_t)SCALED_DIAGNOSTIC(o->u_fb, DIAG_CTL_U_FB);
-    seal(&frames[2], LADDER_DBC_ECU_DIAG_CONTROL_FRAME_ID,
-         ladder_dbc_ecu_diag_control_pack(frames[2].data, &control, LADDER_ECU_MAX_DATA),
-         LADDER_BUS_ECU_DIAG_CONTROL_DATA_ID, LADDER_BUS_ECU_DIAG_CONTROL_CRC_BYTE);
+    PACK_AND_SEAL(&frames[2], ecu_diag_control, ECU_DIAG_CONTROL, &control);
 }
 
 unsigned ladder_ecu_cycle(ladder_ecu_t *ecu, int64_t t_us, ladder_ecu_frame_t out[LADDER_ECU_TX_FRAMES])
