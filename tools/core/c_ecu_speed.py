@@ -52,7 +52,7 @@ def _replay(node: EcuNode | CEcuNode, calls: list[Call]) -> float:
 
 def _whole_run(make: Callable[[Scenario], EcuNode | CEcuNode], scenario: Scenario) -> float:
     original = nodes.make_ecu_node
-    nodes.make_ecu_node = lambda scenario, codec=None, keep_history=False: make(scenario)  # type: ignore[assignment]
+    nodes.make_ecu_node = lambda scenario, codec=None, keep_history=False: make(scenario)  # type: ignore[assignment,return-value]
     try:
         start = time.perf_counter()
         nodes.run_hil(scenario)
