@@ -1,6 +1,6 @@
-"""Generate or check every generated file: the design, fixed-point and C tables in
-firmware_ref/generated/ and the generated sections of docs/can.md, docs/fixed_point.md and
-docs/architecture.md.
+"""Generate or check every generated file: the design, fixed-point and C tables and the C
+ECU's bus files (the cantools codec ladder_dbc.h/.c, ladder_bus.h) in firmware_ref/generated/
+and the generated sections of docs/can.md, docs/fixed_point.md and docs/architecture.md.
 
   ladder tables generate                   write what changed
   ladder tables check                      exit 1 when a file differs from a regeneration
