@@ -23,9 +23,12 @@ from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.design.controller import ControllerConfig
 from tools.core.c_cycle import BUILD_FLAGS, default_cache_dir
 from tools.vectors.protocol import ImplementationError
-from tools.vectors.targets import C_OPS_DIR, cached_c_harness
+from tools.vectors.targets import C_OPS_DIR, cached_c_harness, makefile_flags
 
 SOURCE = C_OPS_DIR / "ecu" / "ladder_ecu_shared.c"
+#: the ASan/UBSan build (``SANITIZE`` of firmware_ref/c/Makefile): load it into a Python started
+#: with the sanitizer runtimes in LD_PRELOAD
+SANITIZED_FLAGS = (*makefile_flags(C_OPS_DIR / "Makefile", "SANITIZE"), "-shared", "-fPIC")
 MAX_DATA: Final = 64
 TX_FRAMES: Final = 5
 #: the 11-bit identifiers of base frames

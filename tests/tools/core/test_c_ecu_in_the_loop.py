@@ -7,8 +7,12 @@ receiver; garbage frames run clean under ASan/UBSan."""
 from __future__ import annotations
 
 import ctypes
+import dataclasses
+import json
+import os
 import re
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -35,7 +39,9 @@ from toolchain_support import require_toolchain
 ECU_DIR = C_OPS_DIR / "ecu"
 DRIVER = Path(__file__).with_name("c_ecu_driver.c")
 SANITIZE = makefile_flags(C_OPS_DIR / "Makefile", "SANITIZE")
-DOCS_CAN = Path(__file__).resolve().parents[3] / "docs" / "can.md"
+ROOT = Path(__file__).resolve().parents[3]
+DOCS_CAN = ROOT / "docs" / "can.md"
+SANITIZED_RUN = Path(__file__).with_name("c_ecu_sanitized_run.py")
 
 
 class RecordingCEcu(CEcuNode):
@@ -81,10 +87,10 @@ def c_trace(path: Path, monkeypatch: pytest.MonkeyPatch, **scenario: object) -> 
     return path.read_bytes(), [state_machine.MODE_NAMES.index(state) for state in made[0].states], made[0]
 
 
-@pytest.mark.parametrize("scenario", [
-    dict(),
-    dict(duration_s=4.0, jitter_us=700, faults=FAULTS, seed=3),
-], ids=["paper", "bus_faults"])
+BUS_FAULTS = dict(duration_s=4.0, jitter_us=700, faults=FAULTS, seed=3)
+
+
+@pytest.mark.parametrize("scenario", [dict(), BUS_FAULTS], ids=["paper", "bus_faults"])
 def test_the_c_ecu_gives_the_python_ecu_s_trace_byte_for_byte(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                               scenario: dict) -> None:
     python_trace, python_states = trace(tmp_path / "fixed.log", controller="fixed", **scenario)
@@ -206,3 +212,21 @@ def test_garbage_frames_run_clean_under_the_sanitizers_and_each_is_counted_once(
     counts = {kind: int(value) for kind, value in (line.split() for line in result.stdout.splitlines())}
     assert sum(counts[kind] for kind in ("accepted", *REJECTED)) == count
     assert all(counts[kind] > 0 for kind in COUNT_KINDS) and counts["cycles"] == count // 8
+
+
+def test_the_c_ecu_runs_clean_under_the_sanitizers_in_lock_step(tmp_path: Path) -> None:
+    """The bus-fault run with the C ECU built under ASan/UBSan (a Python of its own, the runtimes
+    preloaded): no finding, and still the Python ECU's trace byte for byte."""
+    python_trace, _ = trace(tmp_path / "fixed.log", controller="fixed", **BUS_FAULTS)
+    runtimes = [subprocess.run(["gcc", f"-print-file-name={name}"], capture_output=True, text=True,
+                               check=True).stdout.strip() for name in ("libasan.so", "libubsan.so")]
+    assert all(Path(runtime).is_absolute() for runtime in runtimes), \
+        f"gcc has no sanitizer runtimes ({runtimes}): install gcc's libasan and libubsan (bash tools/toolchains/install.sh)"
+    environment = {**os.environ, "LD_PRELOAD": ":".join(runtimes), "ASAN_OPTIONS": "detect_leaks=0",
+                   "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
+    result = subprocess.run([sys.executable, str(SANITIZED_RUN), str(tmp_path / "c.log"), json.dumps(BUS_FAULTS, default=dataclasses.astuple)],
+                            capture_output=True, text=True, env=environment, timeout=600, check=False)
+    assert result.returncode == 0 and "Sanitizer" not in result.stderr and "runtime error" not in result.stderr, \
+        result.stderr[-3000:]
+    assert (tmp_path / "c.log").read_bytes() == python_trace
+    assert result.stdout.startswith("  ECU (the C ECU, firmware_ref/c/ecu): 400 cycles, final state ")
