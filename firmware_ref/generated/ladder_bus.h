@@ -35,6 +35,9 @@
 #define LADDER_BUS_ECU_DIAG_CONTROL_DATA_ID 0x0105u
 #define LADDER_BUS_ECU_DIAG_CONTROL_CRC_BYTE 0u
 
+/* the input messages: the DBC's messages to the ECU (ladder_ecu.h names them) */
+#define LADDER_BUS_N_INPUTS 5
+
 /* input mailboxes: stale 3 cycle times (GenMsgCycleTime) after the last valid frame, us */
 #define LADDER_BUS_HAND_LEVER_TIMEOUT_US 30000
 #define LADDER_BUS_TIP_GYRO_TIMEOUT_US 30000

@@ -51,8 +51,11 @@ def _replay(node: EcuNode | CEcuNode, calls: list[Call]) -> float:
 
 
 def _whole_run(make: Callable[[Scenario], EcuNode | CEcuNode], scenario: Scenario) -> float:
+    def make_ecu_node(scenario: Scenario, codec: object = None, keep_history: bool = False) -> EcuNode | CEcuNode:
+        return make(scenario)
+
     original = nodes.make_ecu_node
-    nodes.make_ecu_node = lambda scenario, codec=None, keep_history=False: make(scenario)  # type: ignore[assignment,return-value]
+    nodes.make_ecu_node = make_ecu_node  # type: ignore[assignment]
     try:
         start = time.perf_counter()
         nodes.run_hil(scenario)

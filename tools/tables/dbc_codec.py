@@ -25,6 +25,7 @@ from can_io.contract import DIAGNOSTICS, INPUT_NAMES
 from can_io.dbc import DEFAULT_DBC, load_database
 from can_io.e2e import COUNTER_MODULUS, CRC8_FINAL_XOR, CRC8_INITIAL, CRC8_POLYNOMIAL
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, receive_key
+from tools.errors import UserError
 from tools.tables.files import GENERATED_DIR, marked, write_or_check
 
 DATABASE_NAME = "ladder_dbc"
@@ -88,7 +89,13 @@ def render_bus(codec: Codec) -> str:
     for message in codec:
         lines.append(f"#define LADDER_BUS_{_macro(message.name)}_DATA_ID 0x{message.e2e.data_id:04x}u")
         lines.append(f"#define LADDER_BUS_{_macro(message.name)}_CRC_BYTE {message.e2e.crc_byte}u")
-    lines += ["", f"/* input mailboxes: stale {DEFAULT_TIMEOUT_CYCLES} cycle times (GenMsgCycleTime) after the "
+    inputs = [message.name for message in codec if NODE in message.receivers]
+    if sorted(inputs) != sorted(INPUT_NAMES):
+        raise UserError(f"the DBC routes {sorted(inputs)} to the {NODE}; the bus contract (can_io/contract.py) has "
+                        f"exactly {sorted(INPUT_NAMES)}: make them agree")
+    lines += ["", "/* the input messages: the DBC's messages to the ECU (ladder_ecu.h names them) */",
+              f"#define LADDER_BUS_N_INPUTS {len(inputs)}",
+              "", f"/* input mailboxes: stale {DEFAULT_TIMEOUT_CYCLES} cycle times (GenMsgCycleTime) after the "
                   "last valid frame, us */"]
     for name in INPUT_NAMES:
         message = codec[name]

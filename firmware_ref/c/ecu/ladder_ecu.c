@@ -22,6 +22,9 @@ typedef struct {
     int64_t timeout_us;         /* stale when the last valid frame is older, us */
 } input_spec_t;
 
+/* compile-time check: ladder_ecu.h names as many inputs as the DBC routes to the ECU */
+typedef char ladder_ecu_inputs_match_the_dbc[LADDER_ECU_N_INPUTS == LADDER_BUS_N_INPUTS ? 1 : -1];
+
 static const input_spec_t INPUTS[LADDER_ECU_N_INPUTS] = {
     {LADDER_DBC_HAND_LEVER_FRAME_ID, LADDER_DBC_HAND_LEVER_LENGTH, LADDER_BUS_HAND_LEVER_DATA_ID,
      LADDER_BUS_HAND_LEVER_CRC_BYTE, LADDER_BUS_HAND_LEVER_TIMEOUT_US},

@@ -152,7 +152,8 @@ def key_and_payload() -> st.SearchStrategy[tuple[int, bytes]]:
 
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(key_and_payload(), st.integers(0, 40_000)), max_size=80))
-def test_any_frames_give_the_python_ecu_s_verdicts_counts_and_frames(frames: list[tuple[tuple[int, bytes], int]]) -> None:
+def test_any_frames_give_the_python_ecu_s_verdicts_counts_and_frames(frames: list[tuple[tuple[int, bytes], int]]) \
+        -> None:
     python = nodes.make_ecu_node(SCENARIO, CODEC)
     c_ecu = CEcuNode(controller_config(SCENARIO))
     t_us = 0
@@ -221,10 +222,11 @@ def test_the_c_ecu_runs_clean_under_the_sanitizers_in_lock_step(tmp_path: Path) 
     runtimes = [subprocess.run(["gcc", f"-print-file-name={name}"], capture_output=True, text=True,
                                check=True).stdout.strip() for name in ("libasan.so", "libubsan.so")]
     assert all(Path(runtime).is_absolute() for runtime in runtimes), \
-        f"gcc has no sanitizer runtimes ({runtimes}): install gcc's libasan and libubsan (bash tools/toolchains/install.sh)"
+        f"gcc has no sanitizer runtimes ({runtimes}): install gcc's libasan and libubsan (tools/toolchains/install.sh)"
     environment = {**os.environ, "LD_PRELOAD": ":".join(runtimes), "ASAN_OPTIONS": "detect_leaks=0",
                    "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
-    result = subprocess.run([sys.executable, str(SANITIZED_RUN), str(tmp_path / "c.log"), json.dumps(BUS_FAULTS, default=dataclasses.astuple)],
+    scenario = json.dumps(BUS_FAULTS, default=dataclasses.astuple)
+    result = subprocess.run([sys.executable, str(SANITIZED_RUN), str(tmp_path / "c.log"), scenario],
                             capture_output=True, text=True, env=environment, timeout=600, check=False)
     assert result.returncode == 0 and "Sanitizer" not in result.stderr and "runtime error" not in result.stderr, \
         result.stderr[-3000:]

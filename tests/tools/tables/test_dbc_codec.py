@@ -22,7 +22,7 @@ from toolchain_support import require_toolchain
 ROOT = Path(dbc_codec.__file__).resolve().parents[2]
 #: output -> (committed text, a change that makes it stale)
 CHANGES = {
-    "ladder_dbc.h": ("#define LADDER_DBC_HAND_LEVER_FRAME_ID (0x110u)", "#define LADDER_DBC_HAND_LEVER_FRAME_ID (0x111u)"),
+    "ladder_dbc.h": ("#define LADDER_DBC_HAND_LEVER_FRAME_ID (0x110u)", "#define LADDER_DBC_HAND_LEVER_FRAME_ID (0x1)"),
     "ladder_dbc.c": ("if (size < 4u) {", "if (size < 3u) {"),
     "ladder_bus.h": ("#define LADDER_BUS_HAND_LEVER_DATA_ID 0x0204u", "#define LADDER_BUS_HAND_LEVER_DATA_ID 0x0205u"),
 }
