@@ -95,6 +95,8 @@ class CEcuNode:
         if self._library.ladder_ecu_init(self._ecu, MODE_CODES[config.mode], OBSERVER_CODES[config.observer]) != 0:
             raise ValueError(f"the C ECU refuses the law {config.mode!r} or the observer {config.observer!r}")
         self.controller = self
+        #: cycles run so far (k of the next cycle), as the C ECU counts them
+        self.cycle: int = self._library.ladder_ecu_cycles(self._ecu)
         self.tx_ids = frozenset(frame_id for frame_id in BASE_IDS if self._library.ladder_ecu_is_own(frame_id))
         self._frame = CFrame()
         self._frame_pointer = ctypes.pointer(self._frame)
@@ -116,13 +118,9 @@ class CEcuNode:
     def run_cycle(self, t_us: int) -> list[Frame]:
         """Cycle k at ``t_us`` (us): latch, step, and the frames to send, in priority order."""
         sent = self._library.ladder_ecu_cycle(self._ecu, t_us, self._out)
+        self.cycle = self._library.ladder_ecu_cycles(self._ecu)
         return [base_frame(frame.can_id, ctypes.string_at(address, frame.len))
                 for frame, address in zip(self._out[:sent], self._out_addresses)]
-
-    @property
-    def cycle(self) -> int:
-        """Cycles run so far (k of the next cycle)."""
-        return int(self._library.ladder_ecu_cycles(self._ecu))
 
     @property
     def state(self) -> str:
