@@ -93,15 +93,27 @@ def lever_ideal_angle(run: RunResult) -> np.ndarray:
 
 def peak(result: RunResult) -> float:
     """max |v| over the run (m)."""
-    return float(np.max(np.abs(result.v)))
+    return peak_of(result.v)
+
+
+def peak_of(sway: np.ndarray) -> float:
+    """max |sway| (m) of a sampled record: the *peak* of any record of v (a bus run's truth too)."""
+    return float(np.max(np.abs(sway)))
 
 
 def residual(result: RunResult, delay_s: float = 0.0) -> float:
     """max |v| (m) from the reference's stop + delay_s to the end of the run."""
-    start = result.t >= reference_stop_time(result) + delay_s - 1e-9
+    return residual_of(result.t, result.v, reference_stop_time(result) + delay_s)
+
+
+def residual_of(t: np.ndarray, sway: np.ndarray, from_s: float) -> float:
+    """max |sway| (m) from ``from_s`` (s, on the record's times ``t``) to the end of the record:
+    the *residual* of any record of v; ValueError if the record ends before ``from_s``."""
+    start = t >= from_s - 1e-9
     if not start.any():
-        raise ValueError(f"the run ends before the reference's stop + {delay_s:g} s: lengthen the run")
-    return float(np.max(np.abs(result.v[start])))
+        raise ValueError(f"the run ends at {t[-1]:.2f} s, before {from_s:.2f} s (the reference's stop + delay): "
+                         "lengthen the run")
+    return float(np.max(np.abs(sway[start])))
 
 
 def first_swing(result: RunResult) -> float:

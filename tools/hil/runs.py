@@ -57,7 +57,7 @@ def one_process_lockstep(args: argparse.Namespace, scenario: Scenario, stop: thr
     with setup.opened_buses(args, 2) as buses, output.lockstep_trace(args.trace) as (writer, on_delivery), \
             output.lockstep_progress("hil", end_us(scenario), progress.is_quiet(args)) as advance:
         result = run_hil(scenario, (buses[0], buses[1]), on_delivery, advance, stop=stop)
-    return output.result_lines(result), writer, result.bus.end_us / 1e6
+    return output.result_lines(result, scenario), writer, result.bus.end_us / 1e6
 
 
 def one_process_realtime(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
@@ -69,7 +69,7 @@ def one_process_realtime(args: argparse.Namespace, scenario: Scenario, stop: thr
                 progress.is_quiet(args)):
         result = run_hil_realtime(plant, ecu, (buses[0], buses[1]), duration_s, args.rt_priority, stop)
     lines = (output.jitter_lines(result.ecu, result.plant) + output.ecu_lines(ecu)
-             + output.plant_lines(plant.trajectory(), plant.valve_closures))
+             + output.plant_lines(plant.trajectory(), plant.valve_closures, scenario))
     return lines, writer, covered()
 
 
@@ -102,9 +102,9 @@ def plant_side(args: argparse.Namespace, scenario: Scenario, stop: threading.Eve
                     output.realtime_progress(verb, end / 1e6, lambda: output.plant_status(plant),
                                              progress.is_quiet(args)):
                 report = run_plant_realtime(plant, bus, end / 1e6, stop=stop, priority=args.rt_priority)
-            return (output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures),
+            return (output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures, scenario),
                     writer, covered())
         with output.lockstep_trace(args.trace) as (writer, on_delivery), \
                 output.lockstep_progress(verb, end, progress.is_quiet(args)) as advance:
             result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery, advance, stop)
-        return output.result_lines(result), writer, result.bus.end_us / 1e6
+        return output.result_lines(result, scenario), writer, result.bus.end_us / 1e6
