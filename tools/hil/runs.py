@@ -102,8 +102,8 @@ def plant_side(args: argparse.Namespace, scenario: Scenario, stop: threading.Eve
                     output.realtime_progress(verb, end / 1e6, lambda: output.plant_status(plant),
                                              progress.is_quiet(args)):
                 report = run_plant_realtime(plant, bus, end / 1e6, stop=stop, priority=args.rt_priority)
-            return (output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures, scenario),
-                    writer, covered())
+            lines = output.jitter_lines(report) + output.plant_lines(plant.trajectory(), plant.valve_closures, scenario)
+            return lines, writer, covered()
         with output.lockstep_trace(args.trace) as (writer, on_delivery), \
                 output.lockstep_progress(verb, end, progress.is_quiet(args)) as advance:
             result = run_plant_lockstep(scenario, bus, args.connect_timeout, on_delivery, advance, stop)
