@@ -25,7 +25,6 @@ from can_io.nodes.realtime import JitterReport
 from can_io.nodes.trace import TraceWriter
 from tools import interrupt, progress
 from tools.core import metrics
-from tools.core.loop import simulate
 from tools.core.nodes import HilResult
 from tools.core.scenario import Scenario, end_us, resolve, with_changes
 from tools.errors import UserError
@@ -202,6 +201,8 @@ def uncontrolled_move(scenario: Scenario) -> UncontrolledMove:
 
 @functools.lru_cache(maxsize=8)
 def _uncontrolled_move(uncontrolled: Scenario) -> UncontrolledMove:
+    from tools.core.loop import simulate  # the no-bus loop: only for a plant's report (`ladder ecu` prints none)
+
     run = simulate(uncontrolled)
     try:
         stop_s = metrics.reference_stop_time(run)
