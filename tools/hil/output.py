@@ -3,13 +3,10 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import functools
 import math
-import re
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import IO, Any
 
@@ -24,10 +21,9 @@ from can_io.nodes.plant import PlantNode
 from can_io.nodes.realtime import JitterReport
 from can_io.nodes.trace import TraceWriter
 from tools import interrupt, progress
-from tools.core import metrics
 from tools.core.nodes import HilResult
-from tools.core.scenario import Scenario, end_us, resolve, with_changes
-from tools.errors import UserError
+from tools.core.scenario import Scenario, end_us, resolve
+from tools.hil import move
 
 @contextlib.contextmanager
 def lockstep_trace(path: Path | None) -> Iterator[tuple[TraceWriter | None, Callable[[int, Frame], None] | None]]:
@@ -166,101 +162,13 @@ def result_lines(result: HilResult, scenario: Scenario) -> list[str]:
 
 def plant_lines(trajectory: Any, valve_closures: int, scenario: Scenario) -> list[str]:
     """The plant's lines of a report: its truth at the end, then the move figures of
-    ``scenario`` (:func:`move_line`)."""
+    ``scenario`` (``tools.hil.move.move_line``)."""
     if not len(trajectory):
         return ["  plant: nothing recorded"]
     peak = float(max(abs(trajectory.v.min()), abs(trajectory.v.max())))
     return [f"  plant: peak tip deflection {peak * 1000:.1f} mm, final angle {math.degrees(trajectory.phi[-1]):.3f} deg, "
             f"valve closed for want of a command {valve_closures} times",
-            move_line(trajectory, scenario)]
-
-
-#: the fields of a scenario that only a bus run uses; the uncontrolled run without a bus
-#: takes their defaults, so that runs differing only in them share one uncontrolled run
-BUS_FIELDS = ("controller", "timing", "jitter_us", "faults", "injected", "ecu_output_delay_us", "bit_timing")
-
-
-@dataclass(frozen=True)
-class UncontrolledMove:
-    """A scenario run uncontrolled without a bus (law off, ``tools.core.loop.simulate``, as
-    ``tools.run.experiments.lever_move`` runs it): its peak (m), the time its reference stops
-    (s) and its residual after that (m); ``no_stop``: why the reference does not stop (then
-    stop_s and residual_m are None)."""
-
-    peak_m: float
-    stop_s: float | None
-    residual_m: float | None
-    no_stop: str = ""
-
-
-def uncontrolled_move(scenario: Scenario) -> UncontrolledMove:
-    """The uncontrolled run of ``scenario`` (its bus fields ignored), once per process and scenario."""
-    defaults = {field.name: getattr(Scenario(), field.name) for field in fields(Scenario) if field.name in BUS_FIELDS}
-    return _uncontrolled_move(with_changes(scenario, mode="off", **defaults))
-
-
-@functools.lru_cache(maxsize=8)
-def _uncontrolled_move(uncontrolled: Scenario) -> UncontrolledMove:
-    from tools.core.loop import simulate  # the no-bus loop: only for a plant's report (`ladder ecu` prints none)
-
-    run = simulate(uncontrolled)
-    try:
-        stop_s = metrics.reference_stop_time(run)
-    except UserError as why:
-        return UncontrolledMove(metrics.peak(run), None, None, str(why))
-    return UncontrolledMove(metrics.peak(run), stop_s, metrics.residual(run))
-
-
-def move_line(trajectory: Any, scenario: Scenario) -> str:
-    """``  plant: move: ...``: the run's peak |v| and its sway after the reference stops, each
-    as a share of the same scenario's uncontrolled run without a bus (``MoveFigures.peak_ratio``
-    and ``residual_ratio`` of tools/run/experiments.py on the bus run's truth, metrics of
-    tools/core/metrics.py). The reference stops when it does in the uncontrolled run: the
-    trajectory generator follows the lever alone, so every run of the lever profile stops
-    it at the same cycle. When there is no such stop (or the run ended before it), the line
-    says why in place of the sway figure (:data:`MOVE_LINE` parses the full line)."""
-    uncontrolled = uncontrolled_move(scenario)
-    peak = metrics.peak_of(trajectory.v)
-    line = f"  plant: move: peak |v| {_share(peak, uncontrolled.peak_m)}"
-    if uncontrolled.stop_s is None or uncontrolled.residual_m is None:
-        return f"{line}, no sway figure after the reference stops: {uncontrolled.no_stop}"
-    try:
-        residual = metrics.residual_of(trajectory.t_us * 1e-6, trajectory.v, uncontrolled.stop_s)
-    except ValueError as why:
-        return f"{line}, no sway figure after the reference stops: {why}"
-    return f"{line}, sway after the reference stops {_share(residual, uncontrolled.residual_m)}"
-
-
-def _share(sway_m: float, uncontrolled_m: float) -> str:
-    """``P % of uncontrolled (A m of B m)``; without uncontrolled sway, no percentage and why."""
-    if uncontrolled_m == 0.0:
-        return f"{sway_m:.3f} m, no share of uncontrolled (the uncontrolled run does not sway)"
-    return f"{100.0 * sway_m / uncontrolled_m:.1f} % of uncontrolled ({sway_m:.3f} m of {uncontrolled_m:.3f} m)"
-
-
-_NUMBER = r"(\d+\.\d+)"
-#: the full move line of a report; groups: peak %, peak m, uncontrolled peak m, sway %, sway m, uncontrolled sway m
-MOVE_LINE = re.compile(
-    rf"  plant: move: peak \|v\| {_NUMBER} % of uncontrolled \({_NUMBER} m of {_NUMBER} m\), "
-    rf"sway after the reference stops {_NUMBER} % of uncontrolled \({_NUMBER} m of {_NUMBER} m\)$", re.MULTILINE)
-
-
-@dataclass(frozen=True)
-class MoveReport:
-    """The figures of a report's move line, as printed: shares in %, sway in m."""
-
-    peak_percent: float
-    peak_m: float
-    uncontrolled_peak_m: float
-    sway_percent: float
-    sway_m: float
-    uncontrolled_sway_m: float
-
-
-def parse_move_line(report: str) -> MoveReport | None:
-    """The move figures of a report's text (its first full move line), or None without one."""
-    found = MOVE_LINE.search(report)
-    return None if found is None else MoveReport(*(float(group) for group in found.groups()))
+            move.move_line(trajectory, scenario)]
 
 
 def jitter_lines(*reports: JitterReport) -> list[str]:

@@ -1,16 +1,21 @@
 """The move line of every plant report: the run's peak |v| and its sway after the reference
-stops, as shares of the same scenario run uncontrolled without a bus (tools/hil/output.py)."""
+stops, as shares of the same scenario run uncontrolled without a bus (tools/hil/move.py), and
+the cache of the uncontrolled runs."""
 from __future__ import annotations
 
 import dataclasses
+import json
+import shutil
+from pathlib import Path
 
 import pytest
 
+from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools import cli
 from tools.core import metrics
 from tools.core.nodes import run_hil
 from tools.core.scenario import Scenario, with_changes
-from tools.hil import output
+from tools.hil import move
 from tools.run.experiments import lever_move
 
 PAPER = Scenario()  # the default of `ladder hil`: the paper's lever move
@@ -31,7 +36,7 @@ def move_line_of(report: str) -> str:
 
 def test_ladder_hil_prints_the_figures_of_lever_move_for_its_run(capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main(["hil", "--quiet"]) == 0
-    report = output.parse_move_line(move_line_of(capsys.readouterr().out))
+    report = move.parse_move_line(move_line_of(capsys.readouterr().out))
     assert report is not None
     figures = lever_move(PAPER)  # the numbers `ladder run` prints for the same scenario, without a bus
     assert report.uncontrolled_peak_m == printed(figures.peak["off"], 3)
@@ -64,16 +69,16 @@ def test_a_reference_that_never_stops_is_said_on_the_line_and_the_run_passes(
     line = move_line_of(capsys.readouterr().out)
     assert line.endswith("no sway figure after the reference stops: the reference does not stop within the run "
                          "(1.99 s): release the lever earlier or lengthen the run (duration_s of the scenario file)")
-    assert output.parse_move_line(line) is None
+    assert move.parse_move_line(line) is None
 
 
 def test_a_run_that_ends_before_the_reference_stops_says_so() -> None:
     """An interrupted run: its truth ends at 3 s, the reference of its scenario stops at 6.51 s."""
     truth = run_hil(with_changes(PAPER, duration_s=3.0)).trajectory
-    line = output.move_line(truth, PAPER)
+    line = move.move_line(truth, PAPER)
     assert line.endswith("no sway figure after the reference stops: the run ends at 2.99 s, before 6.51 s "
                          "(the reference's stop + delay): lengthen the run")
-    assert f"({metrics.peak_of(truth.v):.3f} m of {output.uncontrolled_move(PAPER).peak_m:.3f} m)" in line
+    assert f"({metrics.peak_of(truth.v):.3f} m of {move.uncontrolled_move(PAPER).peak_m:.3f} m)" in line
 
 
 def test_without_uncontrolled_sway_there_is_no_share(capsys: pytest.CaptureFixture[str]) -> None:
@@ -83,15 +88,55 @@ def test_without_uncontrolled_sway_there_is_no_share(capsys: pytest.CaptureFixtu
 
 
 def test_runs_that_differ_only_on_the_bus_share_one_uncontrolled_run() -> None:
-    uncontrolled = output.uncontrolled_move(PAPER)
+    uncontrolled = move.uncontrolled_move(PAPER)
     on_a_bus = with_changes(PAPER, controller="c", mode="feedforward", jitter_us=50, ecu_output_delay_us=0)
-    assert output.uncontrolled_move(on_a_bus) is uncontrolled
-    assert output.uncontrolled_move(with_changes(PAPER, payload_kg=100.0)).peak_m != uncontrolled.peak_m
+    assert move.uncontrolled_move(on_a_bus) is uncontrolled
+    assert move.uncontrolled_move(with_changes(PAPER, payload_kg=100.0)).peak_m != uncontrolled.peak_m
 
 
 def test_the_move_line_parses_back_to_its_figures() -> None:
-    figures = output.MoveReport(14.0, 0.262, 1.87, 0.7, 0.012, 1.634)
+    figures = move.MoveReport(14.0, 0.262, 1.87, 0.7, 0.012, 1.634)
     line = ("  plant: move: peak |v| 14.0 % of uncontrolled (0.262 m of 1.870 m), "
             "sway after the reference stops 0.7 % of uncontrolled (0.012 m of 1.634 m)")
-    assert output.parse_move_line(f"before\n{line}\nafter") == figures
+    assert move.parse_move_line(f"before\n{line}\nafter") == figures
     assert dataclasses.astuple(figures) == (14.0, 0.262, 1.87, 0.7, 0.012, 1.634)
+
+
+def test_the_uncontrolled_figures_are_kept_on_disk(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    first = move.uncontrolled_move(PAPER, tmp_path)
+    (kept,) = tmp_path.glob("*.json")
+    move._uncontrolled_move.cache_clear()  # a new process: only the file is left
+    monkeypatch.setattr(move, "run_uncontrolled", lambda scenario: pytest.fail("the uncontrolled run ran again"))
+    assert move.uncontrolled_move(PAPER, tmp_path) == first
+    assert kept.name == f"{move.cache_key(with_changes(PAPER, mode='off'))}.json"
+
+
+def test_a_damaged_or_unwritable_cache_is_ignored(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    made = move.UncontrolledMove(1.0, 6.51, 0.5)
+    monkeypatch.setattr(move, "run_uncontrolled", lambda scenario: made)
+    damaged = tmp_path / f"{move.cache_key(with_changes(PAPER, mode='off'))}.json"
+    damaged.write_text('{"peak_m": 1.0, "stop')
+    move._uncontrolled_move.cache_clear()
+    assert move.uncontrolled_move(PAPER, tmp_path) == made
+    assert move.UncontrolledMove(**json.loads(damaged.read_text())) == made  # written anew
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("")
+    assert move.uncontrolled_move(PAPER, not_a_folder) == made  # figures, and no cache
+
+
+def test_the_cache_key_follows_the_parameter_file_and_the_sources(tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    params = tmp_path / "plant.toml"
+    shutil.copy(DEFAULT_PARAMS_PATH, params)
+    scenario = with_changes(PAPER, mode="off", params_path=params)
+    before = move.cache_key(scenario)
+    params.write_text(params.read_text() + "\n# edited\n")
+    assert move.cache_key(scenario) != before
+    (tmp_path / "src").mkdir()
+    source = tmp_path / "src" / "model.py"
+    source.write_text("GAIN = 1\n")
+    monkeypatch.setattr(move, "ROOT", tmp_path)
+    monkeypatch.setattr(move, "CACHE_SOURCES", ("src",))
+    before = move.cache_key(scenario)
+    source.write_text("GAIN = 2\n")
+    assert move.cache_key(scenario) != before
