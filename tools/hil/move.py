@@ -23,7 +23,7 @@ from typing import Any
 
 from can_io.files import OutputError, write_file
 from tools.core import metrics
-from tools.core.scenario import Scenario, with_changes
+from tools.core.scenario import TS_US, Scenario, end_us, with_changes
 from tools.errors import UserError
 
 #: the fields of a scenario that only a bus run uses; the uncontrolled run without a bus
@@ -111,18 +111,23 @@ def move_line(trajectory: Any, scenario: Scenario) -> str:
     and ``residual_ratio`` of tools/run/experiments.py on the bus run's truth, metrics of
     tools/core/metrics.py). The reference stops when it does in the uncontrolled run: the
     trajectory generator follows the lever alone, so every run of the lever profile stops
-    it at the same cycle. When there is no such stop (or the run ended before it), the line
-    says why in place of the sway figure (:data:`MOVE_LINE` parses the full line)."""
-    uncontrolled = uncontrolled_move(scenario)
+    it at the same cycle. When there is no such stop, the line says why in place of the sway
+    figure (:data:`MOVE_LINE` parses the full line)."""
+    uncontrolled = uncontrolled_move(over_the_span_of(trajectory, scenario))
     peak = metrics.peak_of(trajectory.v)
     line = f"  plant: move: peak |v| {_share(peak, uncontrolled.peak_m)}"
     if uncontrolled.stop_s is None or uncontrolled.residual_m is None:
         return f"{line}, no sway figure after the reference stops: {uncontrolled.no_stop}"
-    try:
-        residual = metrics.residual_of(trajectory.t_us * 1e-6, trajectory.v, uncontrolled.stop_s)
-    except ValueError as why:
-        return f"{line}, no sway figure after the reference stops: {why}"
+    residual = metrics.residual_of(trajectory.t_us * 1e-6, trajectory.v, uncontrolled.stop_s)
     return f"{line}, sway after the reference stops {_share(residual, uncontrolled.residual_m)}"
+
+
+def over_the_span_of(trajectory: Any, scenario: Scenario) -> Scenario:
+    """``scenario`` cut to the time ``trajectory`` covers (its records every 10 ms): a run
+    stopped early (SIGINT, SIGTERM) is compared with the uncontrolled run of the same span,
+    which then costs no more than the time it ran."""
+    covered_us = int(trajectory.t_us[-1]) + TS_US
+    return scenario if covered_us >= end_us(scenario) else with_changes(scenario, duration_s=covered_us / 1e6)
 
 
 def _share(sway_m: float, uncontrolled_m: float) -> str:

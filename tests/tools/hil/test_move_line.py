@@ -72,13 +72,18 @@ def test_a_reference_that_never_stops_is_said_on_the_line_and_the_run_passes(
     assert move.parse_move_line(line) is None
 
 
-def test_a_run_that_ends_before_the_reference_stops_says_so() -> None:
-    """An interrupted run: its truth ends at 3 s, the reference of its scenario stops at 6.51 s."""
-    truth = run_hil(with_changes(PAPER, duration_s=3.0)).trajectory
+@pytest.mark.parametrize("ran_s", [3.0, 10.0])
+def test_a_run_stopped_early_is_compared_over_the_time_it_ran(ran_s: float) -> None:
+    """A run stopped at 3 s (the lever still up) or 10 s (after the reference stopped at 6.51 s)."""
+    truth = run_hil(with_changes(PAPER, duration_s=ran_s)).trajectory
     line = move.move_line(truth, PAPER)
-    assert line.endswith("no sway figure after the reference stops: the run ends at 2.99 s, before 6.51 s "
-                         "(the reference's stop + delay): lengthen the run")
-    assert f"({metrics.peak_of(truth.v):.3f} m of {move.uncontrolled_move(PAPER).peak_m:.3f} m)" in line
+    assert line == move.move_line(truth, with_changes(PAPER, duration_s=ran_s))
+    uncontrolled = move.uncontrolled_move(with_changes(PAPER, duration_s=ran_s))
+    assert f"({metrics.peak_of(truth.v):.3f} m of {uncontrolled.peak_m:.3f} m)" in line
+    assert (move.parse_move_line(line) is None) == (ran_s < 6.51)
+    if ran_s < 6.51:
+        assert line.endswith("no sway figure after the reference stops: the reference does not stop within the run "
+                             "(2.99 s): release the lever earlier or lengthen the run (duration_s of the scenario file)")
 
 
 def test_without_uncontrolled_sway_there_is_no_share(capsys: pytest.CaptureFixture[str]) -> None:
