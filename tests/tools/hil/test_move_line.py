@@ -53,8 +53,11 @@ def test_ladder_hil_prints_the_figures_of_lever_move_for_its_run(capsys: pytest.
     assert report.peak_percent <= 35.0 and report.sway_percent <= 3.0  # the headline bounds
 
 
-@pytest.mark.parametrize("argv", [["hil", "--realtime"], ["hil", "-i", "udp_multicast", "--bus-kwargs", "port={port}"]],
-                         ids=["real time", "two processes"])
+@pytest.mark.parametrize("argv", [
+    ["hil", "--realtime"],
+    ["hil", "-i", "udp_multicast", "--bus-kwargs", "port={port}"],
+    ["hil", "-i", "udp_multicast", "--bus-kwargs", "port={port}", "--realtime", "--rt-priority", "0"],
+], ids=["real time", "two processes", "two processes in real time"])
 def test_every_run_path_prints_the_move_line(argv: list[str], udp_port: int,
                                              capsys: pytest.CaptureFixture[str]) -> None:
     assert cli.main([word.format(port=udp_port) for word in argv] + ["--duration", "1", "--quiet"]) == 0
