@@ -69,11 +69,23 @@ def _uncontrolled_move(uncontrolled: Scenario, cache_dir: Path) -> UncontrolledM
     except OSError:  # a source or parameter file that cannot be read: no cache
         return run_uncontrolled(uncontrolled)
     with contextlib.suppress(OSError, ValueError, TypeError):
-        return UncontrolledMove(**json.loads(cache.read_bytes()))
+        kept = UncontrolledMove(**json.loads(cache.read_bytes()))
+        if _well_formed(kept):
+            return kept
     move = run_uncontrolled(uncontrolled)
     with contextlib.suppress(OSError, OutputError):
         write_file(cache, json.dumps(asdict(move)))
     return move
+
+
+def _well_formed(move: UncontrolledMove) -> bool:
+    """A kept :class:`UncontrolledMove` with the types it was written with (a file edited by
+    hand is run again, not printed)."""
+    def number(value: object) -> bool:
+        return isinstance(value, float)
+
+    return number(move.peak_m) and isinstance(move.no_stop, str) and (
+        (move.stop_s is None and move.residual_m is None) or (number(move.stop_s) and number(move.residual_m)))
 
 
 def run_uncontrolled(uncontrolled: Scenario) -> UncontrolledMove:
@@ -94,7 +106,11 @@ def cache_key(uncontrolled: Scenario) -> str:
     import numpy
     import scipy  # the plant's modal model and the observer's design use it
 
-    digest = hashlib.sha256(f"{CACHE_FORMAT} {uncontrolled!r} {numpy.__version__} {scipy.__version__}".encode())
+    lever = uncontrolled.lever
+    if not isinstance(lever, str):  # a profile object: by its content, not its address
+        lever = f"{lever.name!r} {lever.points!r} {lever.duration_us!r} {lever.start_angle_deg!r}"
+    scenario = with_changes(uncontrolled, lever=lever)
+    digest = hashlib.sha256(f"{CACHE_FORMAT} {scenario!r} {numpy.__version__} {scipy.__version__}".encode())
     if uncontrolled.params_path is not None:
         digest.update(Path(uncontrolled.params_path).read_bytes())
     for folder in CACHE_SOURCES:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools import cli
 from tools.core import metrics
@@ -127,6 +128,9 @@ def test_a_damaged_or_unwritable_cache_is_ignored(tmp_path: Path, monkeypatch: p
     move._uncontrolled_move.cache_clear()
     assert move.uncontrolled_move(PAPER, tmp_path) == made
     assert move.UncontrolledMove(**json.loads(damaged.read_text())) == made  # written anew
+    damaged.write_text('{"peak_m": "1.0", "stop_s": 6.51, "residual_m": 0.5, "no_stop": ""}')  # edited by hand
+    move._uncontrolled_move.cache_clear()
+    assert move.uncontrolled_move(PAPER, tmp_path) == made
     not_a_folder = tmp_path / "file"
     not_a_folder.write_text("")
     assert move.uncontrolled_move(PAPER, not_a_folder) == made  # figures, and no cache
@@ -148,3 +152,12 @@ def test_the_cache_key_follows_the_parameter_file_and_the_sources(tmp_path: Path
     before = move.cache_key(scenario)
     source.write_text("GAIN = 2\n")
     assert move.cache_key(scenario) != before
+
+
+def test_a_lever_profile_object_is_keyed_by_its_content() -> None:
+    """A scenario file's lever is a profile object: two equal ones share a key, whatever their address."""
+    paper = named_profile("paper_raise_65_71")
+    copy = LeverProfile(paper.name, paper.points, paper.duration_us, paper.start_angle_deg)
+    shorter = LeverProfile(paper.name, paper.points[:-1], paper.duration_us, paper.start_angle_deg)
+    key = move.cache_key(with_changes(PAPER, lever=paper))
+    assert key == move.cache_key(with_changes(PAPER, lever=copy)) != move.cache_key(with_changes(PAPER, lever=shorter))
