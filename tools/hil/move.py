@@ -34,7 +34,7 @@ CACHE_FOLDER = "move-figures"
 CACHE_FORMAT = 1
 ROOT = Path(__file__).resolve().parents[2]
 #: what an uncontrolled run depends on besides its scenario: these folders' .py and .toml files
-CACHE_SOURCES = ("plant_emulator", "firmware_ref/design", "firmware_ref/generated", "tools/core", "tools/tables")
+CACHE_SOURCES = ("plant_emulator", "firmware_ref", "tools/core", "tools/tables")
 
 
 @dataclass(frozen=True)
