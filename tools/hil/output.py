@@ -23,6 +23,7 @@ from can_io.nodes.trace import TraceWriter
 from tools import interrupt, progress
 from tools.core.nodes import HilResult
 from tools.core.scenario import Scenario, end_us, resolve
+from tools.hil import move
 
 @contextlib.contextmanager
 def lockstep_trace(path: Path | None) -> Iterator[tuple[TraceWriter | None, Callable[[int, Frame], None] | None]]:
@@ -152,19 +153,22 @@ def ecu_lines(ecu: EcuNode) -> list[str]:
     ]
 
 
-def result_lines(result: HilResult) -> list[str]:
+def result_lines(result: HilResult, scenario: Scenario) -> list[str]:
     lines = ["  " + line for line in describe_stats(result.bus, {m.frame_id: m.name for m in load_codec()})]
     if result.ecu is not None:
         lines += ecu_lines(result.ecu)
-    return lines + plant_lines(result.plant.trajectory(), result.plant.valve_closures)
+    return lines + plant_lines(result.plant.trajectory(), result.plant.valve_closures, scenario)
 
 
-def plant_lines(trajectory: Any, valve_closures: int) -> list[str]:
+def plant_lines(trajectory: Any, valve_closures: int, scenario: Scenario) -> list[str]:
+    """The plant's lines of a report: its truth at the end, then the move figures of
+    ``scenario`` (``tools.hil.move.move_line``)."""
     if not len(trajectory):
         return ["  plant: nothing recorded"]
     peak = float(max(abs(trajectory.v.min()), abs(trajectory.v.max())))
     return [f"  plant: peak tip deflection {peak * 1000:.1f} mm, final angle {math.degrees(trajectory.phi[-1]):.3f} deg, "
-            f"valve closed for want of a command {valve_closures} times"]
+            f"valve closed for want of a command {valve_closures} times",
+            move.move_line(trajectory, scenario)]
 
 
 def jitter_lines(*reports: JitterReport) -> list[str]:
