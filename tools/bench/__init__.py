@@ -32,6 +32,7 @@ BENCHMARKS: CommandTable = {
     "fixed-cycle": ("tools.bench.fixed_cycle", "fixed-point cycle in Python (the imported build), cycles/s"),
     "cycle": ("tools.bench.cycle", "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
     "codec": ("tools.bench.codec", "raw CAN codec vs cantools, frames/s"),
+    "ecu": ("tools.bench.ecu", "the C ECU node (firmware_ref/c/ecu) against the Python ECU node in lock-step"),
     "hil": ("tools.bench.hil", "lock-step closed loop over the virtual bus, simulated s per wall s"),
     "trace": ("tools.bench.trace", "trace report and decode against cantools decode and a python-can loop: wall, peak RSS"),
     "trace-control": ("tools.bench.trace_control", "control report, figures and replay of a recorded lock-step trace"),

@@ -20,8 +20,10 @@ from typing import Literal
 Tables = Literal["params", "committed"]
 TABLES: tuple[Tables, ...] = ("params", "committed")
 #: the controller of a run: the fixed-point firmware cycle (in Python, or its C twin built as a
-#: shared library: tools/core/c_cycle.py) or the floating-point design controller
-ControllerKind = Literal["fixed", "c", "design"]
-CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("fixed", "c", "design")
+#: shared library: tools/core/c_cycle.py), the whole C ECU node (firmware_ref/c/ecu: frame
+#: acceptance, E2E, mailboxes, codec and cycle in C; tools/core/c_ecu.py) or the floating-point
+#: design controller
+ControllerKind = Literal["fixed", "c", "c-ecu", "design"]
+CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("fixed", "c", "c-ecu", "design")
 #: the longest run a scenario or a command line may ask for (s): a day of soak test
 MAX_DURATION_S = 24 * 3600.0

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Final
 
+from can_io.codec import Codec, load_codec
 from can_io.e2e import E2EStatus
 from can_io.mailbox import FD_FLAG
 from can_io.nodes.controller import MODE_CODES, OBSERVER_CODES, STATE_CODES
@@ -85,11 +86,14 @@ class CEcuNode:
 
     label = "the C ECU, firmware_ref/c/ecu"
 
-    def __init__(self, config: ControllerConfig = ControllerConfig(), library: ctypes.CDLL | None = None) -> None:
+    def __init__(self, config: ControllerConfig = ControllerConfig(), library: ctypes.CDLL | None = None,
+                 codec: Codec | None = None) -> None:
         if config.fixed_k3 is not None:
             raise ValueError("the C ECU runs the fixed-point cycle, which has no fixed_k3 option: its gain is "
                              "scheduled; use the design controller for gain studies")
         self.config = config
+        #: the DBC the node's frames follow (the lock-step protocol checks its ids against it)
+        self.codec = codec or load_codec()
         self._library = library or load_library()
         self._ecu = ctypes.create_string_buffer(self._library.ladder_ecu_size())
         if self._library.ladder_ecu_init(self._ecu, MODE_CODES[config.mode], OBSERVER_CODES[config.observer]) != 0:

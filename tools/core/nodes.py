@@ -32,6 +32,7 @@ from tools.errors import UserError
 
 if TYPE_CHECKING:
     from tools.core.c_cycle import CTwinCycle
+    from tools.core.c_ecu import CEcuNode
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,17 +42,21 @@ class HilResult:
     trajectory: PlantTrajectory
     bus: BusStats
     plant: PlantNode
-    ecu: EcuNode | None
+    ecu: EcuNode | CEcuNode | None
 
 
 def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
-    """The scenario's controller cycle with its tables (UserError when it cannot run them)."""
+    """The scenario's controller cycle with its tables (UserError when it cannot run them; the
+    ``c-ecu`` controller is a whole node: :func:`make_ecu_node`)."""
     config = controller_config(scenario)
     if scenario.controller == "design":
         return DesignCycle(codec, config, design_schedule(scenario))
     resolve(scenario)  # an unknown controller kind is named before the tables are built
     calibration = fixed_calibration(scenario)
     try:
+        if scenario.controller == "c-ecu":
+            raise ValueError("the c-ecu controller is the whole C ECU node, not a cycle behind the Python "
+                             "node: make it with tools.core.nodes.make_ecu_node")
         if scenario.controller == "c":
             return FixedCycle(codec, config, calibration, c_twin(calibration))
         return FixedCycle(codec, config, calibration)
@@ -71,10 +76,29 @@ def c_twin(calibration: Calibration) -> type[CTwinCycle]:
     return CTwinCycle
 
 
-def make_ecu_node(scenario: Scenario, codec: Codec | None = None, keep_history: bool = False) -> EcuNode:
-    """The ECU node with the scenario's controller."""
+def make_ecu_node(scenario: Scenario, codec: Codec | None = None,
+                  keep_history: bool = False) -> EcuNode | CEcuNode:
+    """The ECU node with the scenario's controller: the Python node around its cycle, or for
+    ``c-ecu`` the C ECU node (which keeps no history: UserError when one is asked for)."""
     codec = codec or load_codec()
+    if scenario.controller == "c-ecu":
+        return c_ecu_node(scenario, codec, keep_history)
     return EcuNode(codec, make_controller(scenario, codec), keep_history=keep_history)
+
+
+def c_ecu_node(scenario: Scenario, codec: Codec, keep_history: bool = False) -> CEcuNode:
+    """The whole C ECU node (tools/core/c_ecu.py) for the scenario's law and observer; UserError
+    when it cannot run the scenario (other tables than the committed ones, a design option, a history)."""
+    from tools.core.c_ecu import CEcuNode  # gcc and ctypes: only for this controller
+
+    c_twin(fixed_calibration(scenario))  # the same committed tables as the C twin's cycle
+    if keep_history:
+        raise UserError("scenario: the C ECU node keeps no per-cycle history; use --controller fixed or c "
+                        "for what needs one")
+    try:
+        return CEcuNode(controller_config(scenario), codec=codec)
+    except ValueError as error:
+        raise UserError(f"scenario: {error}") from None
 
 
 def make_plant_node(scenario: Scenario, codec: Codec | None = None) -> PlantNode:

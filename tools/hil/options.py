@@ -57,7 +57,9 @@ def add_controller_arguments(parser: argparse.ArgumentParser) -> argparse._Argum
     group = parser.add_argument_group("controller (the ECU side)")
     group.add_argument("--controller", choices=CONTROLLER_KINDS,
                        help="the fixed-point firmware cycle (fixed: in Python; c: its C twin, built with gcc "
-                            "as a shared library) or the float design controller (default: the scenario's, else fixed)")
+                            "as a shared library), the whole C ECU node (c-ecu: firmware_ref/c/ecu, frame acceptance, "
+                            "E2E and mailboxes in C as well) or the float design controller (default: the "
+                            "scenario's, else fixed)")
     group.add_argument("--mode", choices=MODES, help="control law (default: the scenario's, else full)")
     group.add_argument("--observer", choices=OBSERVER_VARIANTS,
                        help="disturbance observer variant (default: the scenario's, else mimo)")

@@ -8,11 +8,10 @@ import threading
 import time
 from collections.abc import Callable
 
-from can_io.codec import load_codec
 from can_io.nodes.realtime import run_hil_realtime, run_plant_realtime
 from can_io.nodes.trace import TraceWriter
 from tools import interrupt, progress
-from tools.core.nodes import make_controller, make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
+from tools.core.nodes import make_ecu_node, make_plant_node, run_hil, run_plant_lockstep
 from tools.core.scenario import Scenario, end_us
 from tools.hil import output, setup
 from tools.hil.child import LadderProcess
@@ -75,7 +74,7 @@ def one_process_realtime(args: argparse.Namespace, scenario: Scenario, stop: thr
 
 def two_processes(args: argparse.Namespace, scenario: Scenario, stop: threading.Event) -> Outcome:
     make_plant_node(scenario)  # refuses a bad scenario, and
-    make_controller(scenario, load_codec())  # a controller that cannot run, before the ECU process starts
+    make_ecu_node(scenario)  # a controller that cannot run, before the ECU process starts
     argv = setup.ecu_argv(args, scenario)
     if args.realtime:
         argv += ["--realtime", "--duration", repr(end_us(scenario) / 1e6), "--rt-priority", str(args.rt_priority)]

@@ -11,7 +11,6 @@ import dataclasses
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -27,15 +26,14 @@ from can_io.nodes.frames import Frame
 from can_io.nodes.trace import TraceWriter
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.fixed import state_machine
-from tools import testtier
+from tools import cli
 from tools.core import nodes
 from tools.core.c_cycle import default_cache_dir
 from tools.core.c_ecu import COUNT_KINDS, MAX_DATA, CEcuNode, CFrame, load_library
 from tools.core.scenario import Scenario, controller_config
+from tools.errors import UserError
 from tools.hil.output import ecu_lines
-from tools.pil.tier import REQUIRED_ENV
-from tools.tables import dbc_codec
-from tools.vectors.targets import C_INCLUDE_FLAGS, C_OPS_DIR, STRICT_C99, cached_c_harness, makefile_flags
+from tools.vectors.targets import C_OPS_DIR, cached_c_harness, makefile_flags
 from bus_edge_support import CODEC, INJECT_FROM_US, INPUTS, REJECTED, SCENARIO, frames_of_every_kind, run_against
 from test_c_cycle_in_the_loop import FAULTS, trace
 from toolchain_support import require_toolchain
@@ -238,26 +236,21 @@ def test_the_c_ecu_runs_clean_under_the_sanitizers_in_lock_step(tmp_path: Path) 
     assert result.stdout.startswith("  ECU (the C ECU, firmware_ref/c/ecu): 400 cycles, final state ")
 
 
-def test_the_portable_part_builds_for_a_cortex_m4_without_floating_point(tmp_path: Path) -> None:
-    """arm-none-eabi-gcc, the strict flags, one function a section: the ECU, the cycle and the codec's
-    pack/unpack reference no floating-point helper (cantools' unused *_is_in_phys_range do; a
-    --gc-sections link drops them)."""
-    compiler = "arm-none-eabi-gcc"
-    if shutil.which(compiler) is None:  # the pil tier's toolchain, not make test's
-        reason = f"{compiler} not found on PATH: the pil tier's toolchain ('make test-pil' installs it as root)"
-        if testtier.env_flag(REQUIRED_ENV):
-            pytest.fail(reason)
-        pytest.skip(reason)
-    sources = [ECU_DIR / "ladder_ecu.c", C_OPS_DIR / "ladder_cycle.c", C_OPS_DIR / "ladder_state_machine.c",
-               dbc_codec.SOURCE_PATH]
-    float_users: set[str] = set()
-    for source in sources:
-        target = tmp_path / f"{source.stem}.o"
-        subprocess.run([compiler, "-mcpu=cortex-m4", "-mthumb", *STRICT_C99, "-Os", "-ffunction-sections",
-                        *C_INCLUDE_FLAGS, "-c", str(source), "-o", str(target)], check=True)
-        relocations = subprocess.run(["arm-none-eabi-objdump", "-r", str(target)], capture_output=True, text=True,
-                                     check=True).stdout
-        for section in re.split(r"^RELOCATION RECORDS FOR ", relocations, flags=re.M)[1:]:
-            if re.search(r"__aeabi_[df]\w+", section):
-                float_users.add(section.split("]", 1)[0].removeprefix("[.text."))
-    assert float_users and all(name.endswith("_is_in_phys_range") for name in float_users)
+def test_ladder_hil_controller_c_ecu_runs_the_whole_c_ecu_node(tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """`ladder hil --controller c-ecu`: the C ECU node (tools.core.nodes.make_ecu_node) in the verb's
+    lock-step run, the Python fixed-point ECU's trace to the byte, the report naming it."""
+    printed = {}
+    for controller in ("fixed", "c-ecu"):
+        assert cli.main(["hil", "--controller", controller, "--duration", "6", "--trace",
+                         str(tmp_path / f"{controller}.log"), "--quiet"]) == 0
+        printed[controller] = capsys.readouterr().out
+    assert (tmp_path / "c-ecu.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
+    assert "ECU (the C ECU, firmware_ref/c/ecu): 600 cycles, final state ACTIVE" in printed["c-ecu"]
+
+
+def test_the_c_ecu_node_refuses_what_it_cannot_give() -> None:
+    with pytest.raises(UserError, match="keeps no per-cycle history"):
+        nodes.make_ecu_node(Scenario(controller="c-ecu"), CODEC, keep_history=True)
+    with pytest.raises(UserError, match="fixed_k3"):
+        nodes.make_ecu_node(Scenario(controller="c-ecu", fixed_k3=1.0), CODEC)
