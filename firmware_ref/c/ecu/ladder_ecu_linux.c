@@ -1,0 +1,546 @@
+/*
+ * ladder_ecu_linux.c - the Linux platform of the C ECU: main() of the ECU process on a
+ * SocketCAN bus (docs/hil.md "Your firmware in the loop", docs/vcan.md).
+ *
+ * Everything the portable ECU (ladder_ecu.h: E2E, mailboxes, frame acceptance, the cycle,
+ * the frames a cycle sends) does not do, and an MCU port replaces: the CAN driver, the
+ * clock, the scheduler and the summary. It mirrors the Python `ladder ecu --realtime`
+ * (can_io/nodes/realtime.py run_ecu_realtime, can_io/reception.py BusErrors):
+ *   - a raw SocketCAN socket with CAN FD frames on (so FD frames are received and counted),
+ *     error frames on (CAN_RAW_ERR_FILTER) and kernel receive time stamps (SO_TIMESTAMPNS,
+ *     CLOCK_REALTIME, mapped to CLOCK_MONOTONIC when read); its own frames are dropped
+ *     uncounted, as the Python loop drops the node's tx ids;
+ *   - cycle k due at start + k * 10 ms: a timerfd on CLOCK_MONOTONIC with absolute expiries
+ *     wakes the loop, so lateness never accumulates; frames are received until the
+ *     deadline, then at most DRAIN_LIMIT more already queued; the cycle latches at
+ *     max(deadline, now) and sends its five frames (MSG_DONTWAIT: a full queue loses the
+ *     frame, counted, never blocks the cycle);
+ *   - SCHED_FIFO at --rt-priority where permitted (else the default scheduler, said in the
+ *     report); SIGINT/SIGTERM stop the run at the next cycle: report, exit 130/143;
+ *   - receive and send errors counted by kind and survived (1 ms pause after a failed
+ *     receive); every receive failing with ENODEV/ENXIO/ENETDOWN/EBADF for 2 s: the
+ *     interface is gone, one line, exit 3.
+ * Exit codes: 0 done, 2 bad usage, 3 environment (no AF_CAN, no such interface, bus gone).
+ */
+#define _GNU_SOURCE /* strerrorname_np; the Linux socket and CAN headers */
+
+#include <errno.h>
+#include <limits.h>
+#include <math.h>
+#include <net/if.h>
+#include <poll.h>
+#include <sched.h>
+#include <signal.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <sys/timerfd.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <linux/can.h>
+#include <linux/can/raw.h>
+
+#include "ladder_ecu.h"
+
+#define PROGRAM "ladder_ecu"
+#define LABEL "C ECU firmware, firmware_ref/c/ecu"
+#define USAGE "usage: ladder_ecu [--channel CH] [--duration S] [--rt-priority P] " \
+              "[--law off|feedforward|full] [--observer mimo|paper]"
+
+#define NS_PER_US 1000LL
+#define NS_PER_S 1000000000LL
+#define CYCLE_US 10000LL               /* TS_US: the ECU's cycle time */
+#define DRAIN_LIMIT 64                 /* frames taken after a deadline (realtime.py DRAIN_LIMIT) */
+#define ERROR_PAUSE_NS 1000000LL       /* pause after a failed receive (reception.ERROR_PAUSE_S) */
+#define GONE_AFTER_NS (2 * NS_PER_S)   /* reception.GONE_AFTER_S */
+#define MAX_DURATION_S 86400.0         /* the lateness records of a day: 8.64 M cycles, 138 MB */
+#define MAX_ERROR_KINDS 16
+#define ERROR_KIND_LEN 48
+#define ERROR_TEXT_LEN 160
+
+/* SocketCAN error classes (linux/can/error.h), as reception.error_frame_condition reads them */
+#define ERR_CRTL 0x004u
+#define ERR_BUSOFF 0x040u
+#define ERR_RESTARTED 0x100u
+#define CRTL_PASSIVE 0x30u
+#define CRTL_WARNING 0x0Cu
+
+typedef struct {
+    const char *channel;
+    double duration_s;
+    int rt_priority;
+    int law;
+    int observer;
+} options_t;
+
+/* receive and send errors and error frames, by kind, as reception.BusErrors counts them */
+typedef struct {
+    char kind[MAX_ERROR_KINDS][ERROR_KIND_LEN];
+    unsigned long count[MAX_ERROR_KINDS];
+    unsigned kinds;
+    char last[ERROR_TEXT_LEN];
+    int64_t gone_since_ns; /* first of an unbroken run of receives failing with a "gone" errno; -1: none */
+} bus_errors_t;
+
+static volatile sig_atomic_t stop_signal = 0;
+static ladder_ecu_t ecu; /* statically allocated, as on the MCU */
+
+static void on_stop_signal(int signum)
+{
+    if (stop_signal == 0) {
+        stop_signal = signum;
+    }
+}
+
+static int64_t clock_ns(clockid_t clock)
+{
+    struct timespec now;
+    clock_gettime(clock, &now);
+    return (int64_t)now.tv_sec * NS_PER_S + now.tv_nsec;
+}
+
+static const char *errno_name(int number)
+{
+    const char *name = strerrorname_np(number);
+    return name != NULL ? name : "E?";
+}
+
+static void usage_error(const char *what, const char *value)
+{
+    fprintf(stderr, PROGRAM ": %s%s%s%s; " USAGE "\n", what, value ? " '" : "", value ? value : "",
+            value ? "'" : "");
+    exit(2);
+}
+
+static int choice(const char *value, const char *const names[], int count, const char *option)
+{
+    for (int i = 0; i < count; i++) {
+        if (strcmp(value, names[i]) == 0) {
+            return i;
+        }
+    }
+    usage_error(option, value);
+    return -1;
+}
+
+static options_t parse_options(int argc, char **argv)
+{
+    static const char *const laws[] = {"off", "feedforward", "full"};         /* LADDER_LAW_* */
+    static const char *const observers[] = {"mimo", "paper"};                /* LADDER_OBSERVER_* */
+    options_t options = {"vcan0", 60.0, 10, 2, 0};
+    for (int i = 1; i < argc; i++) {
+        const char *option = argv[i];
+        if (strcmp(option, "--help") == 0 || strcmp(option, "-h") == 0) {
+            printf(USAGE "\n  defaults: --channel vcan0 --duration 60 --rt-priority 10 (0: the default "
+                   "scheduler) --law full --observer mimo\n");
+            exit(0);
+        }
+        if (i + 1 >= argc) {
+            usage_error(strncmp(option, "--", 2) == 0 ? "missing value or unknown option" : "unexpected argument",
+                        option);
+        }
+        const char *value = argv[++i];
+        char *end = NULL;
+        if (strcmp(option, "--channel") == 0) {
+            if (value[0] == '\0' || strlen(value) >= IFNAMSIZ) {
+                usage_error("--channel: an interface name of 1 to 15 characters, got", value);
+            }
+            options.channel = value;
+        } else if (strcmp(option, "--duration") == 0) {
+            options.duration_s = strtod(value, &end);
+            if (end == value || *end != '\0' || !(options.duration_s > 0.0) || options.duration_s > MAX_DURATION_S) {
+                usage_error("--duration: seconds, more than 0 and at most 86400, got", value);
+            }
+        } else if (strcmp(option, "--rt-priority") == 0) {
+            long priority = strtol(value, &end, 10);
+            if (end == value || *end != '\0' || priority < 0 || priority > 99) {
+                usage_error("--rt-priority: a whole number 0..99, got", value);
+            }
+            options.rt_priority = (int)priority;
+        } else if (strcmp(option, "--law") == 0) {
+            options.law = choice(value, laws, 3, "--law: off, feedforward or full, got");
+        } else if (strcmp(option, "--observer") == 0) {
+            options.observer = choice(value, observers, 2, "--observer: mimo or paper, got");
+        } else {
+            usage_error("unknown option", option);
+        }
+    }
+    return options;
+}
+
+/* ---- bus errors (reception.BusErrors) ---- */
+
+static void count_error(bus_errors_t *errors, const char *kind, const char *text)
+{
+    unsigned index = 0;
+    while (index < errors->kinds && strcmp(errors->kind[index], kind) != 0) {
+        index++;
+    }
+    if (index == errors->kinds) {
+        if (errors->kinds == MAX_ERROR_KINDS) {
+            index = MAX_ERROR_KINDS - 1; /* more kinds than slots: the last slot takes the rest */
+        } else {
+            snprintf(errors->kind[index], ERROR_KIND_LEN, "%s", kind);
+            errors->kinds++;
+        }
+    }
+    errors->count[index]++;
+    snprintf(errors->last, ERROR_TEXT_LEN, "%s", text);
+}
+
+static void count_os_error(bus_errors_t *errors, const char *action, int number)
+{
+    char kind[ERROR_KIND_LEN], text[ERROR_TEXT_LEN];
+    snprintf(kind, sizeof kind, "%s OSError %s", action, errno_name(number));
+    snprintf(text, sizeof text, "%s: [Errno %d] %s", action, number, strerror(number));
+    count_error(errors, kind, text);
+}
+
+static const char *error_frame_condition(const struct canfd_frame *frame)
+{
+    uint32_t error_class = frame->can_id & CAN_ERR_MASK;
+    unsigned controller = frame->len > 1 ? frame->data[1] : 0u;
+    if (error_class & ERR_BUSOFF) {
+        return "bus-off";
+    }
+    if ((error_class & ERR_CRTL) && (controller & CRTL_PASSIVE)) {
+        return "error-passive";
+    }
+    if ((error_class & ERR_CRTL) && (controller & CRTL_WARNING)) {
+        return "error-warning";
+    }
+    if (error_class & ERR_RESTARTED) {
+        return "restarted";
+    }
+    return "other";
+}
+
+static int is_gone(int number)
+{
+    return number == ENODEV || number == ENXIO || number == ENETDOWN || number == EBADF;
+}
+
+/* a failed receive: counted; after GONE_AFTER_NS of "gone" errnos, one line and exit 3 */
+static void receive_failed(bus_errors_t *errors, int number, const char *channel)
+{
+    count_os_error(errors, "receive", number);
+    if (!is_gone(number)) {
+        errors->gone_since_ns = -1;
+    } else {
+        int64_t now = clock_ns(CLOCK_MONOTONIC);
+        if (errors->gone_since_ns < 0) {
+            errors->gone_since_ns = now;
+        } else if (now - errors->gone_since_ns >= GONE_AFTER_NS) {
+            fprintf(stderr, PROGRAM ": the bus (socketcan channel '%s') is gone: every receive for %.1f s failed "
+                    "with %s (%s); check the interface (cable, driver, `ip link`) and start again\n", channel,
+                    (double)(now - errors->gone_since_ns) / NS_PER_S, errno_name(number), strerror(number));
+            exit(3);
+        }
+    }
+    struct timespec pause = {0, ERROR_PAUSE_NS};
+    nanosleep(&pause, NULL);
+}
+
+static void describe_errors(const bus_errors_t *errors, char *line, size_t size)
+{
+    if (errors->kinds == 0) {
+        snprintf(line, size, "bus errors: none");
+        return;
+    }
+    size_t used = (size_t)snprintf(line, size, "bus errors: ");
+    for (unsigned i = 0; i < errors->kinds && used < size; i++) {
+        used += (size_t)snprintf(line + used, size - used, "%s%s %lu", i ? ", " : "", errors->kind[i],
+                                 errors->count[i]);
+    }
+    if (used < size) {
+        snprintf(line + used, size - used, " (last: %s)", errors->last);
+    }
+}
+
+/* ---- the socket ---- */
+
+static void environment_error(const char *what, const char *channel, int number, const char *hint)
+{
+    fprintf(stderr, PROGRAM ": cannot open socketcan channel '%s': %s: %s; %s\n", channel, what,
+            strerror(number), hint);
+    exit(3);
+}
+
+static int open_can_socket(const char *channel)
+{
+    int sock = socket(PF_CAN, SOCK_RAW, CAN_RAW);
+    if (sock < 0) {
+        environment_error("socket(AF_CAN)", channel, errno,
+                          "this kernel has no SocketCAN (modprobe can_raw), or run it in the vcan tier's VM "
+                          "(docs/vcan.md)");
+    }
+    int on = 1;
+    can_err_mask_t error_mask = CAN_ERR_MASK;
+    if (setsockopt(sock, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof on) != 0 ||
+        setsockopt(sock, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &error_mask, sizeof error_mask) != 0 ||
+        setsockopt(sock, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof on) != 0) {
+        environment_error("setsockopt", channel, errno, "a kernel with CAN FD support (Linux 3.6 or later)");
+    }
+    struct sockaddr_can address;
+    memset(&address, 0, sizeof address);
+    address.can_family = AF_CAN;
+    unsigned index = if_nametoindex(channel);
+    if (index == 0) {
+        environment_error("no such interface", channel, errno,
+                          "create it (ip link add dev vcan0 type vcan; ip link set up vcan0) or give --channel");
+    }
+    address.can_ifindex = (int)index;
+    if (bind(sock, (struct sockaddr *)&address, sizeof address) != 0) {
+        environment_error("bind", channel, errno, "check the interface (ip link)");
+    }
+    return sock;
+}
+
+/* the kernel's receive stamp of a message (CLOCK_REALTIME) on CLOCK_MONOTONIC, at most now_ns */
+static int64_t receive_time_ns(struct msghdr *message, int64_t now_ns)
+{
+    for (struct cmsghdr *c = CMSG_FIRSTHDR(message); c != NULL; c = CMSG_NXTHDR(message, c)) {
+        if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SCM_TIMESTAMPNS) {
+            struct timespec stamp;
+            memcpy(&stamp, CMSG_DATA(c), sizeof stamp);
+            int64_t realtime_to_monotonic = clock_ns(CLOCK_REALTIME) - clock_ns(CLOCK_MONOTONIC);
+            int64_t stamped = (int64_t)stamp.tv_sec * NS_PER_S + stamp.tv_nsec - realtime_to_monotonic;
+            return stamped < now_ns ? stamped : now_ns;
+        }
+    }
+    return now_ns;
+}
+
+/* ---- the loop (realtime.py _ecu_loop, _receive_until) ---- */
+
+typedef struct {
+    int sock;
+    int timer;
+    int64_t start_ns;
+    const char *channel;
+    bus_errors_t errors;
+} platform_t;
+
+/* one frame from the socket, without waiting: 1 received (filed with the ECU), 0 none, -1 failed */
+static int receive_one(platform_t *p)
+{
+    struct canfd_frame frame;
+    char control[CMSG_SPACE(sizeof(struct timespec))];
+    struct iovec io = {&frame, sizeof frame};
+    struct msghdr message;
+    memset(&message, 0, sizeof message);
+    message.msg_iov = &io;
+    message.msg_iovlen = 1;
+    message.msg_control = control;
+    message.msg_controllen = sizeof control;
+    ssize_t size = recvmsg(p->sock, &message, MSG_DONTWAIT);
+    if (size < 0) {
+        if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
+            p->errors.gone_since_ns = -1; /* the socket answers: the interface is there */
+            return 0;
+        }
+        receive_failed(&p->errors, errno, p->channel);
+        return -1;
+    }
+    p->errors.gone_since_ns = -1;
+    if (size != CAN_MTU && size != CANFD_MTU) {
+        count_error(&p->errors, "receive short frame", "receive: a frame of neither CAN_MTU nor CANFD_MTU bytes");
+        return 1;
+    }
+    if (frame.can_id & CAN_ERR_FLAG) {
+        char kind[ERROR_KIND_LEN], text[ERROR_TEXT_LEN];
+        snprintf(kind, sizeof kind, "error frame %s", error_frame_condition(&frame));
+        snprintf(text, sizeof text, "error frame 0x%08X", (unsigned)(frame.can_id & CAN_ERR_MASK));
+        count_error(&p->errors, kind, text);
+    }
+    if (ladder_ecu_is_own(frame.can_id)) {
+        return 1;
+    }
+    int64_t now_ns = clock_ns(CLOCK_MONOTONIC);
+    int64_t t_ns = receive_time_ns(&message, now_ns) - p->start_ns;
+    ladder_ecu_frame_t received;
+    received.can_id = frame.can_id;
+    received.fd = size == CANFD_MTU;
+    received.len = frame.len <= LADDER_ECU_MAX_DATA ? frame.len : LADDER_ECU_MAX_DATA;
+    memcpy(received.data, frame.data, LADDER_ECU_MAX_DATA);
+    ladder_ecu_receive(&ecu, &received, t_ns > 0 ? t_ns / NS_PER_US : 0);
+    return 1;
+}
+
+/* frames until deadline_ns (monotonic), then at most DRAIN_LIMIT more already queued */
+static void receive_until(platform_t *p, int64_t deadline_ns)
+{
+    struct pollfd waits[2] = {{p->sock, POLLIN, 0}, {p->timer, POLLIN, 0}};
+    while (stop_signal == 0 && clock_ns(CLOCK_MONOTONIC) < deadline_ns) {
+        if (poll(waits, 2, -1) < 0) {
+            continue; /* EINTR: a signal; the loop looks at stop_signal */
+        }
+        if (waits[1].revents & POLLIN) {
+            uint64_t expirations;
+            if (read(p->timer, &expirations, sizeof expirations) < 0) {
+                continue; /* EAGAIN: another reader took it; the clock decides */
+            }
+        }
+        if (waits[0].revents) {
+            receive_one(p);
+        }
+    }
+    for (int drained = 0; drained < DRAIN_LIMIT && stop_signal == 0; drained++) {
+        if (receive_one(p) == 0) {
+            return;
+        }
+    }
+}
+
+static void send_frames(platform_t *p, const ladder_ecu_frame_t *frames, unsigned count)
+{
+    for (unsigned i = 0; i < count; i++) {
+        struct canfd_frame frame;
+        memset(&frame, 0, sizeof frame);
+        frame.can_id = frames[i].can_id;
+        frame.len = frames[i].len;
+        memcpy(frame.data, frames[i].data, frames[i].len);
+        size_t size = frames[i].fd ? CANFD_MTU : CAN_MTU;
+        if (send(p->sock, &frame, size, MSG_DONTWAIT) != (ssize_t)size) {
+            count_os_error(&p->errors, "send", errno);
+        }
+    }
+}
+
+static void start_timer(platform_t *p)
+{
+    p->timer = timerfd_create(CLOCK_MONOTONIC, TFD_NONBLOCK | TFD_CLOEXEC);
+    struct itimerspec schedule = {{0, CYCLE_US * NS_PER_US}, {p->start_ns / NS_PER_S, p->start_ns % NS_PER_S}};
+    if (p->timer < 0 || timerfd_settime(p->timer, TFD_TIMER_ABSTIME, &schedule, NULL) != 0) {
+        fprintf(stderr, PROGRAM ": timerfd on CLOCK_MONOTONIC: %s; a Linux kernel 2.6.25 or later\n",
+                strerror(errno));
+        exit(3);
+    }
+}
+
+static const char *realtime_scheduling(int priority, char *description, size_t size)
+{
+    if (priority <= 0) {
+        return "SCHED_OTHER";
+    }
+    struct sched_param parameter = {.sched_priority = priority};
+    if (sched_setscheduler(0, SCHED_FIFO, &parameter) != 0) {
+        snprintf(description, size, "SCHED_OTHER (SCHED_FIFO %d not permitted: %s)", priority, strerror(errno));
+    } else {
+        snprintf(description, size, "SCHED_FIFO %d", priority);
+    }
+    return description;
+}
+
+static int compare_int64(const void *a, const void *b)
+{
+    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* nearest-rank percentile (realtime.percentile) of count sorted values, in us */
+static double percentile_us(const int64_t *sorted, uint32_t count, double fraction)
+{
+    if (count == 0) {
+        return 0.0;
+    }
+    double rank = ceil(fraction * count) - 1.0;
+    return (double)sorted[rank > 0.0 ? (uint32_t)rank : 0u] / NS_PER_US;
+}
+
+static void print_summary(const options_t *options, const char *scheduling, const bus_errors_t *errors,
+                          int64_t *lateness_ns, int64_t *execution_ns, uint32_t activations, uint32_t overruns)
+{
+    uint32_t late = 0;
+    for (uint32_t i = 0; i < activations; i++) {
+        late += lateness_ns[i] >= CYCLE_US * NS_PER_US;
+    }
+    qsort(lateness_ns, activations, sizeof *lateness_ns, compare_int64);
+    qsort(execution_ns, activations, sizeof *execution_ns, compare_int64);
+    double max_lateness = activations ? (double)lateness_ns[activations - 1] / NS_PER_US : 0.0;
+    double max_execution = activations ? (double)execution_ns[activations - 1] / NS_PER_US : 0.0;
+    static const char *const states[] = {"INIT", "STANDBY", "ACTIVE", "FAULT"};
+    uint8_t state = ladder_ecu_state(&ecu);
+    ladder_ecu_counts_t c;
+    ladder_ecu_counts(&ecu, &c);
+    char bus_line[MAX_ERROR_KINDS * (ERROR_KIND_LEN + 16) + ERROR_TEXT_LEN];
+    describe_errors(errors, bus_line, sizeof bus_line);
+    printf("ladder ecu: real time over socketcan %s\n", options->channel);
+    printf("  ecu: %u activations, start lateness median %.0f us, p99 %.0f us, max %.0f us; %u started 10 ms late "
+           "or more, %u overruns; execution median %.0f us, max %.0f us; %s\n", (unsigned)activations,
+           percentile_us(lateness_ns, activations, 0.5), percentile_us(lateness_ns, activations, 0.99),
+           max_lateness, (unsigned)late, (unsigned)overruns, percentile_us(execution_ns, activations, 0.5),
+           max_execution, scheduling);
+    printf("  ecu: %s\n", bus_line);
+    printf("  ECU (" LABEL "): %u cycles, final state %s\n", (unsigned)ladder_ecu_cycles(&ecu),
+           state < 4 ? states[state] : "?");
+    printf("  ECU received: accepted %u, error %u, remote %u, extended %u, fd %u, unknown_id %u, ignored %u, "
+           "dlc %u, crc %u, counter_repeat %u, counter_skip %u, frames_lost %u, stale %u\n",
+           c.accepted, c.error, c.remote, c.extended, c.fd, c.unknown_id, c.ignored, c.dlc, c.crc,
+           c.counter_repeat, c.counter_skip, c.frames_lost, c.stale);
+    fflush(stdout);
+}
+
+int main(int argc, char **argv)
+{
+    options_t options = parse_options(argc, argv);
+    if (ladder_ecu_init(&ecu, options.law, options.observer) != 0) {
+        usage_error("the ECU refuses --law/--observer", NULL);
+    }
+    uint32_t cycles = (uint32_t)floor(options.duration_s * 1e6 / (double)CYCLE_US + 0.5);
+    cycles = cycles > 0 ? cycles : 1;
+    int64_t *lateness_ns = malloc(cycles * sizeof *lateness_ns);
+    int64_t *execution_ns = malloc(cycles * sizeof *execution_ns);
+    if (lateness_ns == NULL || execution_ns == NULL) {
+        fprintf(stderr, PROGRAM ": no memory for the lateness records of %u cycles; give a shorter --duration\n",
+                (unsigned)cycles);
+        return 3;
+    }
+    struct sigaction handler;
+    memset(&handler, 0, sizeof handler);
+    handler.sa_handler = on_stop_signal;
+    sigemptyset(&handler.sa_mask);
+    sigaction(SIGINT, &handler, NULL);
+    sigaction(SIGTERM, &handler, NULL);
+
+    platform_t p = {.sock = open_can_socket(options.channel), .channel = options.channel};
+    p.errors.gone_since_ns = -1;
+    char scheduling_text[96];
+    const char *scheduling = realtime_scheduling(options.rt_priority, scheduling_text, sizeof scheduling_text);
+    printf("ladder ecu: ready on socketcan %s (" LABEL ")\n", options.channel);
+    fflush(stdout);
+    p.start_ns = clock_ns(CLOCK_MONOTONIC);
+    start_timer(&p);
+
+    uint32_t activations = 0, overruns = 0;
+    ladder_ecu_frame_t out[LADDER_ECU_TX_FRAMES];
+    for (uint32_t k = 0; k < cycles && stop_signal == 0; k++) {
+        int64_t deadline_ns = p.start_ns + (int64_t)k * CYCLE_US * NS_PER_US;
+        receive_until(&p, deadline_ns);
+        if (stop_signal != 0) {
+            break;
+        }
+        int64_t begin_ns = clock_ns(CLOCK_MONOTONIC);
+        lateness_ns[activations] = begin_ns - deadline_ns;
+        int64_t latch_ns = begin_ns > deadline_ns ? begin_ns : deadline_ns;
+        unsigned count = ladder_ecu_cycle(&ecu, (latch_ns - p.start_ns) / NS_PER_US, out);
+        send_frames(&p, out, count);
+        int64_t end_ns = clock_ns(CLOCK_MONOTONIC);
+        execution_ns[activations++] = end_ns - begin_ns;
+        overruns += end_ns > deadline_ns + CYCLE_US * NS_PER_US;
+    }
+    print_summary(&options, scheduling, &p.errors, lateness_ns, execution_ns, activations, overruns);
+    close(p.timer);
+    close(p.sock);
+    free(lateness_ns);
+    free(execution_ns);
+    if (stop_signal != 0) {
+        fprintf(stderr, "ladder ecu: interrupted by %s: no trace, report of the first %.2f s\n",
+                stop_signal == SIGINT ? "SIGINT" : "SIGTERM", (double)activations * CYCLE_US / 1e6);
+        return 128 + stop_signal;
+    }
+    return 0;
+}
