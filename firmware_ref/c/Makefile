@@ -4,6 +4,9 @@
 #                                       portable one (-DFXP_PORTABLE: fxp_ops.h without compiler builtins)
 #   make -C firmware_ref/c verify [VECTORS=DIR]   the three harnesses against vector case folders
 #                                                 (default: the committed set, firmware_ref/vectors/controller)
+#   make -C firmware_ref/c ecu          the C ECU program (ecu/: the portable ECU and its Linux platform, main() in
+#                                       ladder_ecu_linux.c): build/c/ladder_ecu (-O2) and ladder_ecu_sanitized
+#                                       (ASan/UBSan); `ladder ecu --firmware build/c/ladder_ecu` runs it on vcan0
 #   make -C firmware_ref/c clean
 #
 # Builds go to BUILD (default: build/c at the repository root, removed by `make clean` there).
@@ -19,8 +22,11 @@ HEADERS = fxp_ops.h ladder_cycle.h ladder_cycle_private.h $(GENERATED)/ladder_ta
 #: the C twin of the cycle: what a firmware build compiles (ladder_harness.c includes them)
 CYCLE_SOURCES = ladder_cycle.c ladder_state_machine.c
 CYCLE_OBJECTS = $(CYCLE_SOURCES:%.c=$(BUILD)/%.o)
+#: the C ECU program's translation units, the platform's main() first (tools/hil/firmware.py reads this line)
+ECU_SOURCES = ecu/ladder_ecu_linux.c ecu/ladder_ecu.c ladder_cycle.c ladder_state_machine.c ../generated/ladder_dbc.c
+ECU_HEADERS = ecu/ladder_ecu.h $(GENERATED)/ladder_dbc.h $(GENERATED)/ladder_bus.h
 
-.PHONY: all verify clean
+.PHONY: all ecu verify clean
 
 all: $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized $(BUILD)/ladder_harness_portable
 
@@ -41,6 +47,16 @@ $(BUILD)/ladder_harness_portable: ladder_harness.c $(CYCLE_SOURCES) $(HEADERS)
 	mkdir -p $(BUILD)
 	$(CC) $(STRICT) $(INCLUDE) -O2 -DFXP_PORTABLE ladder_harness.c -o $@
 
+ecu: $(BUILD)/ladder_ecu $(BUILD)/ladder_ecu_sanitized
+
+$(BUILD)/ladder_ecu: $(ECU_SOURCES) $(HEADERS) $(ECU_HEADERS)
+	mkdir -p $(BUILD)
+	$(CC) $(STRICT) $(INCLUDE) -Iecu -O2 $(ECU_SOURCES) -o $@
+
+$(BUILD)/ladder_ecu_sanitized: $(ECU_SOURCES) $(HEADERS) $(ECU_HEADERS)
+	mkdir -p $(BUILD)
+	$(CC) $(STRICT) $(INCLUDE) -Iecu $(SANITIZE) $(ECU_SOURCES) -o $@
+
 verify: all
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness_sanitized
@@ -48,4 +64,4 @@ verify: all
 
 clean:
 	rm -f $(CYCLE_OBJECTS) $(BUILD)/ladder_harness $(BUILD)/ladder_harness_sanitized \
-		$(BUILD)/ladder_harness_portable
+		$(BUILD)/ladder_harness_portable $(BUILD)/ladder_ecu $(BUILD)/ladder_ecu_sanitized

@@ -4,7 +4,9 @@ sensors and valve on a CAN interface).
 Default: lock-step, following a `ladder plant` process through the lock-step protocol
 until that run ends. --realtime: free-running 10 ms cycles on the wall clock for
 --duration s (default 60), then the jitter report. --params FILE: the controller's
-tables generated from FILE (as the plant's side of the run does).
+tables generated from FILE (as the plant's side of the run does). --firmware PATH: a
+firmware build (ours: the C ECU, `make -C firmware_ref/c ecu`) as the ECU process on
+socketcan, in real time (tools/hil/firmware.py).
 """
 from __future__ import annotations
 
@@ -19,9 +21,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--duration", type=argtypes.positive_seconds, default=options.DEFAULT_REALTIME_S, metavar="S",
                         help=f"with --realtime: how long to run (default {options.DEFAULT_REALTIME_S:g} s)")
     options.add_run_arguments(parser)
+    options.add_firmware_argument(parser)
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.firmware is not None:
+        return firmware_main(args)
     from can_io.nodes.realtime import run_ecu_realtime  # the bus and the node load when the verb runs
     from can_io.nodes.sync import serve_lockstep_ecu
     from tools import interrupt, progress
@@ -49,3 +54,12 @@ def main(args: argparse.Namespace) -> int:
     print(f"ladder ecu: {'real time' if args.realtime else 'lock-step'} over {interface}")
     print("\n".join(lines + output.ecu_lines(ecu) + output.trace_line(writer)))
     return interrupt.finish("ecu", output.kept(writer, covered_s))
+
+
+def firmware_main(args: argparse.Namespace) -> int:
+    """`ladder ecu --firmware PATH`: the firmware process on socketcan, in real time; its exit code."""
+    from tools.hil import firmware, setup
+
+    path = firmware.check_firmware_arguments(args)
+    scenario = setup.controller_scenario(args)
+    return firmware.run_firmware(firmware.firmware_argv(path, args, scenario.mode, scenario.observer))

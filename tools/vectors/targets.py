@@ -74,24 +74,26 @@ def committed_sets() -> list[Path]:
 
 
 def build_c_harness(source: Path, out_dir: Path, flags: Sequence[str] = ("-O2",),
-                    compiler: str = "gcc") -> Path:
+                    compiler: str = "gcc", sources: Sequence[Path] = ()) -> Path:
     """Compiles a harness with ``compiler`` (gcc or clang), strict C99 plus ``flags``, against
-    fxp_ops.h and the generated tables; returns the executable. Raises ImplementationError
-    when the compiler is missing or fails."""
+    fxp_ops.h and the generated tables (``sources``: further translation units linked in);
+    returns the executable, named after ``source``. Raises ImplementationError when the
+    compiler is missing or fails."""
     executable = Path(out_dir) / source.stem
-    _compile(_compiler_path(compiler, source), source, flags, ["-o", str(executable)])
+    _compile(_compiler_path(compiler, source), (source, *sources), flags, ["-o", str(executable)])
     return executable
 
 
 def cached_c_harness(source: Path, cache_dir: Path, flags: Sequence[str] = ("-O2",),
-                     compiler: str = "gcc") -> Path:
+                     compiler: str = "gcc", sources: Sequence[Path] = ()) -> Path:
     """``build_c_harness`` once per distinct build: the executable lives in ``cache_dir`` under
     the hash of its inputs (the compiler's identity, ``flags`` and the preprocessed translation
-    unit: the source with every header and ``-include`` file it reads). Concurrent callers
+    units: each source with every header and ``-include`` file it reads). Concurrent callers
     (pytest-xdist workers) share it: a file lock makes one of them compile, into a temporary
     name renamed into place, so no caller ever sees a half-written executable."""
     path = _compiler_path(compiler, source)
-    preprocessed = _compile(path, source, flags, ["-E"])
+    units = (source, *sources)
+    preprocessed = "\0".join(_compile(path, (unit,), flags, ["-E"]) for unit in units)
     digest = hashlib.sha256("\0".join([*_compiler_identity(path), *flags, preprocessed]).encode())
     folder = Path(cache_dir) / f"{source.stem}-{compiler}-{digest.hexdigest()[:16]}"
     executable = folder / source.stem
@@ -99,7 +101,7 @@ def cached_c_harness(source: Path, cache_dir: Path, flags: Sequence[str] = ("-O2
     with FileLock(folder.with_suffix(".lock")):
         if not executable.exists():
             partial = folder / f".{source.stem}.partial"
-            _compile(path, source, flags, ["-o", str(partial)])
+            _compile(path, units, flags, ["-o", str(partial)])
             os.replace(partial, executable)
     return executable
 
@@ -120,13 +122,14 @@ def _compiler_identity(path: str) -> tuple[str, str]:
     return os.path.realpath(path), version.partition("\n")[0]
 
 
-def _compile(path: str, source: Path, flags: Sequence[str], output: Sequence[str]) -> str:
-    """Runs the compiler on ``source`` with the strict flags, ``flags`` and ``output`` (``-o FILE``
+def _compile(path: str, sources: Sequence[Path], flags: Sequence[str], output: Sequence[str]) -> str:
+    """Runs the compiler on ``sources`` with the strict flags, ``flags`` and ``output`` (``-o FILE``
     or ``-E``); returns its standard output."""
-    command = [path, *STRICT_C99, *flags, *C_INCLUDE_FLAGS, str(source), *output]
+    command = [path, *STRICT_C99, *flags, *C_INCLUDE_FLAGS, *map(str, sources), *output]
     result = subprocess.run(command, capture_output=True, text=True, check=False)
     if result.returncode != 0:
-        raise ImplementationError(f"{Path(path).name} failed on {source} (exit status {result.returncode}):"
+        named = ", ".join(map(str, sources))
+        raise ImplementationError(f"{Path(path).name} failed on {named} (exit status {result.returncode}):"
                                   f"\n{result.stderr.strip()}")
     return result.stdout
 

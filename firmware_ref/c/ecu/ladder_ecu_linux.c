@@ -26,7 +26,6 @@
 
 #include <errno.h>
 #include <limits.h>
-#include <math.h>
 #include <net/if.h>
 #include <poll.h>
 #include <sched.h>
@@ -441,14 +440,15 @@ static int compare_int64(const void *a, const void *b)
     return (x > y) - (x < y);
 }
 
-/* nearest-rank percentile (realtime.percentile) of count sorted values, in us */
-static double percentile_us(const int64_t *sorted, uint32_t count, double fraction)
+/* nearest-rank percentile (realtime.percentile) of count sorted values, in us: the value of
+   rank ceil(percent / 100 * count) */
+static double percentile_us(const int64_t *sorted, uint32_t count, uint32_t percent)
 {
     if (count == 0) {
         return 0.0;
     }
-    double rank = ceil(fraction * count) - 1.0;
-    return (double)sorted[rank > 0.0 ? (uint32_t)rank : 0u] / NS_PER_US;
+    uint64_t rank = ((uint64_t)percent * count + 99u) / 100u;
+    return (double)sorted[rank > 0 ? rank - 1 : 0] / NS_PER_US;
 }
 
 static void print_summary(const options_t *options, const char *scheduling, const bus_errors_t *errors,
@@ -471,8 +471,8 @@ static void print_summary(const options_t *options, const char *scheduling, cons
     printf("ladder ecu: real time over socketcan %s\n", options->channel);
     printf("  ecu: %u activations, start lateness median %.0f us, p99 %.0f us, max %.0f us; %u started 10 ms late "
            "or more, %u overruns; execution median %.0f us, max %.0f us; %s\n", (unsigned)activations,
-           percentile_us(lateness_ns, activations, 0.5), percentile_us(lateness_ns, activations, 0.99),
-           max_lateness, (unsigned)late, (unsigned)overruns, percentile_us(execution_ns, activations, 0.5),
+           percentile_us(lateness_ns, activations, 50), percentile_us(lateness_ns, activations, 99),
+           max_lateness, (unsigned)late, (unsigned)overruns, percentile_us(execution_ns, activations, 50),
            max_execution, scheduling);
     printf("  ecu: %s\n", bus_line);
     printf("  ECU (" LABEL "): %u cycles, final state %s\n", (unsigned)ladder_ecu_cycles(&ecu),
@@ -490,7 +490,7 @@ int main(int argc, char **argv)
     if (ladder_ecu_init(&ecu, options.law, options.observer) != 0) {
         usage_error("the ECU refuses --law/--observer", NULL);
     }
-    uint32_t cycles = (uint32_t)floor(options.duration_s * 1e6 / (double)CYCLE_US + 0.5);
+    uint32_t cycles = (uint32_t)(options.duration_s * 1e6 / (double)CYCLE_US + 0.5); /* rounded */
     cycles = cycles > 0 ? cycles : 1;
     int64_t *lateness_ns = malloc(cycles * sizeof *lateness_ns);
     int64_t *execution_ns = malloc(cycles * sizeof *execution_ns);
