@@ -17,6 +17,7 @@ import signal
 import subprocess
 from pathlib import Path
 
+from can_io.bus import bus_options_from_args
 from tools.errors import UserError
 from tools.vectors.targets import C_OPS_DIR, cached_c_harness, makefile_flags
 
@@ -43,6 +44,7 @@ def cached_ecu_program(cache_dir: Path, build: str = "release") -> Path:
 def check_firmware_arguments(args: argparse.Namespace) -> Path:
     """Refuse what a firmware process cannot honour before it starts; the program's path."""
     path: Path = args.firmware
+    bus = bus_options_from_args(args)
     if not path.is_file() or not os.access(path, os.X_OK):
         raise UserError(f"--firmware {path}: not an executable file; give the path of your ECU build, or "
                         f"{BUILD_HINT}")
@@ -52,20 +54,25 @@ def check_firmware_arguments(args: argparse.Namespace) -> Path:
         "--tables": (args.tables, "the firmware runs the tables it was built with"),
         "--controller": (args.controller, "the firmware runs its own cycle; leave --controller out"),
         "--trace": (args.trace, f"the firmware writes no trace; record the bus with "
-                                f"`candump -L {args.channel or DEFAULT_CHANNEL}`"),
+                                f"`candump -L {channel_of(args)}`"),
     }
     for option, (value, reason) in refusals.items():
         if value is not None:
             raise UserError(f"{option} cannot be used with --firmware: {reason}")
-    if (args.interface or INTERFACE) != INTERFACE:
-        raise UserError(f"-i {args.interface}: --firmware runs on socketcan only (the firmware opens a raw "
+    if bus.get("interface", INTERFACE) != INTERFACE:
+        raise UserError(f"-i {bus['interface']}: --firmware runs on socketcan only (the firmware opens a raw "
                         "SocketCAN socket); give -i socketcan -c CH, or leave -i out")
     return path
 
 
+def channel_of(args: argparse.Namespace) -> str:
+    """The SocketCAN interface the options name (-c), else :data:`DEFAULT_CHANNEL`."""
+    return str(bus_options_from_args(args).get("channel", DEFAULT_CHANNEL))
+
+
 def firmware_argv(path: Path, args: argparse.Namespace, law: str, observer: str) -> list[str]:
     """The firmware's command line for the options of ``args`` (control law ``law``, observer ``observer``)."""
-    return [str(path), "--channel", str(args.channel or DEFAULT_CHANNEL), "--duration", repr(args.duration),
+    return [str(path), "--channel", channel_of(args), "--duration", repr(args.duration),
             "--rt-priority", str(args.rt_priority), "--law", law, "--observer", observer]
 
 
