@@ -51,11 +51,11 @@ ecu: $(BUILD)/ladder_ecu $(BUILD)/ladder_ecu_sanitized
 
 $(BUILD)/ladder_ecu: $(ECU_SOURCES) $(HEADERS) $(ECU_HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(INCLUDE) -Iecu -O2 $(ECU_SOURCES) -o $@
+	$(CC) $(STRICT) $(INCLUDE) -I. -Iecu -O2 $(ECU_SOURCES) -o $@
 
 $(BUILD)/ladder_ecu_sanitized: $(ECU_SOURCES) $(HEADERS) $(ECU_HEADERS)
 	mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(INCLUDE) -Iecu $(SANITIZE) $(ECU_SOURCES) -o $@
+	$(CC) $(STRICT) $(INCLUDE) -I. -Iecu $(SANITIZE) $(ECU_SOURCES) -o $@
 
 verify: all
 	$(LADDER) vectors verify $(VECTORS) --implementation $(BUILD)/ladder_harness
