@@ -118,3 +118,143 @@ def test_the_c_ecu_process_drives_the_paper_move_and_its_candump_log_replays_bit
     assert replay.returncode == 0, replay.stdout + replay.stderr
     print(f"\nC ECU: {state.group(2)} cycles, {JITTER.search(summary).group(0).strip()}\n"
           f"plant: {plant.stdout.splitlines()[-1].strip()}\nreplay: {replay.stdout.splitlines()[-1].strip()}")
+
+
+# -- bad frames ------------------------------------------------------------------------------------
+#: the input stream: the plant alone with the ECU holding (deadman pressed, lever at rest)
+BUS_EDGE_SCENARIO = Scenario(lever="hold", duration_s=9.0)
+#: log times (s) of the bursts of bad frames, and from when the silenced input sends nothing
+BURSTS_S, SILENCED_FROM_S, SILENCED = (2.0, 2.5, 3.0), 5.0, "TipGyro"
+CAN_ERR_FLAG, CAN_ERR_BUSOFF = 0x20000000, 0x040
+#: a DBC message that is no input and no ECU frame (the lock-step protocol's HilSync): ignored
+IGNORED_ID = 0x6C0
+UNKNOWN_ID = 0x5A5
+#: the kinds the bursts carry, one frame of each per input message per burst
+BAD_KINDS = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
+ACTIVE, FAULT = 2, 3
+
+
+def bad_frame(kind: str, name: str, last: bytes) -> str:
+    """A candump -L frame of ``kind`` for input message ``name`` whose last frame on the bus was
+    ``last``: built from the next alive counter with a good CRC (the bus-edge tests' frames,
+    tests/can_io/nodes/test_bus_edge.py ControllerInjector), so that taken as data it would
+    change the latch."""
+    message = CODEC[name]
+    _, counter, values = message.decode(last)
+    fresh = message.encode(values, (counter + 1) % 16)
+    frame_id, crc_byte = message.frame_id, message.e2e.crc_byte
+    return {
+        "error": f"{CAN_ERR_FLAG | CAN_ERR_BUSOFF:08X}#{bytes(8).hex()}",
+        "remote": f"{frame_id:03X}#R",
+        "extended": f"{frame_id:08X}#{fresh.hex()}",
+        "fd": f"{frame_id:03X}##0{fresh.hex()}",
+        "unknown_id": f"{UNKNOWN_ID:03X}#{fresh.hex()}",
+        "ignored": f"{IGNORED_ID:03X}#{bytes(8).hex()}",
+        "dlc": f"{frame_id:03X}#{fresh[:-1].hex()}",
+        "crc": f"{frame_id:03X}#{(fresh[:crc_byte] + bytes([fresh[crc_byte] ^ 0xA5]) + fresh[crc_byte + 1:]).hex()}",
+        "counter_repeat": f"{frame_id:03X}#{last.hex()}",
+    }[kind].upper()
+
+
+def bus_edge_log(path: Path) -> Path:
+    """The plant's input frames of BUS_EDGE_SCENARIO (its node alone, at their transmission
+    times) as a candump -L log on can0, SILENCED's left out from SILENCED_FROM_S, with a burst
+    of every bad kind for every input message after its last frame before each of BURSTS_S."""
+    plant = make_plant_node(BUS_EDGE_SCENARIO)
+    frames = []
+    while (t_us := plant.next_activation()) < end_us(BUS_EDGE_SCENARIO):
+        frames += plant.activate(t_us)
+    frames.sort(key=lambda sent: sent[0])
+    names = {CODEC[name].frame_id: name for name in INPUT_NAMES}
+    last: dict[str, bytes] = {}
+    bursts = list(BURSTS_S)
+    lines = []
+    for t_us, frame in frames:
+        while bursts and t_us >= bursts[0] * 1e6:
+            lines += [f"({bursts[0]:.6f}) can0 {bad_frame(kind, name, data)}" for name, data in last.items()
+                      for kind in BAD_KINDS]
+            bursts.pop(0)
+        name = names[frame.frame_id]
+        if name == SILENCED and t_us >= SILENCED_FROM_S * 1e6:
+            continue
+        last[name] = frame.data
+        lines.append(f"({t_us / 1e6:.6f}) can0 {frame.frame_id:03X}#{frame.data.hex().upper()}")
+    path.write_text("".join(f"{line}\n" for line in lines))
+    return path
+
+
+def status_frames(log: Path, origin_s: float) -> list[tuple[float, int, frozenset[str]]]:
+    """(log time s, state, fault bits set) of every EcuStatus frame of candump's ``log``, on the
+    played log's clock (``origin_s``: candump's stamp of the log's time 0)."""
+    status = CODEC["EcuStatus"]
+    found = []
+    for message in can.CanutilsLogReader(log):
+        if message.arbitration_id == status.frame_id and not message.is_extended_id:
+            values = dict(zip(status.signal_names, status.decode(bytes(message.data))[2]))
+            faults = frozenset(name for name, value in values.items() if name.startswith("Status_Fault") and value)
+            found.append((message.timestamp - origin_s, values["Status_State"], faults))
+    return found
+
+
+@pytest.fixture
+def large_receive_queues() -> Iterator[None]:
+    """Sockets opened meanwhile get a receive queue of 8 MB (net.core.rmem_default, restored
+    after): the Python ECU's socket holds seconds of frames while its Python lags in the
+    emulated VM, so it counts every frame the C ECU counts. Where it cannot be changed (not
+    root), nothing changes."""
+    setting = Path("/proc/sys/net/core/rmem_default")
+    before = setting.read_text()
+    try:
+        setting.write_text(str(8 << 20))
+    except OSError:
+        yield
+        return
+    try:
+        yield
+    finally:
+        setting.write_text(before)
+
+
+def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ecu(
+        vcan_channel: str, sanitized_ecu: Path, can_utils, candump_log, large_receive_queues, tmp_path: Path) -> None:
+    played = bus_edge_log(tmp_path / "bus_edge.log")
+    recording = candump_log(tmp_path / "bus_edge_raw.log")
+    ecus = {"c": start_process([str(sanitized_ecu), "--channel", vcan_channel, "--duration", str(PROCESS_TIMEOUT_S)]),
+            "python": start_process(ladder("ecu", "-i", "socketcan", "-c", vcan_channel, "--fd", "--realtime",
+                                           "--duration", str(PROCESS_TIMEOUT_S)))}
+    try:
+        for process in ecus.values():
+            wait_ready(process)
+        can_utils.run("canplayer", "-I", str(played), f"{vcan_channel}=can0", timeout_s=PROCESS_TIMEOUT_S)
+        time.sleep(0.5)  # the last frames reach both ECUs
+        for process in ecus.values():
+            process.process.terminate()  # SIGTERM: each stops at its next cycle and reports
+        results = {name: finish(process) for name, process in ecus.items()}
+    finally:
+        for process in ecus.values():
+            process.stop()
+    log = recording.save(tmp_path / "bus_edge_candump.log")
+    recording.stop()
+    for name, (code, summary, errors) in results.items():
+        assert code == 143 and not SANITIZER_REPORT.search(errors), f"{name} ECU: exit {code}\n{summary}\n{errors}"
+    counts = {name: received_counts(summary) for name, (_, summary, _) in results.items()}
+    # stale counts each ECU's latches before the first input frame: it started at its own time
+    without_stale = {name: {kind: n for kind, n in found.items() if kind != "stale"} for name, found in counts.items()}
+    assert without_stale["c"] == without_stale["python"], counts
+    injected = len(BURSTS_S) * len(INPUT_NAMES)
+    assert all(counts["c"][kind] == injected for kind in BAD_KINDS), counts["c"]
+    states = {name: SUMMARY_STATE.search(summary).group(3) for name, (_, summary, _) in results.items()}
+    assert states == {"c": "FAULT", "python": "FAULT"}, states
+    # both ECUs' EcuStatus frames: ACTIVE without faults through the bursts, then FAULT on the silenced input
+    first_input = next(message.timestamp for message in can.CanutilsLogReader(log)
+                       if message.arbitration_id in {CODEC[name].frame_id for name in INPUT_NAMES})
+    first_played = float(played.read_text().partition(")")[0].lstrip("("))
+    statuses = status_frames(log, first_input - first_played)
+    played_end = end_us(BUS_EDGE_SCENARIO) / 1e6
+    during = {(state, faults) for t_s, state, faults in statuses if 1.5 <= t_s < SILENCED_FROM_S}
+    after = {(state, faults) for t_s, state, faults in statuses if SILENCED_FROM_S + 0.5 <= t_s < played_end}
+    assert during == {(ACTIVE, frozenset())}, during
+    assert after == {(FAULT, frozenset({"Status_FaultGyroStale"}))}, after
+    jitter = {name: JITTER.search(summary).group(0).strip() for name, (_, summary, _) in results.items()}
+    print(f"\nbad frames: C ECU {counts['c']}\n  Python ECU {counts['python']}\n"
+          f"C ECU {jitter['c']}\nPython ECU {jitter['python']}")
