@@ -33,11 +33,8 @@ from tools.hil.output import parse_move_line
 pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
 CODEC = load_codec()
-#: the plant runs the paper's move for PLANT_S; the ECU, started first, runs ECU_S: it ends
-#: while the plant still runs (so its summary shows the state it was in, not the stale inputs
-#: after the plant's end), if the plant's Python starts within ECU_S - 8 s (the move and its
-#: sway are over 8 s into the run)
-PLANT_S, ECU_S = 40.0, 30.0
+#: the ECU program of the paper's move ends this long (s) before the plant's run
+ECU_END_S = 1.5
 PROCESS_TIMEOUT_S = 600.0
 #: headline bounds (README): peak and sway left after the reference stops, % of uncontrolled
 PEAK_BOUND_PERCENT, SWAY_BOUND_PERCENT = 35.0, 3.0
@@ -93,31 +90,41 @@ def received_counts(summary: str) -> dict[str, int]:
 # -- the paper's move ------------------------------------------------------------------------------
 def test_the_c_ecu_process_drives_the_paper_move_and_its_candump_log_replays_bit_for_bit(
         vcan_channel: str, sanitized_ecu: Path, candump_log, tmp_path: Path) -> None:
+    """The plant starts first (its Python takes tens of seconds to start in the emulated VM);
+    the ECU program starts on the plant's first frame, ready long before the lever moves
+    (1 s into the run), and ends ECU_END_S before the plant (so its summary shows the state it ran
+    in, not the stale inputs after the plant's end)."""
     recording = candump_log(tmp_path / "c_ecu_raw.log")
-    ecu = start_process(ladder("ecu", "--firmware", str(sanitized_ecu), "-c", vcan_channel,
-                               "--duration", str(ECU_S)))
-    try:
-        wait_ready(ecu)
-        plant = subprocess.run(ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime",
-                                      "--duration", str(PLANT_S)),
-                               capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
-        code, summary, errors = finish(ecu)
-    finally:
-        ecu.stop()
+    inputs = [{"can_id": CODEC[name].frame_id, "can_mask": 0x7FF, "extended": False} for name in INPUT_NAMES]
+    with can.Bus(interface="socketcan", channel=vcan_channel, can_filters=inputs) as watch:
+        plant = subprocess.Popen(ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime"),
+                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
+        try:
+            first = watch.recv(timeout=PROCESS_TIMEOUT_S)
+            assert first is not None, "the plant sent no input frame"
+            ecu = start_process([str(sanitized_ecu), "--channel", vcan_channel,
+                                 "--duration", str(end_us(Scenario()) / 1e6 - ECU_END_S)])
+            plant_out, plant_err = plant.communicate(timeout=PROCESS_TIMEOUT_S)
+            code, summary, errors = finish(ecu)
+        finally:
+            plant.kill()
+            plant.wait()
     log = recording.save(tmp_path / "c_ecu.log")
     recording.stop()
-    assert plant.returncode == 0, plant.stderr
+    assert plant.returncode == 0, plant_err
     assert code == 0 and not SANITIZER_REPORT.search(errors) and errors == "", errors
     state = SUMMARY_STATE.search(summary)
     assert state is not None and state.group(3) == "ACTIVE", summary
-    move = parse_move_line(plant.stdout)
-    assert move is not None, plant.stdout
-    assert move.peak_percent <= PEAK_BOUND_PERCENT and move.sway_percent <= SWAY_BOUND_PERCENT, plant.stdout
+    move = parse_move_line(plant_out)
+    assert move is not None, plant_out
+    assert move.peak_percent <= PEAK_BOUND_PERCENT and move.sway_percent <= SWAY_BOUND_PERCENT, plant_out
     replay = subprocess.run(ladder("trace", "replay", str(log)), capture_output=True, text=True,
                             timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
     assert replay.returncode == 0, replay.stdout + replay.stderr
-    print(f"\nC ECU: {state.group(2)} cycles, {JITTER.search(summary).group(0).strip()}\n"
-          f"plant: {plant.stdout.splitlines()[-1].strip()}\nreplay: {replay.stdout.splitlines()[-1].strip()}")
+    valve = CODEC["ValveCommand"].frame_id
+    joined_s = next(m.timestamp for m in can.CanutilsLogReader(log) if m.arbitration_id == valve) - first.timestamp
+    print(f"\nC ECU: first ValveCommand {joined_s * 1000:.0f} ms after the plant's first frame; "
+          f"{JITTER.search(summary).group(0).strip()}\nplant:\n{plant_out}\nreplay: {replay.stdout.strip()}")
 
 
 # -- bad frames ------------------------------------------------------------------------------------
