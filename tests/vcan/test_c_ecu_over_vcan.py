@@ -17,6 +17,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 import can
@@ -41,6 +42,9 @@ PEAK_BOUND_PERCENT, SWAY_BOUND_PERCENT = 35.0, 3.0
 SANITIZER_REPORT = re.compile(r"AddressSanitizer|LeakSanitizer|UndefinedBehaviorSanitizer|runtime error")
 SUMMARY_STATE = re.compile(r"^  ECU \((.*)\): (\d+) cycles, final state (\w+)$", re.MULTILINE)
 JITTER = re.compile(r"^  ecu: \d+ activations, .*$", re.MULTILINE)
+PLANT_JITTER = re.compile(r"^  plant: (\d+) activations, .*; (\d+) started 5 ms late or more.*$", re.MULTILINE)
+#: the share of the plant's activations that may start 5 ms late or more in a real-time run
+PLANT_LATE_SHARE = 0.01
 
 
 def ladder(*argv: str) -> list[str]:
@@ -88,17 +92,31 @@ def received_counts(summary: str) -> dict[str, int]:
 
 
 # -- the paper's move ------------------------------------------------------------------------------
-def test_the_c_ecu_process_drives_the_paper_move_and_its_candump_log_replays_bit_for_bit(
-        vcan_channel: str, sanitized_ecu: Path, candump_log, tmp_path: Path) -> None:
+@dataclass(frozen=True)
+class MoveRun:
+    """The paper's move, C ECU process and `ladder plant --realtime` on vcan0: their exit codes,
+    outputs, candump's log and the time from the plant's first frame to the ECU's first (s)."""
+
+    ecu_code: int
+    ecu_summary: str
+    ecu_errors: str
+    plant: subprocess.CompletedProcess[str]
+    log: Path
+    joined_s: float
+
+
+@pytest.fixture(scope="module")
+def move_run(vcan_channel: str, sanitized_ecu: Path, candump_log, tmp_path_factory: pytest.TempPathFactory) -> MoveRun:
     """The plant starts first (its Python takes tens of seconds to start in the emulated VM);
-    the ECU program starts on the plant's first frame, ready long before the lever moves
-    (1 s into the run), and ends ECU_END_S before the plant (so its summary shows the state it ran
+    the ECU program starts on the plant's first frame, ready long before the lever moves (1 s
+    into the run), and ends ECU_END_S before the plant (so its summary shows the state it ran
     in, not the stale inputs after the plant's end)."""
-    recording = candump_log(tmp_path / "c_ecu_raw.log")
+    folder = tmp_path_factory.mktemp("move")
+    recording = candump_log(folder / "c_ecu_raw.log")
     inputs = [{"can_id": CODEC[name].frame_id, "can_mask": 0x7FF, "extended": False} for name in INPUT_NAMES]
+    command = ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime")
     with can.Bus(interface="socketcan", channel=vcan_channel, can_filters=inputs) as watch:
-        plant = subprocess.Popen(ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime"),
-                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
+        plant = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
         try:
             first = watch.recv(timeout=PROCESS_TIMEOUT_S)
             assert first is not None, "the plant sent no input frame"
@@ -109,29 +127,55 @@ def test_the_c_ecu_process_drives_the_paper_move_and_its_candump_log_replays_bit
         finally:
             plant.kill()
             plant.wait()
-    log = recording.save(tmp_path / "c_ecu.log")
+    log = recording.save(folder / "c_ecu.log")
     recording.stop()
-    assert plant.returncode == 0, plant_err
-    assert code == 0 and not SANITIZER_REPORT.search(errors) and errors == "", errors
-    state = SUMMARY_STATE.search(summary)
-    assert state is not None and state.group(3) == "ACTIVE", summary
-    move = parse_move_line(plant_out)
-    assert move is not None, plant_out
-    assert move.peak_percent <= PEAK_BOUND_PERCENT and move.sway_percent <= SWAY_BOUND_PERCENT, plant_out
-    replay = subprocess.run(ladder("trace", "replay", str(log)), capture_output=True, text=True,
-                            timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
-    assert replay.returncode == 0, replay.stdout + replay.stderr
     valve = CODEC["ValveCommand"].frame_id
     joined_s = next(m.timestamp for m in can.CanutilsLogReader(log) if m.arbitration_id == valve) - first.timestamp
-    print(f"\nC ECU: first ValveCommand {joined_s * 1000:.0f} ms after the plant's first frame; "
-          f"{JITTER.search(summary).group(0).strip()}\nplant:\n{plant_out}\nreplay: {replay.stdout.strip()}")
+    completed = subprocess.CompletedProcess(command, plant.returncode, plant_out, plant_err)
+    print(f"\nC ECU: first ValveCommand {joined_s * 1000:.0f} ms after the plant's first frame\n{summary}\n"
+          f"plant:\n{plant_out}")
+    return MoveRun(code, summary, errors, completed, log, joined_s)
+
+
+def test_the_c_ecu_process_runs_clean_under_asan_and_its_candump_log_replays_bit_for_bit(move_run: MoveRun) -> None:
+    assert move_run.plant.returncode == 0, move_run.plant.stderr
+    assert move_run.ecu_code == 0 and move_run.ecu_errors == "", move_run.ecu_errors  # no sanitizer report
+    assert SUMMARY_STATE.search(move_run.ecu_summary) is not None, move_run.ecu_summary
+    replay = subprocess.run(ladder("trace", "replay", str(move_run.log)), capture_output=True, text=True,
+                            timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
+    assert replay.returncode == 0, replay.stdout + replay.stderr
+    print(f"\nreplay: {replay.stdout.strip()}")
+
+
+def plant_kept_real_time(plant_report: str) -> str | None:
+    """None when the plant's jitter line says it kept real time (at most PLANT_LATE_SHARE of
+    its activations 5 ms late or more), else what it says."""
+    found = PLANT_JITTER.search(plant_report)
+    assert found is not None, plant_report
+    activations, late = int(found.group(1)), int(found.group(2))
+    return None if late <= PLANT_LATE_SHARE * activations else found.group(0).strip()
+
+
+def test_the_c_ecu_process_ends_active_and_the_move_meets_the_headline_bounds(move_run: MoveRun) -> None:
+    """Needs a plant that keeps real time: the Python plant needs about 15 % of a core natively,
+    far more than the emulated VM's CPU gives (docs/vcan.md: measured there, 13 times too slow),
+    so there this test skips with the plant's own jitter line; on a host with vcan it runs."""
+    late = plant_kept_real_time(move_run.plant.stdout)
+    if late is not None:
+        pytest.skip(f"the plant did not keep real time here ({late}); the move needs a faster machine "
+                    "than this emulated VM (a host with vcan: docs/vcan.md)")
+    state = SUMMARY_STATE.search(move_run.ecu_summary)
+    assert state is not None and state.group(3) == "ACTIVE", move_run.ecu_summary
+    move = parse_move_line(move_run.plant.stdout)
+    assert move is not None, move_run.plant.stdout
+    assert move.peak_percent <= PEAK_BOUND_PERCENT and move.sway_percent <= SWAY_BOUND_PERCENT, move_run.plant.stdout
 
 
 # -- bad frames ------------------------------------------------------------------------------------
 #: the input stream: the plant alone with the ECU holding (deadman pressed, lever at rest)
-BUS_EDGE_SCENARIO = Scenario(lever="hold", duration_s=9.0)
+BUS_EDGE_SCENARIO = Scenario(lever="hold", duration_s=11.0)
 #: log times (s) of the bursts of bad frames, and from when the silenced input sends nothing
-BURSTS_S, SILENCED_FROM_S, SILENCED = (2.0, 2.5, 3.0), 5.0, "TipGyro"
+BURSTS_S, SILENCED_FROM_S, SILENCED = (4.0, 4.5, 5.0), 7.0, "TipGyro"
 CAN_ERR_FLAG, CAN_ERR_BUSOFF = 0x20000000, 0x040
 #: a DBC message that is no input and no ECU frame (the lock-step protocol's HilSync): ignored
 IGNORED_ID = 0x6C0
@@ -190,17 +234,25 @@ def bus_edge_log(path: Path) -> Path:
     return path
 
 
-def status_frames(log: Path, origin_s: float) -> list[tuple[float, int, frozenset[str]]]:
-    """(log time s, state, fault bits set) of every EcuStatus frame of candump's ``log``, on the
-    played log's clock (``origin_s``: candump's stamp of the log's time 0)."""
+def ecu_status_streams(log: Path) -> list[list[tuple[int, frozenset[str]]]]:
+    """The (state, fault bits set) of every EcuStatus frame of candump's ``log``, one list an
+    ECU: two ECUs on one bus send the same id, told apart by their cycle numbers
+    (Status_EcuCycle), each one more than its ECU's last (they started at different times)."""
     status = CODEC["EcuStatus"]
-    found = []
+    streams: list[tuple[list[int], list[tuple[int, frozenset[str]]]]] = []
     for message in can.CanutilsLogReader(log):
-        if message.arbitration_id == status.frame_id and not message.is_extended_id:
-            values = dict(zip(status.signal_names, status.decode(bytes(message.data))[2]))
-            faults = frozenset(name for name, value in values.items() if name.startswith("Status_Fault") and value)
-            found.append((message.timestamp - origin_s, values["Status_State"], faults))
-    return found
+        if message.arbitration_id != status.frame_id or message.is_extended_id:
+            continue
+        values = dict(zip(status.signal_names, status.decode(bytes(message.data))[2]))
+        faults = frozenset(name for name, value in values.items() if name.startswith("Status_Fault") and value)
+        cycle = values["Status_EcuCycle"]
+        stream = next((found for found in streams if (found[0][-1] + 1) % 65536 == cycle), None)
+        if stream is None:
+            stream = ([], [])
+            streams.append(stream)
+        stream[0].append(cycle)
+        stream[1].append((values["Status_State"], faults))
+    return [states for _, states in streams]
 
 
 @pytest.fixture
@@ -252,16 +304,14 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     assert all(counts["c"][kind] == injected for kind in BAD_KINDS), counts["c"]
     states = {name: SUMMARY_STATE.search(summary).group(3) for name, (_, summary, _) in results.items()}
     assert states == {"c": "FAULT", "python": "FAULT"}, states
-    # both ECUs' EcuStatus frames: ACTIVE without faults through the bursts, then FAULT on the silenced input
-    first_input = next(message.timestamp for message in can.CanutilsLogReader(log)
-                       if message.arbitration_id in {CODEC[name].frame_id for name in INPUT_NAMES})
-    first_played = float(played.read_text().partition(")")[0].lstrip("("))
-    statuses = status_frames(log, first_input - first_played)
-    played_end = end_us(BUS_EDGE_SCENARIO) / 1e6
-    during = {(state, faults) for t_s, state, faults in statuses if 1.5 <= t_s < SILENCED_FROM_S}
-    after = {(state, faults) for t_s, state, faults in statuses if SILENCED_FROM_S + 0.5 <= t_s < played_end}
-    assert during == {(ACTIVE, frozenset())}, during
-    assert after == {(FAULT, frozenset({"Status_FaultGyroStale"}))}, after
+    # each ECU's EcuStatus frames: ACTIVE without faults through the bursts, then FAULT on the silenced input
+    streams = ecu_status_streams(log)
+    assert len(streams) == 2, f"{len(streams)} EcuStatus streams (cycle runs) in candump's log, not one an ECU"
+    for stream in streams:
+        changes = [value for index, value in enumerate(stream) if index == 0 or stream[index - 1] != value]
+        assert (ACTIVE, frozenset()) in changes, changes
+        after_active = changes[changes.index((ACTIVE, frozenset())):]
+        assert after_active[:2] == [(ACTIVE, frozenset()), (FAULT, frozenset({"Status_FaultGyroStale"}))], changes
     jitter = {name: JITTER.search(summary).group(0).strip() for name, (_, summary, _) in results.items()}
     print(f"\nbad frames: C ECU {counts['c']}\n  Python ECU {counts['python']}\n"
           f"C ECU {jitter['c']}\nPython ECU {jitter['python']}")
