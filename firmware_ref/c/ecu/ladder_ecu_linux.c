@@ -388,8 +388,8 @@ static void receive_until(platform_t *p, int64_t deadline_ns)
         }
     }
     for (int drained = 0; drained < DRAIN_LIMIT && stop_signal == 0; drained++) {
-        if (receive_one(p) == 0) {
-            return;
+        if (receive_one(p) != 1) {
+            return; /* the queue is empty, or the socket failed (counted): the cycle runs now */
         }
     }
 }
