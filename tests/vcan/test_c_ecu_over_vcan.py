@@ -114,7 +114,9 @@ def move_run(vcan_channel: str, sanitized_ecu: Path, candump_log, tmp_path_facto
     folder = tmp_path_factory.mktemp("move")
     recording = candump_log(folder / "c_ecu_raw.log")
     inputs = [{"can_id": CODEC[name].frame_id, "can_mask": 0x7FF, "extended": False} for name in INPUT_NAMES]
-    command = ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime")
+    # the plant under the default scheduler: where it cannot keep real time (the VM) it must
+    # not starve the ECU (SCHED_FIFO) nor this test, which starts the ECU
+    command = ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--realtime", "--rt-priority", "0")
     with can.Bus(interface="socketcan", channel=vcan_channel, can_filters=inputs) as watch:
         plant = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
         try:
@@ -234,10 +236,15 @@ def bus_edge_log(path: Path) -> Path:
     return path
 
 
-def ecu_status_streams(log: Path) -> list[list[tuple[int, frozenset[str]]]]:
-    """The (state, fault bits set) of every EcuStatus frame of candump's ``log``, one list an
-    ECU: two ECUs on one bus send the same id, told apart by their cycle numbers
-    (Status_EcuCycle), each one more than its ECU's last (they started at different times)."""
+#: the most cycles an ECU's EcuStatus stream may skip in candump's log (a recorder that lagged)
+STREAM_GAP_CYCLES = 64
+
+
+def ecu_status_streams(log: Path) -> list[tuple[list[int], list[tuple[int, frozenset[str]]]]]:
+    """(cycle numbers, (state, fault bits set)) of the EcuStatus frames of candump's ``log``, one
+    pair an ECU: two ECUs on one bus send the same id, told apart by their cycle numbers
+    (Status_EcuCycle): a frame continues the stream whose last cycle it follows most closely
+    (at most STREAM_GAP_CYCLES on); the ECUs started seconds apart, so their numbers never meet."""
     status = CODEC["EcuStatus"]
     streams: list[tuple[list[int], list[tuple[int, frozenset[str]]]]] = []
     for message in can.CanutilsLogReader(log):
@@ -246,13 +253,14 @@ def ecu_status_streams(log: Path) -> list[list[tuple[int, frozenset[str]]]]:
         values = dict(zip(status.signal_names, status.decode(bytes(message.data))[2]))
         faults = frozenset(name for name, value in values.items() if name.startswith("Status_Fault") and value)
         cycle = values["Status_EcuCycle"]
-        stream = next((found for found in streams if (found[0][-1] + 1) % 65536 == cycle), None)
-        if stream is None:
-            stream = ([], [])
-            streams.append(stream)
-        stream[0].append(cycle)
-        stream[1].append((values["Status_State"], faults))
-    return [states for _, states in streams]
+        following = [(cycle - found[0][-1]) % 65536 for found in streams]
+        closest = min(range(len(streams)), key=following.__getitem__, default=None)
+        if closest is None or not 0 < following[closest] <= STREAM_GAP_CYCLES:
+            streams.append(([], []))
+            closest = len(streams) - 1
+        streams[closest][0].append(cycle)
+        streams[closest][1].append((values["Status_State"], faults))
+    return streams
 
 
 @pytest.fixture
@@ -279,8 +287,9 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     played = bus_edge_log(tmp_path / "bus_edge.log")
     recording = candump_log(tmp_path / "bus_edge_raw.log")
     ecus = {"c": start_process([str(sanitized_ecu), "--channel", vcan_channel, "--duration", str(PROCESS_TIMEOUT_S)]),
+            # the Python ECU under the default scheduler: where it lags (the VM) it must not starve candump
             "python": start_process(ladder("ecu", "-i", "socketcan", "-c", vcan_channel, "--fd", "--realtime",
-                                           "--duration", str(PROCESS_TIMEOUT_S)))}
+                                           "--duration", str(PROCESS_TIMEOUT_S), "--rt-priority", "0"))}
     try:
         for process in ecus.values():
             wait_ready(process)
@@ -306,12 +315,13 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     assert states == {"c": "FAULT", "python": "FAULT"}, states
     # each ECU's EcuStatus frames: ACTIVE without faults through the bursts, then FAULT on the silenced input
     streams = ecu_status_streams(log)
-    assert len(streams) == 2, f"{len(streams)} EcuStatus streams (cycle runs) in candump's log, not one an ECU"
-    for stream in streams:
+    runs = [(cycles[0], cycles[-1], len(cycles)) for cycles, _ in streams]
+    assert len(streams) == 2, f"EcuStatus streams (first cycle, last cycle, frames) in candump's log: {runs}"
+    for _, stream in streams:
         changes = [value for index, value in enumerate(stream) if index == 0 or stream[index - 1] != value]
         assert (ACTIVE, frozenset()) in changes, changes
         after_active = changes[changes.index((ACTIVE, frozenset())):]
         assert after_active[:2] == [(ACTIVE, frozenset()), (FAULT, frozenset({"Status_FaultGyroStale"}))], changes
     jitter = {name: JITTER.search(summary).group(0).strip() for name, (_, summary, _) in results.items()}
-    print(f"\nbad frames: C ECU {counts['c']}\n  Python ECU {counts['python']}\n"
+    print(f"\nbad frames: C ECU {counts['c']}\n  Python ECU {counts['python']}\n  EcuStatus streams {runs}\n"
           f"C ECU {jitter['c']}\nPython ECU {jitter['python']}")

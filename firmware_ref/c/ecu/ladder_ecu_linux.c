@@ -506,14 +506,15 @@ int main(int argc, char **argv)
     sigaction(SIGINT, &handler, NULL);
     sigaction(SIGTERM, &handler, NULL);
 
-    platform_t p = {.sock = open_can_socket(options.channel), .channel = options.channel};
-    p.errors.gone_since_ns = -1;
     char scheduling_text[96];
     const char *scheduling = realtime_scheduling(options.rt_priority, scheduling_text, sizeof scheduling_text);
+    /* time starts before the socket opens: every frame it receives is stamped after the start */
+    platform_t p = {.start_ns = clock_ns(CLOCK_MONOTONIC), .channel = options.channel};
+    p.sock = open_can_socket(options.channel);
+    p.errors.gone_since_ns = -1;
+    start_timer(&p);
     printf("ladder ecu: ready on socketcan %s (" LABEL ")\n", options.channel);
     fflush(stdout);
-    p.start_ns = clock_ns(CLOCK_MONOTONIC);
-    start_timer(&p);
 
     uint32_t activations = 0, overruns = 0;
     ladder_ecu_frame_t out[LADDER_ECU_TX_FRAMES];
