@@ -185,6 +185,8 @@ UNKNOWN_ID = 0x5A5
 #: the kinds the bursts carry, one frame of each per input message per burst
 BAD_KINDS = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
 ACTIVE, FAULT = 2, 3
+#: after the played log, before the ECUs are stopped (s): a lagging ECU reads what is queued
+CATCH_UP_S = 2.0
 
 
 def bad_frame(kind: str, name: str, last: bytes) -> str:
@@ -263,6 +265,15 @@ def ecu_status_streams(log: Path) -> list[tuple[list[int], list[tuple[int, froze
     return streams
 
 
+def settled(recording, quiet_s: float = 1.0, timeout_s: float = 60.0):
+    """``recording`` (a CandumpLog) once its file has not grown for ``quiet_s``: a candump that
+    lagged behind (the ECUs' SCHED_FIFO loops in a 1-CPU VM) writes its backlog first."""
+    deadline, count = time.monotonic() + timeout_s, -1
+    while count != (count := len(recording.lines())) and time.monotonic() < deadline:
+        time.sleep(quiet_s)
+    return recording
+
+
 @pytest.fixture
 def large_receive_queues() -> Iterator[None]:
     """Sockets opened meanwhile get a receive queue of 8 MB (net.core.rmem_default, restored
@@ -287,21 +298,20 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     played = bus_edge_log(tmp_path / "bus_edge.log")
     recording = candump_log(tmp_path / "bus_edge_raw.log")
     ecus = {"c": start_process([str(sanitized_ecu), "--channel", vcan_channel, "--duration", str(PROCESS_TIMEOUT_S)]),
-            # the Python ECU under the default scheduler: where it lags (the VM) it must not starve candump
             "python": start_process(ladder("ecu", "-i", "socketcan", "-c", vcan_channel, "--fd", "--realtime",
-                                           "--duration", str(PROCESS_TIMEOUT_S), "--rt-priority", "0"))}
+                                           "--duration", str(PROCESS_TIMEOUT_S)))}
     try:
         for process in ecus.values():
             wait_ready(process)
         can_utils.run("canplayer", "-I", str(played), f"{vcan_channel}=can0", timeout_s=PROCESS_TIMEOUT_S)
-        time.sleep(0.5)  # the last frames reach both ECUs
+        time.sleep(CATCH_UP_S)  # a lagging ECU (the Python one in the VM) reads the last frames
         for process in ecus.values():
             process.process.terminate()  # SIGTERM: each stops at its next cycle and reports
         results = {name: finish(process) for name, process in ecus.items()}
     finally:
         for process in ecus.values():
             process.stop()
-    log = recording.save(tmp_path / "bus_edge_candump.log")
+    log = settled(recording).save(tmp_path / "bus_edge_candump.log")
     recording.stop()
     for name, (code, summary, errors) in results.items():
         assert code == 143 and not SANITIZER_REPORT.search(errors), f"{name} ECU: exit {code}\n{summary}\n{errors}"
