@@ -327,10 +327,12 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     streams = ecu_status_streams(log)
     runs = [(cycles[0], cycles[-1], len(cycles)) for cycles, _ in streams]
     assert len(streams) == 2, f"EcuStatus streams (first cycle, last cycle, frames) in candump's log: {runs}"
-    for _, stream in streams:
-        changes = [value for index, value in enumerate(stream) if index == 0 or stream[index - 1] != value]
-        assert (ACTIVE, frozenset()) in changes, changes
-        after_active = changes[changes.index((ACTIVE, frozenset())):]
+    changes = [[(cycles[index], value) for index, value in enumerate(stream) if index == 0 or stream[index - 1] != value]
+               for cycles, stream in streams]
+    for changed in changes:
+        values = [value for _, value in changed]
+        assert (ACTIVE, frozenset()) in values, changes
+        after_active = values[values.index((ACTIVE, frozenset())):]
         assert after_active[:2] == [(ACTIVE, frozenset()), (FAULT, frozenset({"Status_FaultGyroStale"}))], changes
     jitter = {name: JITTER.search(summary).group(0).strip() for name, (_, summary, _) in results.items()}
     print(f"\nbad frames: C ECU {counts['c']}\n  Python ECU {counts['python']}\n  EcuStatus streams {runs}\n"
