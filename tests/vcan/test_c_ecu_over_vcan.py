@@ -186,7 +186,8 @@ UNKNOWN_ID = 0x5A5
 BAD_KINDS = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
 ACTIVE, FAULT = 2, 3
 #: after the played log, before the ECUs are stopped (s): a lagging ECU reads what is queued
-CATCH_UP_S = 2.0
+#: (the Python ECU in the VM fell about 7 s behind the 11 s log)
+CATCH_UP_S = 20.0
 
 
 def bad_frame(kind: str, name: str, last: bytes) -> str:
@@ -238,15 +239,12 @@ def bus_edge_log(path: Path) -> Path:
     return path
 
 
-#: the most cycles an ECU's EcuStatus stream may skip in candump's log (a recorder that lagged)
-STREAM_GAP_CYCLES = 64
-
-
 def ecu_status_streams(log: Path) -> list[tuple[list[int], list[tuple[int, frozenset[str]]]]]:
     """(cycle numbers, (state, fault bits set)) of the EcuStatus frames of candump's ``log``, one
     pair an ECU: two ECUs on one bus send the same id, told apart by their cycle numbers
-    (Status_EcuCycle): a frame continues the stream whose last cycle it follows most closely
-    (at most STREAM_GAP_CYCLES on); the ECUs started seconds apart, so their numbers never meet."""
+    (Status_EcuCycle): an ECU's first frame has cycle 0, every other frame continues the stream
+    whose last cycle it follows most closely (a lagging recorder may have lost frames; the
+    ECUs started seconds apart, so their numbers never meet)."""
     status = CODEC["EcuStatus"]
     streams: list[tuple[list[int], list[tuple[int, frozenset[str]]]]] = []
     for message in can.CanutilsLogReader(log):
@@ -255,13 +253,11 @@ def ecu_status_streams(log: Path) -> list[tuple[list[int], list[tuple[int, froze
         values = dict(zip(status.signal_names, status.decode(bytes(message.data))[2]))
         faults = frozenset(name for name, value in values.items() if name.startswith("Status_Fault") and value)
         cycle = values["Status_EcuCycle"]
-        following = [(cycle - found[0][-1]) % 65536 for found in streams]
-        closest = min(range(len(streams)), key=following.__getitem__, default=None)
-        if closest is None or not 0 < following[closest] <= STREAM_GAP_CYCLES:
+        if cycle == 0 or not streams:
             streams.append(([], []))
-            closest = len(streams) - 1
-        streams[closest][0].append(cycle)
-        streams[closest][1].append((values["Status_State"], faults))
+        stream = min(streams, key=lambda found: (cycle - found[0][-1]) % 65536 if found[0] else 0)
+        stream[0].append(cycle)
+        stream[1].append((values["Status_State"], faults))
     return streams
 
 
@@ -298,12 +294,15 @@ def test_bad_frames_give_the_same_counters_and_faults_in_the_c_and_the_python_ec
     played = bus_edge_log(tmp_path / "bus_edge.log")
     recording = candump_log(tmp_path / "bus_edge_raw.log")
     ecus = {"c": start_process([str(sanitized_ecu), "--channel", vcan_channel, "--duration", str(PROCESS_TIMEOUT_S)]),
+            # the Python ECU under the default scheduler: where it lags (the VM) it must not starve candump
             "python": start_process(ladder("ecu", "-i", "socketcan", "-c", vcan_channel, "--fd", "--realtime",
-                                           "--duration", str(PROCESS_TIMEOUT_S)))}
+                                           "--duration", str(PROCESS_TIMEOUT_S), "--rt-priority", "0"))}
     try:
         for process in ecus.values():
             wait_ready(process)
-        can_utils.run("canplayer", "-I", str(played), f"{vcan_channel}=can0", timeout_s=PROCESS_TIMEOUT_S)
+        # canplayer above both ECUs (SCHED_FIFO 20): its frames come on time, whoever lags
+        can_utils.run("chrt", "-f", "20", "canplayer", "-I", str(played), f"{vcan_channel}=can0",
+                      timeout_s=PROCESS_TIMEOUT_S)
         time.sleep(CATCH_UP_S)  # a lagging ECU (the Python one in the VM) reads the last frames
         for process in ecus.values():
             process.process.terminate()  # SIGTERM: each stops at its next cycle and reports
