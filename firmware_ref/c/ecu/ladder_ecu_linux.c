@@ -21,6 +21,7 @@
  *     receive); every receive failing with ENODEV/ENXIO/ENETDOWN/EBADF for 2 s: the
  *     interface is gone, one line, exit 3.
  * Exit codes: 0 done, 2 bad usage, 3 environment (no AF_CAN, no such interface, bus gone).
+ * The bus errors' counting and the summary: ladder_ecu_report.c.
  */
 #define _GNU_SOURCE /* strerrorname_np; the Linux socket and CAN headers */
 
@@ -43,30 +44,16 @@
 #include <linux/can/raw.h>
 
 #include "ladder_ecu.h"
+#include "ladder_ecu_report.h"
 
 #define PROGRAM "ladder_ecu"
-#define LABEL "C ECU firmware, firmware_ref/c/ecu"
 #define USAGE "usage: ladder_ecu [--channel CH] [--duration S] [--rt-priority P] " \
               "[--law off|feedforward|full] [--observer mimo|paper]"
 
-#define NS_PER_US 1000LL
-#define NS_PER_S 1000000000LL
-#define CYCLE_US 10000LL               /* TS_US: the ECU's cycle time */
 #define DRAIN_LIMIT 64                 /* frames taken after a deadline (realtime.py DRAIN_LIMIT) */
 #define ERROR_PAUSE_NS 1000000LL       /* pause after a failed receive (reception.ERROR_PAUSE_S) */
 #define GONE_AFTER_NS (2 * NS_PER_S)   /* reception.GONE_AFTER_S */
 #define MAX_DURATION_S 86400.0         /* the lateness records of a day: 8.64 M cycles, 138 MB */
-#define MAX_ERROR_KINDS 16
-#define ERROR_KIND_LEN 48
-#define ERROR_TEXT_LEN 160
-
-/* SocketCAN error classes (linux/can/error.h), as reception.error_frame_condition reads them */
-#define ERR_CRTL 0x004u
-#define ERR_BUSOFF 0x040u
-#define ERR_RESTARTED 0x100u
-#define CRTL_PASSIVE 0x30u
-#define CRTL_WARNING 0x0Cu
-
 typedef struct {
     const char *channel;
     double duration_s;
@@ -74,15 +61,6 @@ typedef struct {
     int law;
     int observer;
 } options_t;
-
-/* receive and send errors and error frames, by kind, as reception.BusErrors counts them */
-typedef struct {
-    char kind[MAX_ERROR_KINDS][ERROR_KIND_LEN];
-    unsigned long count[MAX_ERROR_KINDS];
-    unsigned kinds;
-    char last[ERROR_TEXT_LEN];
-    int64_t gone_since_ns; /* first of an unbroken run of receives failing with a "gone" errno; -1: none */
-} bus_errors_t;
 
 static volatile sig_atomic_t stop_signal = 0;
 static ladder_ecu_t ecu; /* statically allocated, as on the MCU */
@@ -99,12 +77,6 @@ static int64_t clock_ns(clockid_t clock)
     struct timespec now;
     clock_gettime(clock, &now);
     return (int64_t)now.tv_sec * NS_PER_S + now.tv_nsec;
-}
-
-static const char *errno_name(int number)
-{
-    const char *name = strerrorname_np(number);
-    return name != NULL ? name : "E?";
 }
 
 static void usage_error(const char *what, const char *value)
@@ -172,51 +144,6 @@ static options_t parse_options(int argc, char **argv)
 
 /* ---- bus errors (reception.BusErrors) ---- */
 
-static void count_error(bus_errors_t *errors, const char *kind, const char *text)
-{
-    unsigned index = 0;
-    while (index < errors->kinds && strcmp(errors->kind[index], kind) != 0) {
-        index++;
-    }
-    if (index == errors->kinds) {
-        if (errors->kinds == MAX_ERROR_KINDS) {
-            index = MAX_ERROR_KINDS - 1; /* more kinds than slots: the last slot takes the rest */
-        } else {
-            snprintf(errors->kind[index], ERROR_KIND_LEN, "%s", kind);
-            errors->kinds++;
-        }
-    }
-    errors->count[index]++;
-    snprintf(errors->last, ERROR_TEXT_LEN, "%s", text);
-}
-
-static void count_os_error(bus_errors_t *errors, const char *action, int number)
-{
-    char kind[ERROR_KIND_LEN], text[ERROR_TEXT_LEN];
-    snprintf(kind, sizeof kind, "%s OSError %s", action, errno_name(number));
-    snprintf(text, sizeof text, "%s: [Errno %d] %s", action, number, strerror(number));
-    count_error(errors, kind, text);
-}
-
-static const char *error_frame_condition(const struct canfd_frame *frame)
-{
-    uint32_t error_class = frame->can_id & CAN_ERR_MASK;
-    unsigned controller = frame->len > 1 ? frame->data[1] : 0u;
-    if (error_class & ERR_BUSOFF) {
-        return "bus-off";
-    }
-    if ((error_class & ERR_CRTL) && (controller & CRTL_PASSIVE)) {
-        return "error-passive";
-    }
-    if ((error_class & ERR_CRTL) && (controller & CRTL_WARNING)) {
-        return "error-warning";
-    }
-    if (error_class & ERR_RESTARTED) {
-        return "restarted";
-    }
-    return "other";
-}
-
 static int is_gone(int number)
 {
     return number == ENODEV || number == ENXIO || number == ENETDOWN || number == EBADF;
@@ -225,7 +152,7 @@ static int is_gone(int number)
 /* a failed receive: counted; after GONE_AFTER_NS of "gone" errnos, one line and exit 3 */
 static void receive_failed(bus_errors_t *errors, int number, const char *channel)
 {
-    count_os_error(errors, "receive", number);
+    bus_errors_count_os(errors, "receive", number);
     if (!is_gone(number)) {
         errors->gone_since_ns = -1;
     } else {
@@ -241,22 +168,6 @@ static void receive_failed(bus_errors_t *errors, int number, const char *channel
     }
     struct timespec pause = {0, ERROR_PAUSE_NS};
     nanosleep(&pause, NULL);
-}
-
-static void describe_errors(const bus_errors_t *errors, char *line, size_t size)
-{
-    if (errors->kinds == 0) {
-        snprintf(line, size, "bus errors: none");
-        return;
-    }
-    size_t used = (size_t)snprintf(line, size, "bus errors: ");
-    for (unsigned i = 0; i < errors->kinds && used < size; i++) {
-        used += (size_t)snprintf(line + used, size - used, "%s%s %lu", i ? ", " : "", errors->kind[i],
-                                 errors->count[i]);
-    }
-    if (used < size) {
-        snprintf(line + used, size - used, " (last: %s)", errors->last);
-    }
 }
 
 /* ---- the socket ---- */
@@ -346,14 +257,11 @@ static int receive_one(platform_t *p)
     }
     p->errors.gone_since_ns = -1;
     if (size != CAN_MTU && size != CANFD_MTU) {
-        count_error(&p->errors, "receive short frame", "receive: a frame of neither CAN_MTU nor CANFD_MTU bytes");
+        bus_errors_count(&p->errors, "receive short frame", "receive: a frame of neither CAN_MTU nor CANFD_MTU bytes");
         return 1;
     }
     if (frame.can_id & CAN_ERR_FLAG) {
-        char kind[ERROR_KIND_LEN], text[ERROR_TEXT_LEN];
-        snprintf(kind, sizeof kind, "error frame %s", error_frame_condition(&frame));
-        snprintf(text, sizeof text, "error frame 0x%08X", (unsigned)(frame.can_id & CAN_ERR_MASK));
-        count_error(&p->errors, kind, text);
+        bus_errors_count_error_frame(&p->errors, frame.can_id & CAN_ERR_MASK, frame.len > 1 ? frame.data[1] : 0u);
     }
     if (ladder_ecu_is_own(frame.can_id)) {
         return 1;
@@ -404,7 +312,7 @@ static void send_frames(platform_t *p, const ladder_ecu_frame_t *frames, unsigne
         memcpy(frame.data, frames[i].data, frames[i].len);
         size_t size = frames[i].fd ? CANFD_MTU : CAN_MTU;
         if (send(p->sock, &frame, size, MSG_DONTWAIT) != (ssize_t)size) {
-            count_os_error(&p->errors, "send", errno);
+            bus_errors_count_os(&p->errors, "send", errno);
         }
     }
 }
@@ -432,56 +340,6 @@ static const char *realtime_scheduling(int priority, char *description, size_t s
         snprintf(description, size, "SCHED_FIFO %d", priority);
     }
     return description;
-}
-
-static int compare_int64(const void *a, const void *b)
-{
-    int64_t x = *(const int64_t *)a, y = *(const int64_t *)b;
-    return (x > y) - (x < y);
-}
-
-/* nearest-rank percentile (realtime.percentile) of count sorted values, in us: the value of
-   rank ceil(percent / 100 * count) */
-static double percentile_us(const int64_t *sorted, uint32_t count, uint32_t percent)
-{
-    if (count == 0) {
-        return 0.0;
-    }
-    uint64_t rank = ((uint64_t)percent * count + 99u) / 100u;
-    return (double)sorted[rank > 0 ? rank - 1 : 0] / NS_PER_US;
-}
-
-static void print_summary(const options_t *options, const char *scheduling, const bus_errors_t *errors,
-                          int64_t *lateness_ns, int64_t *execution_ns, uint32_t activations, uint32_t overruns)
-{
-    uint32_t late = 0;
-    for (uint32_t i = 0; i < activations; i++) {
-        late += lateness_ns[i] >= CYCLE_US * NS_PER_US;
-    }
-    qsort(lateness_ns, activations, sizeof *lateness_ns, compare_int64);
-    qsort(execution_ns, activations, sizeof *execution_ns, compare_int64);
-    double max_lateness = activations ? (double)lateness_ns[activations - 1] / NS_PER_US : 0.0;
-    double max_execution = activations ? (double)execution_ns[activations - 1] / NS_PER_US : 0.0;
-    static const char *const states[] = {"INIT", "STANDBY", "ACTIVE", "FAULT"};
-    uint8_t state = ladder_ecu_state(&ecu);
-    ladder_ecu_counts_t c;
-    ladder_ecu_counts(&ecu, &c);
-    char bus_line[MAX_ERROR_KINDS * (ERROR_KIND_LEN + 16) + ERROR_TEXT_LEN];
-    describe_errors(errors, bus_line, sizeof bus_line);
-    printf("ladder ecu: real time over socketcan %s\n", options->channel);
-    printf("  ecu: %u activations, start lateness median %.0f us, p99 %.0f us, max %.0f us; %u started 10 ms late "
-           "or more, %u overruns; execution median %.0f us, max %.0f us; %s\n", (unsigned)activations,
-           percentile_us(lateness_ns, activations, 50), percentile_us(lateness_ns, activations, 99),
-           max_lateness, (unsigned)late, (unsigned)overruns, percentile_us(execution_ns, activations, 50),
-           max_execution, scheduling);
-    printf("  ecu: %s\n", bus_line);
-    printf("  ECU (" LABEL "): %u cycles, final state %s\n", (unsigned)ladder_ecu_cycles(&ecu),
-           state < 4 ? states[state] : "?");
-    printf("  ECU received: accepted %u, error %u, remote %u, extended %u, fd %u, unknown_id %u, ignored %u, "
-           "dlc %u, crc %u, counter_repeat %u, counter_skip %u, frames_lost %u, stale %u\n",
-           c.accepted, c.error, c.remote, c.extended, c.fd, c.unknown_id, c.ignored, c.dlc, c.crc,
-           c.counter_repeat, c.counter_skip, c.frames_lost, c.stale);
-    fflush(stdout);
 }
 
 int main(int argc, char **argv)
@@ -533,7 +391,8 @@ int main(int argc, char **argv)
         execution_ns[activations++] = end_ns - begin_ns;
         overruns += end_ns > deadline_ns + CYCLE_US * NS_PER_US;
     }
-    print_summary(&options, scheduling, &p.errors, lateness_ns, execution_ns, activations, overruns);
+    run_record_t run = {options.channel, scheduling, lateness_ns, execution_ns, activations, overruns};
+    report_summary(&run, &p.errors, &ecu);
     close(p.timer);
     close(p.sock);
     free(lateness_ns);
