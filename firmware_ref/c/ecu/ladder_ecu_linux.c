@@ -1,6 +1,6 @@
 /*
  * ladder_ecu_linux.c - the Linux platform of the C ECU: main() of the ECU process on a
- * SocketCAN bus (docs/hil.md "Your firmware in the loop", docs/vcan.md).
+ * SocketCAN bus (docs/hil.md, docs/vcan.md).
  *
  * Everything the portable ECU (ladder_ecu.h: E2E, mailboxes, frame acceptance, the cycle,
  * the frames a cycle sends) does not do, and an MCU port replaces: the CAN driver, the
