@@ -29,7 +29,7 @@ from tools.core.nodes import make_plant_node
 from tools.core.scenario import Scenario, end_us
 from tools.hil import firmware
 from tools.hil.child import LineProcess
-from tools.hil.output import parse_move_line
+from tools.hil.move import parse_move_line
 
 pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
