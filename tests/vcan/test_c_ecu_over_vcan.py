@@ -30,6 +30,8 @@ from tools.core.scenario import Scenario, end_us
 from tools.hil import firmware
 from tools.hil.child import LineProcess
 from tools.hil.move import parse_move_line
+from bus_edge_support import ControllerInjector
+from can_io.mailbox import FD_FLAG
 
 pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
@@ -178,10 +180,10 @@ def test_the_c_ecu_process_ends_active_and_the_move_meets_the_headline_bounds(mo
 BUS_EDGE_SCENARIO = Scenario(lever="hold", duration_s=11.0)
 #: log times (s) of the bursts of bad frames, and from when the silenced input sends nothing
 BURSTS_S, SILENCED_FROM_S, SILENCED = (4.0, 4.5, 5.0), 7.0, "TipGyro"
-CAN_ERR_FLAG, CAN_ERR_BUSOFF = 0x20000000, 0x040
+#: SocketCAN's can_id flags and can_io.mailbox's FD flag (receive keys)
+CAN_EFF_FLAG, CAN_RTR_FLAG, CAN_ERR_FLAG, CAN_EFF_MASK = 0x80000000, 0x40000000, 0x20000000, 0x1FFFFFFF
 #: a DBC message that is no input and no ECU frame (the lock-step protocol's HilSync): ignored
 IGNORED_ID = 0x6C0
-UNKNOWN_ID = 0x5A5
 #: the kinds the bursts carry, one frame of each per input message per burst
 BAD_KINDS = ("error", "remote", "extended", "fd", "unknown_id", "ignored", "dlc", "crc", "counter_repeat")
 ACTIVE, FAULT = 2, 3
@@ -190,26 +192,31 @@ ACTIVE, FAULT = 2, 3
 CATCH_UP_S = 20.0
 
 
-def bad_frame(kind: str, name: str, last: bytes) -> str:
-    """A candump -L frame of ``kind`` for input message ``name`` whose last frame on the bus was
-    ``last``: built from the next alive counter with a good CRC (the bus-edge tests' frames,
-    tests/can_io/nodes/test_bus_edge.py ControllerInjector), so that taken as data it would
-    change the latch."""
-    message = CODEC[name]
-    _, counter, values = message.decode(last)
-    fresh = message.encode(values, (counter + 1) % 16)
-    frame_id, crc_byte = message.frame_id, message.e2e.crc_byte
-    return {
-        "error": f"{CAN_ERR_FLAG | CAN_ERR_BUSOFF:08X}#{bytes(8).hex()}",
-        "remote": f"{frame_id:03X}#R",
-        "extended": f"{frame_id:08X}#{fresh.hex()}",
-        "fd": f"{frame_id:03X}##0{fresh.hex()}",
-        "unknown_id": f"{UNKNOWN_ID:03X}#{fresh.hex()}",
-        "ignored": f"{IGNORED_ID:03X}#{bytes(8).hex()}",
-        "dlc": f"{frame_id:03X}#{fresh[:-1].hex()}",
-        "crc": f"{frame_id:03X}#{(fresh[:crc_byte] + bytes([fresh[crc_byte] ^ 0xA5]) + fresh[crc_byte + 1:]).hex()}",
-        "counter_repeat": f"{frame_id:03X}#{last.hex()}",
-    }[kind].upper()
+def candump_frame(key: int, data: bytes) -> str:
+    """The candump -L frame of receive key ``key`` (can_io.mailbox.receive_key: SocketCAN's
+    can_id flags, bit 32 CAN FD) carrying ``data``; an error frame padded to its 8 bytes."""
+    identifier = key & CAN_EFF_MASK
+    if key & CAN_ERR_FLAG:
+        return f"{CAN_ERR_FLAG | identifier:08X}#{data.ljust(8, bytes(1)).hex()}".upper()
+    if key & CAN_RTR_FLAG:
+        return f"{identifier:03X}#R"
+    if key & CAN_EFF_FLAG:
+        return f"{identifier:08X}#{data.hex()}".upper()
+    return f"{identifier:03X}{'##0' if key & FD_FLAG else '#'}{data.hex()}".upper()
+
+
+def bad_frames(last: dict[int, bytes], t_us: int) -> list[str]:
+    """One frame of every bad kind for every input message whose last frame on the bus is in
+    ``last`` (id -> data), as the bus-edge tests make them (tests/bus_edge_support.py
+    ControllerInjector: the next alive counter and a good CRC, so that taken as data it would
+    change the latch), plus a DBC id that is no input. ``ignored`` there is ValveCommand, which
+    a real-time ECU drops uncounted as its own frame; here it is HilSync."""
+    injector = ControllerInjector(None, [])  # type: ignore[arg-type] - only its frames are used
+    injector.last.update(last)
+    names = {CODEC[name].frame_id: name for name in INPUT_NAMES}
+    frames = [candump_frame(*injector.frame(kind, names[frame_id], False, t_us))
+              for frame_id in last for kind in BAD_KINDS if kind != "ignored"]
+    return frames + [candump_frame(IGNORED_ID, bytes(8))] * len(last)
 
 
 def bus_edge_log(path: Path) -> Path:
@@ -222,18 +229,16 @@ def bus_edge_log(path: Path) -> Path:
         frames += plant.activate(t_us)
     frames.sort(key=lambda sent: sent[0])
     names = {CODEC[name].frame_id: name for name in INPUT_NAMES}
-    last: dict[str, bytes] = {}
+    last: dict[int, bytes] = {}
     bursts = list(BURSTS_S)
     lines = []
     for t_us, frame in frames:
         while bursts and t_us >= bursts[0] * 1e6:
-            lines += [f"({bursts[0]:.6f}) can0 {bad_frame(kind, name, data)}" for name, data in last.items()
-                      for kind in BAD_KINDS]
+            lines += [f"({bursts[0]:.6f}) can0 {text}" for text in bad_frames(last, round(bursts[0] * 1e6))]
             bursts.pop(0)
-        name = names[frame.frame_id]
-        if name == SILENCED and t_us >= SILENCED_FROM_S * 1e6:
+        if names[frame.frame_id] == SILENCED and t_us >= SILENCED_FROM_S * 1e6:
             continue
-        last[name] = frame.data
+        last[frame.frame_id] = frame.data
         lines.append(f"({t_us / 1e6:.6f}) can0 {frame.frame_id:03X}#{frame.data.hex().upper()}")
     path.write_text("".join(f"{line}\n" for line in lines))
     return path
