@@ -12,37 +12,32 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from typing import Any
 
-from can_io.codec import load_codec
-from can_io.nodes.ecu import EcuNode
-from can_io.nodes.frames import Frame
-from can_io.nodes.lockstep import EcuAtCycles, run_lockstep
 from tools.bench import add_repeats, median_of
-from tools.core.c_ecu import CEcuNode, load_library
-from tools.core.nodes import make_controller, make_plant_node, run_hil
-from tools.core.scenario import Scenario, controller_config, end_us, with_changes
 
 #: one ECU call of a run: (receive key, payload, t_us), or (None, b"", t_us) for a cycle
 Call = tuple[int | None, bytes, int]
 
 
-class _Recorder(EcuNode):
-    """A Python ECU node that keeps every call the lock-step made."""
+def _recorded_calls(ecu: Any) -> list[Call]:
+    """Every call the lock-step makes of the ECU node ``ecu``, recorded as it passes them on."""
+    calls: list[Call] = []
+    receive, run_cycle = ecu.receive, ecu.run_cycle
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
-        self.calls: list[Call] = []
+    def recorded_receive(key: int, data: bytes, t_us: int) -> object:
+        calls.append((key, data, t_us))
+        return receive(key, data, t_us)
 
-    def receive(self, key: int, data: bytes, t_us: int):  # type: ignore[no-untyped-def]
-        self.calls.append((key, data, t_us))
-        return super().receive(key, data, t_us)
+    def recorded_cycle(t_us: int) -> object:
+        calls.append((None, b"", t_us))
+        return run_cycle(t_us)
 
-    def run_cycle(self, t_us: int) -> list[Frame]:
-        self.calls.append((None, b"", t_us))
-        return super().run_cycle(t_us)
+    ecu.receive, ecu.run_cycle = recorded_receive, recorded_cycle
+    return calls
 
 
-def _replay(node: EcuNode | CEcuNode, calls: list[Call]) -> None:
+def _replay(node: Any, calls: list[Call]) -> None:
     receive, run_cycle = node.receive, node.run_cycle
     for key, data, t_us in calls:
         if key is None:
@@ -56,12 +51,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from can_io.codec import load_codec  # the nodes and the C build load when the benchmark runs
+    from can_io.nodes.ecu import EcuNode
+    from can_io.nodes.lockstep import EcuAtCycles, run_lockstep
+    from tools.core.c_ecu import CEcuNode, load_library
+    from tools.core.nodes import make_controller, make_plant_node, run_hil
+    from tools.core.scenario import Scenario, controller_config, end_us, with_changes
+
     scenario, codec = Scenario(), load_codec()
     library = load_library()  # built before the clock runs
-    recorder = _Recorder(codec, make_controller(scenario, codec))
+    recorder = EcuNode(codec, make_controller(scenario, codec))
+    calls = _recorded_calls(recorder)
     run_lockstep([make_plant_node(scenario, codec), EcuAtCycles(recorder)], end_us(scenario))
-    calls, cycles = recorder.calls, recorder.cycle
-    makers: dict[str, tuple[str, Callable[[], EcuNode | CEcuNode]]] = {
+    cycles = recorder.cycle
+    makers: dict[str, tuple[str, Callable[[], Any]]] = {
         "Python ECU node": ("fixed", lambda: EcuNode(codec, make_controller(scenario, codec))),
         "C ECU node": ("c-ecu", lambda: CEcuNode(controller_config(scenario), library, codec)),
     }
