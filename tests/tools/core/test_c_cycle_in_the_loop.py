@@ -67,15 +67,22 @@ def test_the_c_cycle_gives_the_python_ecu_s_trace_byte_for_byte(tmp_path: Path, 
         assert state_machine.FAULT in c_states  # the silent gyro: the fault and its recovery ran in C
 
 
-def test_ladder_hil_runs_the_c_cycle(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(("controller", "label"), [
+    ("c", "FixedCycle: the C twin, firmware_ref/c/ladder_shared.c"),
+    ("c-ecu", "the C ECU, firmware_ref/c/ecu"),  # the whole C ECU node (tools/core/c_ecu.py)
+])
+def test_ladder_hil_runs_the_c_cycle(tmp_path: Path, capsys: pytest.CaptureFixture[str], controller: str,
+                                     label: str) -> None:
+    """`ladder hil --controller c|c-ecu`: the C cycle (or the whole C ECU node) in the verb's
+    lock-step run, the Python fixed-point ECU's trace to the byte, the report naming it."""
     require_toolchain("gcc", ("-O2",))
     printed = {}
-    for controller in ("fixed", "c"):
-        assert cli.main(["hil", "--controller", controller, "--duration", "6", "--trace",
-                         str(tmp_path / f"{controller}.log"), "--quiet"]) == 0
-        printed[controller] = capsys.readouterr().out
-    assert (tmp_path / "c.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
-    assert "ECU (FixedCycle: the C twin, firmware_ref/c/ladder_shared.c): 600 cycles" in printed["c"]
+    for kind in ("fixed", controller):
+        assert cli.main(["hil", "--controller", kind, "--duration", "6", "--trace",
+                         str(tmp_path / f"{kind}.log"), "--quiet"]) == 0
+        printed[kind] = capsys.readouterr().out
+    assert (tmp_path / f"{controller}.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
+    assert f"ECU ({label}): 600 cycles, final state ACTIVE" in printed[controller]
     assert "ECU (FixedCycle): 600 cycles" in printed["fixed"]
 
 

@@ -26,7 +26,6 @@ from can_io.nodes.frames import Frame
 from can_io.nodes.trace import TraceWriter
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.fixed import state_machine
-from tools import cli
 from tools.core import nodes
 from tools.core.c_cycle import default_cache_dir
 from tools.core.c_ecu import COUNT_KINDS, MAX_DATA, CEcuNode, CFrame, load_library
@@ -234,19 +233,6 @@ def test_the_c_ecu_runs_clean_under_the_sanitizers_in_lock_step(tmp_path: Path) 
         result.stderr[-3000:]
     assert (tmp_path / "c.log").read_bytes() == python_trace
     assert result.stdout.startswith("  ECU (the C ECU, firmware_ref/c/ecu): 400 cycles, final state ")
-
-
-def test_ladder_hil_controller_c_ecu_runs_the_whole_c_ecu_node(tmp_path: Path,
-                                                               capsys: pytest.CaptureFixture[str]) -> None:
-    """`ladder hil --controller c-ecu`: the C ECU node (tools.core.nodes.make_ecu_node) in the verb's
-    lock-step run, the Python fixed-point ECU's trace to the byte, the report naming it."""
-    printed = {}
-    for controller in ("fixed", "c-ecu"):
-        assert cli.main(["hil", "--controller", controller, "--duration", "6", "--trace",
-                         str(tmp_path / f"{controller}.log"), "--quiet"]) == 0
-        printed[controller] = capsys.readouterr().out
-    assert (tmp_path / "c-ecu.log").read_bytes() == (tmp_path / "fixed.log").read_bytes()
-    assert "ECU (the C ECU, firmware_ref/c/ecu): 600 cycles, final state ACTIVE" in printed["c-ecu"]
 
 
 def test_the_c_ecu_node_refuses_what_it_cannot_give() -> None:
