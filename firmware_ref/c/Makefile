@@ -23,8 +23,8 @@ HEADERS = fxp_ops.h ladder_cycle.h ladder_cycle_private.h $(GENERATED)/ladder_ta
 CYCLE_SOURCES = ladder_cycle.c ladder_state_machine.c
 CYCLE_OBJECTS = $(CYCLE_SOURCES:%.c=$(BUILD)/%.o)
 #: the C ECU program's translation units, the platform's main() first (tools/hil/firmware.py reads this line)
-ECU_SOURCES = ecu/ladder_ecu_linux.c ecu/ladder_ecu_report.c ecu/ladder_ecu.c ladder_cycle.c ladder_state_machine.c ../generated/ladder_dbc.c
-ECU_HEADERS = ecu/ladder_ecu.h ecu/ladder_ecu_report.h $(GENERATED)/ladder_dbc.h $(GENERATED)/ladder_bus.h
+ECU_SOURCES = ecu/ladder_ecu_linux.c ecu/ladder_ecu_lockstep.c ecu/ladder_ecu_report.c ecu/ladder_ecu.c ladder_cycle.c ladder_state_machine.c ../generated/ladder_dbc.c
+ECU_HEADERS = ecu/ladder_ecu.h ecu/ladder_ecu_lockstep.h ecu/ladder_ecu_platform.h ecu/ladder_ecu_report.h $(GENERATED)/ladder_dbc.h $(GENERATED)/ladder_bus.h
 
 .PHONY: all ecu verify clean
 

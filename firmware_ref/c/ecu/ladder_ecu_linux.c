@@ -44,11 +44,13 @@
 #include <linux/can/raw.h>
 
 #include "ladder_ecu.h"
+#include "ladder_ecu_lockstep.h"
+#include "ladder_ecu_platform.h"
 #include "ladder_ecu_report.h"
 
 #define PROGRAM "ladder_ecu"
-#define USAGE "usage: ladder_ecu [--channel CH] [--duration S] [--rt-priority P] " \
-              "[--law off|feedforward|full] [--observer mimo|paper]"
+#define USAGE "usage: ladder_ecu [--lockstep [--connect-timeout S]] [--channel CH] [--duration S] " \
+              "[--rt-priority P] [--law off|feedforward|full] [--observer mimo|paper]"
 
 #define DRAIN_LIMIT 64                 /* frames taken after a deadline (realtime.py DRAIN_LIMIT) */
 #define ERROR_PAUSE_NS 1000000LL       /* pause after a failed receive (reception.ERROR_PAUSE_S) */
@@ -60,6 +62,8 @@ typedef struct {
     int rt_priority;
     int law;
     int observer;
+    int lockstep;             /* 1: serve the lock-step protocol (ladder_ecu_lockstep.c), else real time */
+    double connect_timeout_s; /* with --lockstep: the longest wait for the plant's START */
 } options_t;
 
 static volatile sig_atomic_t stop_signal = 0;
@@ -101,13 +105,19 @@ static options_t parse_options(int argc, char **argv)
 {
     static const char *const laws[] = {"off", "feedforward", "full"};         /* LADDER_LAW_* */
     static const char *const observers[] = {"mimo", "paper"};                /* LADDER_OBSERVER_* */
-    options_t options = {"vcan0", 60.0, 10, 2, 0};
+    options_t options = {"vcan0", 60.0, 10, 2, 0, 0, LOCKSTEP_CONNECT_TIMEOUT_S};
     for (int i = 1; i < argc; i++) {
         const char *option = argv[i];
         if (strcmp(option, "--help") == 0 || strcmp(option, "-h") == 0) {
-            printf(USAGE "\n  defaults: --channel vcan0 --duration 60 --rt-priority 10 (0: the default "
-                   "scheduler) --law full --observer mimo\n");
+            printf(USAGE "\n  defaults: real time (--lockstep: follow a `ladder plant` through the lock-step "
+                   "protocol until its END; --duration and --rt-priority do not apply) --connect-timeout 30 "
+                   "--channel vcan0 --duration 60 --rt-priority 10 (0: the default scheduler) --law full "
+                   "--observer mimo\n");
             exit(0);
+        }
+        if (strcmp(option, "--lockstep") == 0) {
+            options.lockstep = 1;
+            continue;
         }
         if (i + 1 >= argc) {
             usage_error(strncmp(option, "--", 2) == 0 ? "missing value or unknown option" : "unexpected argument",
@@ -124,6 +134,12 @@ static options_t parse_options(int argc, char **argv)
             options.duration_s = strtod(value, &end);
             if (end == value || *end != '\0' || !(options.duration_s > 0.0) || options.duration_s > MAX_DURATION_S) {
                 usage_error("--duration: seconds, more than 0 and at most 86400, got", value);
+            }
+        } else if (strcmp(option, "--connect-timeout") == 0) {
+            options.connect_timeout_s = strtod(value, &end);
+            if (end == value || *end != '\0' || !(options.connect_timeout_s > 0.0) ||
+                options.connect_timeout_s > MAX_DURATION_S) {
+                usage_error("--connect-timeout: seconds, more than 0 and at most 86400, got", value);
             }
         } else if (strcmp(option, "--rt-priority") == 0) {
             long priority = strtol(value, &end, 10);
@@ -150,7 +166,7 @@ static int is_gone(int number)
 }
 
 /* a failed receive: counted; after GONE_AFTER_NS of "gone" errnos, one line and exit 3 */
-static void receive_failed(bus_errors_t *errors, int number, const char *channel)
+void receive_failed(bus_errors_t *errors, int number, const char *channel)
 {
     bus_errors_count_os(errors, "receive", number);
     if (!is_gone(number)) {
@@ -179,7 +195,7 @@ static void environment_error(const char *what, const char *channel, int number,
     exit(3);
 }
 
-static int open_can_socket(const char *channel)
+int open_can_socket(const char *channel)
 {
     int sock = socket(PF_CAN, SOCK_RAW, CAN_RAW);
     if (sock < 0) {
@@ -226,16 +242,7 @@ static int64_t receive_time_ns(struct msghdr *message, int64_t now_ns)
 
 /* ---- the loop (realtime.py _ecu_loop, _receive_until) ---- */
 
-typedef struct {
-    int sock;
-    int timer;
-    int64_t start_ns;
-    const char *channel;
-    bus_errors_t errors;
-} platform_t;
-
-/* one frame from the socket, without waiting: 1 received (filed with the ECU), 0 none, -1 failed */
-static int receive_one(platform_t *p)
+int platform_receive(platform_t *p, ladder_ecu_frame_t *received, int64_t *t_us)
 {
     struct canfd_frame frame;
     char control[CMSG_SPACE(sizeof(struct timespec))];
@@ -250,31 +257,43 @@ static int receive_one(platform_t *p)
     if (size < 0) {
         if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) {
             p->errors.gone_since_ns = -1; /* the socket answers: the interface is there */
-            return 0;
+            return PLATFORM_NONE;
         }
         receive_failed(&p->errors, errno, p->channel);
-        return -1;
+        return PLATFORM_FAILED;
     }
     p->errors.gone_since_ns = -1;
     if (size != CAN_MTU && size != CANFD_MTU) {
         bus_errors_count(&p->errors, "receive short frame", "receive: a frame of neither CAN_MTU nor CANFD_MTU bytes");
-        return 1;
+        return PLATFORM_SKIPPED;
     }
     if (frame.can_id & CAN_ERR_FLAG) {
         bus_errors_count_error_frame(&p->errors, frame.can_id & CAN_ERR_MASK, frame.len > 1 ? frame.data[1] : 0u);
     }
     if (ladder_ecu_is_own(frame.can_id)) {
-        return 1;
+        return PLATFORM_SKIPPED;
     }
     int64_t now_ns = clock_ns(CLOCK_MONOTONIC);
     int64_t t_ns = receive_time_ns(&message, now_ns) - p->start_ns;
+    received->can_id = frame.can_id;
+    received->fd = size == CANFD_MTU;
+    received->len = frame.len <= LADDER_ECU_MAX_DATA ? frame.len : LADDER_ECU_MAX_DATA;
+    memcpy(received->data, frame.data, LADDER_ECU_MAX_DATA);
+    *t_us = t_ns > 0 ? t_ns / NS_PER_US : 0;
+    return PLATFORM_FRAME;
+}
+
+/* one frame from the socket, without waiting, filed with the ECU at its receive time: 1 one
+   taken off the queue, 0 none, -1 failed */
+static int receive_one(platform_t *p)
+{
     ladder_ecu_frame_t received;
-    received.can_id = frame.can_id;
-    received.fd = size == CANFD_MTU;
-    received.len = frame.len <= LADDER_ECU_MAX_DATA ? frame.len : LADDER_ECU_MAX_DATA;
-    memcpy(received.data, frame.data, LADDER_ECU_MAX_DATA);
-    ladder_ecu_receive(&ecu, &received, t_ns > 0 ? t_ns / NS_PER_US : 0);
-    return 1;
+    int64_t t_us;
+    int taken = platform_receive(p, &received, &t_us);
+    if (taken == PLATFORM_FRAME) {
+        ladder_ecu_receive(&ecu, &received, t_us);
+    }
+    return taken == PLATFORM_FAILED ? -1 : taken != PLATFORM_NONE;
 }
 
 /* frames until deadline_ns (monotonic), then at most DRAIN_LIMIT more already queued */
@@ -302,7 +321,7 @@ static void receive_until(platform_t *p, int64_t deadline_ns)
     }
 }
 
-static void send_frames(platform_t *p, const ladder_ecu_frame_t *frames, unsigned count)
+void send_frames(platform_t *p, const ladder_ecu_frame_t *frames, unsigned count)
 {
     for (unsigned i = 0; i < count; i++) {
         struct canfd_frame frame;
@@ -328,6 +347,18 @@ static void start_timer(platform_t *p)
     }
 }
 
+/* the socket on channel, time started before it opens (every frame it receives is stamped
+   after the start), then the ready line */
+static platform_t open_platform(const char *channel)
+{
+    platform_t p = {.start_ns = clock_ns(CLOCK_MONOTONIC), .channel = channel};
+    p.sock = open_can_socket(channel);
+    p.errors.gone_since_ns = -1;
+    printf("ladder ecu: ready on socketcan %s (" LABEL ")\n", channel);
+    fflush(stdout);
+    return p;
+}
+
 static const char *realtime_scheduling(int priority, char *description, size_t size)
 {
     if (priority <= 0) {
@@ -348,6 +379,18 @@ int main(int argc, char **argv)
     if (ladder_ecu_init(&ecu, options.law, options.observer) != 0) {
         usage_error("the ECU refuses --law/--observer", NULL);
     }
+    struct sigaction handler;
+    memset(&handler, 0, sizeof handler);
+    handler.sa_handler = on_stop_signal;
+    sigemptyset(&handler.sa_mask);
+    sigaction(SIGINT, &handler, NULL);
+    sigaction(SIGTERM, &handler, NULL);
+    if (options.lockstep) {
+        platform_t p = open_platform(options.channel);
+        int code = serve_lockstep(&p, &ecu, options.connect_timeout_s, &stop_signal);
+        close(p.sock);
+        return code;
+    }
     uint32_t cycles = (uint32_t)(options.duration_s * 1e6 / (double)CYCLE_US + 0.5); /* rounded */
     cycles = cycles > 0 ? cycles : 1;
     int64_t *lateness_ns = malloc(cycles * sizeof *lateness_ns);
@@ -357,22 +400,10 @@ int main(int argc, char **argv)
                 (unsigned)cycles);
         return 3;
     }
-    struct sigaction handler;
-    memset(&handler, 0, sizeof handler);
-    handler.sa_handler = on_stop_signal;
-    sigemptyset(&handler.sa_mask);
-    sigaction(SIGINT, &handler, NULL);
-    sigaction(SIGTERM, &handler, NULL);
-
     char scheduling_text[96];
     const char *scheduling = realtime_scheduling(options.rt_priority, scheduling_text, sizeof scheduling_text);
-    /* time starts before the socket opens: every frame it receives is stamped after the start */
-    platform_t p = {.start_ns = clock_ns(CLOCK_MONOTONIC), .channel = options.channel};
-    p.sock = open_can_socket(options.channel);
-    p.errors.gone_since_ns = -1;
+    platform_t p = open_platform(options.channel);
     start_timer(&p);
-    printf("ladder ecu: ready on socketcan %s (" LABEL ")\n", options.channel);
-    fflush(stdout);
 
     uint32_t activations = 0, overruns = 0;
     ladder_ecu_frame_t out[LADDER_ECU_TX_FRAMES];

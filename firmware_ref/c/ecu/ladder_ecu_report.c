@@ -73,7 +73,7 @@ void bus_errors_count_error_frame(bus_errors_t *errors, uint32_t error_class, un
     bus_errors_count(errors, kind, text);
 }
 
-static void describe_errors(const bus_errors_t *errors, char *line, size_t size)
+void describe_errors(const bus_errors_t *errors, char *line, size_t size)
 {
     if (errors->kinds == 0) {
         snprintf(line, size, "bus errors: none");
@@ -116,11 +116,7 @@ void report_summary(const run_record_t *run, const bus_errors_t *errors, const l
     qsort(run->execution_ns, n, sizeof *run->execution_ns, compare_int64);
     double max_lateness = n ? (double)run->lateness_ns[n - 1] / NS_PER_US : 0.0;
     double max_execution = n ? (double)run->execution_ns[n - 1] / NS_PER_US : 0.0;
-    static const char *const states[] = {"INIT", "STANDBY", "ACTIVE", "FAULT"};
-    uint8_t state = ladder_ecu_state(ecu);
-    ladder_ecu_counts_t c;
-    ladder_ecu_counts(ecu, &c);
-    char bus_line[MAX_ERROR_KINDS * (ERROR_KIND_LEN + 16) + ERROR_TEXT_LEN];
+    char bus_line[BUS_ERRORS_LINE_LEN];
     describe_errors(errors, bus_line, sizeof bus_line);
     printf("ladder ecu: real time over socketcan %s\n", run->channel);
     printf("  ecu: %u activations, start lateness median %.0f us, p99 %.0f us, max %.0f us; %u started 10 ms late "
@@ -129,6 +125,15 @@ void report_summary(const run_record_t *run, const bus_errors_t *errors, const l
            (unsigned)late, (unsigned)run->overruns, percentile_us(run->execution_ns, n, 50), max_execution,
            run->scheduling);
     printf("  ecu: %s\n", bus_line);
+    report_ecu(ecu);
+}
+
+void report_ecu(const ladder_ecu_t *ecu)
+{
+    static const char *const states[] = {"INIT", "STANDBY", "ACTIVE", "FAULT"};
+    uint8_t state = ladder_ecu_state(ecu);
+    ladder_ecu_counts_t c;
+    ladder_ecu_counts(ecu, &c);
     printf("  ECU (" LABEL "): %u cycles, final state %s\n", (unsigned)ladder_ecu_cycles(ecu),
            state < 4 ? states[state] : "?");
     printf("  ECU received: accepted %u, error %u, remote %u, extended %u, fd %u, unknown_id %u, ignored %u, "

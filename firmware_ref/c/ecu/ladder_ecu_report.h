@@ -19,6 +19,7 @@
 #define MAX_ERROR_KINDS 16u
 #define ERROR_KIND_LEN 48u
 #define ERROR_TEXT_LEN 160u
+#define BUS_ERRORS_LINE_LEN (MAX_ERROR_KINDS * (ERROR_KIND_LEN + 16u) + ERROR_TEXT_LEN) /* describe_errors */
 
 /* receive and send errors and error frames, by kind, as reception.BusErrors counts them */
 typedef struct {
@@ -49,6 +50,11 @@ void bus_errors_count_os(bus_errors_t *errors, const char *action, int number);
 /* an error frame of SocketCAN error class `error_class` (its can_id without the flag) and
    controller status `controller` (data byte 1) */
 void bus_errors_count_error_frame(bus_errors_t *errors, uint32_t error_class, unsigned controller);
+/* the bus errors' report line ("bus errors: none", or the counts by kind and the last error) */
+void describe_errors(const bus_errors_t *errors, char *line, size_t size);
+/* the ECU's lines of a summary (output.ecu_lines): its cycles and final state, its received
+   frames by kind; stdout flushed */
+void report_ecu(const ladder_ecu_t *ecu);
 /* the summary on stdout: the run line, the jitter and bus error lines, the ECU's lines */
 void report_summary(const run_record_t *run, const bus_errors_t *errors, const ladder_ecu_t *ecu);
 
