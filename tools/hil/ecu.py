@@ -6,7 +6,7 @@ until that run ends. --realtime: free-running 10 ms cycles on the wall clock for
 --duration s (default 60), then the jitter report. --params FILE: the controller's
 tables generated from FILE (as the plant's side of the run does). --firmware PATH: a
 firmware build (ours: the C ECU, `make -C firmware_ref/c ecu`) as the ECU process on
-socketcan, in real time (tools/hil/firmware.py).
+socketcan, lock-step by default or --realtime (tools/hil/firmware.py).
 """
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def main(args: argparse.Namespace) -> int:
 
 
 def firmware_main(args: argparse.Namespace) -> int:
-    """`ladder ecu --firmware PATH`: the firmware process on socketcan, in real time; its exit code."""
+    """`ladder ecu --firmware PATH`: the firmware process on socketcan, lock-step or --realtime; its exit code."""
     from tools.hil import firmware, setup
 
     path = firmware.check_firmware_arguments(args)

@@ -3,8 +3,10 @@ the build of ours, the C ECU program (firmware_ref/c/ecu: the portable ECU, ladd
 and its Linux platform, ladder_ecu_linux.c; docs/hil.md, docs/vcan.md).
 
 The program takes the command line of ``firmware_ref/c/ecu/ladder_ecu_linux.c``
-(``--channel CH --duration S --rt-priority P --law L --observer O``) and runs in real time
-(it has no lock-step protocol); it prints its own report. Build it with
+(``[--lockstep --connect-timeout S] --channel CH --duration S --rt-priority P --law L
+--observer O``); as ``ladder ecu``, it follows a ``ladder plant`` process through the
+lock-step protocol (can_io/nodes/sync.py; ecu/ladder_ecu_lockstep.c) by default, and runs
+in real time with ``--realtime``; it prints its own report. Build it with
 ``make -C firmware_ref/c ecu`` (build/c/ladder_ecu, and build/c/ladder_ecu_sanitized under
 ASan/UBSan) or :func:`cached_ecu_program` (the tests: once per distinct build, like
 ``tools.vectors.targets.cached_c_harness``).
@@ -71,8 +73,10 @@ def channel_of(args: argparse.Namespace) -> str:
 
 
 def firmware_argv(path: Path, args: argparse.Namespace, law: str, observer: str) -> list[str]:
-    """The firmware's command line for the options of ``args`` (control law ``law``, observer ``observer``)."""
-    return [str(path), "--channel", channel_of(args), "--duration", repr(args.duration),
+    """The firmware's command line for the options of ``args`` (control law ``law``, observer
+    ``observer``): lock-step unless ``args.realtime``."""
+    run = [] if args.realtime else ["--lockstep", "--connect-timeout", repr(args.connect_timeout)]
+    return [str(path), *run, "--channel", channel_of(args), "--duration", repr(args.duration),
             "--rt-priority", str(args.rt_priority), "--law", law, "--observer", observer]
 
 

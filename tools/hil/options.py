@@ -68,9 +68,9 @@ def add_firmware_argument(parser: argparse.ArgumentParser) -> None:
     """--firmware PATH: a firmware build as the ECU process (tools/hil/firmware.py)."""
     parser.add_argument("--firmware", type=Path, metavar="PATH",
                         help="run the ECU firmware build PATH instead of the Python node, on socketcan -c CH "
-                             "(default vcan0), in real time (it implies --realtime: the firmware has no "
-                             "lock-step protocol) for --duration s with --rt-priority, --mode and --observer "
-                             "passed on; it prints its own report (record the bus with candump -L CH). "
+                             "(default vcan0): lock-step with a `ladder plant` (--connect-timeout passed on), or "
+                             "with --realtime in real time for --duration s at --rt-priority; --mode and "
+                             "--observer passed on; it prints its own report (record the bus with candump -L CH). "
                              "Ours: `make -C firmware_ref/c ecu` builds build/c/ladder_ecu")
 
 

@@ -74,11 +74,15 @@ def test_a_path_that_is_not_an_executable_file_is_refused(kind: str, tmp_path: P
     assert len(err.strip().splitlines()) == 1
 
 
-def test_the_firmware_gets_the_options_and_a_forwarded_sigterm(tmp_path: Path) -> None:
-    process = _ladder("ecu", "--firmware", str(_script(tmp_path, STAND_IN)), "-c", "vcan3", "--duration", "5",
-                      "--rt-priority", "0", "--mode", "feedforward", "--observer", "paper")
+@pytest.mark.parametrize(("run", "expected"), [
+    ([], "--lockstep --connect-timeout 7.5 "),  # as `ladder ecu`: lock-step by default
+    (["--realtime"], ""),
+])
+def test_the_firmware_gets_the_options_and_a_forwarded_sigterm(run: list[str], expected: str, tmp_path: Path) -> None:
+    process = _ladder("ecu", "--firmware", str(_script(tmp_path, STAND_IN)), *run, "-c", "vcan3", "--duration", "5",
+                      "--connect-timeout", "7.5", "--rt-priority", "0", "--mode", "feedforward", "--observer", "paper")
     assert process.stdout is not None
-    assert process.stdout.readline().strip() == ("argv: --channel vcan3 --duration 5.0 --rt-priority 0 "
+    assert process.stdout.readline().strip() == (f"argv: {expected}--channel vcan3 --duration 5.0 --rt-priority 0 "
                                                  "--law feedforward --observer paper")
     assert process.stdout.readline().strip() == "stand-in: ready"
     process.send_signal(signal.SIGTERM)
@@ -109,6 +113,7 @@ def test_the_program_builds_with_the_strict_flags(ecu_program: dict[str, Path]) 
     (["--channel", "a_name_too_long_for_linux"], "ladder_ecu: --channel: an interface name of 1 to 15 characters"),
     (["--observer"], "ladder_ecu: missing value or unknown option '--observer'"),
     (["--speed", "2"], "ladder_ecu: unknown option '--speed'"),
+    (["--lockstep", "--connect-timeout", "0"], "ladder_ecu: --connect-timeout: seconds, more than 0 and at most"),
 ])
 def test_the_programs_bad_usage_is_one_line_and_exit_2(argv: list[str], message: str, build: str,
                                                        ecu_program: dict[str, Path]) -> None:
@@ -117,12 +122,14 @@ def test_the_programs_bad_usage_is_one_line_and_exit_2(argv: list[str], message:
     assert done.stderr.startswith(message) and len(done.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize("run", [[], ["--lockstep"]])
 @pytest.mark.parametrize("build", list(firmware.BUILD_FLAGS))
-def test_a_bus_the_program_cannot_open_is_one_line_and_exit_3(build: str, ecu_program: dict[str, Path]) -> None:
+def test_a_bus_the_program_cannot_open_is_one_line_and_exit_3(build: str, run: list[str],
+                                                              ecu_program: dict[str, Path]) -> None:
     """This machine's kernel has no AF_CAN (socket() fails); one that has it has no ladder_nocan0
     (no such interface): either way the environment is at fault, exit 3, and the sanitized
-    build reports nothing else."""
-    done = subprocess.run([str(ecu_program[build]), "--channel", "ladder_nocan0", "--duration", "1"],
+    build reports nothing else, in real time as in lock-step."""
+    done = subprocess.run([str(ecu_program[build]), *run, "--channel", "ladder_nocan0", "--duration", "1"],
                           capture_output=True, text=True, timeout=30, check=False)
     assert done.returncode == 3 and done.stdout == ""
     assert done.stderr.startswith("ladder_ecu: cannot open socketcan channel 'ladder_nocan0': ")
