@@ -26,7 +26,7 @@ from can_io.nodes.ecu import NODE as ECU_NODE
 from tools import cli
 from tools.hil import firmware
 from tools.hil.child import LineProcess
-from tools.hil.output import parse_move_line
+from tools.hil.move import parse_move_line
 
 pytestmark = pytest.mark.vcan
 ROOT = Path(__file__).resolve().parents[2]
