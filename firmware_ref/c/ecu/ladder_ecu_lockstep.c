@@ -38,6 +38,7 @@
 #define HELLO_INTERVAL_NS (NS_PER_S / 5)
 #define IDLE_TIMEOUT_NS (10 * NS_PER_S)
 #define NS_PER_MS 1000000LL
+#define MAX_WAIT_MS 1000LL /* the longest poll: a longer wait is polled again (int milliseconds) */
 
 /* what the ECU served: cycles run, data frames received and sent, the simulated end time (us) */
 typedef struct {
@@ -76,7 +77,7 @@ static int next_frame(platform_t *p, ladder_ecu_frame_t *frame, int64_t timeout_
 {
     struct pollfd wait = {p->sock, POLLIN, 0};
     int64_t timeout_ms = timeout_ns > 0 ? (timeout_ns + NS_PER_MS - 1) / NS_PER_MS : 0;
-    if (poll(&wait, 1, (int)(timeout_ms < NS_PER_MS ? timeout_ms : NS_PER_MS)) <= 0) {
+    if (poll(&wait, 1, (int)(timeout_ms < MAX_WAIT_MS ? timeout_ms : MAX_WAIT_MS)) <= 0) {
         return PLATFORM_NONE; /* EINTR: a signal, the caller looks at the stop flag */
     }
     int64_t receive_us; /* the kernel's stamp: unused, lock-step frames are received at the TIME's t */
