@@ -26,9 +26,10 @@ import can
 import pytest
 
 from can_io.codec import load_codec
+from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
 from can_io.nodes.ecu import NODE as ECU_NODE
 from can_io.nodes.frames import Frame
-from can_io.nodes.sync import REPLY_ID, Reply, Sync, reply_frame, sync_frame
+from can_io.nodes.sync import REPLY_ID, SYNC_ID, Reply, Sync, reply_frame, sync_frame
 from tools import cli
 from tools.hil import firmware
 from tools.hil.child import LineProcess
@@ -141,8 +142,33 @@ def test_the_move_meets_the_headline_bounds(lockstep_run: LockstepRun) -> None:
     assert move.peak_percent <= PEAK_BOUND_PERCENT and move.sway_percent <= SWAY_BOUND_PERCENT, lockstep_run.plant.stdout
 
 
-def test_candumps_log_replays_bit_for_bit(lockstep_run: LockstepRun) -> None:
-    replay = subprocess.run(ladder("trace", "replay", str(lockstep_run.log)), capture_output=True, text=True,
+def on_the_simulated_clock(log: Path, path: Path) -> Path:
+    """candump's log ``log`` of a lock-step run written to ``path`` with every frame at its
+    simulated time (from the log's first time stamp): the frames after a HilSync TIME t at t,
+    those after a CYCLE t (the ECU's five and its DONE) at t + the ECU's output delay, as the
+    plant's RemoteEcu hands them to its bus model. The wall clock of a lock-step run says how
+    fast the machine was, not when the ECU latched; the replay checks freshness on the latter."""
+    lines = log.read_text().splitlines()
+    start_us = int(lines[0][1:].split(")")[0].replace(".", ""))  # candump -L: (seconds.microseconds)
+    now_us, retimed = 0, []
+    for line in lines:
+        channel, frame = line.split(" ")[1:]
+        frame_id, _, data = frame.partition("#")
+        if len(frame_id) == 3 and int(frame_id, 16) == SYNC_ID and len(data) == 2 * 8:
+            payload = bytes.fromhex(data)
+            t_us = int.from_bytes(payload[2:8], "little")
+            if payload[0] in (Sync.TIME, Sync.CYCLE):
+                now_us = max(now_us, t_us + (DEFAULT_ECU_OUTPUT_DELAY_US if payload[0] == Sync.CYCLE else 0))
+        stamp_us = start_us + now_us
+        retimed.append(f"({stamp_us // 1_000_000}.{stamp_us % 1_000_000:06d}) {channel} {frame}\n")
+    path.write_text("".join(retimed))
+    return path
+
+
+def test_candumps_log_replays_bit_for_bit(lockstep_run: LockstepRun, tmp_path: Path) -> None:
+    """`ladder trace replay` of candump's recording, on the simulated clock its HilSync frames carry."""
+    log = on_the_simulated_clock(lockstep_run.log, tmp_path / "simulated_clock.log")
+    replay = subprocess.run(ladder("trace", "replay", str(log)), capture_output=True, text=True,
                             timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
     assert replay.returncode == 0, replay.stdout + replay.stderr
     print(f"\nreplay: {replay.stdout.strip()}")
