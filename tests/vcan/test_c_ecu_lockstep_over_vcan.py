@@ -59,6 +59,19 @@ def child_env() -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=str(ROOT))
 
 
+def ended(process: LineProcess, timeout_s: float) -> tuple[int, list[str], str]:
+    """Wait up to ``timeout_s`` for ``process`` to end: its exit code, the output lines not yet
+    read and its error output; its pipes closed."""
+    code = process.process.wait(timeout=timeout_s)
+    lines = []
+    while (line := process.read_line(10.0)) is not None:
+        lines.append(line)
+    assert process.process.stderr is not None
+    errors = process.process.stderr.read()
+    process.stop()
+    return code, lines, errors
+
+
 @dataclass(frozen=True)
 class LockstepRun:
     """The C ECU process (through `ladder ecu --firmware`) and the plant process on vcan0, and the
@@ -99,13 +112,8 @@ def lockstep_run(vcan_channel: str, sanitized_ecu: Path, candump_log,
         plant = subprocess.run(ladder("plant", "-i", "socketcan", "-c", vcan_channel, "--trace", str(plant_trace),
                                       "--connect-timeout", str(CONNECT_TIMEOUT_S)),
                                capture_output=True, text=True, timeout=PROCESS_TIMEOUT_S, env=child_env(), check=False)
-        ecu_code = ecu.process.wait(timeout=PROCESS_TIMEOUT_S)
+        ecu_code, lines, ecu_errors = ended(ecu, PROCESS_TIMEOUT_S)
         run_s = time.monotonic() - started
-        lines = []
-        while (line := ecu.read_line(10.0)) is not None:
-            lines.append(line)
-        assert ecu.process.stderr is not None
-        ecu_errors = ecu.process.stderr.read()
     finally:
         ecu.stop()
     log = recording.save(folder / "c_ecu_lockstep.log")
@@ -197,10 +205,7 @@ def test_without_a_plant_the_c_ecu_says_hello_then_gives_up(vcan_channel: str, s
         hellos = []
         while ecu.process.poll() is None and (message := plant.recv(0.5)) is not None:
             hellos.append(message)
-        code = ecu.process.wait(timeout=30)
-    assert ecu.process.stderr is not None
-    errors = ecu.process.stderr.read()
-    ecu.stop()
+        code, _, errors = ended(ecu, 30.0)
     assert code == 3 and errors.startswith("ladder_ecu: no lock-step plant started within 2 s: start `ladder plant")
     assert len(errors.strip().splitlines()) == 1
     hello = reply_frame(Reply.HELLO)
@@ -226,14 +231,8 @@ def test_a_started_run_ends_on_a_signal_or_a_silent_plant(end: str, vcan_channel
         start = time.monotonic()
         if end == "SIGTERM":
             ecu.process.send_signal(signal.SIGTERM)
-        code = ecu.process.wait(timeout=60)
+        code, report, errors = ended(ecu, 60.0)
         waited_s = time.monotonic() - start
-    report = []
-    while (line := ecu.read_line(5.0)) is not None:
-        report.append(line)
-    assert ecu.process.stderr is not None
-    errors = ecu.process.stderr.read()
-    ecu.stop()
     ecu_ids = [message.frame_id for message in CODEC if ECU_NODE in message.senders]
     assert [m.arbitration_id for m in cycle] == [*ecu_ids, REPLY_ID]
     assert bytes(cycle[-1].data) == reply_frame(Reply.DONE, 0, TX_FRAMES_PER_CYCLE, True).data
