@@ -20,6 +20,8 @@
  *   - receive and send errors counted by kind and survived (1 ms pause after a failed
  *     receive); every receive failing with ENODEV/ENXIO/ENETDOWN/EBADF for 2 s: the
  *     interface is gone, one line, exit 3.
+ * With --lockstep, main() hands the socket to the lock-step server instead
+ * (ladder_ecu_lockstep.c: the plant's simulated clock, no timer, no scheduling class).
  * Exit codes: 0 done, 2 bad usage, 3 environment (no AF_CAN, no such interface, bus gone).
  * The bus errors' counting and the summary: ladder_ecu_report.c.
  */
