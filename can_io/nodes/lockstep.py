@@ -37,7 +37,6 @@ from can_io.bus import FrameMessage
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
 from can_io.errors import LockstepError
 from can_io.mailbox import EXTENDED_FLAG
-from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
 from firmware_ref.period import TS_US
 
@@ -116,11 +115,23 @@ class BusTransport:
             received = recv(remaining)
 
 
-class EcuAtCycles:
-    """An :class:`~can_io.nodes.ecu.EcuNode` on the scheduler: cycle k at ``phase_us +
-    k * 10 ms``, its frames handed to the CAN controller ``output_delay_us`` later."""
+class CycledEcu(Protocol):
+    """What the scheduler needs of an ECU node: :class:`~can_io.nodes.ecu.EcuNode`, or another
+    implementation of it (the C ECU node, tools/core/c_ecu.py): its next cycle's number, its
+    frame reception, its cycle."""
 
-    def __init__(self, ecu: EcuNode, phase_us: int = 0, output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US) -> None:
+    cycle: int
+
+    def receive(self, key: int, data: bytes, t_us: int) -> object: ...
+
+    def run_cycle(self, t_us: int) -> list[Frame]: ...
+
+
+class EcuAtCycles:
+    """An ECU node (:class:`CycledEcu`) on the scheduler: cycle k at ``phase_us + k * 10 ms``,
+    its frames handed to the CAN controller ``output_delay_us`` later."""
+
+    def __init__(self, ecu: CycledEcu, phase_us: int = 0, output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US) -> None:
         _check_delay(output_delay_us)
         self.ecu = ecu
         self.phase_us = phase_us

@@ -20,21 +20,25 @@ from tools.bench import add_repeats, median_of
 Call = tuple[int | None, bytes, int]
 
 
-def _recorded_calls(ecu: Any) -> list[Call]:
-    """Every call the lock-step makes of the ECU node ``ecu``, recorded as it passes them on."""
-    calls: list[Call] = []
-    receive, run_cycle = ecu.receive, ecu.run_cycle
+class _Recorded:
+    """An ECU node on the scheduler (``can_io.nodes.lockstep.CycledEcu``) that keeps every call
+    the lock-step makes of it in ``calls``, as it passes them on."""
 
-    def recorded_receive(key: int, data: bytes, t_us: int) -> object:
-        calls.append((key, data, t_us))
-        return receive(key, data, t_us)
+    def __init__(self, ecu: Any) -> None:
+        self.ecu = ecu
+        self.calls: list[Call] = []
 
-    def recorded_cycle(t_us: int) -> object:
-        calls.append((None, b"", t_us))
-        return run_cycle(t_us)
+    @property
+    def cycle(self) -> int:
+        return int(self.ecu.cycle)
 
-    ecu.receive, ecu.run_cycle = recorded_receive, recorded_cycle
-    return calls
+    def receive(self, key: int, data: bytes, t_us: int) -> object:
+        self.calls.append((key, data, t_us))
+        return self.ecu.receive(key, data, t_us)
+
+    def run_cycle(self, t_us: int) -> Any:
+        self.calls.append((None, b"", t_us))
+        return self.ecu.run_cycle(t_us)
 
 
 def _replay(node: Any, calls: list[Call]) -> None:
@@ -60,10 +64,9 @@ def run(args: argparse.Namespace) -> int:
 
     scenario, codec = Scenario(), load_codec()
     library = load_library()  # built before the clock runs
-    recorder = EcuNode(codec, make_controller(scenario, codec))
-    calls = _recorded_calls(recorder)
+    recorder = _Recorded(EcuNode(codec, make_controller(scenario, codec)))
     run_lockstep([make_plant_node(scenario, codec), EcuAtCycles(recorder)], end_us(scenario))
-    cycles = recorder.cycle
+    calls, cycles = recorder.calls, recorder.cycle
     makers: dict[str, tuple[str, Callable[[], Any]]] = {
         "Python ECU node": ("fixed", lambda: EcuNode(codec, make_controller(scenario, codec))),
         "C ECU node": ("c-ecu", lambda: CEcuNode(controller_config(scenario), library, codec)),
