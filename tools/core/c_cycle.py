@@ -18,6 +18,7 @@ from pathlib import Path
 
 from firmware_ref.fixed import qformats
 from firmware_ref.fixed.state import Inputs, Outputs
+from tools.cache import cache_folder
 from tools.vectors.protocol import ImplementationError
 from tools.vectors.targets import C_OPS_DIR, cached_c_harness
 
@@ -43,9 +44,7 @@ COutputs = _struct("COutputs", qformats.OUTPUTS)
 
 
 def default_cache_dir() -> Path:
-    from platformdirs import user_cache_dir
-
-    return Path(user_cache_dir("ladder-ecu")) / CACHE_FOLDER
+    return cache_folder(CACHE_FOLDER)
 
 
 def load_library(cache_dir: Path | None = None) -> ctypes.CDLL:

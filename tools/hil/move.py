@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from can_io.files import OutputError, write_file
+from tools.cache import cache_folder
 from tools.core import metrics
 from tools.core.scenario import TS_US, Scenario, end_us, with_changes
 from tools.errors import UserError
@@ -57,9 +58,7 @@ def uncontrolled_move(scenario: Scenario, cache_dir: Path | None = None) -> Unco
 
 
 def default_cache_dir() -> Path:
-    from platformdirs import user_cache_dir
-
-    return Path(user_cache_dir("ladder-ecu")) / CACHE_FOLDER
+    return cache_folder(CACHE_FOLDER)
 
 
 @functools.lru_cache(maxsize=8)

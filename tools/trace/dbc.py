@@ -32,6 +32,7 @@ import can_io
 from can_io.dbc import resolve_dbc_path
 from can_io.e2e import E2EConfig
 from can_io.errors import DbcError
+from tools.cache import cache_folder
 
 if TYPE_CHECKING:
     from cantools.database.can import Message, Signal
@@ -189,9 +190,7 @@ def parse_trace_codec(path: str | os.PathLike[str] | None = None) -> TraceCodec:
 
 def cache_file(dbc_sha256: str) -> Path:
     """The cache file of the DBC whose content has the hex SHA-256 ``dbc_sha256``."""
-    from platformdirs import user_cache_dir
-
-    return Path(user_cache_dir("ladder-ecu")) / CACHE_FOLDER / f"{dbc_sha256}.json"
+    return cache_folder(CACHE_FOLDER) / f"{dbc_sha256}.json"
 
 
 def code_version() -> str:
