@@ -35,24 +35,28 @@ Keys (all optional except where a built-in default would not do)::
     rate_m_s = 0.5
 
 A mistake (unknown key, wrong type, value out of range) raises ``ConfigError`` naming
-the file, the key and the allowed range.
+the file, the key and the allowed range. :func:`scenario_text` writes a Scenario as such a
+file (the campaign report's worst cases: ``ladder run --scenario FILE`` reruns one).
 """
 from __future__ import annotations
 
+import dataclasses
+import json
+import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, file_problem, load_toml, prefixed, validate
-from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
+from plant_emulator.lever import LEVER_SCHEMA, NAMED_PROFILES, LeverProfile, lever_profile_from_config, named_profile
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from tools.argtypes import MAX_SEED
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
 from tools.core.scenario import Scenario, with_changes
-
+from tools.errors import UserError
 
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
@@ -175,3 +179,117 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
 def _given(values: dict, key: str, default):
     value = values.get(key)
     return default if value is None else value
+
+
+def _toml_value(value: object) -> str:
+    """A TOML scalar: bool, int, finite float (``repr``: read back bit for bit) or string."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            raise ValueError(f"{value!r} has no TOML form in a scenario file")
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)  # JSON's escapes are TOML basic-string escapes
+    raise TypeError(f"{value!r} is not a scenario-file scalar")
+
+
+def _seconds(t_us: int) -> float:
+    """Whole microseconds as seconds (``_us`` reads them back exactly)."""
+    return t_us / 1e6
+
+
+def _scalar(key: str, kind: type) -> Callable[[Any], list[str]]:
+    """The writer of a top-level key (None: left out, the default applies)."""
+    def write(value: Any) -> list[str]:
+        return [] if value is None else [f"{key} = {_toml_value(kind(value))}"]
+    return write
+
+
+def _lever_lines(lever: LeverProfile | str) -> list[str]:
+    """The ``[lever]`` table: a named profile by name (with its duration or start angle where
+    they differ from the named one's), any other profile by its breakpoints."""
+    if isinstance(lever, str):
+        return ["[lever]", f"profile = {_toml_value(lever)}"]
+    named = named_profile(lever.name) if lever.name in NAMED_PROFILES else None
+    if named is not None and named.points == lever.points:
+        lines = ["[lever]", f"profile = {_toml_value(lever.name)}"]
+        if lever.duration_us != named.duration_us:
+            lines.append(f"duration_s = {_toml_value(_seconds(lever.duration_us))}")
+        if lever.start_angle_deg != named.start_angle_deg and lever.start_angle_deg is not None:
+            lines.append(f"start_angle_deg = {_toml_value(float(lever.start_angle_deg))}")
+        return lines
+    segments = ", ".join(f"{{t_s = {_toml_value(_seconds(point.t_us))}, position = {_toml_value(float(point.position))}, "
+                         f"deadman = {_toml_value(point.deadman)}}}" for point in lever.points)
+    lines = ["[lever]", f"segments = [{segments}]", f"duration_s = {_toml_value(_seconds(lever.duration_us))}"]
+    if lever.start_angle_deg is not None:
+        lines.append(f"start_angle_deg = {_toml_value(float(lever.start_angle_deg))}")
+    return lines
+
+
+#: each disturbance as an array of tables: (its name, (key, value of the disturbance) for each key)
+_DISTURBANCE_TABLES: dict[type, tuple[str, tuple[tuple[str, Callable[[Any], Any]], ...]]] = {
+    TipForce: ("tip_force", (("start_s", lambda d: _seconds(d.start_us)), ("duration_s", lambda d: _seconds(d.duration_us)),
+                             ("peak_n", lambda d: float(d.peak_n)), ("shape", lambda d: d.shape))),
+    LoadStep: ("load_step", (("at_s", lambda d: _seconds(d.at_us)), ("payload_kg", lambda d: float(d.payload_kg)))),
+    Telescope: ("telescope", (("start_s", lambda d: _seconds(d.start_us)),
+                              ("target_length_m", lambda d: float(d.target_length_m)),
+                              ("rate_m_s", lambda d: float(d.rate_m_s)))),
+}
+
+
+def _disturbance_lines(disturbances: tuple[Disturbance, ...]) -> list[str]:
+    """One ``[[tip_force]]``, ``[[load_step]]`` or ``[[telescope]]`` table a disturbance, grouped
+    by kind in that order (as :func:`load_scenario` reads them back), each kind in its order."""
+    lines: list[str] = []
+    for kind, (table, keys) in _DISTURBANCE_TABLES.items():
+        for disturbance in disturbances:
+            if type(disturbance) is kind:
+                lines += [f"[[{table}]]", *(f"{key} = {_toml_value(value(disturbance))}" for key, value in keys)]
+    return lines
+
+
+#: how each Scenario field is written, in the file's order (top-level keys before tables);
+#: a new scenario-file key is one line here
+_WRITERS: dict[str, Callable[[Any], list[str]]] = {
+    "length_m": _scalar("length_m", float),
+    "payload_kg": _scalar("payload_kg", float),
+    "controller": _scalar("controller", str),
+    "mode": _scalar("mode", str),
+    "observer": _scalar("observer", str),
+    "seed": _scalar("seed", int),
+    "stiffness_factor": _scalar("stiffness_factor", float),
+    "mass_factor": _scalar("mass_factor", float),
+    "duration_s": _scalar("duration_s", float),
+    "start_angle_deg": _scalar("start_angle_deg", float),
+    "params_path": _scalar("params", str),  # absolute: the file reruns from any folder
+    "tables": _scalar("tables", str),
+    "lever": _lever_lines,
+    "disturbances": _disturbance_lines,
+}
+#: the Scenario fields no scenario file sets (design-study and bus options): written only at their defaults
+NOT_IN_FILES = frozenset({"fixed_k3", "latency_us", "timing", "jitter_us", "faults", "injected",
+                          "ecu_output_delay_us", "bit_timing"})
+
+
+def scenario_text(scenario: Scenario, name: str) -> str:
+    """``scenario`` as a scenario file named ``name``: :func:`load_scenario` reads it back to
+    an equal Scenario (the lever as its profile, the disturbances grouped by kind, the
+    parameter file by its absolute path). UserError when the scenario sets a field that a
+    scenario file cannot (:data:`NOT_IN_FILES`)."""
+    defaults = Scenario()
+    lines = [f"name = {_toml_value(name)}"]
+    for key, write in _WRITERS.items():
+        lines += write(getattr(scenario, key))
+    for field in dataclasses.fields(Scenario):
+        if field.name in _WRITERS:
+            continue
+        if field.name not in NOT_IN_FILES:
+            raise TypeError(f"Scenario.{field.name} has no scenario-file writer: add it to _WRITERS or NOT_IN_FILES")
+        value = getattr(scenario, field.name)
+        if value != getattr(defaults, field.name):
+            raise UserError(f"scenario: {field.name} = {value!r} cannot be written to a scenario file "
+                            f"(no scenario file sets it); rerun it from the command line or a study script")
+    return "".join(f"\n{line}\n" if line.startswith("[") else f"{line}\n" for line in lines)
