@@ -48,6 +48,8 @@ PASS_PREFIX = "pass."
 PROVENANCE_PREFIX = "provenance."
 #: an axis of the pass maps with more distinct values than this is binned (Monte Carlo draws)
 MAX_MAP_CELLS = 12
+#: the panels of the pass maps at most: further uncertainty labels share the last panel
+MAX_MAP_PANELS = 12
 #: the bins of a histogram, over the values and the bound
 HISTOGRAM_BINS = 30
 #: the failing runs listed per figure besides its worst run
@@ -377,13 +379,20 @@ class PassMap:
 
 
 def pass_maps(results: Results) -> list[PassMap]:
-    """One map per uncertainty label (in the order of their first run) over the same cells:
-    the runs of the other axes (lever, seed, ...) aggregated into their (length, load) cell."""
+    """One map per uncertainty label (in the order of their first run; beyond
+    :data:`MAX_MAP_PANELS` labels the rest share the last map) over the same cells: the runs
+    of the other axes (lever, seed, ...) aggregated into their (length, load) cell."""
     columns, length_cells = _axis_cells(np.array([float(row["length_m"]) for row in results.rows]))
     rows, payload_cells = _axis_cells(np.array([float(row["payload_kg"]) for row in results.rows]))
     labels = [str(row["uncertainty"]) for row in results.rows]
+    panels = results.uncertainties()
+    if len(panels) > MAX_MAP_PANELS:  # the rest share the last panel
+        rest = f"{len(panels) - MAX_MAP_PANELS + 1} other uncertainties"
+        kept = set(panels[:MAX_MAP_PANELS - 1])
+        labels = [label if label in kept else rest for label in labels]
+        panels = [*panels[:MAX_MAP_PANELS - 1], rest]
     maps = []
-    for label in results.uncertainties():
+    for label in panels:
         passed = np.zeros((len(payload_cells), len(length_cells)), dtype=int)
         failing = np.zeros_like(passed)
         for position, verdict in enumerate(results.verdicts["pass"]):
@@ -403,9 +412,9 @@ def pass_maps_png(maps: Sequence[PassMap]) -> bytes:
     height = len(maps[0].payload_cells)
     figure, axes = plt.subplots(down, across, figsize=(4.2 * across + 1.0, (0.45 * height + 1.6) * down),
                                 squeeze=False, layout="constrained")
-    image = None
+    images = []
     for axis, item in zip(axes.flat, maps):
-        image = axis.imshow(item.share, origin="lower", aspect="auto", cmap="RdYlGn", vmin=0.0, vmax=1.0)
+        images.append(axis.imshow(item.share, origin="lower", aspect="auto", cmap="RdYlGn", vmin=0.0, vmax=1.0))
         for (row, column), share in np.ndenumerate(item.share):
             if not math.isnan(share):
                 axis.text(column, row, str(item.failing[row, column]), ha="center", va="center", fontsize=8,
@@ -418,7 +427,7 @@ def pass_maps_png(maps: Sequence[PassMap]) -> bytes:
         axis.set_ylabel("payload (kg)")
     for axis in list(axes.flat)[len(maps):]:
         axis.set_visible(False)
-    figure.colorbar(image, ax=axes, shrink=0.8, label="share of runs passing")
+    figure.colorbar(images[0], ax=axes, shrink=0.8, label="share of runs passing")
     figure.suptitle("Pass maps: share of runs meeting every defined bound (the number: runs failing)")
     return png_bytes(figure)
 

@@ -210,3 +210,15 @@ def test_results_that_are_not_a_campaigns_are_a_clear_error(tmp_path, make, mess
         report.write_report(path, tmp_path / "out", scenario_of=_scenario_of)
     assert "ladder campaign" in str(error.value)
     assert not (tmp_path / "out").exists()
+
+
+def test_beyond_the_panel_limit_the_other_uncertainties_share_the_last_map(tmp_path):
+    rows = _rows()
+    for row in rows:
+        row["uncertainty"] = f"draw {row['index']}"
+    maps = report.pass_maps(report.load_results(_write(tmp_path / "runs.parquet", rows)))
+    assert len(maps) == report.MAX_MAP_PANELS
+    assert maps[-1].label == f"{len(rows) - report.MAX_MAP_PANELS + 1} other uncertainties"
+    judged = sum(int(item.failing.sum()) + int(np.nansum(item.share > 0)) for item in maps[:-1])
+    assert judged == report.MAX_MAP_PANELS - 1  # one run each
+    assert int(maps[-1].failing.sum()) == sum(1 for row in rows[report.MAX_MAP_PANELS - 1:] if not row["pass"])
