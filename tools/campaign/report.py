@@ -124,8 +124,8 @@ def load_results(path: Path) -> Results:
     return Results(
         path, rows, inputs, figures, tuple(verdict_names),
         {name: np.array([math.nan if row[name] is None else float(row[name]) for row in rows]) for name in figures},
-        {name: [_verdict(row[PASS_PREFIX + name if name != "pass" else name]) for row in rows]
-         for name in (*verdict_names, "pass")},
+        {name: [_verdict(row[column]) for row in rows]
+         for name, column in {**{name: PASS_PREFIX + name for name in verdict_names}, "pass": "pass"}.items()},
         {name[len(PROVENANCE_PREFIX):]: tuple(dict.fromkeys(str(row[name]) for row in rows))
          for name in names if name.startswith(PROVENANCE_PREFIX)})
 

@@ -222,3 +222,19 @@ def test_beyond_the_panel_limit_the_other_uncertainties_share_the_last_map(tmp_p
     judged = sum(int(item.failing.sum()) + int(np.nansum(item.share > 0)) for item in maps[:-1])
     assert judged == report.MAX_MAP_PANELS - 1  # one run each
     assert int(maps[-1].failing.sum()) == sum(1 for row in rows[report.MAX_MAP_PANELS - 1:] if not row["pass"])
+
+
+def test_the_catalogue_has_the_labels_units_and_bounds_of_ladder_run():
+    from tools.run.table import Bound
+
+    catalogue = report.figure_catalogue()
+    for name in BOUNDED:
+        figure = catalogue[name]
+        assert figure.bound is not None and figure.label and figure.label != name
+    assert catalogue["observer.improvement.paper"].bound is None
+    assert report.margin(0.041, catalogue["move.residual_ratio.full"].bound) < 0 < report.margin(
+        0.02, catalogue["move.residual_ratio.full"].bound)
+    assert math.isclose(report.margin(6.0, Bound(">=", 5.0)), 0.2)
+    assert math.isclose(report.margin(0.041, Bound("<=", 0.03)), -0.011 / 0.03)
+    assert math.isnan(report.margin(0.5, catalogue["spectrum.strain_ratio"].bound))  # relative to another figure
+    assert math.isnan(report.margin(math.nan, Bound("<=", 1.0)))
