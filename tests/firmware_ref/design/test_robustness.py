@@ -65,6 +65,7 @@ def frequencies_only(stiffness: float) -> Schedule:
     return Schedule(module)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stiffness", STIFFNESS)
 @pytest.mark.parametrize("payload_kg", [0.0, 300.0])
 def test_at_40_m_the_strain_gauge_sensitivity_is_the_limit(tmp_path, monkeypatch, payload_kg, stiffness):
