@@ -32,6 +32,7 @@ VERBS: dict[str, tuple[str, str]] = {
     "ecu": ("tools.hil.ecu", "the ECU node alone on a CAN bus, facing an external plant"),
     "plant": ("tools.hil.plant", "the plant node alone on a CAN bus, driving an external ECU (HIL)"),
     "vectors": ("tools.vectors.cli", "generate bit-exact test vectors, verify an implementation against them"),
+    "campaign": ("tools.campaign.cli", "run a campaign file: a grid / Monte Carlo of runs on dask, one Parquet row a run, a report"),
     "trace": ("tools.trace.cli", "CAN traces: report (timing, E2E, bus load, control metrics), decode, compare, replay, monitor"),
 }
 

@@ -37,6 +37,7 @@ BENCHMARKS: CommandTable = {
     "trace": ("tools.bench.trace", "trace report and decode against cantools decode and a python-can loop: wall, peak RSS"),
     "trace-control": ("tools.bench.trace_control", "control report, figures and replay of a recorded lock-step trace"),
     "vectors": ("tools.bench.vectors", "test vectors: write, read, verify in process and through harnesses, cycles/s"),
+    "campaign": ("tools.bench.campaign", "a small campaign serially and on local dask clusters of 1 and 2 workers, runs/s"),
     "m4": ("tools.bench.m4", "the C twin on a Cortex-M4 (QEMU): size, worst-case stack, instructions and time per cycle"),
 }
 

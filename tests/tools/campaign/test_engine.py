@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+import types
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -16,7 +17,7 @@ import pytest
 import support
 from support import quick_evaluate, slow_evaluate, small_campaign
 
-from tools import interrupt
+from tools import cli, interrupt
 from tools.campaign import engine
 from tools.campaign.engine import run_campaign
 from tools.campaign.runs import Run
@@ -196,3 +197,52 @@ def test_a_scheduler_that_cannot_be_reached_is_a_clear_error(tmp_path: Path, mon
     with pytest.raises(UserError, match=r"--scheduler tcp://127.0.0.1:9: cannot connect") as raised:
         run_campaign(small_campaign(2), tmp_path, scheduler="tcp://127.0.0.1:9", evaluate=quick_evaluate)
     assert raised.value.exit_code == 3
+
+
+@pytest.fixture
+def fake_parts(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Path, Path]]:
+    """The verb's other parts replaced: the spec loads small_campaign(6) whatever the file, the runs
+    are evaluated by quick_evaluate, the report records its calls (returned)."""
+    reports: list[tuple[Path, Path]] = []
+    parts = {"tools.campaign.spec": {"load_spec": lambda path: small_campaign(6)},
+             "tools.campaign.evaluate": {"evaluate": quick_evaluate},
+             "tools.campaign.report": {"write_report": lambda runs, out, name: reports.append((runs, out)) or [out / "report.html"]}}
+    for name, functions in parts.items():
+        module = types.ModuleType(name)
+        vars(module).update(functions)
+        monkeypatch.setitem(sys.modules, name, module)
+    return reports
+
+
+def test_the_verb_runs_resumes_reports_and_exits_1_when_a_run_misses_a_bound(
+        tmp_path: Path, fake_parts: list[tuple[Path, Path]], capsys: pytest.CaptureFixture[str]) -> None:
+    spec, out = tmp_path / "small.toml", tmp_path / "out"
+    spec.write_text("# read by the fake load_spec\n")
+    failing = sum(quick_evaluate(run)["pass"] is False for run in small_campaign(6).runs)
+    assert failing > 0  # so the exit code is 1
+    assert cli.main(["campaign", str(spec), "--out", str(out), "--serial", "--quiet"]) == 1
+    text = capsys.readouterr().out
+    assert "campaign small: 6 runs, 0 skipped (done before), 6 computed, 0 failed, serially in this process" in text
+    assert f"{6 - failing} of 6 runs pass every bound" in text
+    assert fake_parts == [(out / RUNS_NAME, out)]
+    assert f"wrote {out / RUNS_NAME}, {out / 'report.html'}" in text
+    assert cli.main(["campaign", str(spec), "--out", str(out), "--serial", "--no-report"]) == 1
+    assert "6 skipped (done before), 0 computed" in capsys.readouterr().out
+    assert len(fake_parts) == 1
+
+
+@pytest.mark.parametrize("options, message", [
+    (["--scheduler", "127.0.0.1:8786"], "is not a scheduler address: give tcp://HOST:PORT"),
+    (["--serial", "--workers", "2"], "not allowed with argument"),
+    (["--workers", "0"], "out of range"),
+])
+def test_bad_engine_options_are_one_line_usage_errors(tmp_path: Path, fake_parts: list[tuple[Path, Path]],
+                                                      capsys: pytest.CaptureFixture[str], options: list[str],
+                                                      message: str) -> None:
+    spec = tmp_path / "small.toml"
+    spec.write_text("")
+    with pytest.raises(SystemExit) as stopped:
+        cli.main(["campaign", str(spec), *options])
+    assert stopped.value.code == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1 and message in error
