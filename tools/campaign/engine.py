@@ -27,9 +27,13 @@ import time
 from collections.abc import Callable, Generator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from tools.campaign.runs import Campaign, Run
 from tools.campaign.store import RUNS_NAME, Store
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
 
 #: evaluates one run into its row (``tools.campaign.evaluate.evaluate`` by default)
 Evaluate = Callable[[Run], Mapping[str, object]]
@@ -151,14 +155,12 @@ def _serial(evaluate: Evaluate, runs: Sequence[Run]) -> Generator[list[Outcome],
 def _on_dask(evaluate: Evaluate, runs: Sequence[Run], scheduler: str | None,
              workers: int | None) -> Generator[list[Outcome], None, None]:
     """The outcomes of ``runs``' batches as they complete on a local cluster or ``scheduler``."""
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     with contextlib.ExitStack() as stack:
         if scheduler is None:
             count = workers or default_workers()
-            cluster = stack.enter_context(LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                                       dashboard_address=None, silence_logs=logging.ERROR))
-            client = stack.enter_context(Client(cluster))
+            client = stack.enter_context(Client(stack.enter_context(local_cluster(count))))
         else:
             client = stack.enter_context(_client_of(scheduler))
             count = max(1, len(client.scheduler_info()["workers"]))
@@ -177,7 +179,16 @@ def _on_dask(evaluate: Evaluate, runs: Sequence[Run], scheduler: str | None,
             client.cancel(futures)
 
 
-def _client_of(scheduler: str):
+def local_cluster(workers: int) -> LocalCluster:
+    """A dask cluster on this machine of ``workers`` worker processes, one thread each, no dashboard,
+    quiet logs (a context manager: closed when the block ends)."""
+    from distributed import LocalCluster
+
+    return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                        silence_logs=logging.ERROR)
+
+
+def _client_of(scheduler: str) -> Client:
     """A client of the scheduler at ``scheduler``; UserError when it cannot be reached."""
     from distributed import Client
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 import tools  # noqa: F401 (BLAS threads, the builds: as every entry point)
 
 import time
+import types
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -60,3 +62,22 @@ def failing_evaluate(run: Run) -> dict[str, object]:
     if run.index == FAILING_INDEX:
         raise RuntimeError("the plant diverged")
     return quick_evaluate(run)
+
+
+def fake_parts(count: int, evaluate: Callable[[Run], dict[str, object]],
+               reports: list[tuple[Path, Path]]) -> dict[str, types.ModuleType]:
+    """Modules standing in for the verb's other parts (name -> module, for ``sys.modules``): the spec
+    loads small_campaign(count) whatever the file, ``evaluate`` evaluates the runs, the report records
+    its calls in ``reports`` and returns the report.html path."""
+    def write_report(runs: Path, out: Path, name: str) -> list[Path]:
+        reports.append((runs, out))
+        return [out / "report.html"]
+
+    parts = {"tools.campaign.spec": {"load_spec": lambda path: small_campaign(count)},
+             "tools.campaign.evaluate": {"evaluate": evaluate},
+             "tools.campaign.report": {"write_report": write_report}}
+    modules = {}
+    for name, functions in parts.items():
+        modules[name] = types.ModuleType(name)
+        vars(modules[name]).update(functions)
+    return modules

@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-import types
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -204,12 +203,7 @@ def fake_parts(monkeypatch: pytest.MonkeyPatch) -> list[tuple[Path, Path]]:
     """The verb's other parts replaced: the spec loads small_campaign(6) whatever the file, the runs
     are evaluated by quick_evaluate, the report records its calls (returned)."""
     reports: list[tuple[Path, Path]] = []
-    parts = {"tools.campaign.spec": {"load_spec": lambda path: small_campaign(6)},
-             "tools.campaign.evaluate": {"evaluate": quick_evaluate},
-             "tools.campaign.report": {"write_report": lambda runs, out, name: reports.append((runs, out)) or [out / "report.html"]}}
-    for name, functions in parts.items():
-        module = types.ModuleType(name)
-        vars(module).update(functions)
+    for name, module in support.fake_parts(6, quick_evaluate, reports).items():
         monkeypatch.setitem(sys.modules, name, module)
     return reports
 
@@ -246,3 +240,30 @@ def test_bad_engine_options_are_one_line_usage_errors(tmp_path: Path, fake_parts
     assert stopped.value.code == 2
     error = capsys.readouterr().err.strip()
     assert len(error.splitlines()) == 1 and message in error
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_the_verb_with_its_exit_code_and_keeps_the_finished_runs(tmp_path: Path, signum: int) -> None:
+    count, out = 16, tmp_path / "out"
+    script = ("import sys; import support; sys.modules.update(support.fake_parts(16, support.slow_evaluate, [])); "
+              "from tools import cli; sys.exit(cli.main(['campaign', sys.argv[1], '--out', sys.argv[2], '--serial']))")
+    spec = tmp_path / "small.toml"
+    spec.write_text("")
+    process = subprocess.Popen([sys.executable, "-c", script, str(spec), str(out)], env=_environment(),
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        journal = out / JOURNAL_NAME
+        while time.monotonic() < deadline and not (journal.is_file() and journal.read_bytes().count(b"\n") >= 3):
+            time.sleep(0.05)
+        process.send_signal(signum)
+        _, error = process.communicate(timeout=START_TIMEOUT_S)
+    finally:
+        process.kill()
+        process.wait()
+    assert process.returncode == interrupt.exit_code(signum)
+    assert f"the finished runs are kept in {out}/" in error
+    assert f"interrupted by {signal.Signals(signum).name}" in error
+    finished = journal.read_bytes().count(b"\n")
+    assert 3 <= finished < count
+    assert pq.read_table(out / RUNS_NAME).num_rows == finished
