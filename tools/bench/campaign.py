@@ -12,6 +12,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 from tools import argtypes
 from tools.bench import add_repeats, median_of, positive_count
@@ -44,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     count = len(campaign.runs)
     raised: list[int] = []
 
-    def once(**options: object) -> None:
+    def once(**options: Any) -> None:
         with tempfile.TemporaryDirectory(prefix="bench-campaign-") as folder:
             raised.append(run_campaign(campaign, Path(folder) / "out", **options).failed)
 

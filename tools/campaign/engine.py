@@ -119,7 +119,9 @@ def run_campaign(campaign: Campaign, out: Path, *, scheduler: str | None = None,
     on a cluster a module-level function, which the workers import). ``progress`` is called with the
     number of runs that just finished (rows or failures). UserError for a store of another campaign."""
     if evaluate is None:
-        from tools.campaign.evaluate import evaluate
+        from tools.campaign.evaluate import evaluate as default
+
+        evaluate = default
     start = time.perf_counter()
     runs_by_index = {run.index: run for run in campaign.runs}
     failures: list[Failure] = []
@@ -170,13 +172,25 @@ def _on_dask(evaluate: Evaluate, runs: Sequence[Run], scheduler: str | None,
         try:
             for future in as_completed(futures):
                 try:
-                    yield future.result()
-                except Exception as error:  # noqa: BLE001 - e.g. KilledWorker: the batch's runs failed
-                    yield [(run.index, None, f"{type(error).__name__} on the cluster: {error}")
-                           for run in batch_of[future.key]]
+                    outcomes = future.result()
+                except Exception as error:  # noqa: BLE001 - the batch's runs failed (evaluate's errors are outcomes)
+                    message = _cluster_error(error)
+                    outcomes = [(run.index, None, message) for run in batch_of[future.key]]
                 future.release()
+                yield outcomes
         finally:  # stopped (a signal) or done: nothing left running on the cluster
             client.cancel(futures)
+
+
+def _cluster_error(error: Exception) -> str:
+    """The message of a task that the cluster could not run: its workers died (KilledWorker), or
+    the scheduler or a worker could not load it (another environment)."""
+    from distributed import KilledWorker
+
+    text = f"{type(error).__name__} on the cluster: {' '.join(str(error).split())}"
+    if isinstance(error, KilledWorker):
+        return text
+    return text + " (the scheduler and the workers must import this checkout: PYTHONPATH or the installed package)"
 
 
 def local_cluster(workers: int) -> LocalCluster:

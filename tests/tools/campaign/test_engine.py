@@ -102,6 +102,20 @@ def test_a_campaign_that_loses_a_worker_equals_the_serial_run_bit_for_bit(
     assert _rows(summary.runs_path) == _rows(tmp_path / "serial" / RUNS_NAME)
 
 
+def test_a_cluster_whose_workers_cannot_import_the_evaluation_fails_its_runs_with_a_hint(
+        tmp_path: Path, dask_cluster: tuple[str, list[subprocess.Popen[bytes]]],
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "only_here.py").write_text("from support import quick_evaluate\n\n\n"
+                                           "def evaluate(run):\n    return quick_evaluate(run)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))  # this process imports it, the workers do not
+    from only_here import evaluate  # type: ignore[import-not-found]
+
+    summary = run_campaign(small_campaign(2), tmp_path / "out", scheduler=dask_cluster[0], evaluate=evaluate)
+    assert (summary.computed, summary.failed, summary.rows) == (0, 2, 0)
+    assert all(failure.message.endswith("(the scheduler and the workers must import this checkout: PYTHONPATH or "
+                                        "the installed package)") for failure in summary.failures)
+
+
 def test_a_local_cluster_of_one_or_two_workers_gives_the_serial_bytes(tmp_path: Path) -> None:
     count = 12
     serial = _serial_bytes(tmp_path / "serial", count)
