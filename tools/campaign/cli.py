@@ -81,10 +81,12 @@ def main(args: argparse.Namespace) -> int:
     if summary.failed:
         print("the runs that raised have no row: the same command retries them (and only them)")
     written: list[Path] = [summary.runs_path]
-    if not args.no_report:
+    if not args.no_report and summary.rows:
         from tools.campaign.report import write_report
 
         written += write_report(summary.runs_path, out, name=campaign.name)
+    elif not args.no_report:
+        print("no run finished: no report")
     print("wrote " + ", ".join(str(path) for path in written))
     return 1 if summary.failed or summary.passed < summary.rows else 0
 

@@ -239,6 +239,20 @@ def test_the_verb_runs_resumes_reports_and_exits_1_when_a_run_misses_a_bound(
     assert len(fake_parts) == 1
 
 
+def test_the_verb_writes_no_report_when_no_run_finished(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    reports: list[tuple[Path, Path]] = []
+    for name, module in support.fake_parts(1, support.failing_evaluate, reports).items():
+        monkeypatch.setitem(sys.modules, name, module)
+    monkeypatch.setattr(support, "FAILING_INDEX", 0)
+    spec = tmp_path / "small.toml"
+    spec.write_text("")
+    assert cli.main(["campaign", str(spec), "--out", str(tmp_path / "out"), "--serial"]) == 1
+    text = capsys.readouterr().out
+    assert "0 computed, 1 failed" in text and "raised RuntimeError: the plant diverged" in text
+    assert "no run finished: no report" in text and reports == []
+
+
 @pytest.mark.parametrize("options, message", [
     (["--scheduler", "127.0.0.1:8786"], "is not a scheduler address: give tcp://HOST:PORT"),
     (["--serial", "--workers", "2"], "not allowed with argument"),
