@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import tools  # noqa: F401 (BLAS threads, the builds: as every entry point)
 
+import os
 import time
 import types
 from collections.abc import Callable
@@ -22,6 +23,8 @@ from tools.campaign.runs import Campaign, Run
 HERE = Path(__file__).resolve().parent
 #: wall seconds a slow evaluation sleeps (so that a kill lands in the middle of a campaign)
 SLOW_S = 0.25
+#: the environment variable naming the file where slow_evaluate logs the runs it starts
+STARTS_VARIABLE = "LADDER_TEST_CAMPAIGN_STARTS"
 #: the run that failing_evaluate raises for
 FAILING_INDEX = 3
 
@@ -52,7 +55,12 @@ def quick_evaluate(run: Run) -> dict[str, object]:
 
 
 def slow_evaluate(run: Run) -> dict[str, object]:
-    """:func:`quick_evaluate` after :data:`SLOW_S` s."""
+    """:func:`quick_evaluate` after :data:`SLOW_S` s; first appends "PID KEY" to the file that the
+    environment variable :data:`STARTS_VARIABLE` names, if any (which process started which run)."""
+    starts = os.environ.get(STARTS_VARIABLE)
+    if starts:
+        with open(starts, "a", encoding="utf-8") as log:
+            log.write(f"{os.getpid()} {run.key}\n")
     time.sleep(SLOW_S)
     return quick_evaluate(run)
 

@@ -28,10 +28,11 @@ ROOT = Path(__file__).resolve().parents[3]
 START_TIMEOUT_S = 60
 
 
-def _environment() -> dict[str, str]:
-    """The environment of a process that imports the project and this folder (the fake evaluations)."""
+def _environment(**variables: str) -> dict[str, str]:
+    """The environment of a process that imports the project and this folder (the fake evaluations),
+    with ``variables``."""
     paths = [str(ROOT), str(support.HERE), *filter(None, os.environ.get("PYTHONPATH", "").split(os.pathsep))]
-    return {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
+    return {**os.environ, "PYTHONPATH": os.pathsep.join(paths), **variables}
 
 
 def _serial_bytes(out: Path, count: int) -> bytes:
@@ -65,7 +66,8 @@ def dask_cluster(tmp_path: Path) -> Iterator[tuple[str, list[subprocess.Popen[by
         address = json.loads(scheduler_file.read_text())["address"]
         workers = [subprocess.Popen([*dask, "worker", address, "--nthreads", "1", "--no-nanny", "--no-dashboard",
                                      "--name", f"w{number}", "--local-directory", str(tmp_path / f"w{number}")],
-                                    env=_environment(), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                                    env=_environment(**{support.STARTS_VARIABLE: str(tmp_path / "starts.log")}),
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
                    for number in range(2)]
         processes += workers
         with Client(address, timeout=START_TIMEOUT_S) as client:
@@ -97,6 +99,11 @@ def test_a_campaign_that_loses_a_worker_equals_the_serial_run_bit_for_bit(
     killed_after = sum(finished[:finished.index(-count)])
     assert 4 <= killed_after < count - 4  # in the middle: runs were still to do on both workers
     assert (summary.total, summary.skipped, summary.computed, summary.failed) == (count, 0, count, 0)
+    starts = [line.split() for line in (tmp_path / "starts.log").read_text().splitlines()]
+    started_by = {pid: {key for other, key in starts if other == pid} for pid, _ in starts}
+    assert started_by.keys() == {str(worker.pid) for worker in workers}  # both worked
+    killed, survivor = started_by[str(workers[0].pid)], started_by[str(workers[1].pid)]
+    assert killed & survivor  # the runs the killed worker had started ran again on the other
     serial = _serial_bytes(tmp_path / "serial", count)
     assert summary.runs_path.read_bytes() == serial
     assert _rows(summary.runs_path) == _rows(tmp_path / "serial" / RUNS_NAME)
