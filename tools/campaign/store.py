@@ -61,8 +61,8 @@ class Written:
 
 class Store:
     """The store of ``campaign`` in the folder ``out`` (created if missing), locked for this
-    process until :meth:`close`. ``fresh`` removes a previous store's files (of any campaign)
-    first. UserError for a folder that holds another campaign's store, or files that are no
+    process until :meth:`close`. ``fresh`` discards the results of a previous store in the folder
+    (of any campaign) first. UserError for a folder that holds another campaign's store, or files that are no
     store's."""
 
     def __init__(self, out: Path, campaign: Campaign, *, fresh: bool = False) -> None:
@@ -93,10 +93,15 @@ class Store:
     def _open(self, fresh: bool) -> None:
         manifest = self.out / MANIFEST_NAME
         wanted = {"name": self.campaign.name, "source_sha256": self.campaign.source_sha256}
-        if fresh:
-            for name in (MANIFEST_NAME, JOURNAL_NAME, RUNS_NAME):
+        if not manifest.is_file():
+            strangers = sorted(path.name for path in self.out.iterdir() if path.name != LOCK_NAME)
+            if strangers:
+                raise UserError(f"--out {self.out}: is a folder that holds no campaign ({MANIFEST_NAME} missing, "
+                                f"found {', '.join(strangers[:3])}); choose a new or empty folder")
+        elif fresh:  # the folder's report is rewritten by the campaign's
+            for name in (JOURNAL_NAME, RUNS_NAME):
                 (self.out / name).unlink(missing_ok=True)
-        if manifest.is_file():
+        else:
             try:
                 found = json.loads(manifest.read_text(encoding="utf-8"))
             except (OSError, ValueError) as error:
@@ -107,12 +112,7 @@ class Store:
                     f"--out {self.out}: holds the results of another campaign spec (campaign {found.get('name')!r}, "
                     f"spec sha256 {str(found.get('source_sha256'))[:12]}, this one {self.campaign.name!r}, "
                     f"{self.campaign.source_sha256[:12]}); choose another --out, or --fresh to discard them")
-        else:
-            strangers = sorted(path.name for path in self.out.iterdir() if path.name != LOCK_NAME)
-            if strangers:
-                raise UserError(f"--out {self.out}: is a folder that holds no campaign ({MANIFEST_NAME} missing, "
-                                f"found {', '.join(strangers[:3])}); choose a new or empty folder")
-            write_file(manifest, json.dumps(wanted, indent=2) + "\n")
+        write_file(manifest, json.dumps(wanted, indent=2) + "\n")
         self._drop_cut_line()
 
     def _drop_cut_line(self) -> None:

@@ -64,7 +64,10 @@ def test_a_store_of_another_spec_is_refused_unless_fresh(tmp_path: Path) -> None
     edited = Campaign(campaign.name, "b" * 64, campaign.runs)
     with pytest.raises(UserError, match="another campaign spec.*--fresh"):
         Store(tmp_path, edited)
+    (tmp_path / "report.html").write_text("the earlier campaign's report")
     with Store(tmp_path, edited, fresh=True) as store:
+        assert store.done_keys() == set()
+    with Store(tmp_path, edited) as store:  # the folder is the edited campaign's now
         assert store.done_keys() == set()
 
 
