@@ -23,6 +23,8 @@ from tools import argtypes, progress
 
 #: a scheduler address
 SCHEDULER = re.compile(r"tcp://[^\s:/]+:\d{1,5}")
+#: the report's page (among the files tools.campaign.report writes)
+REPORT_PAGE = "report.html"
 #: failures printed one a line (the rest are counted)
 SHOWN_FAILURES = 10
 
@@ -80,14 +82,15 @@ def main(args: argparse.Namespace) -> int:
         print(f"... and {summary.failed - SHOWN_FAILURES} more runs raised")
     if summary.failed:
         print("the runs that raised have no row: the same command retries them (and only them)")
-    written: list[Path] = [summary.runs_path]
+    print(f"results: {summary.runs_path}")
     if not args.no_report and summary.rows:
         from tools.campaign.report import write_report
 
-        written += write_report(summary.runs_path, out, name=campaign.name)
+        report = write_report(summary.runs_path, out, name=campaign.name)
+        page = next((path for path in report if path.name == REPORT_PAGE), report[0])
+        print(f"report: {page} and {len(report) - 1} more files in {out}/")
     elif not args.no_report:
         print("no run finished: no report")
-    print("wrote " + ", ".join(str(path) for path in written))
     return 1 if summary.failed or summary.passed < summary.rows else 0
 
 

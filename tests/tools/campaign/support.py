@@ -79,7 +79,7 @@ def fake_parts(count: int, evaluate: Callable[[Run], dict[str, object]],
     its calls in ``reports`` and returns the report.html path."""
     def write_report(runs: Path, out: Path, name: str) -> list[Path]:
         reports.append((runs, out))
-        return [out / "report.html"]
+        return [out / "pass_maps.png", out / "report.html"]
 
     parts = {"tools.campaign.spec": {"load_spec": lambda path: small_campaign(count)},
              "tools.campaign.evaluate": {"evaluate": evaluate},

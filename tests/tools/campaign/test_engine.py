@@ -240,7 +240,7 @@ def test_the_verb_runs_resumes_reports_and_exits_1_when_a_run_misses_a_bound(
     assert "campaign small: 6 runs, 0 skipped (done before), 6 computed, 0 failed, serially in this process" in text
     assert f"{6 - failing} of 6 runs pass every bound" in text
     assert fake_parts == [(out / RUNS_NAME, out)]
-    assert f"wrote {out / RUNS_NAME}, {out / 'report.html'}" in text
+    assert f"results: {out / RUNS_NAME}\nreport: {out / 'report.html'} and 1 more files in {out}/" in text
     assert cli.main(["campaign", str(spec), "--out", str(out), "--serial", "--no-report"]) == 1
     assert "6 skipped (done before), 0 computed" in capsys.readouterr().out
     assert len(fake_parts) == 1
