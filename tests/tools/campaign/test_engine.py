@@ -264,15 +264,18 @@ def test_the_verb_writes_no_report_when_no_run_finished(tmp_path: Path, monkeypa
     (["--scheduler", "127.0.0.1:8786"], "is not a scheduler address: give tcp://HOST:PORT"),
     (["--serial", "--workers", "2"], "not allowed with argument"),
     (["--workers", "0"], "out of range"),
+    (["--out", "{spec}", "--serial"], "small.toml: is a file; give a folder"),
 ])
 def test_bad_engine_options_are_one_line_usage_errors(tmp_path: Path, fake_parts: list[tuple[Path, Path]],
                                                       capsys: pytest.CaptureFixture[str], options: list[str],
                                                       message: str) -> None:
     spec = tmp_path / "small.toml"
     spec.write_text("")
-    with pytest.raises(SystemExit) as stopped:
-        cli.main(["campaign", str(spec), *options])
-    assert stopped.value.code == 2
+    try:
+        code = cli.main(["campaign", str(spec), *[option.format(spec=spec) for option in options]])
+    except SystemExit as stopped:  # refused by argparse (the others by the verb)
+        code = stopped.code
+    assert code == 2
     error = capsys.readouterr().err.strip()
     assert len(error.splitlines()) == 1 and message in error
 
