@@ -51,7 +51,9 @@ def quick_evaluate(run: Run) -> dict[str, object]:
             "move.peak_ratio.full": np.float64(peak), "observer.improvement.mimo": observer,
             "push.settle_periods": int(rng.integers(1, 4)), **passes,
             "pass": all(value is not False for value in passes.values()),
-            "provenance.tables_sha256": "0" * 64}
+            "provenance.tables_sha256": "0" * 64,
+            # the build choice: equal rows show that the workers run what this process runs
+            "provenance.interpreted": os.environ.get("LADDER_INTERPRETED", "")}
 
 
 def slow_evaluate(run: Run) -> dict[str, object]:
