@@ -9,6 +9,7 @@ Named profiles (``NAMED_PROFILES``; times in s, deadman pressed from 0.5 s unles
 - ``paper_raise_65_71``: the paper's experiment at 53.2 m, from rest at 65 deg: full up
   from 1.0 s for 2.31 s, then rest until 20 s. The design controller cruises at about
   2.6 deg/s at these angles (0.9 k_A(phi), docs/controller.md): 2.31 s x 2.6 deg/s = 6 deg.
+- ``paper_lower_71_65``: its mirror, full down for 2.31 s from rest at 71 deg.
 - ``raise_full`` / ``lower_full``: full lever for 10 s (ramps of 0.2 s), rest until 25 s;
   suggested start 30 / 60 deg.
 - ``idle``: lever at rest, deadman released, 10 s (the ECU stands by: no damping).
@@ -118,13 +119,17 @@ def profile_from_seconds(name: str, points_s: Sequence[tuple[float, float, bool]
     return LeverProfile(name, points, None if duration_s is None else _us(duration_s), start_angle_deg, description)
 
 
-def _paper_raise_65_71() -> LeverProfile:
-    hold_s = math.floor(6.0 / CRUISE_RATE_DEG_S * 100.0 + 0.5) / 100.0
-    return profile_from_seconds("paper_raise_65_71",
-                                [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.0, 1.0, True),
-                                 (1.0 + hold_s, 1.0, True), (1.0 + hold_s, 0.0, True)],
-                                20.0, 65.0, f"full lever for {hold_s:g} s from rest at 65 deg: 6 deg at "
-                                f"{CRUISE_RATE_DEG_S:g} deg/s (L = 53.2 m)")
+def _paper_move(name: str, sign: float, start_angle_deg: float) -> Callable[[], LeverProfile]:
+    """The paper's 2.31 s move (``sign`` 1: up, -1: down) from rest at ``start_angle_deg``."""
+    def build() -> LeverProfile:
+        hold_s = math.floor(6.0 / CRUISE_RATE_DEG_S * 100.0 + 0.5) / 100.0
+        return profile_from_seconds(name,
+                                    [(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 0.0, True), (1.0, sign, True),
+                                     (1.0 + hold_s, sign, True), (1.0 + hold_s, 0.0, True)],
+                                    20.0, start_angle_deg, f"full lever {'up' if sign > 0 else 'down'} for "
+                                    f"{hold_s:g} s from rest at {start_angle_deg:g} deg: 6 deg at "
+                                    f"{CRUISE_RATE_DEG_S:g} deg/s (L = 53.2 m)")
+    return build
 
 
 def _full_move(name: str, sign: float, start_angle_deg: float) -> Callable[[], LeverProfile]:
@@ -172,7 +177,8 @@ def _overtone_rich() -> LeverProfile:
 
 
 NAMED_PROFILES: Mapping[str, Callable[[], LeverProfile]] = {
-    "paper_raise_65_71": _paper_raise_65_71,
+    "paper_raise_65_71": _paper_move("paper_raise_65_71", 1.0, 65.0),
+    "paper_lower_71_65": _paper_move("paper_lower_71_65", -1.0, 71.0),
     "raise_full": _full_move("raise_full", 1.0, 30.0),
     "lower_full": _full_move("lower_full", -1.0, 60.0),
     "idle": _idle,

@@ -234,17 +234,30 @@ def _angle_grid(low_deg: float, high_deg: float, reference_deg: float) -> list[f
     return [low_deg + (high_deg - low_deg) * k / 64 for k in range(65)] + [reference_deg]
 
 
+#: the white-noise standard deviations ``noise_factor`` scales (not the gyro's bias and its drift)
+NOISE_KEYS = ("noise.angle_deg", "noise.strain_microstrain", "noise.gyro_deg_s", "noise.length_m", "noise.load_kg")
+
+
 @functools.lru_cache(maxsize=16)
 def scaled_params(path: str | Path | None = None, stiffness_factor: float = 1.0, mass_factor: float = 1.0,
-                  payload_kg: float = 0.0) -> PlantParams:
+                  payload_kg: float = 0.0, damping_factor: float = 1.0, noise_factor: float = 1.0) -> PlantParams:
     """The parameters of ``path`` (None: the default file) for a study of a stiffer or
     heavier ladder: ``stiffness_factor`` multiplies EI and the base spring
     (``beam.stiffness_scale``); ``mass_factor`` the ladder mass and the tip mass (cage
     + ``payload_kg``, the extra mass added to the cage; the load cell still reads the
-    nominal payload). The one place the study factors are applied; raises ConfigError."""
-    beam = load_params(path).beam
-    overrides = {"beam.stiffness_scale": beam.stiffness_scale * stiffness_factor}
+    nominal payload); ``damping_factor`` every modal damping ratio; ``noise_factor`` the
+    sensors' white-noise standard deviations (NOISE_KEYS). The one place the study factors
+    are applied; raises ConfigError (e.g. a damping ratio above 1)."""
+    nominal = load_params(path)
+    beam = nominal.beam
+    overrides: dict[str, Any] = {"beam.stiffness_scale": beam.stiffness_scale * stiffness_factor}
     if mass_factor != 1.0:
         overrides["beam.ladder_mass_kg"] = beam.ladder_mass_kg * mass_factor
         overrides["beam.cage_mass_kg"] = beam.cage_mass_kg * mass_factor + payload_kg * (mass_factor - 1.0)
+    if damping_factor != 1.0:
+        overrides["damping.ratios"] = [ratio * damping_factor for ratio in nominal.damping.ratios]
+    if noise_factor != 1.0:
+        for key in NOISE_KEYS:
+            section, _, name = key.partition(".")
+            overrides[key] = getattr(getattr(nominal, section), name) * noise_factor
     return load_params(path, overrides)

@@ -98,6 +98,8 @@ class SensorState:
             "load": _Channel(_load_kg, 5, noise.load_kg, sensors.load_step_kg, *RAW_RANGES["load"]),
         }
         self._plans: dict[tuple[str, ...], tuple[_Channel, ...]] = {}
+        #: perturbations and faults of the raw readings (plant_emulator.sensor_faults; None: none)
+        self.perturb: Callable[[int, tuple[str, ...], list[int]], list[int]] | None = None
 
     def plan(self, channels: tuple[str, ...]) -> tuple[_Channel, ...]:
         """The :class:`_Channel` of each of ``channels`` (names of CHANNELS), cached; KeyError if unknown."""
@@ -172,8 +174,9 @@ def sample_raw(plant: Plant, channels: tuple[str, ...]) -> list[int]:
     state = plant.sensor_state
     normals = state.next_normals()
     bias = state.drift(plant.t_us, normals[3])
-    return [quantize(truth(plant, bias) + noise * normals[normal], step, low, high)
-            for truth, normal, noise, step, low, high in state.plan(channels)]
+    values = [quantize(truth(plant, bias) + noise * normals[normal], step, low, high)
+              for truth, normal, noise, step, low, high in state.plan(channels)]
+    return values if state.perturb is None else state.perturb(plant.t_us, channels, values)
 
 
 def sample(plant: Plant) -> SensorReadings:

@@ -172,6 +172,7 @@ def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
 #: what each named lever profile (``plant_emulator.lever.NAMED_PROFILES``) does, for ``--help``
 PROFILE_SUMMARIES = {
     "paper_raise_65_71": "the paper's experiment: full up for 2.31 s from rest at 65 deg (to about 71 deg), 20 s",
+    "paper_lower_71_65": "its mirror: full down for 2.31 s from rest at 71 deg (to about 65 deg), 20 s",
     "raise_full": "full lever up for 10 s, 25 s (start 30 deg)",
     "lower_full": "full lever down for 10 s, 25 s (start 60 deg)",
     "idle": "lever at rest, deadman released, 10 s (the ECU stands by)",

@@ -8,8 +8,10 @@ bus; ``latency_us`` only without one.
 
 ``--params FILE`` means one thing everywhere: the plant of FILE and, unless the scenario
 says ``tables = "committed"``, the controller's tables generated from FILE. Without a
-parameter file both are the committed ones. The study factors (stiffness, mass) change
-the plant only (``plant_emulator.params.scaled_params``); the tables stay nominal.
+parameter file both are the committed ones. The study factors (stiffness, mass, damping,
+noise) change the plant only (``plant_emulator.params.scaled_params``), and so do the
+sensors' calibration errors and faults (``plant_emulator.sensor_faults``); the tables stay
+nominal.
 """
 from __future__ import annotations
 
@@ -33,12 +35,21 @@ from plant_emulator.config import ConfigError
 from plant_emulator.lever import LeverProfile, named_profile
 from plant_emulator.params import PlantParams, scaled_params
 from plant_emulator.plant import Disturbance, Plant
+from plant_emulator.sensor_faults import SensorFault, perturbation
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES, ControllerKind, Tables
 from tools.errors import UserError
 
 if TYPE_CHECKING:  # the bus fields' types: the loop without a bus imports no bus
     from can_io.nodes.frames import BitTiming, Frame
     from can_io.nodes.plant import FrameFault, TxTiming
+
+#: the allowed range of each study factor and sensor gain of a scenario
+FACTOR_RANGES: Mapping[str, tuple[float, float]] = {
+    "stiffness_factor": (0.5, 2.0), "mass_factor": (0.5, 2.0), "damping_factor": (0.1, 5.0),
+    "noise_factor": (0.0, 100.0), "strain_scale": (0.5, 2.0), "gyro_scale": (0.5, 2.0)}
+#: the largest constant gyro bias a scenario may add (rad/s; the raw range is +-32.8 deg/s)
+MAX_GYRO_BIAS_RAD_S = 0.1
+
 
 @dataclass(frozen=True)
 class Scenario:
@@ -48,7 +59,11 @@ class Scenario:
     default), stiffness_factor (multiplies EI and the base spring) and mass_factor (the
     ladder mass and the tip mass, cage + payload; the load cell still reads the nominal
     payload): frequencies scale by sqrt(stiffness/mass), the mode shapes (and so the
-    sensors' sensitivities) stay; seed (sensor noise, frame jitter); disturbances.
+    sensors' sensitivities) stay; damping_factor (every modal damping ratio), noise_factor
+    (the sensors' white noise); seed (sensor noise, frame jitter); disturbances.
+    The sensors' errors: strain_scale and gyro_scale (gain, 1: none), gyro_bias_rad_s (a
+    constant bias, rad/s, on top of the random one), sensor_faults (stuck, drift, bias step,
+    noise burst: plant_emulator.sensor_faults).
     The operator: lever, a LeverProfile or the name of one
     (plant_emulator.lever.NAMED_PROFILES); start_angle_deg / duration_s: None takes the
     profile's suggestion (or 60 deg) and its duration.
@@ -74,6 +89,12 @@ class Scenario:
     disturbances: tuple[Disturbance, ...] = ()
     stiffness_factor: float = 1.0
     mass_factor: float = 1.0
+    damping_factor: float = 1.0
+    noise_factor: float = 1.0
+    strain_scale: float = 1.0
+    gyro_scale: float = 1.0
+    gyro_bias_rad_s: float = 0.0
+    sensor_faults: tuple[SensorFault, ...] = ()
     duration_s: float | None = None
     start_angle_deg: float | None = None
     fixed_k3: float | None = None
@@ -114,10 +135,13 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
         fail(f"tables {scenario.tables!r} is unknown; use one of {', '.join(TABLES)}")
     if not (isinstance(scenario.latency_us, int) and 0 <= scenario.latency_us < TS_US):
         fail(f"latency_us = {scenario.latency_us!r} must be an integer in [0, {TS_US}) microseconds")
-    for name in ("stiffness_factor", "mass_factor"):
+    for name, (low, high) in FACTOR_RANGES.items():
         factor = getattr(scenario, name)
-        if not (isinstance(factor, (int, float)) and math.isfinite(factor) and 0.5 <= factor <= 2.0):
-            fail(f"{name} = {factor!r} must be a number in [0.5, 2]")
+        if not (isinstance(factor, (int, float)) and math.isfinite(factor) and low <= factor <= high):
+            fail(f"{name} = {factor!r} must be a number in [{low:g}, {high:g}]")
+    if not (isinstance(scenario.gyro_bias_rad_s, (int, float)) and abs(scenario.gyro_bias_rad_s) <= MAX_GYRO_BIAS_RAD_S):
+        fail(f"gyro_bias_rad_s = {scenario.gyro_bias_rad_s!r} must be a number in "
+             f"[-{MAX_GYRO_BIAS_RAD_S:g}, {MAX_GYRO_BIAS_RAD_S:g}] rad/s")
     try:
         profile = named_profile(scenario.lever) if isinstance(scenario.lever, str) else scenario.lever
     except ValueError as error:
@@ -133,7 +157,8 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
 
 def plant_params(scenario: Scenario) -> PlantParams:
     """The plant's parameters: the scenario's file with its study factors."""
-    return _params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor, scenario.payload_kg)
+    return _params(scenario.params_path, scenario.stiffness_factor, scenario.mass_factor, scenario.payload_kg,
+                   scenario.damping_factor, scenario.noise_factor)
 
 
 def model_params(scenario: Scenario) -> PlantParams:
@@ -143,20 +168,24 @@ def model_params(scenario: Scenario) -> PlantParams:
 
 
 def _params(path: Path | None, stiffness_factor: float = 1.0, mass_factor: float = 1.0,
-            payload_kg: float = 0.0) -> PlantParams:
+            payload_kg: float = 0.0, damping_factor: float = 1.0, noise_factor: float = 1.0) -> PlantParams:
     try:
-        return scaled_params(path, stiffness_factor, mass_factor, payload_kg)
+        return scaled_params(path, stiffness_factor, mass_factor, payload_kg, damping_factor, noise_factor)
     except ConfigError as error:
         raise UserError(str(error)) from None
 
 
 def make_plant(scenario: Scenario, start_angle_deg: float) -> Plant:
-    """The plant at rest at ``start_angle_deg`` with the scenario's disturbances scheduled."""
+    """The plant at rest at ``start_angle_deg`` with the scenario's disturbances scheduled and
+    its sensors' errors and faults."""
     params = plant_params(scenario)
     try:
         plant = Plant(params, scenario.length_m, scenario.payload_kg, start_angle_deg, seed=scenario.seed)
         for disturbance in scenario.disturbances:
             plant.apply_disturbance(disturbance)
+        plant.sensor_state.perturb = perturbation(
+            params, {"strain": scenario.strain_scale, "gyro": scenario.gyro_scale},
+            {"gyro": math.degrees(scenario.gyro_bias_rad_s)}, scenario.sensor_faults, scenario.seed)
     except ValueError as error:
         raise UserError(f"scenario: {error}") from None
     return plant

@@ -11,6 +11,11 @@ Keys (all optional except where a built-in default would not do)::
     seed = 0
     stiffness_factor = 1.0          # plant stiffness relative to the controller's tables
     mass_factor = 1.0               # ladder and tip mass relative to the controller's tables
+    damping_factor = 1.0            # every modal damping ratio relative to the parameter file's
+    noise_factor = 1.0              # the sensors' white noise relative to the parameter file's
+    strain_scale = 1.0              # the strain gauge's gain error (1: none)
+    gyro_scale = 1.0                # the gyro's gain error (1: none)
+    gyro_bias_rad_s = 0.0           # a constant gyro bias (rad/s) on top of the random one
     duration_s = 20.0               # default: the lever profile's
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
@@ -34,11 +39,19 @@ Keys (all optional except where a built-in default would not do)::
     target_length_m = 40.0
     rate_m_s = 0.5
 
+    [[sensor_fault]]                # sensor faults (plant_emulator.sensor_faults)
+    sensor = "gyro"                 # angle | strain | gyro | length | load
+    kind = "stuck"                  # stuck | drift | bias_step | noise_burst
+    start_s = 5.0
+    end_s = 8.0                     # default: to the end of the run
+    value = 0.0                     # drift: unit/s; bias_step: unit; noise_burst: std (deg, microstrain, deg/s, m, kg)
+
 A mistake (unknown key, wrong type, value out of range) raises ``ConfigError`` naming
 the file, the key and the allowed range.
 """
 from __future__ import annotations
 
+import math
 import tomllib
 from collections.abc import Mapping
 from pathlib import Path
@@ -49,9 +62,11 @@ from plant_emulator.config import ConfigError, Field, file_problem, load_toml, p
 from plant_emulator.lever import LEVER_SCHEMA, lever_profile_from_config
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
+from plant_emulator.sensor_faults import FAULT_KINDS, SensorFault
+from plant_emulator.sensors import CHANNELS
 from tools.argtypes import MAX_SEED
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
-from tools.core.scenario import Scenario, with_changes
+from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario, with_changes
 
 
 
@@ -69,8 +84,8 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "mode": Field(str, choices=MODES),
         "observer": Field(str, choices=OBSERVER_VARIANTS),
         "seed": Field(int, min=0, max=MAX_SEED),
-        "stiffness_factor": Field(float, min=0.5, max=2.0),
-        "mass_factor": Field(float, min=0.5, max=2.0),
+        **{name: Field(float, min=low, max=high) for name, (low, high) in FACTOR_RANGES.items()},
+        "gyro_bias_rad_s": Field(float, min=-MAX_GYRO_BIAS_RAD_S, max=MAX_GYRO_BIAS_RAD_S),
         "duration_s": Field(float, min=0.0, max=MAX_DURATION_S, exclusive_min=True),
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
@@ -85,6 +100,13 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "load_step": Field(list, min=0, max=1000, item={
             "at_s": time,
             "payload_kg": Field(float, min=0.0, max=beam.payload_max_kg, required=True),
+        }),
+        "sensor_fault": Field(list, min=0, max=1000, item={
+            "sensor": Field(str, choices=CHANNELS, required=True),
+            "kind": Field(str, choices=FAULT_KINDS, required=True),
+            "start_s": time,
+            "end_s": Field(float, min=0.0),
+            "value": Field(float, min=-1e6, max=1e6, default=0.0),
         }),
         "telescope": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -152,6 +174,13 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         disturbances.append(LoadStep(_us(step["at_s"]), step["payload_kg"]))
     for move in values.get("telescope") or ():
         disturbances.append(Telescope(_us(move["start_s"]), move["target_length_m"], move["rate_m_s"]))
+    faults = []
+    for index, fault in enumerate(values.get("sensor_fault") or ()):
+        try:
+            faults.append(SensorFault(fault["sensor"], fault["kind"], fault["start_s"],
+                                      math.inf if fault["end_s"] is None else fault["end_s"], fault["value"]))
+        except ValueError as error:
+            raise ConfigError(f"{path}: sensor_fault[{index}]: {error}") from None
     defaults = Scenario()
     scenario = Scenario(
         length_m=_given(values, "length_m", defaults.length_m),
@@ -164,6 +193,12 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         disturbances=tuple(disturbances),
         stiffness_factor=_given(values, "stiffness_factor", defaults.stiffness_factor),
         mass_factor=_given(values, "mass_factor", defaults.mass_factor),
+        damping_factor=_given(values, "damping_factor", defaults.damping_factor),
+        noise_factor=_given(values, "noise_factor", defaults.noise_factor),
+        strain_scale=_given(values, "strain_scale", defaults.strain_scale),
+        gyro_scale=_given(values, "gyro_scale", defaults.gyro_scale),
+        gyro_bias_rad_s=_given(values, "gyro_bias_rad_s", defaults.gyro_bias_rad_s),
+        sensor_faults=tuple(faults),
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
@@ -175,3 +210,61 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
 def _given(values: dict, key: str, default):
     value = values.get(key)
     return default if value is None else value
+
+
+def scenario_file_text(name: str, scenario: Scenario) -> str:
+    """The scenario file (TOML) that :func:`load_scenario` reads back as ``(name, scenario)``: the plant,
+    the lever (by name or as breakpoints), the controller, the disturbances and the sensor faults; floats
+    written by ``repr`` (exact). ValueError for what a scenario file cannot say (the bus fields, a
+    scenario_file-relative parameter file: it is written as an absolute path)."""
+    if scenario.timing or scenario.jitter_us is not None or scenario.faults or scenario.injected or \
+            scenario.bit_timing is not None:
+        raise ValueError("a scenario file holds no bus fields (timing, jitter_us, faults, injected, bit_timing)")
+    lines = [f"name = {_toml(name)}"]
+    for key in ("length_m", "payload_kg", "controller", "mode", "observer", "seed", *FACTOR_RANGES,
+                "gyro_bias_rad_s", "duration_s", "start_angle_deg", "tables"):
+        value = getattr(scenario, key)
+        if value is not None:
+            lines.append(f"{key} = {_toml(value)}")
+    if scenario.params_path is not None:
+        lines.append(f"params = {_toml(str(scenario.params_path))}")
+    lever = scenario.lever
+    if isinstance(lever, str):
+        lines += ["", "[lever]", f"profile = {_toml(lever)}"]
+    else:
+        segments = ", ".join(f"{{t_s = {_toml(point.t_us * 1e-6)}, position = {_toml(point.position)}, "
+                             f"deadman = {_toml(point.deadman)}}}" for point in lever.points)
+        lines += ["", "[lever]", f"segments = [{segments}]", f"duration_s = {_toml(lever.duration_us * 1e-6)}"]
+        if lever.start_angle_deg is not None:
+            lines.append(f"start_angle_deg = {_toml(lever.start_angle_deg)}")
+    for disturbance in scenario.disturbances:
+        if isinstance(disturbance, TipForce):
+            lines += ["", "[[tip_force]]", f"start_s = {_toml(disturbance.start_us * 1e-6)}",
+                      f"duration_s = {_toml(disturbance.duration_us * 1e-6)}",
+                      f"peak_n = {_toml(disturbance.peak_n)}", f"shape = {_toml(disturbance.shape)}"]
+        elif isinstance(disturbance, LoadStep):
+            lines += ["", "[[load_step]]", f"at_s = {_toml(disturbance.at_us * 1e-6)}",
+                      f"payload_kg = {_toml(disturbance.payload_kg)}"]
+        else:
+            lines += ["", "[[telescope]]", f"start_s = {_toml(disturbance.start_us * 1e-6)}",
+                      f"target_length_m = {_toml(disturbance.target_length_m)}",
+                      f"rate_m_s = {_toml(disturbance.rate_m_s)}"]
+    for fault in scenario.sensor_faults:
+        lines += ["", "[[sensor_fault]]", f"sensor = {_toml(fault.sensor)}", f"kind = {_toml(fault.kind)}",
+                  f"start_s = {_toml(fault.start_s)}", f"value = {_toml(fault.value)}"]
+        if math.isfinite(fault.end_s):
+            lines.append(f"end_s = {_toml(fault.end_s)}")
+    return "\n".join(lines) + "\n"
+
+
+def _toml(value: Any) -> str:
+    """A TOML scalar: bools lower case, floats by repr (round-trip exact), strings JSON-quoted."""
+    import json
+
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, int):
+        return str(value)
+    return json.dumps(str(value))

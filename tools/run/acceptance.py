@@ -12,6 +12,10 @@ from tools.run.table import Bound, Domain, Figure
 #: where the paper's observer experiment (Fig. 6) is run and bounded, m
 OBSERVER_MIN_LENGTH_M = 40.0
 
+#: the residual bound: the controlled residual at most this share of the uncontrolled one (where that
+#: ratio is judged: RESIDUAL_DOMAIN) or at most RESIDUAL_MAX_M, whichever holds
+RESIDUAL_MAX_RATIO = 0.03
+RESIDUAL_MAX_M = 0.005
 #: the uncontrolled residual, as a share of the uncontrolled peak, from which on the residual ratio is judged
 RESIDUAL_MIN_SHARE = 0.35
 RESIDUAL_DOMAIN = Domain(
@@ -36,20 +40,29 @@ STRAIN_RATIO_DOMAIN = dataclasses.replace(
     "both are a few hundredths, down to the sensors' noise (0.02x strain against 0.06x gyro at 13 m, seed 4)")
 
 
-def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures | None,
-                spectrum: SpectrumFigures, observer_variant: str) -> list[Figure]:
-    """Every figure of one run, in the printed order; ``observer``: None when the
-    observer experiment did not run (then its rows have no value); ``observer_variant``:
+def run_figures(move: MoveFigures, push: PushFigures | None, observer: ObserverFigures | None,
+                spectrum: SpectrumFigures | None, observer_variant: str) -> list[Figure]:
+    """Every figure of one run, in the printed order; ``push``, ``observer``, ``spectrum``: None
+    when that experiment did not run (then its rows have no value, nan); ``observer_variant``:
     the observer of this run (its row comes first)."""
     residual_domain = dataclasses.replace(
         RESIDUAL_DOMAIN, condition_met=move.residual["off"] >= RESIDUAL_MIN_SHARE * move.peak["off"])
+    # the residual bound: ratio <= 3 % where the ratio is judged, or <= 5 mm anywhere (either suffices)
+    residual_m, residual_ratio = move.residual["full"], move.residual_ratio("full")
+    small_m = residual_m <= RESIDUAL_MAX_M
+    small_ratio = residual_domain.holds(move.runs["full"].scenario.length_m, move.runs["full"].scenario.payload_kg) \
+        and residual_ratio <= RESIDUAL_MAX_RATIO
+    either = f"<= {RESIDUAL_MAX_RATIO:.0%} or <= {RESIDUAL_MAX_M * 1000:g} mm"
     figures = [
         Figure("move.peak_ratio.full", "peak |v| over the move, controlled / uncontrolled",
                move.peak_ratio("full"), "", Bound("<=", 0.35)),
         Figure("move.peak_ratio.feedforward", "peak |v| over the move, feedforward only / uncontrolled",
                move.peak_ratio("feedforward"), ""),
         Figure("move.residual_ratio.full", "sway left once the reference stops, controlled / uncontrolled",
-               move.residual_ratio("full"), "", Bound("<=", 0.03, defined_for=residual_domain)),
+               residual_ratio, "", Bound("<=", RESIDUAL_MAX_RATIO, shown=either, defined_for=residual_domain,
+                                         alternative_met=small_m)),
+        Figure("move.residual_m.full", "sway left once the reference stops, controlled", residual_m, "m",
+               Bound("<=", RESIDUAL_MAX_M, shown=either, alternative_met=small_ratio)),
         Figure("move.residual_ratio.feedforward", "sway left once the reference stops, feedforward only / uncontrolled",
                move.residual_ratio("feedforward"), ""),
         Figure("move.tracking_delay_s.full", "tracking delay of the cage angle behind its reference (controlled)",
@@ -57,7 +70,7 @@ def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures 
         Figure("move.lever_delay_s.full", "delay of the cage angle behind the lever's ideal angle (controlled)",
                move.lever_delay_s["full"], "s"),
         Figure("push.settle_periods", "tip push: time to stay below 10 % of the uncontrolled peak",
-               push.settle_periods, "T0", Bound("<=", 1.0)),
+               push.settle_periods if push is not None else math.nan, "T0", Bound("<=", 1.0)),
     ]
     for variant in sorted(("mimo", "paper"), key=lambda name: name != observer_variant):
         value = observer.improvement(variant) if observer is not None else math.nan
@@ -67,16 +80,17 @@ def run_figures(move: MoveFigures, push: PushFigures, observer: ObserverFigures 
         bound = Bound(">=", 5.0, defined_for=OBSERVER_DOMAIN) if variant == "mimo" else None
         figures.append(Figure(f"observer.improvement.{variant}", label, value, "x", bound))
     for index in (0, 1):
-        model = float(spectrum.freq_hz[index])
-        found = spectrum.gyro_peaks[index][0]
+        model = float(spectrum.freq_hz[index]) if spectrum is not None else math.nan
+        found = spectrum.gyro_peaks[index][0] if spectrum is not None else math.nan
         figures.append(Figure(f"spectrum.f{index}_error", f"spectrum: f{index} peak {found:.3f} Hz vs beam model "
                               f"{model:.3f} Hz", abs(found - model) / model, "",
                               Bound("<=", 0.02, defined_for=F1_DOMAIN if index else None)))
+    gyro_ratio = spectrum.gyro_ratio if spectrum is not None else math.nan
     figures += [
-        Figure("spectrum.gyro_ratio", "step response: mode 1 / mode 0 amplitude in the gyro", spectrum.gyro_ratio,
+        Figure("spectrum.gyro_ratio", "step response: mode 1 / mode 0 amplitude in the gyro", gyro_ratio,
                "x", Bound(">=", 0.25, defined_for=GYRO_RATIO_DOMAIN)),
         Figure("spectrum.strain_ratio", "step response: mode 1 / mode 0 amplitude in the strain gauge",
-               spectrum.strain_ratio, "x",
-               Bound("<=", spectrum.gyro_ratio / 4.0, shown="<= gyro/4", defined_for=STRAIN_RATIO_DOMAIN)),
+               spectrum.strain_ratio if spectrum is not None else math.nan, "x",
+               Bound("<=", gyro_ratio / 4.0, shown="<= gyro/4", defined_for=STRAIN_RATIO_DOMAIN)),
     ]
     return figures

@@ -36,6 +36,9 @@ STEP_SETTLE_S = 0.3
 OVERTONE_RECORD_DECAYS = 5.0
 
 Progress = Callable[[str], None]
+#: a closed-loop run of a scenario with some controller: tools.core.loop.simulate (the design
+#: controller, ``ladder run``'s) or simulate_fixed (the fixed-point cycle)
+Simulator = Callable[[Scenario], RunResult]
 
 
 def _quiet(_: str) -> None:
@@ -59,12 +62,12 @@ class MoveFigures:
         return self.residual[mode] / self.residual["off"]
 
 
-def lever_move(base: Scenario, progress: Progress = _quiet) -> MoveFigures:
-    """Run ``base`` uncontrolled, with feedforward alone and fully controlled."""
+def lever_move(base: Scenario, progress: Progress = _quiet, simulator: Simulator = simulate) -> MoveFigures:
+    """Run ``base`` uncontrolled, with feedforward alone and fully controlled (by ``simulator``)."""
     runs = {}
     for mode in ("off", "feedforward", "full"):
         progress(f"lever move, mode {mode}")
-        runs[mode] = simulate(with_changes(base, mode=mode))
+        runs[mode] = simulator(with_changes(base, mode=mode))
     return MoveFigures(
         runs=runs,
         peak={mode: metrics.peak(run) for mode, run in runs.items()},
@@ -85,13 +88,15 @@ class PushFigures:
     settle_periods: float
 
 
-def tip_push(base: Scenario, push: TipForce = DEFAULT_PUSH, progress: Progress = _quiet) -> PushFigures:
+def tip_push(base: Scenario, push: TipForce = DEFAULT_PUSH, progress: Progress = _quiet,
+             simulator: Simulator = simulate) -> PushFigures:
     """Push the tip with the lever at rest and the deadman pressed (profile ``hold``: the
-    ECU is active; with the deadman released it stands by), off and full, for PUSH_RECORD_S."""
+    ECU is active; with the deadman released it stands by), off and full (by ``simulator``),
+    for PUSH_RECORD_S."""
     runs = {}
     for mode in ("off", base.mode if base.mode != "off" else "full"):
         progress(f"tip push, mode {mode}")
-        runs[mode] = simulate(with_changes(base, mode=mode, lever="hold", disturbances=(push,),
+        runs[mode] = simulator(with_changes(base, mode=mode, lever="hold", disturbances=(push,),
                                            duration_s=PUSH_RECORD_S))
     off, controlled = runs.values()
     uncontrolled_peak = metrics.peak(off)
@@ -111,16 +116,17 @@ class ObserverFigures:
         return self.rms_strain / self.rms_estimate[variant]
 
 
-def observer_separation(base: Scenario, progress: Progress = _quiet) -> ObserverFigures:
+def observer_separation(base: Scenario, progress: Progress = _quiet,
+                        simulator: Simulator = simulate) -> ObserverFigures:
     """Uncontrolled (the lever drives the valve), a lever square wave at the model's f1
-    (plant_emulator.lever.overtone_burst), each observer variant estimating v0; the
-    errors count from OBSERVER_SETTLE_S on."""
+    (plant_emulator.lever.overtone_burst), each observer variant (run by ``simulator``)
+    estimating v0; the errors count from OBSERVER_SETTLE_S on."""
     params = model_params(base)
     f1_hz = float(modal_set(params.beam, base.length_m, params.beam.cage_mass_kg + base.payload_kg, 2).freq_hz[1])
     runs = {}
     for variant in ("mimo", "paper"):
         progress(f"observer, variant {variant}")
-        runs[variant] = simulate(with_changes(base, mode="off", observer=variant, lever=overtone_burst(f1_hz),
+        runs[variant] = simulator(with_changes(base, mode="off", observer=variant, lever=overtone_burst(f1_hz),
                                               duration_s=None, start_angle_deg=None))
     rms = {variant: metrics.estimate_error(run, run.v0_hat, OBSERVER_SETTLE_S) for variant, run in runs.items()}
     strain = metrics.estimate_error(runs["mimo"], runs["mimo"].strain_deflection, OBSERVER_SETTLE_S)

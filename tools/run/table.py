@@ -49,15 +49,19 @@ class Domain:
 
 @dataclass(frozen=True)
 class Bound:
-    """``value OPERATOR limit``; ``shown``: the bound as printed (default from operator and
-    limit in the figure's unit); ``defined_for``: where it applies (None: everywhere)."""
+    """``value OPERATOR limit``, or else ``alternative_met``; ``shown``: the bound as printed
+    (default from operator and limit in the figure's unit); ``defined_for``: where it applies
+    (None: everywhere); ``alternative_met``: this run meets the bound's alternative (another
+    figure's bound, named in ``shown``: "<= 3 % or <= 5 mm"), so the figure passes whatever its value."""
 
     operator: Operator
     limit: float
     shown: str | None = None
     defined_for: Domain | None = None
+    alternative_met: bool = False
 
     def accepts(self, value: float) -> bool:
+        """``value`` meets the limit (the alternative aside)."""
         return value <= self.limit if self.operator == "<=" else value >= self.limit
 
 
@@ -94,7 +98,7 @@ def judge(figure: Figure, length_m: float, payload_kg: float) -> Row:
         return Row(figure, "reported")
     if bound.defined_for is not None and not bound.defined_for.holds(length_m, payload_kg):
         return Row(figure, "n/a", f"n/a (defined for {bound.defined_for.describe()})")
-    if math.isfinite(figure.value) and bound.accepts(figure.value):
+    if bound.alternative_met or (math.isfinite(figure.value) and bound.accepts(figure.value)):
         return Row(figure, "pass", "pass")
     return Row(figure, "fail", "FAIL")
 

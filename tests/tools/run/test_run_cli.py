@@ -57,7 +57,7 @@ def test_the_paper_experiment_prints_its_figures_and_writes_plots(tmp_path, caps
     assert "peak |v| over the move, controlled / uncontrolled" in printed and "FAIL" not in printed
     figures = json.loads((out / "metrics.json").read_text())["figures"]
     bounded = [figure for figure in figures.values() if figure["bound"] is not None]
-    assert len(bounded) == 8 and all(figure["status"] == "pass" for figure in bounded)  # all defined at 53.2 m
+    assert len(bounded) == 9 and all(figure["status"] == "pass" for figure in bounded)  # all defined at 53.2 m
     for name in ("fig2_spectrum", "fig6_observer", "fig7_cage_angle", "fig8_tip_deflection"):
         assert (out / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the controlled move over the CAN bus: its trace (20 s at 910 frames a second), its report, its line
