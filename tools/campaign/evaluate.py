@@ -1,0 +1,155 @@
+"""One run of a campaign -> one row: the figures of ``ladder run`` with the run's controller.
+
+:func:`scenario_of` makes the run's Scenario from its inputs and seed; :func:`evaluate` runs on it the
+experiments of ``ladder run`` (tools.run.experiments: the lever move, the tip push, the observer
+separation where ``ladder run`` runs it, the valve step's spectrum; those the campaign's
+``experiments`` input names) with the run's controller (:data:`SIMULATORS`), takes every figure of
+``tools.run.acceptance.run_figures`` and judges it with ``tools.run.table.judge``: the same
+definitions as ``ladder run``, no second copy. The row (:func:`evaluate`) is a flat dict whose
+columns depend only on the campaign: ``index``, ``key``, ``seed``, every input, every figure by its
+id (float, NaN where not run), ``pass.<id>`` for every bounded figure (True / False, None where the
+bound is not defined), ``pass``, ``error`` (the UserError of a run that could not be evaluated, else
+"") and ``provenance.*`` (hashes of this checkout's code, tables and parameters: the same in every
+process).
+"""
+from __future__ import annotations
+
+import functools
+import hashlib
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+from plant_emulator.disturbances import Disturbance, LoadStep, TipForce
+from plant_emulator.sensor_faults import SensorFault
+from tools.campaign.runs import Run
+from tools.campaign.spec import FAULT_TO_THE_END_S, NO_FAULT
+from tools.core.loop import RunResult, simulate, simulate_fixed
+from tools.core.scenario import Scenario
+from tools.errors import UserError
+
+#: the gust of a run with ``gust_n``: a one-minus-cosine tip force of GUST_DURATION_S from GUST_START_S
+#: (s; during the paper's move, which runs from 1.0 to 3.3 s)
+GUST_START_S = 2.0
+GUST_DURATION_S = 1.0
+#: the load step of a run with ``load_step_kg``: the payload changes by it at LOAD_STEP_AT_S (s)
+LOAD_STEP_AT_S = 2.0
+#: the closed loop of each controller of a campaign
+SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed}
+_ROOT = Path(__file__).resolve().parents[2]
+#: the folders whose files decide a run's figures, hashed into its provenance
+_PROVENANCE = {"provenance.code_sha256": ("firmware_ref", "plant_emulator", "tools/core", "tools/run", "tools/campaign"),
+               "provenance.tables_sha256": ("firmware_ref/generated",),
+               "provenance.params_sha256": ("plant_emulator/params",)}
+
+Row = dict[str, str | int | float | bool | None]
+
+
+def _us(seconds: float) -> int:
+    return math.floor(seconds * 1e6 + 0.5)
+
+
+def scenario_of(run: Run) -> Scenario:
+    """The run's scenario: its inputs (length, payload, factors, sensor errors, gust, load step,
+    lever, observer, controller, fault) and its seed."""
+    inputs = run.inputs
+    disturbances: list[Disturbance] = []
+    if inputs["gust_n"] != 0.0:
+        disturbances.append(TipForce(_us(GUST_START_S), _us(GUST_DURATION_S), float(inputs["gust_n"]),
+                                     "one_minus_cosine"))
+    if inputs["load_step_kg"] != 0.0:
+        disturbances.append(LoadStep(_us(LOAD_STEP_AT_S), float(inputs["payload_kg"]) + float(inputs["load_step_kg"])))
+    faults: tuple[SensorFault, ...] = ()
+    if inputs["fault_kind"] != NO_FAULT:
+        end = float(inputs["fault_end_s"])
+        faults = (SensorFault(str(inputs["fault_sensor"]), inputs["fault_kind"], float(inputs["fault_start_s"]),  # type: ignore[arg-type]
+                              math.inf if end >= FAULT_TO_THE_END_S else end, float(inputs["fault_value"])),)
+    return Scenario(
+        length_m=float(inputs["length_m"]), payload_kg=float(inputs["payload_kg"]), lever=str(inputs["lever"]),
+        controller=inputs["controller"], observer=inputs["observer"], seed=run.seed,  # type: ignore[arg-type]
+        disturbances=tuple(disturbances), stiffness_factor=float(inputs["stiffness_factor"]),
+        mass_factor=float(inputs["mass_factor"]), damping_factor=float(inputs["damping_factor"]),
+        noise_factor=float(inputs["noise_factor"]), strain_scale=float(inputs["strain_scale"]),
+        gyro_scale=float(inputs["gyro_scale"]), gyro_bias_rad_s=float(inputs["gyro_bias_rad_s"]),
+        sensor_faults=faults)
+
+
+def evaluate(run: Run) -> Row:
+    """The row of ``run`` (the module doc): pure and deterministic, the same dict bit for bit in any
+    process of one checkout; prints nothing."""
+    from tools.run import acceptance, experiments
+    from tools.run.table import judge
+
+    scenario = scenario_of(run)
+    chosen = str(run.inputs["experiments"]).split(",")
+    simulator = SIMULATORS[scenario.controller]
+    error = ""
+    try:
+        move = experiments.lever_move(scenario, simulator=simulator)
+        push = experiments.tip_push(scenario, simulator=simulator) if "push" in chosen else None
+        observer = experiments.observer_separation(scenario, simulator=simulator) if (
+            "observer" in chosen and scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M) else None
+        spectrum = experiments.step_spectrum(scenario) if "spectrum" in chosen else None
+        rows = [judge(figure, scenario.length_m, scenario.payload_kg)
+                for figure in acceptance.run_figures(move, push, observer, spectrum, scenario.observer)]
+    except UserError as problem:
+        error = str(problem)
+        rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in _figure_template(scenario.observer)]
+    row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
+    row.update((figure_row.figure.key, float(figure_row.figure.value)) for figure_row in rows)
+    skipped = tuple(f"{name}." for name in ("push", "observer", "spectrum") if name not in chosen)
+    if scenario.length_m < acceptance.OBSERVER_MIN_LENGTH_M:  # as ladder run: not run there
+        skipped += ("observer.",)
+    verdicts = {f"pass.{figure_row.figure.key}": _verdict(figure_row.status, bool(error),
+                                                          figure_row.figure.key.startswith(skipped))
+                for figure_row in rows if figure_row.figure.bound is not None}
+    row.update(verdicts)
+    row["pass"] = not error and all(verdict is not False for verdict in verdicts.values())
+    row["error"] = error
+    row.update(provenance())
+    return row
+
+
+def _verdict(status: str, failed_to_run: bool, not_run: bool) -> bool | None:
+    """True / False: the bound is met or not; None: not defined there or its experiment not run."""
+    if not_run:
+        return None
+    if failed_to_run:
+        return False
+    return None if status == "n/a" else status == "pass"
+
+
+@functools.lru_cache(maxsize=1)
+def _figure_template(observer_variant: str) -> tuple:
+    """run_figures of a run that measured nothing: the same ids, every value NaN (a run that failed)."""
+    from plant_emulator.lever import named_profile
+    from tools.run import acceptance, experiments
+
+    nan = math.nan
+    runs = {mode: _NanRun(named_profile("hold").name) for mode in ("off", "feedforward", "full")}
+    move = experiments.MoveFigures(runs, {mode: nan for mode in runs}, {mode: nan for mode in runs},
+                                   {mode: nan for mode in runs}, {mode: nan for mode in runs})
+    return tuple(acceptance.run_figures(move, None, None, None, observer_variant))
+
+
+class _NanRun:
+    """The stand-in of a run that did not happen: a scenario at no length and load."""
+
+    def __init__(self, name: str) -> None:
+        self.scenario = Scenario(length_m=0.0, payload_kg=0.0, lever=name)
+
+
+@functools.lru_cache(maxsize=1)
+def provenance() -> dict[str, str]:
+    """sha256 of the files (names and bytes, sorted) of the code, the generated tables and the plant
+    parameters this checkout runs: the same in every process of one checkout."""
+    hashes = {}
+    for column, folders in _PROVENANCE.items():
+        digest = hashlib.sha256()
+        for folder in folders:
+            for path in sorted((_ROOT / folder).rglob("*")):
+                if path.is_file() and "__pycache__" not in path.parts and path.suffix not in (".so", ".pyc"):
+                    digest.update(str(path.relative_to(_ROOT)).encode() + b"\0" + path.read_bytes())
+        hashes[column] = digest.hexdigest()
+    return hashes
+
