@@ -37,10 +37,8 @@ LOAD_STEP_AT_S = 2.0
 #: the closed loop of each controller of a campaign
 SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed}
 _ROOT = Path(__file__).resolve().parents[2]
-#: the folders whose files decide a run's figures, hashed into its provenance
-_PROVENANCE = {"provenance.code_sha256": ("firmware_ref", "plant_emulator", "tools/core", "tools/run", "tools/campaign"),
-               "provenance.tables_sha256": ("firmware_ref/generated",),
-               "provenance.params_sha256": ("plant_emulator/params",)}
+#: the packages whose code decides a run's figures, hashed into its provenance
+CODE_FOLDERS = ("firmware_ref", "plant_emulator", "tools/core", "tools/run", "tools/campaign")
 
 Row = dict[str, str | int | float | bool | None]
 
@@ -141,15 +139,16 @@ class _NanRun:
 
 @functools.lru_cache(maxsize=1)
 def provenance() -> dict[str, str]:
-    """sha256 of the files (names and bytes, sorted) of the code, the generated tables and the plant
-    parameters this checkout runs: the same in every process of one checkout."""
-    hashes = {}
-    for column, folders in _PROVENANCE.items():
-        digest = hashlib.sha256()
-        for folder in folders:
-            for path in sorted((_ROOT / folder).rglob("*")):
-                if path.is_file() and "__pycache__" not in path.parts and path.suffix not in (".so", ".pyc"):
-                    digest.update(str(path.relative_to(_ROOT)).encode() + b"\0" + path.read_bytes())
-        hashes[column] = digest.hexdigest()
-    return hashes
+    """Where the figures come from, the same in every process of one checkout: the project's version,
+    sha256 of the code (CODE_FOLDERS' .py, .c and .h files: path, NUL, bytes), of the committed tables
+    (as in metrics.json) and of the default parameter file."""
+    from plant_emulator.params import DEFAULT_PARAMS_PATH
+    from tools.run.metrics_file import project_version, sha256_of, tables_sha256
 
+    digest = hashlib.sha256()
+    for folder in CODE_FOLDERS:
+        for path in sorted((_ROOT / folder).rglob("*")):
+            if path.suffix in (".py", ".c", ".h") and path.is_file():
+                digest.update(str(path.relative_to(_ROOT)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return {"provenance.project_version": project_version(), "provenance.code_sha256": digest.hexdigest(),
+            "provenance.tables_sha256": tables_sha256(), "provenance.params_sha256": sha256_of(DEFAULT_PARAMS_PATH)}
