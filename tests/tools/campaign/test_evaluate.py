@@ -1,0 +1,116 @@
+"""One run -> one row: the scenario of a run's inputs (and its scenario file), ladder run's figures
+with the run's controller, the verdicts, and the same row bit for bit in another process."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from plant_emulator.disturbances import LoadStep, TipForce
+from tools.campaign.evaluate import GUST_START_S, LOAD_STEP_AT_S, evaluate, scenario_of
+from tools.campaign.spec import load_spec
+from tools.core.scenario_file import load_scenario, scenario_file_text
+from tools.run.acceptance import RESIDUAL_MAX_M, RESIDUAL_MAX_RATIO
+
+ROOT = Path(__file__).resolve().parents[3]
+
+SPEC = """
+name = "small"
+experiments = ["move"]
+[grid]
+length_m = [53.2]
+controller = ["{controller}"]
+stiffness_factor = [0.9]
+gust_n = [400.0]
+load_step_kg = [-100.0]
+noise_factor = [1.5]
+gyro_bias_rad_s = [0.001]
+fault = ["strain_drift"]
+[faults.strain_drift]
+sensor = "strain"
+kind = "drift"
+start_s = 4.0
+end_s = 9.0
+value = 0.5
+"""
+
+
+def _run(tmp_path: Path, controller: str = "design"):
+    path = tmp_path / "small.toml"
+    path.write_text(SPEC.format(controller=controller), encoding="utf-8")
+    return load_spec(path).runs[0]
+
+
+def test_the_scenario_of_a_run_carries_every_input_and_its_file_reads_back_the_same(tmp_path):
+    run = _run(tmp_path)
+    scenario = scenario_of(run)
+    assert scenario.seed == run.seed and scenario.length_m == 53.2 and scenario.controller == "design"
+    assert scenario.stiffness_factor == 0.9 and scenario.noise_factor == 1.5 and scenario.gyro_bias_rad_s == 0.001
+    gust, step = scenario.disturbances
+    assert isinstance(gust, TipForce) and gust.peak_n == 400.0 and gust.start_us == GUST_START_S * 1e6
+    assert isinstance(step, LoadStep) and step.payload_kg == 200.0 and step.at_us == LOAD_STEP_AT_S * 1e6
+    (fault,) = scenario.sensor_faults
+    assert (fault.sensor, fault.kind, fault.start_s, fault.end_s, fault.value) == ("strain", "drift", 4.0, 9.0, 0.5)
+    file = tmp_path / "worst.toml"
+    file.write_text(scenario_file_text("worst", scenario), encoding="utf-8")
+    name, loaded = load_scenario(file)
+    assert name == "worst" and loaded.lever.name == scenario.lever  # a named profile reads back as that profile
+    assert dataclasses.replace(loaded, lever=scenario.lever) == scenario
+
+
+def test_the_row_has_every_input_figure_and_verdict_and_the_residual_passes_by_either_bound(tmp_path):
+    run = _run(tmp_path)
+    row = evaluate(run)
+    assert (row["index"], row["key"], row["seed"]) == (run.index, run.key, run.seed)
+    assert all(row[name] == value for name, value in run.inputs.items())
+    assert row["error"] == "" and all(isinstance(row[name], str) and row[name] for name in row
+                                      if name.startswith("provenance."))
+    peak, ratio, residual_m = row["move.peak_ratio.full"], row["move.residual_ratio.full"], row["move.residual_m.full"]
+    assert 0.0 < peak < 1.0 and 0.0 < ratio < 1.0 and 0.0 < residual_m < 1.0
+    assert row["pass.move.peak_ratio.full"] == (peak <= 0.35)
+    # at 53.2 m the ratio is judged: the residual passes when the ratio or the metres meet their bound
+    either = ratio <= RESIDUAL_MAX_RATIO or residual_m <= RESIDUAL_MAX_M
+    assert row["pass.move.residual_ratio.full"] == row["pass.move.residual_m.full"] == either
+    # experiments not run: NaN figures, no verdict
+    assert math.isnan(row["push.settle_periods"]) and row["pass.push.settle_periods"] is None
+    assert math.isnan(row["observer.improvement.mimo"]) and row["pass.observer.improvement.mimo"] is None
+    verdicts = [value for name, value in row.items() if name.startswith("pass.")]
+    assert row["pass"] == all(verdict is not False for verdict in verdicts)
+
+
+def test_a_run_that_cannot_be_evaluated_gives_the_same_columns_and_fails(tmp_path, monkeypatch):
+    from tools.campaign import evaluate as module
+    from tools.errors import UserError
+
+    run = _run(tmp_path)
+    good = evaluate(run)
+
+    def refuse(scenario):
+        raise UserError("scenario: refused")
+
+    monkeypatch.setitem(module.SIMULATORS, "design", refuse)
+    bad = evaluate(run)
+    assert list(bad) == list(good) and bad["error"] == "scenario: refused" and bad["pass"] is False
+    assert math.isnan(bad["move.peak_ratio.full"]) and bad["pass.move.peak_ratio.full"] is False
+
+
+def _row_text(row) -> str:
+    return json.dumps({name: repr(value) for name, value in row.items()}, sort_keys=True)
+
+
+@pytest.mark.parametrize("controller", ["fixed"])
+def test_a_run_gives_the_same_row_bit_for_bit_in_another_process(tmp_path, controller):
+    run = _run(tmp_path, controller)
+    here = _row_text(evaluate(run))
+    code = ("import sys, json; from pathlib import Path; from tools.campaign.spec import load_spec; "
+            "from tools.campaign.evaluate import evaluate; "
+            "row = evaluate(load_spec(Path(sys.argv[1])).runs[0]); "
+            "print(json.dumps({k: repr(v) for k, v in row.items()}, sort_keys=True))")
+    there = subprocess.run([sys.executable, "-c", code, str(tmp_path / "small.toml")], cwd=ROOT, check=True,
+                           capture_output=True, text=True).stdout.strip()
+    assert there == here
