@@ -149,3 +149,11 @@ def test_progress_is_a_bar_on_a_terminal_and_nothing_with_quiet(tmp_path, monkey
         # redraws at most every 0.1 s, so runs already in the cache may pass undrawn
         assert "ladder run:" in drawn and "/7 [" in drawn and "lever move, mode off" in drawn
     assert "scenario paper with --length 30" in capsys.readouterr().out  # the report stays on stdout
+
+
+def test_a_bound_with_its_alternative_met_passes_whatever_its_value_but_stays_n_a_outside_its_domain():
+    either = Bound("<=", 0.03, shown="<= 3% or <= 5 mm", alternative_met=True)
+    assert judge(Figure("x.ratio", "a ratio", 0.2, "", either), 40.0, 0.0).status == "pass"
+    assert judge(Figure("x.ratio", "a ratio", 0.2, "", Bound("<=", 0.03)), 40.0, 0.0).status == "fail"
+    outside = Bound("<=", 0.03, defined_for=Domain("too short", min_length_m=30.0), alternative_met=True)
+    assert judge(Figure("x.ratio", "a ratio", 0.2, "", outside), 20.0, 0.0).status == "n/a"
