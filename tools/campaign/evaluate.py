@@ -34,8 +34,20 @@ GUST_START_S = 2.0
 GUST_DURATION_S = 1.0
 #: the load step of a run with ``load_step_kg``: the payload changes by it at LOAD_STEP_AT_S (s)
 LOAD_STEP_AT_S = 2.0
+
+
+def simulate_c(scenario: Scenario) -> RunResult:
+    """The loop without a bus with the C twin's cycle (tools/core/c_cycle.py, built on first use; the
+    committed tables only: UserError otherwise)."""
+    from tools.core.nodes import c_twin
+    from tools.core.scenario import fixed_calibration
+
+    return simulate_fixed(scenario, implementation=c_twin(fixed_calibration(scenario)))
+
+
 #: the closed loop of each controller of a campaign
-SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed}
+SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed,
+                                                             "c": simulate_c}
 _ROOT = Path(__file__).resolve().parents[2]
 #: the packages whose code decides a run's figures, hashed into its provenance
 CODE_FOLDERS = ("firmware_ref", "plant_emulator", "tools/core", "tools/run", "tools/campaign")

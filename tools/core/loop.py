@@ -160,16 +160,23 @@ _DESIGN_SIGNALS = ("z_ref", "nu", "reference_at_rest", "u", "u_ff", "u_fb", "v0_
 class FixedLoop:
     """The fixed-point cycle (firmware_ref.fixed) on the raw bus integers; freshness flags
     all set. ``tamper(k, inputs)`` may replace cycle k's inputs (fault injection);
-    ``observe(state, outputs)`` is called after every cycle."""
+    ``observe(state, outputs)`` is called after every cycle. ``implementation``: another
+    implementation of the cycle made with the law and observer codes that keeps its own state
+    (the C twin, ``tools.core.nodes.c_twin``), run instead of ``firmware_ref.fixed.cycle.step``."""
 
     def __init__(self, scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] | None = None,
-                 observe: Callable[[State, Outputs], None] | None = None) -> None:
+                 observe: Callable[[State, Outputs], None] | None = None,
+                 implementation: Callable[[int, int], Callable[[Inputs], Outputs]] | None = None) -> None:
         if scenario.fixed_k3 is not None:
             raise UserError("scenario: fixed_k3 is a design-controller study option; the fixed-point cycle uses the "
                             "scheduled gain (leave fixed_k3 unset)")
         self._state = cycle.initial_state(LAWS[scenario.mode], OBSERVERS[scenario.observer],
                                           fixed_calibration(scenario))
         self._tamper, self._observe = tamper, observe
+        if implementation is not None and observe is not None:
+            raise ValueError("observe needs the Python cycle's state; another implementation keeps its own")
+        self._implementation = None if implementation is None else implementation(LAWS[scenario.mode],
+                                                                                  OBSERVERS[scenario.observer])
         self._valve_lsb = 2.0 ** -fraction("valve")
         self._outputs: list[Outputs] = []
 
@@ -179,7 +186,10 @@ class FixedLoop:
                                    raw["gyro"], raw["length"], raw["load"])
         if self._tamper is not None:
             inputs = self._tamper(k, inputs)
-        self._state, out = cycle.step(self._state, inputs)
+        if self._implementation is None:
+            self._state, out = cycle.step(self._state, inputs)
+        else:
+            out = self._implementation(inputs)
         if self._observe is not None:
             self._observe(self._state, out)
         self._outputs.append(out)
@@ -211,10 +221,11 @@ def simulate(scenario: Scenario, state_machine: bool = False) -> RunResult:
 
 
 def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] | None = None,
-                   observe: Callable[[State, Outputs], None] | None = None) -> FixedRunResult:
+                   observe: Callable[[State, Outputs], None] | None = None,
+                   implementation: Callable[[int, int], Callable[[Inputs], Outputs]] | None = None) -> FixedRunResult:
     """Run ``scenario`` with the fixed-point cycle in place of the design controller
-    (``tamper``, ``observe``: :class:`FixedLoop`); UserError for an invalid scenario."""
+    (``tamper``, ``observe``, ``implementation``: :class:`FixedLoop`); UserError for an invalid scenario."""
     resolve(scenario)
-    result = run_loop(scenario, FixedLoop(scenario, tamper, observe))
+    result = run_loop(scenario, FixedLoop(scenario, tamper, observe, implementation))
     assert isinstance(result, FixedRunResult)
     return result

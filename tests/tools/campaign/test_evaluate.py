@@ -9,13 +9,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from plant_emulator.disturbances import LoadStep, TipForce
-from tools.campaign.evaluate import GUST_START_S, LOAD_STEP_AT_S, evaluate, scenario_of
+from tools.campaign.evaluate import GUST_START_S, LOAD_STEP_AT_S, SIMULATORS, evaluate, scenario_of
 from tools.campaign.spec import load_spec
+from tools.core.scenario import Scenario
 from tools.core.scenario_file import load_scenario, scenario_file_text
 from tools.run.acceptance import RESIDUAL_MAX_M, RESIDUAL_MAX_RATIO
+from toolchain_support import require_toolchain
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -114,3 +117,11 @@ def test_a_run_gives_the_same_row_bit_for_bit_in_another_process(tmp_path, contr
     there = subprocess.run([sys.executable, "-c", code, str(tmp_path / "small.toml")], cwd=ROOT, check=True,
                            capture_output=True, text=True).stdout.strip()
     assert there == here
+
+
+def test_the_c_controller_runs_the_c_twin_bit_for_bit_like_the_fixed_point_cycle():
+    require_toolchain("gcc", ("-O2",))
+    scenario = Scenario(length_m=30.0, seed=3, duration_s=6.0)
+    c_run, python_run = SIMULATORS["c"](scenario), SIMULATORS["fixed"](scenario)
+    assert np.array_equal(c_run.valve, python_run.valve) and np.array_equal(c_run.v, python_run.v)
+    assert np.count_nonzero(python_run.valve) > 100  # the controller acts

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import hashlib
 import itertools
+import math
+import re
 from pathlib import Path
 
 import pytest
@@ -162,3 +164,12 @@ def test_the_committed_acceptance_campaign_covers_the_workspace_loads_stiffness_
 def test_the_committed_monte_carlo_campaign_loads_with_a_few_hundred_runs():
     runs = load_spec(CAMPAIGNS / "monte_carlo.toml").runs
     assert 100 <= len(runs) <= 1000 and len({run.key for run in runs}) == len(runs)
+
+
+def test_the_example_of_the_spec_format_loads_as_documented(tmp_path):
+    text = (CAMPAIGNS.parent / "docs" / "campaign.md").read_text(encoding="utf-8")
+    example = re.search(r"## Example\n\n```toml\n(.*?)```", text, re.S).group(1)
+    counted = re.search(r"\n(\d+) x (\d+) x (\d+) x (\d+) grid points x (\d+) draws = (\d+) runs", text)
+    campaign = load_spec(_spec(tmp_path, example))
+    assert len(campaign.runs) == math.prod(int(group) for group in counted.groups()[:5]) == int(counted.group(6))
+    assert "stiffness x0.90, fault gyro_stuck, monte carlo" in {run.inputs["uncertainty"] for run in campaign.runs}
