@@ -125,3 +125,13 @@ def test_the_c_controller_runs_the_c_twin_bit_for_bit_like_the_fixed_point_cycle
     c_run, python_run = SIMULATORS["c"](scenario), SIMULATORS["fixed"](scenario)
     assert np.array_equal(c_run.valve, python_run.valve) and np.array_equal(c_run.v, python_run.v)
     assert np.count_nonzero(python_run.valve) > 100  # the controller acts
+
+
+def test_a_scenario_file_refuses_a_sensor_fault_that_ends_before_it_starts(tmp_path):
+    from plant_emulator.config import ConfigError
+
+    file = tmp_path / "bad.toml"
+    file.write_text('[[sensor_fault]]\nsensor = "gyro"\nkind = "stuck"\nstart_s = 3.0\nend_s = 2.0\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"bad.toml: sensor_fault\[0\]: sensor fault: start_s = 3.0 must be >= 0 "
+                                          r"and before end_s = 2.0"):
+        load_scenario(file)
