@@ -5,7 +5,8 @@ experiments of ``ladder run`` (tools.run.experiments: the lever move, the tip pu
 separation where ``ladder run`` runs it, the valve step's spectrum; those the campaign's
 ``experiments`` input names) with the run's controller (:data:`SIMULATORS`), takes every figure of
 ``tools.run.acceptance.run_figures`` and judges it with ``tools.run.table.judge``: the same
-definitions as ``ladder run``, no second copy. The row (:func:`evaluate`) is a flat dict whose
+definitions as ``ladder run``, no second copy. A run with a bus fault also runs its controlled move
+over the lock-step bus (``experiments.bus_move``, figures ``acceptance.bus_figures``). The row (:func:`evaluate`) is a flat dict whose
 columns depend only on the campaign: ``index``, ``key``, ``seed``, every input, every figure by its
 id (float, NaN where not run), ``pass.<id>`` for every bounded figure (True / False, None where the
 bound is not defined), ``pass``, ``error`` (the UserError of a run that could not be evaluated, else
@@ -20,6 +21,7 @@ import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
+from can_io.nodes.plant import FrameFault
 from plant_emulator.disturbances import Disturbance, LoadStep, TipForce
 from plant_emulator.sensor_faults import SensorFault
 from tools.campaign.runs import Run
@@ -74,6 +76,11 @@ def scenario_of(run: Run) -> Scenario:
         end = float(inputs["fault_end_s"])
         faults = (SensorFault(str(inputs["fault_sensor"]), inputs["fault_kind"], float(inputs["fault_start_s"]),  # type: ignore[arg-type]
                               math.inf if end >= FAULT_TO_THE_END_S else end, float(inputs["fault_value"])),)
+    bus_faults: tuple[FrameFault, ...] = ()
+    if inputs["bus_fault_kind"] != NO_FAULT:
+        end = float(inputs["bus_fault_end_s"])
+        bus_faults = (FrameFault(str(inputs["bus_fault_message"]), inputs["bus_fault_kind"],  # type: ignore[arg-type]
+                                 _us(float(inputs["bus_fault_start_s"])), None if end >= FAULT_TO_THE_END_S else _us(end)),)
     return Scenario(
         length_m=float(inputs["length_m"]), payload_kg=float(inputs["payload_kg"]), lever=str(inputs["lever"]),
         controller=inputs["controller"], observer=inputs["observer"], seed=run.seed,  # type: ignore[arg-type]
@@ -81,7 +88,7 @@ def scenario_of(run: Run) -> Scenario:
         mass_factor=float(inputs["mass_factor"]), damping_factor=float(inputs["damping_factor"]),
         noise_factor=float(inputs["noise_factor"]), strain_scale=float(inputs["strain_scale"]),
         gyro_scale=float(inputs["gyro_scale"]), gyro_bias_rad_s=float(inputs["gyro_bias_rad_s"]),
-        sensor_faults=faults)
+        sensor_faults=faults, faults=bus_faults)
 
 
 def evaluate(run: Run) -> Row:
@@ -100,14 +107,18 @@ def evaluate(run: Run) -> Row:
         observer = experiments.observer_separation(scenario, simulator=simulator) if (
             "observer" in chosen and scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M) else None
         spectrum = experiments.step_spectrum(scenario) if "spectrum" in chosen else None
+        bus = experiments.bus_move(scenario) if scenario.faults else None
         rows = [judge(figure, scenario.length_m, scenario.payload_kg)
-                for figure in acceptance.run_figures(move, push, observer, spectrum, scenario.observer)]
+                for figure in [*acceptance.run_figures(move, push, observer, spectrum, scenario.observer),
+                               *acceptance.bus_figures(move, bus)]]
     except UserError as problem:
         error = str(problem)
         rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in _figure_template(scenario.observer)]
     row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
     row.update((figure_row.figure.key, float(figure_row.figure.value)) for figure_row in rows)
     skipped = tuple(f"{name}." for name in ("push", "observer", "spectrum") if name not in chosen)
+    if not scenario.faults:
+        skipped += ("bus.",)
     if scenario.length_m < acceptance.OBSERVER_MIN_LENGTH_M:  # as ladder run: not run there
         skipped += ("observer.",)
     verdicts = {f"pass.{figure_row.figure.key}": _verdict(figure_row.status, bool(error),
@@ -139,7 +150,7 @@ def _figure_template(observer_variant: str) -> tuple:
     runs = {mode: _NanRun(named_profile("hold").name) for mode in ("off", "feedforward", "full")}
     move = experiments.MoveFigures(runs, {mode: nan for mode in runs}, {mode: nan for mode in runs},
                                    {mode: nan for mode in runs}, {mode: nan for mode in runs})
-    return tuple(acceptance.run_figures(move, None, None, None, observer_variant))
+    return (*acceptance.run_figures(move, None, None, None, observer_variant), *acceptance.bus_figures(move, None))
 
 
 class _NanRun:

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from can_io.contract import INPUT_NAMES
+from can_io.nodes.plant import FAULT_KINDS as FRAME_FAULT_KINDS
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, flatten, validate
 from plant_emulator.params import load_params
@@ -90,14 +92,40 @@ def axes() -> dict[str, Axis]:
         "observer": Axis(Field(str, choices=OBSERVER_VARIANTS, default=paper.observer), _named("observer")),
         "controller": Axis(Field(str, choices=CONTROLLERS, default=paper.controller), _named("controller")),
         "fault": Axis(Field(str, default=NO_FAULT), _named("fault")),
+        "bus_fault": Axis(Field(str, default=NO_FAULT), _named("bus fault")),
     }
 
 
 def _fault_schema() -> dict[str, Field]:
-    """A named fault's keys: those of a scenario file's ``[[sensor_fault]]``."""
+    """A named sensor fault's keys: those of a scenario file's ``[[sensor_fault]]``."""
     item = scenario_schema(load_params())["sensor_fault"].item
     assert isinstance(item, Mapping)
     return dict(item)
+
+
+#: a named bus fault's keys: the frames of a sensor message sent wrong or not at all over [start_s, end_s)
+_BUS_FAULT_SCHEMA = {
+    "message": Field(str, choices=INPUT_NAMES, required=True),
+    "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
+    "start_s": Field(float, min=0.0, max=MAX_DURATION_S, required=True),
+    "end_s": Field(float, min=0.0, max=MAX_DURATION_S),
+}
+
+
+def _named_tables(document: dict[str, Any], table: str, schema: Mapping[str, Field], source: str,
+                  keys: str) -> dict[str, dict[str, Any]]:
+    """The checked ``[TABLE.NAME]`` tables of the document (removed from it), by name."""
+    tables = document.pop(table, {})
+    if not isinstance(tables, dict) or not all(isinstance(item, dict) for item in tables.values()):
+        raise ConfigError(f"{source}: {table} must be tables [{table}.NAME] of {keys}")
+    if NO_FAULT in tables:
+        raise ConfigError(f"{source}: [{table}.{NO_FAULT}]: {NO_FAULT!r} is the name of no fault; choose another")
+    named = {name: validate(item, schema, source, key_prefix=f"{table}.{name}.") for name, item in tables.items()}
+    for name, item in named.items():
+        if item["end_s"] is not None and not item["start_s"] < item["end_s"]:
+            raise ConfigError(f"{source}: {table}.{name}.end_s = {item['end_s']:g} must be after start_s = "
+                              f"{item['start_s']:g}")
+    return named
 
 
 _DISTRIBUTION_SCHEMA = {
@@ -194,17 +222,12 @@ def load_spec(path: Path) -> Campaign:
 def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Campaign:
     """The campaign of a parsed campaign file (``source``: its name in messages); see :func:`load_spec`."""
     document = dict(document)
-    fault_tables = document.pop("faults", {})
-    if not isinstance(fault_tables, dict) or not all(isinstance(table, dict) for table in fault_tables.values()):
-        raise ConfigError(f"{source}: faults must be tables [faults.NAME] of sensor, kind, start_s, end_s, value")
-    if NO_FAULT in fault_tables:
-        raise ConfigError(f"{source}: [faults.{NO_FAULT}]: {NO_FAULT!r} is the name of no fault; choose another")
-    fault_schema = _fault_schema()
-    faults = {name: validate(table, fault_schema, source, key_prefix=f"faults.{name}.")
-              for name, table in fault_tables.items()}
+    faults = _named_tables(document, "faults", _fault_schema(), source, "sensor, kind, start_s, end_s, value")
+    bus_faults = _named_tables(document, "bus_faults", _BUS_FAULT_SCHEMA, source, "message, kind, start_s, end_s")
     all_axes = axes()
     fields = {name: axis.field for name, axis in all_axes.items()}
     fields["fault"] = Field(str, choices=(NO_FAULT, *faults), default=NO_FAULT)
+    fields["bus_fault"] = Field(str, choices=(NO_FAULT, *bus_faults), default=NO_FAULT)
     schema = _spec_schema(fields)
     values = validate(flatten(document, schema), schema, source)
     grid = {name: values[f"grid.{name}"] for name in fields if values[f"grid.{name}"] is not None}
@@ -236,6 +259,7 @@ def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Camp
         for extra in point_draws:
             inputs: dict[str, Scalar] = {**defaults, **chosen, **extra}
             inputs.update(_fault_inputs(faults.get(str(inputs["fault"]))))
+            inputs.update(_bus_fault_inputs(bus_faults.get(str(inputs["bus_fault"]))))
             inputs["experiments"] = experiments
             inputs["uncertainty"] = _label(all_axes, defaults, inputs, label_axes, monte_carlo)
             _check_load_step(source, len(runs), inputs, fields["payload_kg"])
@@ -259,6 +283,16 @@ def _fault_inputs(fault: Mapping[str, Any] | None) -> dict[str, Scalar]:
     end = fault["end_s"]
     return {"fault_sensor": fault["sensor"], "fault_kind": fault["kind"], "fault_start_s": float(fault["start_s"]),
             "fault_end_s": FAULT_TO_THE_END_S if end is None else float(end), "fault_value": float(fault["value"])}
+
+
+def _bus_fault_inputs(fault: Mapping[str, Any] | None) -> dict[str, Scalar]:
+    """The bus fault of a run as its inputs."""
+    if fault is None:
+        return {"bus_fault_message": "", "bus_fault_kind": NO_FAULT, "bus_fault_start_s": 0.0, "bus_fault_end_s": 0.0}
+    end = fault["end_s"]
+    return {"bus_fault_message": fault["message"], "bus_fault_kind": fault["kind"],
+            "bus_fault_start_s": float(fault["start_s"]),
+            "bus_fault_end_s": FAULT_TO_THE_END_S if end is None else float(end)}
 
 
 def _label(all_axes: Mapping[str, Axis], defaults: Mapping[str, Scalar], inputs: Mapping[str, Scalar],

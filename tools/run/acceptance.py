@@ -6,7 +6,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from tools.run.experiments import MoveFigures, ObserverFigures, PushFigures, SpectrumFigures
+from tools.core import metrics
+from tools.run.experiments import BusMoveFigures, MoveFigures, ObserverFigures, PushFigures, SpectrumFigures
 from tools.run.table import Bound, Domain, Figure
 
 #: where the paper's observer experiment (Fig. 6) is run and bounded, m
@@ -40,29 +41,60 @@ STRAIN_RATIO_DOMAIN = dataclasses.replace(
     "both are a few hundredths, down to the sensors' noise (0.02x strain against 0.06x gyro at 13 m, seed 4)")
 
 
+#: the residual bound as printed
+RESIDUAL_EITHER = f"<= {RESIDUAL_MAX_RATIO:.0%} or <= {RESIDUAL_MAX_M * 1000:g} mm"
+
+
+def _residual_domain(move: MoveFigures) -> Domain:
+    """Where this move's residual ratio is judged (RESIDUAL_DOMAIN with the move's own condition)."""
+    return dataclasses.replace(
+        RESIDUAL_DOMAIN, condition_met=move.residual["off"] >= RESIDUAL_MIN_SHARE * move.peak["off"])
+
+
+def _ratio_met(move: MoveFigures, ratio: float) -> bool:
+    """The residual ratio's half of the residual bound: judged here and at most RESIDUAL_MAX_RATIO."""
+    scenario = move.runs["full"].scenario
+    return _residual_domain(move).holds(scenario.length_m, scenario.payload_kg) and ratio <= RESIDUAL_MAX_RATIO
+
+
+def bus_figures(move: MoveFigures, bus: BusMoveFigures | None) -> list[Figure]:
+    """The controlled move over the bus (with frame faults) against the same move without a bus:
+    its peak over the uncontrolled peak and its residual from the reference's stop there, with the
+    move's bounds (peak <= 35 %; residual <= 3 % of the uncontrolled or <= 5 mm); ``bus``: None when
+    it did not run (nan)."""
+    if bus is None:
+        peak_ratio = residual_m = residual_ratio = math.nan
+    else:
+        peak_ratio = metrics.peak_of(bus.v) / move.peak["off"]
+        residual_m = metrics.residual_of(bus.t, bus.v, metrics.reference_stop_time(move.runs["full"]))
+        residual_ratio = residual_m / move.residual["off"]
+    return [
+        Figure("bus.peak_ratio.full", "over the bus with frame faults: peak |v|, controlled / uncontrolled",
+               peak_ratio, "", Bound("<=", 0.35)),
+        Figure("bus.residual_m.full", "over the bus with frame faults: sway left once the reference stops",
+               residual_m, "m", Bound("<=", RESIDUAL_MAX_M, shown=RESIDUAL_EITHER,
+                                      alternative_met=_ratio_met(move, residual_ratio))),
+    ]
+
+
 def run_figures(move: MoveFigures, push: PushFigures | None, observer: ObserverFigures | None,
                 spectrum: SpectrumFigures | None, observer_variant: str) -> list[Figure]:
     """Every figure of one run, in the printed order; ``push``, ``observer``, ``spectrum``: None
     when that experiment did not run (then its rows have no value, nan); ``observer_variant``:
     the observer of this run (its row comes first)."""
-    residual_domain = dataclasses.replace(
-        RESIDUAL_DOMAIN, condition_met=move.residual["off"] >= RESIDUAL_MIN_SHARE * move.peak["off"])
     # the residual bound: ratio <= 3 % where the ratio is judged, or <= 5 mm anywhere (either suffices)
     residual_m, residual_ratio = move.residual["full"], move.residual_ratio("full")
-    small_m = residual_m <= RESIDUAL_MAX_M
-    small_ratio = residual_domain.holds(move.runs["full"].scenario.length_m, move.runs["full"].scenario.payload_kg) \
-        and residual_ratio <= RESIDUAL_MAX_RATIO
-    either = f"<= {RESIDUAL_MAX_RATIO:.0%} or <= {RESIDUAL_MAX_M * 1000:g} mm"
     figures = [
         Figure("move.peak_ratio.full", "peak |v| over the move, controlled / uncontrolled",
                move.peak_ratio("full"), "", Bound("<=", 0.35)),
         Figure("move.peak_ratio.feedforward", "peak |v| over the move, feedforward only / uncontrolled",
                move.peak_ratio("feedforward"), ""),
         Figure("move.residual_ratio.full", "sway left once the reference stops, controlled / uncontrolled",
-               residual_ratio, "", Bound("<=", RESIDUAL_MAX_RATIO, shown=either, defined_for=residual_domain,
-                                         alternative_met=small_m)),
+               residual_ratio, "", Bound("<=", RESIDUAL_MAX_RATIO, shown=RESIDUAL_EITHER,
+                                         defined_for=_residual_domain(move),
+                                         alternative_met=residual_m <= RESIDUAL_MAX_M)),
         Figure("move.residual_m.full", "sway left once the reference stops, controlled", residual_m, "m",
-               Bound("<=", RESIDUAL_MAX_M, shown=either, alternative_met=small_ratio)),
+               Bound("<=", RESIDUAL_MAX_M, shown=RESIDUAL_EITHER, alternative_met=_ratio_met(move, residual_ratio))),
         Figure("move.residual_ratio.feedforward", "sway left once the reference stops, feedforward only / uncontrolled",
                move.residual_ratio("feedforward"), ""),
         Figure("move.tracking_delay_s.full", "tracking delay of the cage angle behind its reference (controlled)",

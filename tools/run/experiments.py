@@ -79,6 +79,25 @@ def lever_move(base: Scenario, progress: Progress = _quiet, simulator: Simulator
 
 
 @dataclass(frozen=True)
+class BusMoveFigures:
+    """The controlled move (mode full) in lock-step over the bus model with the scenario's frame
+    faults (tools.core.nodes.run_hil, in memory): the plant's truth t (s) and v (m) every 10 ms."""
+
+    t: np.ndarray
+    v: np.ndarray
+
+
+def bus_move(base: Scenario, progress: Progress = _quiet) -> BusMoveFigures:
+    """Run ``base`` fully controlled by its controller's ECU node over the lock-step bus (its frame
+    faults, jitter and injected frames apply there)."""
+    from tools.core.nodes import run_hil  # the bus: only for the runs that have one
+
+    progress("lever move over the bus, mode full")
+    trajectory = run_hil(with_changes(base, mode="full")).trajectory
+    return BusMoveFigures(trajectory.t_us * 1e-6, trajectory.v)
+
+
+@dataclass(frozen=True)
 class PushFigures:
     """A tip push with the lever idle: uncontrolled peak (m) and the time (in T0) the
     controlled sway takes to stay below 10 % of it."""

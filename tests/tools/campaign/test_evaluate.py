@@ -135,3 +135,37 @@ def test_a_scenario_file_refuses_a_sensor_fault_that_ends_before_it_starts(tmp_p
     with pytest.raises(ConfigError, match=r"bad.toml: sensor_fault\[0\]: sensor fault: start_s = 3.0 must be >= 0 "
                                           r"and before end_s = 2.0"):
         load_scenario(file)
+
+
+BUS = """
+name = "bus"
+experiments = ["move"]
+[grid]
+length_m = [40.0]
+controller = ["fixed"]
+bus_fault = ["late", "gyro_silent"]
+[bus_faults.late]
+message = "HandLever"
+kind = "repeat"
+start_s = 19.9
+[bus_faults.gyro_silent]
+message = "TipGyro"
+kind = "silent"
+start_s = 2.0
+end_s = 2.3
+"""
+
+
+def test_a_bus_fault_runs_the_controlled_move_over_the_lock_step_bus_with_the_moves_bounds(tmp_path):
+    path = tmp_path / "bus.toml"
+    path.write_text(BUS, encoding="utf-8")
+    late, silent = (evaluate(run) for run in load_spec(path).runs)
+    # a fault after the move changes nothing of it: the bus run's figures are the loop's, within the bus's timing
+    assert late["bus.peak_ratio.full"] == pytest.approx(late["move.peak_ratio.full"], rel=0.01)
+    assert late["bus.residual_m.full"] == pytest.approx(late["move.residual_m.full"], abs=5e-4)
+    assert late["pass.bus.peak_ratio.full"] is True and late["pass.bus.residual_m.full"] is True
+    # the gyro silent for 0.3 s during the move: the ECU's fault state ends the damping
+    assert silent["bus.residual_m.full"] > 10 * late["bus.residual_m.full"]
+    assert silent["pass.bus.residual_m.full"] is False and silent["pass"] is False
+    assert silent["uncertainty"] == "bus fault gyro_silent"
+    assert list(late) == list(silent)
