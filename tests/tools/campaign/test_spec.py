@@ -134,6 +134,11 @@ start_s = {start}
     ('name = "x"\n[grid]\nfault = ["gyro_dead"]\n', "grid.fault[0] = 'gyro_dead' is not allowed"),
     ('name = "x"\n[faults.f]\nsensor = "gyro"\nkind = "melted"\nstart_s = 1.0\n', "faults.f.kind = 'melted'"),
     ('name = "x"\n[grid]\npayload_kg = [300.0]\nload_step_kg = [100.0]\n', "= 400 kg is out of range"),
+    ('name = "x"\n[bus_faults.b]\nmessage = "Radio"\nkind = "silent"\nstart_s = 1.0\n',
+     "bus_faults.b.message = 'Radio' is not allowed"),
+    ('name = "x"\n[bus_faults.b]\nmessage = "TipGyro"\nkind = "silent"\nstart_s = 2.0\nend_s = 1.0\n',
+     "bus_faults.b.end_s = 1 must be after start_s = 2"),
+    ('name = "x"\n[faults.none]\nsensor = "gyro"\nkind = "stuck"\nstart_s = 1.0\n', "is the name of no fault"),
     ('name = "x"\nexperiments = ["push"]\n', "must include 'move'"),
     ('name = "x"\n[monte_carlo]\nruns = 100000\nlength_m = {distribution = "uniform", low = 20.0, high = 30.0}\n'
      '[grid]\npayload_kg = [0.0, 100.0, 200.0, 300.0]\nstiffness_factor = [0.9, 1.0, 1.1]\n', "1,200,000 runs, more than"),
