@@ -46,6 +46,12 @@ Keys (all optional except where a built-in default would not do)::
     end_s = 8.0                     # default: to the end of the run
     value = 0.0                     # drift: unit/s; bias_step: unit; noise_burst: std (deg, microstrain, deg/s, m, kg)
 
+    [[frame_fault]]                 # frame faults of the sensor nodes (on a bus: ladder run's bus run, ladder hil)
+    message = "TipGyro"             # HandLever | AngleEncoder | StrainGauge | TipGyro | LengthLoad
+    kind = "silent"                 # crc | dlc | repeat | skip | silent (can_io.nodes.plant.FrameFault)
+    start_s = 2.0
+    end_s = 2.3                     # default: to the end of the run
+
 A mistake (unknown key, wrong type, value out of range) raises ``ConfigError`` naming
 the file, the key and the allowed range.
 """
@@ -72,6 +78,9 @@ from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario, wi
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
     """The scenario file's schema; length and payload ranges come from ``params``."""
+    from can_io.contract import INPUT_NAMES
+    from can_io.nodes.plant import FAULT_KINDS as FRAME_FAULT_KINDS  # the bus's names: only when a file is read
+
     beam, actuator = params.beam, params.actuator
     length = Field(float, min=beam.length_min_m, max=beam.length_max_m)
     payload = Field(float, min=0.0, max=beam.payload_max_kg)
@@ -107,6 +116,12 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
             "start_s": time,
             "end_s": Field(float, min=0.0),
             "value": Field(float, min=-1e6, max=1e6, default=0.0),
+        }),
+        "frame_fault": Field(list, min=0, max=1000, item={
+            "message": Field(str, choices=INPUT_NAMES, required=True),
+            "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
+            "start_s": time,
+            "end_s": Field(float, min=0.0),
         }),
         "telescope": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -181,6 +196,7 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
                                       math.inf if fault["end_s"] is None else fault["end_s"], fault["value"]))
         except ValueError as error:
             raise ConfigError(f"{path}: sensor_fault[{index}]: {error}") from None
+    frame_faults = _frame_faults(values.get("frame_fault") or (), path)
     defaults = Scenario()
     scenario = Scenario(
         length_m=_given(values, "length_m", defaults.length_m),
@@ -199,12 +215,27 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         gyro_scale=_given(values, "gyro_scale", defaults.gyro_scale),
         gyro_bias_rad_s=_given(values, "gyro_bias_rad_s", defaults.gyro_bias_rad_s),
         sensor_faults=tuple(faults),
+        faults=frame_faults,
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
         tables=_given(values, "tables", defaults.tables),
     )
     return _given(values, "name", path.stem), scenario
+
+
+def _frame_faults(items, path: Path) -> tuple:
+    """The FrameFaults of the checked ``[[frame_fault]]`` tables; ConfigError for an end before the start."""
+    from can_io.nodes.plant import FrameFault
+
+    faults = []
+    for index, item in enumerate(items):
+        end = item["end_s"]
+        if end is not None and end <= item["start_s"]:
+            raise ConfigError(f"{path}: frame_fault[{index}].end_s = {end:g} must be after start_s = "
+                              f"{item['start_s']:g}")
+        faults.append(FrameFault(item["message"], item["kind"], _us(item["start_s"]), None if end is None else _us(end)))
+    return tuple(faults)
 
 
 def _given(values: dict, key: str, default):
@@ -214,12 +245,12 @@ def _given(values: dict, key: str, default):
 
 def scenario_file_text(name: str, scenario: Scenario) -> str:
     """The scenario file (TOML) that :func:`load_scenario` reads back as ``(name, scenario)``: the plant,
-    the lever (by name or as breakpoints), the controller, the disturbances and the sensor faults; floats
-    written by ``repr`` (exact). ValueError for what a scenario file cannot say (the bus fields, a
-    scenario_file-relative parameter file: it is written as an absolute path)."""
-    if scenario.timing or scenario.jitter_us is not None or scenario.faults or scenario.injected or \
-            scenario.bit_timing is not None:
-        raise ValueError("a scenario file holds no bus fields (timing, jitter_us, faults, injected, bit_timing)")
+    the lever (by name or as breakpoints), the controller, the disturbances, the sensor and frame faults;
+    floats written by ``repr`` (exact), a parameter file by its absolute path. ValueError for the bus
+    fields a scenario file cannot say (timing, jitter_us, injected, bit_timing)."""
+    if scenario.timing or scenario.jitter_us is not None or scenario.injected or scenario.bit_timing is not None:
+        raise ValueError("a scenario file holds no bus fields but frame faults (not timing, jitter_us, injected, "
+                         "bit_timing)")
     lines = [f"name = {_toml(name)}"]
     for key in ("length_m", "payload_kg", "controller", "mode", "observer", "seed", *FACTOR_RANGES,
                 "gyro_bias_rad_s", "duration_s", "start_angle_deg", "tables"):
@@ -249,6 +280,11 @@ def scenario_file_text(name: str, scenario: Scenario) -> str:
             lines += ["", "[[telescope]]", f"start_s = {_toml(disturbance.start_us * 1e-6)}",
                       f"target_length_m = {_toml(disturbance.target_length_m)}",
                       f"rate_m_s = {_toml(disturbance.rate_m_s)}"]
+    for frame_fault in scenario.faults:
+        lines += ["", "[[frame_fault]]", f"message = {_toml(frame_fault.message)}", f"kind = {_toml(frame_fault.kind)}",
+                  f"start_s = {_toml(frame_fault.start_us * 1e-6)}"]
+        if frame_fault.end_us is not None:
+            lines.append(f"end_s = {_toml(frame_fault.end_us * 1e-6)}")
     for fault in scenario.sensor_faults:
         lines += ["", "[[sensor_fault]]", f"sensor = {_toml(fault.sensor)}", f"kind = {_toml(fault.kind)}",
                   f"start_s = {_toml(fault.start_s)}", f"value = {_toml(fault.value)}"]

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from can_io.nodes.plant import FrameFault
 from plant_emulator.disturbances import LoadStep, TipForce
 from tools.campaign.evaluate import GUST_START_S, LOAD_STEP_AT_S, SIMULATORS, evaluate, scenario_of
 from tools.campaign.spec import load_spec
@@ -168,4 +169,8 @@ def test_a_bus_fault_runs_the_controlled_move_over_the_lock_step_bus_with_the_mo
     assert silent["bus.residual_m.full"] > 10 * late["bus.residual_m.full"]
     assert silent["pass.bus.residual_m.full"] is False and silent["pass"] is False
     assert silent["uncertainty"] == "bus fault gyro_silent"
+    scenario = scenario_of(load_spec(path).runs[1])
+    file = tmp_path / "silent.toml"
+    file.write_text(scenario_file_text("silent", scenario), encoding="utf-8")
+    assert load_scenario(file)[1].faults == scenario.faults == (FrameFault("TipGyro", "silent", 2_000_000, 2_300_000),)
     assert list(late) == list(silent)
