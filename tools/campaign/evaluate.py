@@ -29,6 +29,7 @@ from tools.campaign.spec import FAULT_TO_THE_END_S, NO_FAULT
 from tools.core.loop import RunResult, simulate, simulate_fixed
 from tools.core.scenario import Scenario
 from tools.errors import UserError
+from tools.run.table import Figure
 
 #: the gust of a run with ``gust_n``: a one-minus-cosine tip force of GUST_DURATION_S from GUST_START_S
 #: (s; during the paper's move, which runs from 1.0 to 3.3 s)
@@ -111,7 +112,7 @@ def evaluate(run: Run) -> Row:
         rows = [judge(figure, scenario.length_m, scenario.payload_kg)
                 for figure in [*acceptance.run_figures(move, push, observer, spectrum, scenario.observer),
                                *acceptance.bus_figures(move, bus)]]
-    except UserError as problem:
+    except (UserError, ValueError) as problem:  # the scenario refused, or a figure that cannot be taken
         error = str(problem)
         rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in _figure_template(scenario.observer)]
     row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
@@ -140,14 +141,13 @@ def _verdict(status: str, failed_to_run: bool, not_run: bool) -> bool | None:
     return None if status == "n/a" else status == "pass"
 
 
-@functools.lru_cache(maxsize=1)
-def _figure_template(observer_variant: str) -> tuple:
-    """run_figures of a run that measured nothing: the same ids, every value NaN (a run that failed)."""
-    from plant_emulator.lever import named_profile
+@functools.lru_cache(maxsize=2)
+def _figure_template(observer_variant: str) -> tuple[Figure, ...]:
+    """The figures of a run that measured nothing: the same ids, every value NaN (a run that failed)."""
     from tools.run import acceptance, experiments
 
     nan = math.nan
-    runs = {mode: _NanRun(named_profile("hold").name) for mode in ("off", "feedforward", "full")}
+    runs = {mode: _NanRun() for mode in ("off", "feedforward", "full")}
     move = experiments.MoveFigures(runs, {mode: nan for mode in runs}, {mode: nan for mode in runs},
                                    {mode: nan for mode in runs}, {mode: nan for mode in runs})
     return (*acceptance.run_figures(move, None, None, None, observer_variant), *acceptance.bus_figures(move, None))
@@ -156,8 +156,7 @@ def _figure_template(observer_variant: str) -> tuple:
 class _NanRun:
     """The stand-in of a run that did not happen: a scenario at no length and load."""
 
-    def __init__(self, name: str) -> None:
-        self.scenario = Scenario(length_m=0.0, payload_kg=0.0, lever=name)
+    scenario = Scenario(length_m=0.0, payload_kg=0.0)
 
 
 @functools.lru_cache(maxsize=1)
