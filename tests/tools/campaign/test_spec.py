@@ -141,7 +141,7 @@ start_s = {start}
     ('name = "x"\n[faults.none]\nsensor = "gyro"\nkind = "stuck"\nstart_s = 1.0\n', "is the name of no fault"),
     ('name = "x"\nexperiments = ["push"]\n', "must include 'move'"),
     ('name = "x"\n[monte_carlo]\nruns = 100000\nlength_m = {distribution = "uniform", low = 20.0, high = 30.0}\n'
-     '[grid]\npayload_kg = [0.0, 100.0, 200.0, 300.0]\nstiffness_factor = [0.9, 1.0, 1.1]\n', "1,200,000 runs, more than"),
+     '[grid]\npayload_kg = [0.0, 100.0, 200.0, 300.0]\nstiffness_factor = [0.9, 1.0, 1.1]\n', f"1,200,000 runs, more than {MAX_RUNS:,}"),
     ('name = "x"\n[grid\n', "TOML syntax error"),
 ])
 def test_every_mistake_is_a_config_error_naming_the_file_and_the_key(tmp_path, text, message):
