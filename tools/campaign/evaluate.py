@@ -148,7 +148,8 @@ def _figure_template(observer_variant: str) -> tuple[Figure, ...]:
 
     nan = math.nan
     runs = {mode: _NanRun() for mode in ("off", "feedforward", "full")}
-    move = experiments.MoveFigures(runs, {mode: nan for mode in runs}, {mode: nan for mode in runs},
+    move = experiments.MoveFigures(runs,  # type: ignore[arg-type]  # stand-ins: only .scenario is read
+                                   {mode: nan for mode in runs}, {mode: nan for mode in runs},
                                    {mode: nan for mode in runs}, {mode: nan for mode in runs})
     return (*acceptance.run_figures(move, None, None, None, observer_variant), *acceptance.bus_figures(move, None))
 

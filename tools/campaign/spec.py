@@ -253,7 +253,7 @@ def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Camp
     monte_carlo = any(name not in MAP_AXES for name in drawn)
     defaults = {name: field.default for name, field in fields.items()}
     point_draws = [_draws(drawn, values["monte_carlo.seed"], index) for index in range(draws)] if drawn else [{}]
-    runs = []
+    runs: list[Run] = []
     for point in itertools.product(*grid.values()):
         chosen = dict(zip(grid, point))
         for extra in point_draws:
