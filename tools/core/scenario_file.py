@@ -11,6 +11,11 @@ Keys (all optional except where a built-in default would not do)::
     seed = 0
     stiffness_factor = 1.0          # plant stiffness relative to the controller's tables
     mass_factor = 1.0               # ladder and tip mass relative to the controller's tables
+    damping_factor = 1.0            # every modal damping ratio relative to the parameter file's
+    noise_factor = 1.0              # the sensors' white noise relative to the parameter file's
+    strain_scale = 1.0              # the strain gauge's gain error (1: none)
+    gyro_scale = 1.0                # the gyro's gain error (1: none)
+    gyro_bias_rad_s = 0.0           # a constant gyro bias (rad/s) on top of the random one
     duration_s = 20.0               # default: the lever profile's
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
@@ -34,6 +39,19 @@ Keys (all optional except where a built-in default would not do)::
     target_length_m = 40.0
     rate_m_s = 0.5
 
+    [[sensor_fault]]                # sensor faults (plant_emulator.sensor_faults)
+    sensor = "gyro"                 # angle | strain | gyro | length | load
+    kind = "stuck"                  # stuck | drift | bias_step | noise_burst
+    start_s = 5.0
+    end_s = 8.0                     # default: to the end of the run
+    value = 0.0                     # drift: unit/s; bias_step: unit; noise_burst: std (deg, microstrain, deg/s, m, kg)
+
+    [[frame_fault]]                 # frame faults of the sensor nodes (on a bus: ladder run's bus run, ladder hil)
+    message = "TipGyro"             # HandLever | AngleEncoder | StrainGauge | TipGyro | LengthLoad
+    kind = "silent"                 # crc | dlc | repeat | skip | silent (can_io.nodes.plant.FrameFault)
+    start_s = 2.0
+    end_s = 2.3                     # default: to the end of the run
+
 A mistake (unknown key, wrong type, value out of range) raises ``ConfigError`` naming
 the file, the key and the allowed range. :func:`scenario_text` writes a Scenario as such a
 file (the campaign report's worst cases: ``ladder run --scenario FILE`` reruns one).
@@ -46,21 +64,29 @@ import math
 import tomllib
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, file_problem, load_toml, prefixed, validate
 from plant_emulator.lever import LEVER_SCHEMA, NAMED_PROFILES, LeverProfile, lever_profile_from_config, named_profile
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
+from plant_emulator.sensor_faults import FAULT_KINDS, SensorFault
+from plant_emulator.sensors import CHANNELS
 from tools.argtypes import MAX_SEED
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
-from tools.core.scenario import Scenario, with_changes
+from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario, with_changes
 from tools.errors import UserError
+
+if TYPE_CHECKING:  # the loop without a bus imports no bus
+    from can_io.nodes.plant import FrameFault
 
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
     """The scenario file's schema; length and payload ranges come from ``params``."""
+    from can_io.contract import INPUT_NAMES
+    from can_io.nodes.plant import FAULT_KINDS as FRAME_FAULT_KINDS  # the bus's names: only when a file is read
+
     beam, actuator = params.beam, params.actuator
     length = Field(float, min=beam.length_min_m, max=beam.length_max_m)
     payload = Field(float, min=0.0, max=beam.payload_max_kg)
@@ -73,8 +99,8 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "mode": Field(str, choices=MODES),
         "observer": Field(str, choices=OBSERVER_VARIANTS),
         "seed": Field(int, min=0, max=MAX_SEED),
-        "stiffness_factor": Field(float, min=0.5, max=2.0),
-        "mass_factor": Field(float, min=0.5, max=2.0),
+        **{name: Field(float, min=low, max=high) for name, (low, high) in FACTOR_RANGES.items()},
+        "gyro_bias_rad_s": Field(float, min=-MAX_GYRO_BIAS_RAD_S, max=MAX_GYRO_BIAS_RAD_S),
         "duration_s": Field(float, min=0.0, max=MAX_DURATION_S, exclusive_min=True),
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
@@ -89,6 +115,19 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "load_step": Field(list, min=0, max=1000, item={
             "at_s": time,
             "payload_kg": Field(float, min=0.0, max=beam.payload_max_kg, required=True),
+        }),
+        "sensor_fault": Field(list, min=0, max=1000, item={
+            "sensor": Field(str, choices=CHANNELS, required=True),
+            "kind": Field(str, choices=FAULT_KINDS, required=True),
+            "start_s": time,
+            "end_s": Field(float, min=0.0),
+            "value": Field(float, min=-1e6, max=1e6, default=0.0),
+        }),
+        "frame_fault": Field(list, min=0, max=1000, item={
+            "message": Field(str, choices=INPUT_NAMES, required=True),
+            "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
+            "start_s": time,
+            "end_s": Field(float, min=0.0),
         }),
         "telescope": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -156,6 +195,14 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         disturbances.append(LoadStep(_us(step["at_s"]), step["payload_kg"]))
     for move in values.get("telescope") or ():
         disturbances.append(Telescope(_us(move["start_s"]), move["target_length_m"], move["rate_m_s"]))
+    faults = []
+    for index, fault in enumerate(values.get("sensor_fault") or ()):
+        try:
+            faults.append(SensorFault(fault["sensor"], fault["kind"], fault["start_s"],
+                                      math.inf if fault["end_s"] is None else fault["end_s"], fault["value"]))
+        except ValueError as error:
+            raise ConfigError(f"{path}: sensor_fault[{index}]: {error}") from None
+    frame_faults = _frame_faults(values.get("frame_fault") or (), path)
     defaults = Scenario()
     scenario = Scenario(
         length_m=_given(values, "length_m", defaults.length_m),
@@ -168,12 +215,33 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         disturbances=tuple(disturbances),
         stiffness_factor=_given(values, "stiffness_factor", defaults.stiffness_factor),
         mass_factor=_given(values, "mass_factor", defaults.mass_factor),
+        damping_factor=_given(values, "damping_factor", defaults.damping_factor),
+        noise_factor=_given(values, "noise_factor", defaults.noise_factor),
+        strain_scale=_given(values, "strain_scale", defaults.strain_scale),
+        gyro_scale=_given(values, "gyro_scale", defaults.gyro_scale),
+        gyro_bias_rad_s=_given(values, "gyro_bias_rad_s", defaults.gyro_bias_rad_s),
+        sensor_faults=tuple(faults),
+        faults=frame_faults,
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
         tables=_given(values, "tables", defaults.tables),
     )
     return _given(values, "name", path.stem), scenario
+
+
+def _frame_faults(items, path: Path) -> tuple:
+    """The FrameFaults of the checked ``[[frame_fault]]`` tables; ConfigError for an end before the start."""
+    from can_io.nodes.plant import FrameFault
+
+    faults = []
+    for index, item in enumerate(items):
+        end = item["end_s"]
+        if end is not None and end <= item["start_s"]:
+            raise ConfigError(f"{path}: frame_fault[{index}].end_s = {end:g} must be after start_s = "
+                              f"{item['start_s']:g}")
+        faults.append(FrameFault(item["message"], item["kind"], _us(item["start_s"]), None if end is None else _us(end)))
+    return tuple(faults)
 
 
 def _given(values: dict, key: str, default):
@@ -251,6 +319,28 @@ def _disturbance_lines(disturbances: tuple[Disturbance, ...]) -> list[str]:
     return lines
 
 
+def _frame_fault_lines(faults: tuple[FrameFault, ...]) -> list[str]:
+    """One ``[[frame_fault]]`` table a frame fault of the sensor nodes, in order."""
+    lines: list[str] = []
+    for fault in faults:
+        lines += ["[[frame_fault]]", f"message = {_toml_value(fault.message)}", f"kind = {_toml_value(fault.kind)}",
+                  f"start_s = {_toml_value(_seconds(fault.start_us))}"]
+        if fault.end_us is not None:
+            lines.append(f"end_s = {_toml_value(_seconds(fault.end_us))}")
+    return lines
+
+
+def _sensor_fault_lines(faults: tuple[SensorFault, ...]) -> list[str]:
+    """One ``[[sensor_fault]]`` table a sensor fault, in order (end_s left out: to the end)."""
+    lines: list[str] = []
+    for fault in faults:
+        lines += ["[[sensor_fault]]", f"sensor = {_toml_value(fault.sensor)}", f"kind = {_toml_value(fault.kind)}",
+                  f"start_s = {_toml_value(float(fault.start_s))}", f"value = {_toml_value(float(fault.value))}"]
+        if math.isfinite(fault.end_s):
+            lines.append(f"end_s = {_toml_value(float(fault.end_s))}")
+    return lines
+
+
 #: how each Scenario field is written, in the file's order (top-level keys before tables);
 #: a new scenario-file key is one line here
 _WRITERS: dict[str, Callable[[Any], list[str]]] = {
@@ -262,15 +352,22 @@ _WRITERS: dict[str, Callable[[Any], list[str]]] = {
     "seed": _scalar("seed", int),
     "stiffness_factor": _scalar("stiffness_factor", float),
     "mass_factor": _scalar("mass_factor", float),
+    "damping_factor": _scalar("damping_factor", float),
+    "noise_factor": _scalar("noise_factor", float),
+    "strain_scale": _scalar("strain_scale", float),
+    "gyro_scale": _scalar("gyro_scale", float),
+    "gyro_bias_rad_s": _scalar("gyro_bias_rad_s", float),
     "duration_s": _scalar("duration_s", float),
     "start_angle_deg": _scalar("start_angle_deg", float),
     "params_path": _scalar("params", str),  # absolute: the file reruns from any folder
     "tables": _scalar("tables", str),
     "lever": _lever_lines,
     "disturbances": _disturbance_lines,
+    "faults": _frame_fault_lines,
+    "sensor_faults": _sensor_fault_lines,
 }
 #: the Scenario fields no scenario file sets (design-study and bus options): written only at their defaults
-NOT_IN_FILES = frozenset({"fixed_k3", "latency_us", "timing", "jitter_us", "faults", "injected",
+NOT_IN_FILES = frozenset({"fixed_k3", "latency_us", "timing", "jitter_us", "injected",
                           "ecu_output_delay_us", "bit_timing"})
 
 
