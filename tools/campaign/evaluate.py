@@ -114,7 +114,7 @@ def evaluate(run: Run) -> Row:
                                *acceptance.bus_figures(move, bus)]]
     except (UserError, ValueError) as problem:  # the scenario refused, or a figure that cannot be taken
         error = str(problem)
-        rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in _figure_template(scenario.observer)]
+        rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in figure_template(scenario.observer)]
     row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
     row.update((figure_row.figure.key, float(figure_row.figure.value)) for figure_row in rows)
     skipped = tuple(f"{name}." for name in ("push", "observer", "spectrum") if name not in chosen)
@@ -142,7 +142,7 @@ def _verdict(status: str, failed_to_run: bool, not_run: bool) -> bool | None:
 
 
 @functools.lru_cache(maxsize=2)
-def _figure_template(observer_variant: str) -> tuple[Figure, ...]:
+def figure_template(observer_variant: str) -> tuple[Figure, ...]:
     """The figures of a run that measured nothing: the same ids, every value NaN (a run that failed)."""
     from tools.run import acceptance, experiments
 

@@ -20,8 +20,6 @@ atomically; ``OUT/worst`` is replaced as a whole.
 """
 from __future__ import annotations
 
-import collections
-import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -134,29 +132,14 @@ def _verdict(value: Any) -> bool | None:
     return None if value is None else bool(value)
 
 
-def _unmeasured(kind: type) -> Any:
-    """An instance of one of ``tools.run.experiments``' figure dataclasses with nothing
-    measured: every number NaN, every table of numbers NaN for any key."""
-    values: dict[str, Any] = {}
-    for field in dataclasses.fields(kind):
-        annotation = str(field.type)
-        values[field.name] = (collections.defaultdict(lambda: math.nan) if annotation.startswith("dict") else
-                              np.full(2, math.nan) if "ndarray" in annotation else
-                              [(math.nan, math.nan)] * 2 if annotation.startswith("list") else
-                              (math.nan, math.nan) if annotation.startswith("tuple") else math.nan)
-    return kind(**values)
-
-
 def figure_catalogue() -> dict[str, Figure]:
-    """Every figure of ``ladder run`` by id, with its label, unit and bound: those of
-    ``acceptance.run_figures`` (the one definition) for a run with nothing measured. A
-    bound relative to another figure of the run (the strain ratio's) has a NaN limit."""
-    from tools.run.acceptance import run_figures
-    from tools.run.experiments import MoveFigures, PushFigures, SpectrumFigures
+    """Every figure of a campaign's row by id, with its label, unit and bound: those of
+    ``acceptance.run_figures`` and ``bus_figures`` (the one definition) for a run with nothing
+    measured (``evaluate.figure_template``). A bound relative to another figure of the run (the
+    strain ratio's) has a NaN limit."""
+    from tools.campaign.evaluate import figure_template
 
-    figures = run_figures(_unmeasured(MoveFigures), _unmeasured(PushFigures), None, _unmeasured(SpectrumFigures),
-                          "mimo")
-    return {figure.key: figure for figure in figures}
+    return {figure.key: figure for figure in figure_template("mimo")}
 
 
 def margin(value: float, bound: Bound | None) -> float:
