@@ -262,9 +262,11 @@ def command(case: WorstCase) -> str:
 
 
 def _inputs_text(results: Results, position: int) -> str:
+    """The row's inputs that vary over the campaign (the others are the same in every row)."""
     row = results.rows[position]
+    varying = [name for name in results.inputs if len({other[name] for other in results.rows}) > 1] or results.inputs
     return " ".join(f"{name}={row[name]:g}" if isinstance(row[name], float) else f"{name}={row[name]}"
-                    for name in results.inputs)
+                    for name in varying)
 
 
 def _case_text(results: Results, case: WorstCase, catalogue: Mapping[str, Figure]) -> str:
@@ -418,7 +420,9 @@ def pass_maps_png(maps: Sequence[PassMap]) -> bytes:
 def histograms_png(results: Results, catalogue: Mapping[str, Figure]) -> bytes:
     """One panel per bounded figure: its values where the bound is defined and where not
     (stacked), the bound as a dashed line (ratios in %)."""
-    names = list(results.bounded)
+    names = [name for name in results.bounded if np.isfinite(results.values[name]).any()]  # measured somewhere
+    if not names:
+        names = list(results.bounded)[:1]
     across = min(2, len(names))
     down = math.ceil(len(names) / across)
     figure, axes = plt.subplots(down, across, figsize=(5.0 * across, 2.8 * down), squeeze=False, layout="constrained")
@@ -443,7 +447,8 @@ def histograms_png(results: Results, catalogue: Mapping[str, Figure]) -> bytes:
                         fontsize=8)
         axis.set_ylabel("runs")
         axis.grid(True, alpha=GRID_ALPHA)
-        axis.legend(fontsize=7)
+        if axis.get_legend_handles_labels()[0]:
+            axis.legend(fontsize=7)
     for axis in list(axes.flat)[len(names):]:
         axis.set_visible(False)
     figure.suptitle("Histograms of the bounded figures")
