@@ -305,6 +305,12 @@ class Plant:
         return np.array(self._state)
 
     @property
+    def state_list(self) -> list[float]:
+        """[phi, dphi, v_0.., dv_0..] as a list of floats, a copy (a closed loop records
+        it every cycle: cheaper than the array of ``state``)."""
+        return self._state.copy()
+
+    @property
     def command(self) -> float:
         return self._command
 

@@ -6,14 +6,9 @@ process by (A, B, sub-step length in us).
 """
 from __future__ import annotations
 
-import functools
-from collections.abc import Callable, Sequence
-
 import numpy as np
 
 DISCRETIZATION_CACHE_SIZE = 512
-#: x(t + dt) from (x, r, F_tip): the ZOH step of one sub-step length and modal set
-ZohStep = Callable[[Sequence[float], float, float], list[float]]
 #: ZOH steps of all plants by (A, B, sub-step length in us), at most DISCRETIZATION_CACHE_SIZE:
 #: a plant built again (the same run repeated, uncontrolled then controlled) finds its steps
 _SHARED_STEPS: dict[tuple[bytes, bytes, int], ZohStep] = {}
@@ -28,7 +23,7 @@ def shared_zoh_step(matrices: tuple[np.ndarray, np.ndarray], dt_us: int) -> ZohS
     if step is None:
         if len(_SHARED_STEPS) >= DISCRETIZATION_CACHE_SIZE:
             _SHARED_STEPS.clear()
-        step = _SHARED_STEPS[key] = zoh_step(zoh_discretization(matrices, dt_us * 1e-6))
+        step = _SHARED_STEPS[key] = ZohStep(zoh_discretization(matrices, dt_us * 1e-6).tolist())
     return step
 
 
@@ -39,33 +34,44 @@ def zoh_discretization(matrices: tuple[np.ndarray, np.ndarray], dt_s: float) -> 
     augmented = np.zeros((states + inputs, states + inputs))
     augmented[:states, :states] = a
     augmented[:states, states:] = b
-    import scipy.linalg  # only when a plant is built: not paid by verbs that never simulate
+    import scipy.linalg  # type: ignore[import-untyped]  # only when a plant is built: not paid by verbs that never simulate
 
     return scipy.linalg.expm(augmented * dt_s)[:states]
 
 
-def zoh_step(matrix: np.ndarray) -> ZohStep:
-    """The step x -> Ad x + Bd [r, F_tip] of ``matrix`` = [Ad | Bd] as a function of
-    (state, rate, force) that returns the new state as a list: the compiled function of
-    the matrix's pattern of nonzero entries (:func:`_compiled_step`) bound to its entries."""
-    rows = matrix.tolist()
-    pattern = tuple(tuple(entry != 0.0 for entry in row) for row in rows)
-    return functools.partial(_compiled_step(pattern), tuple(entry for row in rows for entry in row if entry != 0.0))
+class ZohStep:
+    """The step x -> Ad x + Bd [r, F_tip] of ``matrix`` = [Ad | Bd] (a list of rows of
+    floats): ``step(state, rate, force)`` returns the new state as a list.
 
+    Each row is summed over its nonzero entries only (exact zeros left out), left to
+    right from the first: ``c0 * x0 + c1 * x1 + ...`` in that order, so the result is the
+    same to the bit whichever build runs (mypyc compiles it to C doubles, the same IEEE
+    operations in the same order); a row without a nonzero entry gives 0.0.
+    """
 
-@functools.lru_cache(maxsize=64)
-def _compiled_step(pattern: tuple[tuple[bool, ...], ...]) -> Callable[..., list[float]]:
-    """``step(entries, state, rate, force)`` for the nonzero ``entries`` (row by row) of a
-    matrix with this pattern, as plain float arithmetic (exact zeros left out). Compiled
-    once per pattern: every sub-step length and modal set of a plant shares it."""
-    states = len(pattern)
-    names = [*(f"x{i}" for i in range(states)), "rate", "force"]
-    count = sum(map(sum, pattern))
-    entries = iter(range(count))
-    sums = [" + ".join(f"c{next(entries)} * {name}" for present, name in zip(row, names) if present) or "0.0"
-            for row in pattern]
-    source = (f"def step(c, x, rate, force):\n    {''.join(f'c{i}, ' for i in range(count))}= c\n"
-              f"    {''.join(f'{name}, ' for name in names[:states])}= x\n    return [{', '.join(sums)}]\n")
-    namespace: dict[str, Callable[..., list[float]]] = {}
-    exec(compile(source, "<plant_emulator.plant zoh_step>", "exec"), namespace)
-    return namespace["step"]
+    def __init__(self, matrix: list[list[float]]) -> None:
+        self._columns: list[int] = []  # of the nonzero entries, row by row: state 0.., then rate, force
+        self._entries: list[float] = []
+        self._ends: list[int] = []  # per row: one past its last entry in _columns/_entries
+        for row in matrix:
+            for column, entry in enumerate(row):
+                if entry != 0.0:
+                    self._columns.append(column)
+                    self._entries.append(entry)
+            self._ends.append(len(self._entries))
+
+    def __call__(self, state: list[float], rate: float, force: float) -> list[float]:
+        operands = [*state, rate, force]
+        columns, entries = self._columns, self._entries
+        result: list[float] = []
+        first = 0
+        for end in self._ends:
+            if first == end:
+                result.append(0.0)
+                continue
+            total = entries[first] * operands[columns[first]]
+            for index in range(first + 1, end):
+                total = total + entries[index] * operands[columns[index]]
+            result.append(total)
+            first = end
+        return result

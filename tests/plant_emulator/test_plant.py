@@ -253,3 +253,34 @@ def test_paper_profile_on_the_bare_valve_moves_the_ladder_by_the_lever_integral_
         plant.advance(10_000)
     rate_deg_s = math.degrees(min(PARAMS.actuator.gain_rad_s(math.radians(68.5)), RATE_MAX))  # mid-move
     assert math.degrees(plant.phi) - 65.0 == pytest.approx(integral_s * rate_deg_s, rel=0.02)
+
+
+def test_a_zoh_step_sums_each_row_over_its_nonzero_entries_left_to_right():
+    """[Ad | Bd] x: the same value to the bit as the row's products summed in column order
+    (exact zeros left out, so whichever build runs gives these doubles), a row without a
+    nonzero entry 0.0; the product of numpy to rounding."""
+    rng = np.random.default_rng(5)
+    matrix = rng.standard_normal((5, 7)) * (rng.random((5, 7)) < 0.6)
+    matrix[2] = 0.0
+    state, rate, force = rng.standard_normal(5).tolist(), 0.3, -120.0
+    operands = [*state, rate, force]
+    result = zoh_module.ZohStep(matrix.tolist())(state, rate, force)
+    expected = []
+    for row in matrix.tolist():
+        terms = [entry * operand for entry, operand in zip(row, operands) if entry != 0.0]
+        total = terms[0] if terms else 0.0
+        for term in terms[1:]:
+            total = total + term
+        expected.append(total)
+    assert result == expected and result[2] == 0.0
+    np.testing.assert_allclose(result, matrix @ np.array(operands), rtol=1e-12, atol=1e-12)
+
+
+def test_the_state_list_is_a_copy_of_the_state():
+    plant = Plant(PARAMS, 40.0, 100.0, 50.0)
+    plant.set_command(0.5)
+    plant.advance(250_000)
+    listed = plant.state_list
+    assert listed == plant.state.tolist() and all(type(value) is float for value in listed)
+    listed[0] = 99.0
+    assert plant.phi != 99.0
