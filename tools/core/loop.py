@@ -113,7 +113,7 @@ def run_loop(scenario: Scenario, controller: LoopController) -> RunResult:
         lever = profile.at(k * TS_US)
         readings = sample(plant)
         u = controller.step(k, lever, readings)
-        append((lever.position, lever.deadman, readings.angle_rad, readings.gyro_rad_s, plant.state))
+        append((lever.position, lever.deadman, readings.angle_rad, readings.gyro_rad_s, plant.state_list))
         plant.advance(latency)
         plant.set_command(u)
         plant.advance(rest)
@@ -175,8 +175,10 @@ class FixedLoop:
 
     def step(self, k: int, lever: LeverState, readings: SensorReadings) -> float:
         raw = readings.raw
-        inputs = cycle.make_inputs(lever.raw_position, 1 if lever.deadman else 0, raw["angle"], raw["strain"],
-                                   raw["gyro"], raw["length"], raw["load"])
+        # the raw words of the lever and the sensors (saturated to RAW_RANGES, the inputs' words): no
+        # make_inputs check to fail; every frame fresh
+        inputs = Inputs(lever.raw_position, 1 if lever.deadman else 0, raw["angle"], raw["strain"], raw["gyro"],
+                        raw["length"], raw["load"], 1, 1, 1, 1, 1)
         if self._tamper is not None:
             inputs = self._tamper(k, inputs)
         self._state, out = cycle.step(self._state, inputs)

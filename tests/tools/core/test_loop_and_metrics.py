@@ -10,7 +10,10 @@ from plant_emulator.lever import LeverPoint, LeverProfile
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.core import metrics
 from tools.errors import UserError
-from tools.core.loop import simulate
+from firmware_ref.fixed import cycle
+from firmware_ref.fixed.qformats import INPUTS
+from plant_emulator.sensors import RAW_RANGES
+from tools.core.loop import simulate, simulate_fixed
 from tools.core.scenario import Scenario, with_changes
 
 SHORT = Scenario(length_m=30.0, payload_kg=100.0, lever="raise_full", duration_s=3.0)
@@ -25,6 +28,19 @@ def test_result_has_one_entry_per_cycle_in_si_units():
     assert r.angle[0] == pytest.approx(math.radians(30.0), abs=1e-7)
     assert r.period0_s == pytest.approx(1 / r.freq_hz[0])
     assert r.deadman.dtype == bool and r.reference_at_rest.dtype == bool
+
+
+def test_the_fixed_loop_passes_the_inputs_make_inputs_would_accept():
+    """FixedLoop builds the cycle's Inputs without make_inputs' check: the sensors and the
+    lever saturate to RAW_RANGES, the words of the inputs, so each cycle's inputs are the
+    ones make_inputs makes (and accepts) from the same integers, every frame fresh."""
+    assert {name: entry.word_range for entry in INPUTS for name in RAW_RANGES if entry.name == name} == RAW_RANGES
+    seen: list[cycle.Inputs] = []
+    simulate_fixed(SHORT, tamper=lambda k, inputs: seen.append(inputs) or inputs)
+    assert len(seen) == 300 and len({inputs.length for inputs in seen}) > 1
+    for inputs in seen:
+        assert inputs == cycle.make_inputs(*inputs[:7])
+        assert all(type(value) is int for value in inputs)
 
 
 def test_the_plant_gets_the_command_one_latency_after_the_sample():
