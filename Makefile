@@ -13,12 +13,12 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test,native]'
 	touch $(STAMP)
 
-# The fixed-point cycle and can_io's lock-step hot path compiled by mypyc from their sources
+# The fixed-point cycle, the plant emulator's hot path and can_io's lock-step hot path compiled by mypyc from their sources
 # into build/native (tools/native/build.py, one manifest per package); a package runs its
 # sources instead whenever its build does not match them. The build's inputs come from the
 # group declarations (tools/native/groups.py) and the modules' imports.
 NATIVE_SOURCES := $(shell LADDER_INTERPRETED=1 $(PYTHON) -m tools.native.build --sources)
-NATIVE := build/native/firmware_ref/fixed/native.json build/native/can_io/native.json
+NATIVE := build/native/firmware_ref/fixed/native.json build/native/plant_emulator/native.json build/native/can_io/native.json
 $(NATIVE) &: $(STAMP) $(NATIVE_SOURCES)
 	LADDER_INTERPRETED=1 $(BIN)/python -m tools.native.build
 
