@@ -53,7 +53,7 @@ class Plant:
         angle_deg: float,
         seed: int = 0,
         *,
-        max_substep_us: int = DEFAULT_MAX_SUBSTEP_US,
+        max_substep_us: object = DEFAULT_MAX_SUBSTEP_US,
         length_quantum_m: float = DEFAULT_LENGTH_QUANTUM_M,
     ) -> None:
         self.params = params
@@ -75,7 +75,7 @@ class Plant:
         self._lever_arm_m = actuator.cylinder_lever_arm_m
         reference = math.radians(actuator.reference_angle_deg)
         self._cylinder_speed = actuator.gain_rad_s(reference) * actuator.cylinder_lever_arm_m(reference)
-        self._max_substep_us = max_substep_us
+        self._max_substep_us: int = max_substep_us
         self._length_quantum_m = length_quantum_m
 
         self._t_us = 0
@@ -130,8 +130,8 @@ class Plant:
         self._add_boundary(start_us)
 
     # -- time ---------------------------------------------------------------------------
-    def advance(self, dt_us: int) -> None:
-        """Integrate ``dt_us`` microseconds (an int >= 0) with the held command.
+    def advance(self, dt_us: object) -> None:
+        """Integrate ``dt_us`` microseconds (an int >= 0, else ValueError) with the held command.
 
         Sub-steps end at most every ``max_substep_us`` and at every boundary; over each the
         commanded rate (k_A, flow limit, stop) and the tip force are held and the ZOH step

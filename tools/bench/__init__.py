@@ -16,9 +16,14 @@ machine compare figures as ratios from the same run. Timings use :func:`timings`
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
+import subprocess
+import sys
 import time
 from collections.abc import Callable
+from typing import Any
 
 from tools import argtypes, progress
 from tools.commands import CommandTable, add_commands, load_command
@@ -26,8 +31,8 @@ from tools.commands import CommandTable, add_commands, load_command
 #: name -> (module, one-line help); each module prints its own figures.
 BENCHMARKS: CommandTable = {
     "cli": ("tools.bench.cli", "start-up of `ladder --help` and `ladder VERB --help`, CPU s above `python -c pass`"),
-    "loop": ("tools.bench.loop", "plant + design controller, simulated s per wall s"),
-    "plant": ("tools.bench.plant", "plant emulator + sensors, us per 10 ms cycle; beam modal sets"),
+    "loop": ("tools.bench.loop", "plant + fixed-point cycle / design controller, x real time (compiled, interpreted)"),
+    "plant": ("tools.bench.plant", "plant emulator + sensors, us per 10 ms cycle (compiled, interpreted); beam modal sets"),
     "ops": ("tools.bench.ops", "fixed-point operators, ns per call"),
     "fixed-cycle": ("tools.bench.fixed_cycle", "fixed-point cycle in Python (the imported build), cycles/s"),
     "cycle": ("tools.bench.cycle", "fixed-point cycle: Python (compiled, interpreted) and the C twin, cycles/s"),
@@ -59,6 +64,18 @@ def median_of(repeats: int, action: Callable[[], object]) -> float:
 def best_rate(count: int, repeats: int, action: Callable[[], object]) -> float:
     """``count`` (frames, cycles, ...) per second of the fastest of ``repeats`` calls of ``action``."""
     return count / min(timings(repeats, action))
+
+
+def interpreted_json(name: str, *options: str) -> Any:
+    """The figures of ``python -m tools.bench NAME OPTIONS --json`` (its last line of output, JSON)
+    run on the interpreted sources: a subprocess with LADDER_INTERPRETED=1 (one process
+    imports one build), for a benchmark to print beside those of the compiled build."""
+    from tools.native.select import ENVIRONMENT_SWITCH
+
+    result = subprocess.run([sys.executable, "-m", "tools.bench", name, *options, "--json"],
+                            env={**os.environ, ENVIRONMENT_SWITCH: "1"}, capture_output=True, text=True, check=True,
+                            timeout=1200)
+    return json.loads(result.stdout.splitlines()[-1])
 
 
 #: a ``type=`` function for a repeat or size count: a whole number >= 1

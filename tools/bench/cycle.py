@@ -21,20 +21,16 @@ with the schedule interpolated every cycle (judged on -O2, the firmware's build;
 from __future__ import annotations
 
 import argparse
-import json
-import os
 import statistics
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
 import firmware_ref
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs
-from tools.bench import add_repeats
+from tools.bench import add_repeats, interpreted_json
 from tools.native.groups import FIXED
-from tools.native.select import ENVIRONMENT_SWITCH
 from tools.bench.fixed_cycle import BUS_STREAM, cycles_per_second, input_streams
 from tools.vectors.controller import SPEC
 from tools.vectors.format import format_row
@@ -64,12 +60,8 @@ def c_cycles_per_second(executable: Path, inputs: list[Inputs], repeats: int) ->
 
 
 def interpreted_cycles_per_second(repeats: int) -> dict[str, float]:
-    """Median cycles per second per stream of the interpreted sources (LADDER_INTERPRETED=1,
-    in a subprocess: one process imports one build)."""
-    result = subprocess.run([sys.executable, "-m", "tools.bench", "fixed-cycle", "--repeats", str(repeats), "--duration",
-                             repr(DURATION_S), "--json"], env={**os.environ, ENVIRONMENT_SWITCH: "1"},
-                            capture_output=True, text=True, check=True, timeout=1200)
-    return json.loads(result.stdout.splitlines()[-1])
+    """Median cycles per second per stream of the interpreted sources (``interpreted_json``)."""
+    return interpreted_json("fixed-cycle", "--repeats", str(repeats), "--duration", repr(DURATION_S))
 
 
 def bench_c_cycle(repeats: int = 7, c_repeats: int = 31) -> dict[str, dict[str, float]]:

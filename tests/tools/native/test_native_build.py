@@ -104,6 +104,7 @@ def test_the_imports_found_are_the_project_modules_a_source_names(tmp_path: Path
 def test_the_manifest_hashes_every_project_module_the_compiled_code_imports(group: generic.CompiledGroup) -> None:
     """Their types and Final constants are compiled in: a change must make the build stale."""
     expected = {"firmware_ref.fixed": {"firmware_ref/fixed/qformats.py", "firmware_ref/generated/fixed_schedule.py"},
+                "plant_emulator": {"plant_emulator/params.py", "plant_emulator/beam.py", "plant_emulator/disturbances.py"},
                 "can_io": {"firmware_ref/period.py", "firmware_ref/fixed/ops.py", "plant_emulator/plant.py"}}
     assert expected[group.package] <= set(group.type_sources)
     assert not {group.source_path(module).relative_to(group.root).as_posix()
