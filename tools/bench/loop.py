@@ -73,7 +73,7 @@ def bench_realtime(repeats: int = 5) -> dict[str, dict[str, float]]:
     compiled = any(group.implementation == "compiled" for group in GROUPS.values())
     interpreted = interpreted_json("loop", "--repeats", str(repeats)) if compiled else {}
     print(f"builds: {describe_builds()}")
-    for label, row in figures.items():
+    for label, row in list(figures.items()):
         print(f"closed loop, plant + {label} controller (paper scenario, {row['simulated_s']:g} s simulated): "
               f"{row['wall']:.0f}x real time (median of {repeats}; min {row['min']:.0f}x, max {row['max']:.0f}x), "
               f"{row['cpu']:.0f}x per CPU second")
