@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
-from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from can_io.nodes.plant import FrameFault
@@ -26,7 +25,7 @@ from plant_emulator.disturbances import Disturbance, LoadStep, TipForce
 from plant_emulator.sensor_faults import SensorFault
 from tools.campaign.runs import Run
 from tools.campaign.spec import FAULT_TO_THE_END_S, NO_FAULT
-from tools.core.loop import RunResult, simulate, simulate_fixed
+from tools.core.loop import SIMULATORS
 from tools.core.scenario import Scenario
 from tools.errors import UserError
 from tools.run.table import Figure
@@ -39,18 +38,6 @@ GUST_DURATION_S = 1.0
 LOAD_STEP_AT_S = 2.0
 
 
-def simulate_c(scenario: Scenario) -> RunResult:
-    """The loop without a bus with the C twin's cycle (tools/core/c_cycle.py, built on first use; the
-    committed tables only: UserError otherwise)."""
-    from tools.core.nodes import c_twin
-    from tools.core.scenario import fixed_calibration
-
-    return simulate_fixed(scenario, implementation=c_twin(fixed_calibration(scenario)))
-
-
-#: the closed loop of each controller of a campaign
-SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed,
-                                                             "c": simulate_c}
 _ROOT = Path(__file__).resolve().parents[2]
 #: the packages whose code decides a run's figures, hashed into its provenance
 CODE_FOLDERS = ("firmware_ref", "plant_emulator", "tools/core", "tools/run", "tools/campaign")

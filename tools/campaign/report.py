@@ -227,6 +227,8 @@ class WorstCase:
     passed: bool
     worst: bool
     scenario_file: Path
+    #: the run's controller (``ladder run --controller``; design when the row names none)
+    controller: str = "design"
 
 
 def worst_cases(results: Results, catalogue: Mapping[str, Figure], out: Path) -> list[WorstCase]:
@@ -252,13 +254,15 @@ def worst_cases(results: Results, catalogue: Mapping[str, Figure], out: Path) ->
             cases.append(WorstCase(name, position, float(values[position]),
                                    margin(float(values[position]), figure.bound if figure is not None else None),
                                    verdicts[position] is True, rank == 0,
-                                   out / WORST_FOLDER / f"{name}-{key[:KEY_DIGITS]}.toml"))
+                                   out / WORST_FOLDER / f"{name}-{key[:KEY_DIGITS]}.toml",
+                                   str(results.rows[position].get("controller", "design"))))
     return cases
 
 
 def command(case: WorstCase) -> str:
     """The one command that reproduces a worst case."""
-    return f"ladder run --scenario {case.scenario_file}"
+    words = f"ladder run --scenario {case.scenario_file}"
+    return words if case.controller == "design" else f"{words} --controller {case.controller}"
 
 
 def _inputs_text(results: Results, position: int) -> str:

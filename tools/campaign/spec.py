@@ -30,7 +30,7 @@ from plant_emulator.config import ConfigError, Field, flatten, validate
 from plant_emulator.params import load_params
 from tools.argtypes import MAX_SEED
 from tools.campaign.runs import Campaign, Run, Scalar
-from tools.core import MAX_DURATION_S
+from tools.core import LOOP_CONTROLLERS, MAX_DURATION_S
 from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario
 from tools.core.scenario_file import scenario_schema
 
@@ -39,8 +39,6 @@ MAX_RUNS = 1_000_000
 #: the experiments of ``ladder run`` a campaign may do (tools.run.experiments), and its default
 EXPERIMENTS = ("move", "push", "observer", "spectrum")
 DEFAULT_EXPERIMENTS = ("move", "push", "observer")
-#: the campaign's controllers: the design model, the fixed-point cycle, its C twin
-CONTROLLERS = ("fixed", "design", "c")
 #: the lever moves a campaign may run (each with a stop, after which the residual is taken)
 LEVERS = ("paper_raise_65_71", "paper_lower_71_65", "raise_full", "lower_full")
 #: the fault of a run without one
@@ -90,7 +88,7 @@ def axes() -> dict[str, Axis]:
                              lambda value: f"load step {value:+g} kg"),
         "lever": Axis(Field(str, choices=LEVERS, default=paper.lever), _named("lever")),
         "observer": Axis(Field(str, choices=OBSERVER_VARIANTS, default=paper.observer), _named("observer")),
-        "controller": Axis(Field(str, choices=CONTROLLERS, default=paper.controller), _named("controller")),
+        "controller": Axis(Field(str, choices=LOOP_CONTROLLERS, default=paper.controller), _named("controller")),
         "fault": Axis(Field(str, default=NO_FAULT), _named("fault")),
         "bus_fault": Axis(Field(str, default=NO_FAULT), _named("bus fault")),
     }

@@ -25,5 +25,7 @@ TABLES: tuple[Tables, ...] = ("params", "committed")
 #: design controller
 ControllerKind = Literal["fixed", "c", "c-ecu", "design"]
 CONTROLLER_KINDS: tuple[ControllerKind, ...] = ("fixed", "c", "c-ecu", "design")
+#: the controllers of the loop without a bus (tools.core.loop.SIMULATORS): the C ECU node needs a bus
+LOOP_CONTROLLERS: tuple[ControllerKind, ...] = ("design", "fixed", "c")
 #: the longest run a scenario or a command line may ask for (s): a day of soak test
 MAX_DURATION_S = 24 * 3600.0

@@ -13,7 +13,7 @@ with one entry per cycle (truth and controller signals at t_k, SI units).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -231,3 +231,18 @@ def simulate_fixed(scenario: Scenario, tamper: Callable[[int, Inputs], Inputs] |
     result = run_loop(scenario, FixedLoop(scenario, tamper, observe, implementation))
     assert isinstance(result, FixedRunResult)
     return result
+
+
+def simulate_c(scenario: Scenario) -> FixedRunResult:
+    """Run ``scenario`` with the C twin's cycle (tools/core/c_cycle.py, built on first use) in place
+    of the Python fixed-point cycle: bit-identical results; the committed tables only (UserError
+    otherwise)."""
+    from tools.core.nodes import c_twin  # gcc and ctypes: only for this controller
+
+    return simulate_fixed(scenario, implementation=c_twin(fixed_calibration(scenario)))
+
+
+#: the loop without a bus of each controller (tools.core.LOOP_CONTROLLERS): ``ladder run --controller``,
+#: a campaign's ``controller`` axis
+SIMULATORS: Mapping[str, Callable[[Scenario], RunResult]] = {"design": simulate, "fixed": simulate_fixed,
+                                                             "c": simulate_c}

@@ -23,7 +23,7 @@ from pathlib import Path
 from can_io.files import check_output_location, staged_folder, write_file, write_files
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from tools import argtypes, progress
-from tools.core import TABLES
+from tools.core import LOOP_CONTROLLERS, TABLES
 from tools.errors import UserError
 
 METRICS_NAME = "metrics.json"
@@ -39,6 +39,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--payload", type=float, metavar="KG", help="cage payload in kg, 0..300 (default 300)")
     argtypes.add_profile_argument(parser)
     parser.add_argument("--observer", choices=OBSERVER_VARIANTS, help="disturbance observer variant (default mimo)")
+    parser.add_argument("--controller", choices=LOOP_CONTROLLERS,
+                        help="the controller of the experiments without a bus: the design model (default), the "
+                             "fixed-point cycle or its C twin (a campaign's worst case names its own); the run over "
+                             "the CAN bus is always the fixed-point ECU node")
     parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
     parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
     parser.add_argument("--tables", choices=TABLES,
@@ -69,8 +73,8 @@ def _scenario(args: argparse.Namespace):
     scenario = with_options(base, options, args.params, args.tables)
     changed = [f"{option} {value:g}" if isinstance(value, float) else f"{option} {value}"
                for option, (key, value) in options.items() if value is not None and getattr(base, key) != value]
-    changed += [f"{option} {value}" for option, value in (("--params", args.params), ("--tables", args.tables))
-                if value is not None]
+    changed += [f"{option} {value}" for option, value in (("--params", args.params), ("--tables", args.tables),
+                                                          ("--controller", args.controller)) if value is not None]
     return (f"{name} with {' '.join(changed)}" if changed else name), scenario
 
 
@@ -105,6 +109,7 @@ def main(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path) -> int:
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
+    from tools.core.loop import SIMULATORS
     from tools.hil.over_bus import bus_line, run_over_bus
     from tools.run import acceptance, experiments, metrics_file
     from tools.run.table import judge, table_text
@@ -113,9 +118,11 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
     steps = 3 + 2 + (2 if with_observer else 0) + 1 + 1  # move, push, observer, step response, bus
     with progress.bar(total=steps, desc="ladder run", unit="run", quiet=progress.is_quiet(args)) as shown:
         steps_done = _Steps(shown)
-        move = experiments.lever_move(scenario, progress=steps_done)
-        push = experiments.tip_push(scenario, progress=steps_done)
-        observer = experiments.observer_separation(scenario, progress=steps_done) if with_observer else None
+        simulator = SIMULATORS[args.controller or "design"]
+        move = experiments.lever_move(scenario, progress=steps_done, simulator=simulator)
+        push = experiments.tip_push(scenario, progress=steps_done, simulator=simulator)
+        observer = (experiments.observer_separation(scenario, progress=steps_done, simulator=simulator)
+                    if with_observer else None)
         spectrum = experiments.step_spectrum(scenario, progress=steps_done)
         steps_done("the controlled move over the CAN bus")
         bus = run_over_bus(scenario, staging)

@@ -111,6 +111,8 @@ def format_value(value: float, unit: str) -> str:
         return f"{value:.1%}"
     if unit == "x":
         return f"{value:.2f}x"
+    if unit == "m":  # a sway: millimetres
+        return f"{round(value * 1e3, 1) + 0.0:.1f} mm"
     return f"{round(value, 2) + 0.0:.2f} {unit}"
 
 
