@@ -1,5 +1,6 @@
 """Speed of the closed loop without CAN (``ladder bench loop``): plant + fixed-point cycle
-(``tools.core.loop.simulate_fixed``) and plant + design controller (``simulate``), on the
+(``tools.core.loop.simulate_fixed``), plant + the cycle's C twin (``simulate_c``: the same
+results bit for bit, the campaigns' ``controller = "c"``) and plant + design controller (``simulate``), on the
 paper scenario (20 s simulated), as simulated s per wall s and per CPU s of this process
 (the figure per core: it does not count the time other processes take the core away),
 median of repeats.
@@ -8,7 +9,7 @@ The builds imported (compiled by mypyc after ``make``: firmware_ref.fixed and
 plant_emulator, tools/native/groups.py) and, when anything is compiled, the interpreted
 sources in a subprocess with ``LADDER_INTERPRETED=1`` (one process imports one build: ``tools.bench.interpreted_json``),
 with the ratio of the two. The issue's target: the fixed-point loop at least 500x real
-time per core, judged on the CPU-second figure of the imported build.
+time per core, judged on the CPU-second figure of the imported build's faster fixed-point loop.
 """
 from __future__ import annotations
 
@@ -22,7 +23,9 @@ from tools.bench import add_repeats, interpreted_json
 #: the issue's target (#15): simulated s per CPU s of the fixed-point loop
 TARGET_REAL_TIME = 500.0
 #: figure label -> the tools.core.loop function it times
-LOOPS = {"fixed-point": "simulate_fixed", "design": "simulate"}
+LOOPS = {"fixed-point": "simulate_fixed", "fixed-point C twin": "simulate_c", "design": "simulate"}
+#: the loops of the fixed-point ECU (bit-identical results: the Python cycle and its C twin, tools.core.loop.SIMULATORS)
+FIXED_POINT = ("fixed-point", "fixed-point C twin")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -81,8 +84,9 @@ def bench_realtime(repeats: int = 5) -> dict[str, dict[str, float]]:
             other = figures[f"{label} interpreted"] = interpreted[label]
             print(f"  interpreted sources: {other['wall']:.0f}x real time, {other['cpu']:.0f}x per CPU second; "
                   f"compiled / interpreted {row['cpu'] / other['cpu']:.1f}x (per CPU second)")
-    fixed = figures["fixed-point"]["cpu"]
+    fastest = max(FIXED_POINT, key=lambda label: figures[label]["cpu"])
+    fixed = figures[fastest]["cpu"]
     print(f"target: fixed-point loop >= {TARGET_REAL_TIME:.0f}x real time per core: "
-          f"{'met' if fixed >= TARGET_REAL_TIME else 'NOT met'} ({fixed:.0f}x per CPU second, "
+          f"{'met' if fixed >= TARGET_REAL_TIME else 'NOT met'} ({fixed:.0f}x per CPU second, {fastest}, plant "
           f"{'compiled' if compiled else 'interpreted'})")
     return figures
