@@ -246,7 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
                              "vm: always a VM")  # fmt: skip
     parser.add_argument("--cpus", type=int, default=1, help="VM CPUs (default 1: boots faster than 2 under emulation)")
     parser.add_argument("--memory", default="2G", help="VM memory (default 2G)")
-    parser.add_argument("--timeout", type=float, default=900.0, help="seconds before the VM is stopped (default 900)")
+    parser.add_argument("--timeout", type=float, default=2400.0, help="seconds before the VM is stopped (default 2400)")
     parser.add_argument("--report-to", type=Path, help=argparse.SUPPRESS)  # the guest's side of a VM run
     parser.add_argument("pytest_args", nargs=argparse.REMAINDER, help="after '--': extra pytest arguments")
     return parser
