@@ -1,0 +1,50 @@
+"""A worst case of a campaign's report is reproduced by the one command the report prints:
+``ladder campaign`` -> report -> ``ladder run --scenario worst/....toml --controller fixed`` gives every
+figure of the run's row, bit for bit (metrics.json against runs.parquet)."""
+from __future__ import annotations
+
+import json
+import math
+import shlex
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from tools.cli import main
+
+SPEC = """\
+name = "one"
+experiments = ["move", "push", "observer"]
+[grid]
+length_m = [40.0]
+payload_kg = [0.0]
+stiffness_factor = [0.9]
+controller = ["fixed"]
+"""
+
+
+@pytest.mark.slow
+def test_the_worst_case_command_reproduces_the_row(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "one.toml"
+    spec.write_text(SPEC, encoding="utf-8")
+    out = tmp_path / "campaign"
+    assert main(["campaign", str(spec), "--out", str(out), "--serial", "--quiet"]) == 1  # the observer bound fails
+    row = pq.read_table(out / "runs.parquet").to_pylist()[0]
+    commands = [line.strip() for line in (out / "summary.txt").read_text(encoding="utf-8").splitlines()
+                if line.strip().startswith("ladder run --scenario")]
+    observer = [command for command in commands if "/observer.improvement.mimo-" in command]
+    assert len(observer) == 1, commands  # one run: every figure's worst case is it, one file a figure
+    words = shlex.split(observer[0])
+    assert words[-2:] == ["--controller", "fixed"]
+    capsys.readouterr()
+    assert main([*words[1:], "--no-plots", "--quiet", "--out", str(tmp_path / "rerun")]) == 0
+    figures = json.loads((tmp_path / "rerun" / "metrics.json").read_text(encoding="utf-8"))["figures"]
+    compared = [name for name in figures if name in row and isinstance(row[name], float) and not math.isnan(row[name])]
+    assert {"move.peak_ratio.full", "move.residual_m.full", "push.settle_periods",
+            "observer.improvement.mimo"} <= set(compared)
+    for name in compared:
+        assert figures[name]["value"] == row[name], name
+        verdict = row.get(f"pass.{name}")
+        if verdict is not None:
+            assert (figures[name]["status"] == "pass") == verdict, name
