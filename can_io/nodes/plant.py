@@ -16,7 +16,8 @@ It plays LEVER, ENCODER, STRAIN, GYRO and LENGTHLOAD (transmitters) and VALVE
   ``record_every_us`` at ``k * record_every_us``.
 
 Fault injection (:class:`FrameFault`): within a time window a sensor message can
-carry a wrong CRC, a wrong DLC, a repeated or a skipped alive counter, or go silent.
+carry a wrong CRC, a wrong DLC, a repeated or a skipped alive counter, go silent, or
+lose each frame with a probability (``loss``: its own random stream per message, seeded).
 
 The node knows no clock and no bus: ``next_activation()`` says when it wants to run,
 ``activate(t_us)`` returns the frames to send with their transmission times and
@@ -46,8 +47,8 @@ from plant_emulator.sensors import CHANNELS, sample_raw
 #: the messages the plant node sends, in the order it schedules them (can_io.contract)
 SENT_MESSAGES = INPUT_NAMES
 VALVE_MESSAGE = "ValveCommand"
-FaultKind = Literal["crc", "dlc", "repeat", "skip", "silent"]
-FAULT_KINDS: tuple[FaultKind, ...] = ("crc", "dlc", "repeat", "skip", "silent")
+FaultKind = Literal["crc", "dlc", "repeat", "skip", "silent", "loss"]
+FAULT_KINDS: tuple[FaultKind, ...] = ("crc", "dlc", "repeat", "skip", "silent", "loss")
 DEFAULT_RECORD_EVERY_US = 10_000
 #: mailbox verdicts whose values are used (E2EStatus.accepted, without its flag arithmetic)
 _ACCEPTED: Final = (E2EStatus.OK, E2EStatus.SKIPPED)
@@ -76,12 +77,17 @@ DEFAULT_TIMING: Mapping[str, TxTiming] = MappingProxyType({
 class FrameFault:
     """Frames of ``message`` sampled in [start_us, end_us) (end None: to the end) are
     sent with a wrong CRC (``crc``), one byte short (``dlc``), the previous alive
-    counter (``repeat``), the counter advanced by 2 (``skip``), or not at all (``silent``)."""
+    counter (``repeat``), the counter advanced by 2 (``skip``), not at all (``silent``), or
+    lost on the bus with probability ``rate`` each (``loss``: the counter advances, as the
+    frame was sent; the draws come from the message's own stream, seeded by the node's seed
+    and the message's name, one draw a frame in the window, so a frame lost at a rate is
+    lost at every higher rate). ``rate`` (0..1) is read for ``loss`` only."""
 
     message: str
     kind: FaultKind
     start_us: int
     end_us: int | None = None
+    rate: float = 1.0
 
     def active(self, t_us: int) -> bool:
         return self.start_us <= t_us and (self.end_us is None or t_us < self.end_us)
@@ -128,7 +134,7 @@ class _Source:
     ``channels``, sensor channels of ``plant_emulator.sensors``, or ``lever_fields``,
     positions in ``plant_emulator.lever.LeverState`` (the other one is None)."""
 
-    def __init__(self, codec: Codec, name: str, timing: TxTiming, faults: Sequence[FrameFault]) -> None:
+    def __init__(self, codec: Codec, name: str, timing: TxTiming, faults: Sequence[FrameFault], seed: int) -> None:
         self.codec = codec[name]
         self.name = name
         self.frame_id, self.encode = self.codec.frame_id, self.codec.encode
@@ -148,6 +154,7 @@ class _Source:
         check_timing(self.codec, timing)
         self.timing = timing
         self.faults = [fault for fault in faults if fault.message == name]
+        self.loss = random.Random(f"ladder-plant-node-loss:{seed}:{name}")  # the loss draws of this message
         self.counter = 0
         self.next_us = timing.phase_us
 
@@ -157,7 +164,7 @@ class PlantNode:
 
     ``plant``: the emulator at its start state (disturbances already scheduled);
     ``timing``: message name -> :class:`TxTiming` (missing messages take
-    :data:`DEFAULT_TIMING`); ``seed``: the jitter stream; ``faults``: injected frame
+    :data:`DEFAULT_TIMING`); ``seed``: the jitter and loss streams; ``faults``: injected frame
     faults; ``valve_timeout_cycles``: ValveCommand cycles without a valid frame
     before the valve closes.
     """
@@ -176,12 +183,14 @@ class PlantNode:
                 raise ValueError(f"fault on {fault.message!r}: the plant node sends only {', '.join(names)}")
             if fault.kind not in FAULT_KINDS:
                 raise ValueError(f"fault kind {fault.kind!r}: choose one of {', '.join(FAULT_KINDS)}")
+            if not 0.0 <= fault.rate <= 1.0:
+                raise ValueError(f"fault on {fault.message!r}: loss rate {fault.rate!r} must lie in 0..1")
         if not (isinstance(record_every_us, int) and record_every_us > 0):
             raise ValueError(f"record_every_us = {record_every_us!r} must be a positive integer (us)")
         self.plant = plant
         self.lever = lever
         self.codec = codec
-        self._sources = [_Source(codec, name, timing[name], faults) for name in names]
+        self._sources = [_Source(codec, name, timing[name], faults, seed) for name in names]
         #: sources due together (indices in pop order) -> the channels to sample, and per
         #: source its positions in them (None: the lever)
         self._plans: dict[tuple[int, ...], tuple[tuple[str, ...], list[tuple[_Source, tuple[int, ...] | None]]]] = {}
@@ -257,7 +266,13 @@ class PlantNode:
         if not source.faults:
             source.counter = (counter + 1) % COUNTER_MODULUS
             return base_frame(source.frame_id, source.encode(values, counter))
-        fault = next((f.kind for f in source.faults if f.active(t_us)), None)
+        active = next((f for f in source.faults if f.active(t_us)), None)
+        if active is not None and active.kind == "loss":
+            source.counter = (counter + 1) % COUNTER_MODULUS
+            if source.loss.random() < active.rate:
+                return None
+            return base_frame(source.frame_id, source.encode(values, counter))
+        fault = None if active is None else active.kind
         if fault == "silent":
             return None
         if fault == "repeat":

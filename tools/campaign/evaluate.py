@@ -5,8 +5,8 @@ experiments of ``ladder run`` (tools.run.experiments: the lever move, the tip pu
 separation where ``ladder run`` runs it, the valve step's spectrum; those the campaign's
 ``experiments`` input names) with the run's controller (:data:`SIMULATORS`), takes every figure of
 ``tools.run.acceptance.run_figures`` and judges it with ``tools.run.table.judge``: the same
-definitions as ``ladder run``, no second copy. A run with a bus fault also runs its controlled move
-over the lock-step bus (``experiments.bus_move``, figures ``acceptance.bus_figures``). The row (:func:`evaluate`) is a flat dict whose
+definitions as ``ladder run``, no second copy. A run with a bus fault, jitter or error frames
+(:func:`on_bus`) also runs its controlled move over the lock-step bus (``experiments.bus_move``, figures ``acceptance.bus_figures``). The row (:func:`evaluate`) is a flat dict whose
 columns depend only on the campaign: ``index``, ``key``, ``seed``, every input, every figure by its
 id (float, NaN where not run), ``pass.<id>`` for every bounded figure (True / False, None where the
 bound is not defined), ``pass``, ``error`` (the UserError of a run that could not be evaluated, else
@@ -51,7 +51,7 @@ def _us(seconds: float) -> int:
 
 def scenario_of(run: Run) -> Scenario:
     """The run's scenario: its inputs (length, payload, factors, sensor errors, gust, load step,
-    lever, observer, controller, fault) and its seed."""
+    lever, observer, controller, sensor fault, bus fault, jitter, error frames) and its seed."""
     inputs = run.inputs
     disturbances: list[Disturbance] = []
     if inputs["gust_n"] != 0.0:
@@ -68,7 +68,8 @@ def scenario_of(run: Run) -> Scenario:
     if inputs["bus_fault_kind"] != NO_FAULT:
         end = float(inputs["bus_fault_end_s"])
         bus_faults = (FrameFault(str(inputs["bus_fault_message"]), inputs["bus_fault_kind"],  # type: ignore[arg-type]
-                                 _us(float(inputs["bus_fault_start_s"])), None if end >= FAULT_TO_THE_END_S else _us(end)),)
+                                 _us(float(inputs["bus_fault_start_s"])), None if end >= FAULT_TO_THE_END_S else _us(end),
+                                 float(inputs["bus_fault_rate"])),)
     return Scenario(
         length_m=float(inputs["length_m"]), payload_kg=float(inputs["payload_kg"]), lever=str(inputs["lever"]),
         controller=inputs["controller"], observer=inputs["observer"], seed=run.seed,  # type: ignore[arg-type]
@@ -76,7 +77,14 @@ def scenario_of(run: Run) -> Scenario:
         mass_factor=float(inputs["mass_factor"]), damping_factor=float(inputs["damping_factor"]),
         noise_factor=float(inputs["noise_factor"]), strain_scale=float(inputs["strain_scale"]),
         gyro_scale=float(inputs["gyro_scale"]), gyro_bias_rad_s=float(inputs["gyro_bias_rad_s"]),
-        sensor_faults=faults, faults=bus_faults)
+        sensor_faults=faults, faults=bus_faults, jitter_us=int(inputs["jitter_us"]) or None,
+        error_frames_per_s=float(inputs["error_frames_per_s"]))
+
+
+def on_bus(scenario: Scenario) -> bool:
+    """The scenario has what only a bus has: frame faults, jitter or error frames (its move also
+    runs over the lock-step bus)."""
+    return bool(scenario.faults or scenario.jitter_us or scenario.error_frames_per_s)
 
 
 def evaluate(run: Run) -> Row:
@@ -95,7 +103,7 @@ def evaluate(run: Run) -> Row:
         observer = experiments.observer_separation(scenario, simulator=simulator) if (
             "observer" in chosen and scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M) else None
         spectrum = experiments.step_spectrum(scenario) if "spectrum" in chosen else None
-        bus = experiments.bus_move(scenario) if scenario.faults else None
+        bus = experiments.bus_move(scenario) if on_bus(scenario) else None
         rows = [judge(figure, scenario.length_m, scenario.payload_kg)
                 for figure in [*acceptance.run_figures(move, push, observer, spectrum, scenario.observer),
                                *acceptance.bus_figures(move, bus)]]
@@ -105,7 +113,7 @@ def evaluate(run: Run) -> Row:
     row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
     row.update((figure_row.figure.key, float(figure_row.figure.value)) for figure_row in rows)
     skipped = tuple(f"{name}." for name in ("push", "observer", "spectrum") if name not in chosen)
-    if not scenario.faults:
+    if not on_bus(scenario):
         skipped += ("bus.",)
     if scenario.length_m < acceptance.OBSERVER_MIN_LENGTH_M:  # as ladder run: not run there
         skipped += ("observer.",)

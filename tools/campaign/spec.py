@@ -31,8 +31,8 @@ from plant_emulator.params import load_params
 from tools.argtypes import MAX_SEED
 from tools.campaign.runs import Campaign, Run, Scalar
 from tools.core import LOOP_CONTROLLERS, MAX_DURATION_S
-from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario
-from tools.core.scenario_file import scenario_schema
+from tools.core.scenario import FACTOR_RANGES, MAX_ERROR_FRAMES_PER_S, MAX_GYRO_BIAS_RAD_S, Scenario
+from tools.core.scenario_file import MAX_JITTER_US, scenario_schema
 
 #: the most runs one campaign may have
 MAX_RUNS = 1_000_000
@@ -91,6 +91,9 @@ def axes() -> dict[str, Axis]:
         "controller": Axis(Field(str, choices=LOOP_CONTROLLERS, default=paper.controller), _named("controller")),
         "fault": Axis(Field(str, default=NO_FAULT), _named("fault")),
         "bus_fault": Axis(Field(str, default=NO_FAULT), _named("bus fault")),
+        "jitter_us": Axis(Field(int, min=0, max=MAX_JITTER_US, default=0), lambda value: f"jitter {value} us"),
+        "error_frames_per_s": Axis(Field(float, min=0.0, max=MAX_ERROR_FRAMES_PER_S, default=0.0),
+                                   lambda value: f"error frames {value:g}/s"),
     }
 
 
@@ -101,12 +104,14 @@ def _fault_schema() -> dict[str, Field]:
     return dict(item)
 
 
-#: a named bus fault's keys: the frames of a sensor message sent wrong or not at all over [start_s, end_s)
+#: a named bus fault's keys: the frames of a sensor message sent wrong, not at all or lost at a rate
+#: (kind loss only) over [start_s, end_s)
 _BUS_FAULT_SCHEMA = {
     "message": Field(str, choices=INPUT_NAMES, required=True),
     "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
     "start_s": Field(float, min=0.0, max=MAX_DURATION_S, required=True),
     "end_s": Field(float, min=0.0, max=MAX_DURATION_S),
+    "rate": Field(float, min=0.0, max=1.0),
 }
 
 
@@ -124,6 +129,15 @@ def _named_tables(document: dict[str, Any], table: str, schema: Mapping[str, Fie
             raise ConfigError(f"{source}: {table}.{name}.end_s = {item['end_s']:g} must be after start_s = "
                               f"{item['start_s']:g}")
     return named
+
+
+def _check_rates(bus_faults: Mapping[str, Mapping[str, Any]], source: str) -> None:
+    """A bus fault of kind loss needs its rate; no other kind takes one."""
+    for name, item in bus_faults.items():
+        if (item["rate"] is not None) != (item["kind"] == "loss"):
+            raise ConfigError(f"{source}: bus_faults.{name}: kind {item['kind']!r} " + (
+                "needs rate (each frame's probability of loss, 0..1)" if item["kind"] == "loss"
+                else "takes no rate (rate is the loss probability of kind 'loss')"))
 
 
 _DISTRIBUTION_SCHEMA = {
@@ -181,8 +195,9 @@ def _distribution(source: str, axis: str, table: Mapping[str, Any], field: Field
             raise ConfigError(f"{source}: {where}: distribution {kind!r} needs {', '.join(needed)} (missing {key})")
         if key not in needed and values[key] is not None:
             raise ConfigError(f"{source}: {where}: distribution {kind!r} takes {', '.join(needed)}, not {key}")
-    if field.type is str and kind != "choice":
-        raise ConfigError(f"{source}: {where}: {axis} is a name; its distribution must be 'choice', not {kind!r}")
+    if field.type is not float and kind != "choice":
+        raise ConfigError(f"{source}: {where}: {axis} takes {'names' if field.type is str else 'whole numbers'}; "
+                          f"its distribution must be 'choice', not {kind!r}")
     checked = {key: validate({f"{where}.{key}": values[key]}, {f"{where}.{key}": field}, source,
                              partial=True)[f"{where}.{key}"]
                for key in ("low", "high", "mean") if key in needed}
@@ -221,7 +236,8 @@ def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Camp
     """The campaign of a parsed campaign file (``source``: its name in messages); see :func:`load_spec`."""
     document = dict(document)
     faults = _named_tables(document, "faults", _fault_schema(), source, "sensor, kind, start_s, end_s, value")
-    bus_faults = _named_tables(document, "bus_faults", _BUS_FAULT_SCHEMA, source, "message, kind, start_s, end_s")
+    bus_faults = _named_tables(document, "bus_faults", _BUS_FAULT_SCHEMA, source, "message, kind, start_s, end_s, rate")
+    _check_rates(bus_faults, source)
     all_axes = axes()
     fields = {name: axis.field for name, axis in all_axes.items()}
     fields["fault"] = Field(str, choices=(NO_FAULT, *faults), default=NO_FAULT)
@@ -286,11 +302,13 @@ def _fault_inputs(fault: Mapping[str, Any] | None) -> dict[str, Scalar]:
 def _bus_fault_inputs(fault: Mapping[str, Any] | None) -> dict[str, Scalar]:
     """The bus fault of a run as its inputs."""
     if fault is None:
-        return {"bus_fault_message": "", "bus_fault_kind": NO_FAULT, "bus_fault_start_s": 0.0, "bus_fault_end_s": 0.0}
-    end = fault["end_s"]
+        return {"bus_fault_message": "", "bus_fault_kind": NO_FAULT, "bus_fault_start_s": 0.0, "bus_fault_end_s": 0.0,
+                "bus_fault_rate": 0.0}
+    end, rate = fault["end_s"], fault["rate"]
     return {"bus_fault_message": fault["message"], "bus_fault_kind": fault["kind"],
             "bus_fault_start_s": float(fault["start_s"]),
-            "bus_fault_end_s": FAULT_TO_THE_END_S if end is None else float(end)}
+            "bus_fault_end_s": FAULT_TO_THE_END_S if end is None else float(end),
+            "bus_fault_rate": 1.0 if rate is None else float(rate)}
 
 
 def _label(all_axes: Mapping[str, Axis], defaults: Mapping[str, Scalar], inputs: Mapping[str, Scalar],

@@ -9,6 +9,7 @@ same trajectory to the bit for the same scenario; the real-time loops
 """
 from __future__ import annotations
 
+import random
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from typing import TYPE_CHECKING
 import can
 
 from can_io.codec import Codec, load_codec
+from can_io.mailbox import ERROR_FLAG
 from can_io.nodes.controller import ControllerCycle, DesignCycle, FixedCycle
 from can_io.nodes.ecu import EcuNode
 from can_io.nodes.frames import BitTiming, Frame
@@ -122,10 +124,34 @@ def bit_timing(scenario: Scenario) -> BitTiming:
     return scenario.bit_timing or BitTiming()
 
 
+#: an error frame on the lock-step bus: a frame whose id carries the receive key's error flag
+#: (can_io.mailbox.receive_key), no data; it arbitrates after every data frame and occupies the
+#: bus as long as a frame without data (about 0.1 ms at 500 kbit/s)
+ERROR_FRAME = Frame(ERROR_FLAG, b"")
+
+
+def error_frames(scenario: Scenario) -> tuple[tuple[int, Frame], ...]:
+    """The scenario's error frames (``error_frames_per_s``): a Poisson process of that mean rate
+    (1/s) over the run, whole microseconds, from its own random stream seeded by the scenario's
+    seed (the same seed, the same frames)."""
+    rate = scenario.error_frames_per_s
+    if rate <= 0.0:
+        return ()
+    stream = random.Random(f"ladder-error-frames:{scenario.seed}")
+    end, frames, t_s = end_us(scenario), [], 0.0
+    while True:
+        t_s += stream.expovariate(rate)
+        t_us = int(t_s * 1e6)
+        if t_us >= end:
+            return tuple(frames)
+        frames.append((t_us, ERROR_FRAME))
+
+
 def _nodes(scenario: Scenario, plant: PlantNode, ecu: Node) -> list[Node]:
     nodes: list[Node] = [plant, ecu]
-    if scenario.injected:
-        nodes.append(ScriptedFrames(scenario.injected))
+    injected = scenario.injected + error_frames(scenario)
+    if injected:
+        nodes.append(ScriptedFrames(injected))
     return nodes
 
 

@@ -49,6 +49,8 @@ FACTOR_RANGES: Mapping[str, tuple[float, float]] = {
     "noise_factor": (0.0, 100.0), "strain_scale": (0.5, 2.0), "gyro_scale": (0.5, 2.0)}
 #: the largest constant gyro bias a scenario may add (rad/s; the raw range is +-32.8 deg/s)
 MAX_GYRO_BIAS_RAD_S = 0.1
+#: the highest mean rate of error frames on a bus (1/s; one takes about 0.1 ms at 500 kbit/s: 10 % of the bus)
+MAX_ERROR_FRAMES_PER_S = 1000.0
 
 
 @dataclass(frozen=True)
@@ -74,7 +76,9 @@ class Scenario:
     Without a bus: latency_us, t_k to the valve's new command (us).
     On a bus: timing (message -> TxTiming; defaults can_io.nodes.plant.DEFAULT_TIMING),
     jitter_us (replaces every sensor message's jitter), faults (frame faults of the
-    sensor nodes), injected ((time us, frame) from a third node), ecu_output_delay_us
+    sensor nodes), injected ((time us, frame) from a third node), error_frames_per_s (error
+    frames from a third node, a Poisson process of that mean rate, 1/s, seeded by seed:
+    tools.core.nodes.error_frames), ecu_output_delay_us
     (latch to hand-over of the ECU's frames), bit_timing (the lock-step bus model; None:
     500 kbit/s, exact stuffing).
     """
@@ -105,6 +109,7 @@ class Scenario:
     jitter_us: int | None = None
     faults: tuple[FrameFault, ...] = ()
     injected: tuple[tuple[int, Frame], ...] = ()
+    error_frames_per_s: float = 0.0
     ecu_output_delay_us: int = DEFAULT_ECU_OUTPUT_DELAY_US
     bit_timing: BitTiming | None = None
 
@@ -142,6 +147,9 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
     if not (isinstance(scenario.gyro_bias_rad_s, (int, float)) and abs(scenario.gyro_bias_rad_s) <= MAX_GYRO_BIAS_RAD_S):
         fail(f"gyro_bias_rad_s = {scenario.gyro_bias_rad_s!r} must be a number in "
              f"[-{MAX_GYRO_BIAS_RAD_S:g}, {MAX_GYRO_BIAS_RAD_S:g}] rad/s")
+    rate = scenario.error_frames_per_s
+    if not (isinstance(rate, (int, float)) and 0.0 <= rate <= MAX_ERROR_FRAMES_PER_S):
+        fail(f"error_frames_per_s = {rate!r} must be a number in [0, {MAX_ERROR_FRAMES_PER_S:g}] per s")
     try:
         profile = named_profile(scenario.lever) if isinstance(scenario.lever, str) else scenario.lever
     except ValueError as error:

@@ -20,6 +20,8 @@ Keys (all optional except where a built-in default would not do)::
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
     tables = "params"               # the controller's tables: generated from params | committed
+    jitter_us = 2000                # on a bus: every sensor message sent 0..jitter_us after sampling (seeded)
+    error_frames_per_s = 10.0       # on a bus: error frames of a third node, a Poisson process (seeded)
 
     [lever]                         # a built-in profile or scripted breakpoints
     profile = "paper_raise_65_71"   # or: segments = [{t_s = 0.5, position = 1.0}, ...]
@@ -48,9 +50,10 @@ Keys (all optional except where a built-in default would not do)::
 
     [[frame_fault]]                 # frame faults of the sensor nodes (on a bus: ladder run's bus run, ladder hil)
     message = "TipGyro"             # HandLever | AngleEncoder | StrainGauge | TipGyro | LengthLoad
-    kind = "silent"                 # crc | dlc | repeat | skip | silent (can_io.nodes.plant.FrameFault)
+    kind = "silent"                 # crc | dlc | repeat | skip | silent | loss (can_io.nodes.plant.FrameFault)
     start_s = 2.0
     end_s = 2.3                     # default: to the end of the run
+    rate = 0.05                     # loss: each frame lost with this probability (default 1)
 
 A mistake (unknown key, wrong type, value out of range) raises ``ConfigError`` naming
 the file, the key and the allowed range. :func:`scenario_text` writes a Scenario as such a
@@ -75,11 +78,16 @@ from plant_emulator.sensor_faults import FAULT_KINDS, SensorFault
 from plant_emulator.sensors import CHANNELS
 from tools.argtypes import MAX_SEED
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
-from tools.core.scenario import FACTOR_RANGES, MAX_GYRO_BIAS_RAD_S, Scenario, with_changes
+from tools.core.scenario import FACTOR_RANGES, MAX_ERROR_FRAMES_PER_S, MAX_GYRO_BIAS_RAD_S, Scenario, with_changes
 from tools.errors import UserError
 
 if TYPE_CHECKING:  # the loop without a bus imports no bus
     from can_io.nodes.plant import FrameFault
+
+
+#: the largest jitter of a scenario file (us): below the 10 ms cycle of the sensor messages
+#: (can_io.nodes.plant.check_timing), so frames keep their order
+MAX_JITTER_US = 9_999
 
 
 def scenario_schema(params: PlantParams) -> dict[str, Field]:
@@ -105,6 +113,8 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
         "tables": Field(str, choices=TABLES),
+        "jitter_us": Field(int, min=0, max=MAX_JITTER_US),
+        "error_frames_per_s": Field(float, min=0.0, max=MAX_ERROR_FRAMES_PER_S),
         **prefixed("lever", LEVER_SCHEMA),
         "tip_force": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -128,6 +138,7 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
             "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
             "start_s": time,
             "end_s": Field(float, min=0.0),
+            "rate": Field(float, min=0.0, max=1.0, default=1.0),
         }),
         "telescope": Field(list, min=0, max=1000, item={
             "start_s": time,
@@ -222,6 +233,8 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         gyro_bias_rad_s=_given(values, "gyro_bias_rad_s", defaults.gyro_bias_rad_s),
         sensor_faults=tuple(faults),
         faults=frame_faults,
+        jitter_us=values.get("jitter_us"),
+        error_frames_per_s=_given(values, "error_frames_per_s", defaults.error_frames_per_s),
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
@@ -240,7 +253,11 @@ def _frame_faults(items, path: Path) -> tuple:
         if end is not None and end <= item["start_s"]:
             raise ConfigError(f"{path}: frame_fault[{index}].end_s = {end:g} must be after start_s = "
                               f"{item['start_s']:g}")
-        faults.append(FrameFault(item["message"], item["kind"], _us(item["start_s"]), None if end is None else _us(end)))
+        if item["kind"] != "loss" and item["rate"] != 1.0:
+            raise ConfigError(f"{path}: frame_fault[{index}].rate = {item['rate']:g} applies to kind 'loss' only, "
+                              f"not {item['kind']!r}; remove it or set kind = \"loss\"")
+        faults.append(FrameFault(item["message"], item["kind"], _us(item["start_s"]), None if end is None else _us(end),
+                                 item["rate"]))
     return tuple(faults)
 
 
@@ -327,6 +344,8 @@ def _frame_fault_lines(faults: tuple[FrameFault, ...]) -> list[str]:
                   f"start_s = {_toml_value(_seconds(fault.start_us))}"]
         if fault.end_us is not None:
             lines.append(f"end_s = {_toml_value(_seconds(fault.end_us))}")
+        if fault.kind == "loss":
+            lines.append(f"rate = {_toml_value(float(fault.rate))}")
     return lines
 
 
@@ -361,13 +380,15 @@ _WRITERS: dict[str, Callable[[Any], list[str]]] = {
     "start_angle_deg": _scalar("start_angle_deg", float),
     "params_path": _scalar("params", str),  # absolute: the file reruns from any folder
     "tables": _scalar("tables", str),
+    "jitter_us": _scalar("jitter_us", int),
+    "error_frames_per_s": _scalar("error_frames_per_s", float),
     "lever": _lever_lines,
     "disturbances": _disturbance_lines,
     "faults": _frame_fault_lines,
     "sensor_faults": _sensor_fault_lines,
 }
 #: the Scenario fields no scenario file sets (design-study and bus options): written only at their defaults
-NOT_IN_FILES = frozenset({"fixed_k3", "latency_us", "timing", "jitter_us", "injected",
+NOT_IN_FILES = frozenset({"fixed_k3", "latency_us", "timing", "injected",
                           "ecu_output_delay_us", "bit_timing"})
 
 

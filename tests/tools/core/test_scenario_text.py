@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+from can_io.nodes.plant import FrameFault
 from plant_emulator.lever import LeverProfile, named_profile, profile_from_seconds
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from plant_emulator.plant import LoadStep, Telescope, TipForce
@@ -38,6 +39,8 @@ SCENARIOS = {
     "scripted lever": Scenario(lever=profile_from_seconds("mine", [(0.0, 0.0, False), (0.5, 0.0, True),
                                                                    (1.25, -0.7, True), (3.000001, 0.0, True)],
                                                           9.0, 68.5)),
+    "bus": Scenario(jitter_us=2500, error_frames_per_s=12.5, faults=(
+        FrameFault("TipGyro", "loss", 1_000_000, None, 0.05), FrameFault("StrainGauge", "silent", 2_000_000, 2_300_000))),
 }
 
 
@@ -72,3 +75,12 @@ def test_a_field_no_scenario_file_sets_is_refused_by_name():
 def test_names_with_quotes_and_unicode_survive(tmp_path):
     name, _ = _round_trip(tmp_path, Scenario(), 'worst "case" \\ µ')
     assert name == 'worst "case" \\ µ'
+
+
+def test_a_loss_rate_is_refused_on_another_frame_fault_kind(tmp_path):
+    from plant_emulator.config import ConfigError
+
+    path = tmp_path / "bad.toml"
+    path.write_text('[[frame_fault]]\nmessage = "TipGyro"\nkind = "crc"\nstart_s = 1.0\nrate = 0.5\n', encoding="utf-8")
+    with pytest.raises(ConfigError, match=r"frame_fault\[0\].rate = 0.5 applies to kind 'loss' only"):
+        load_scenario(path)
