@@ -154,3 +154,32 @@ def test_releasing_the_deadman_stops_the_move_without_a_fault() -> None:
     assert traced[standby - 1:standby + 1] == [STATE.index("ACTIVE"), STATE.index("STANDBY")]
     assert STATE.index("FAULT") not in traced
     assert_ramps_to_zero(result, standby + 1)
+
+
+@pytest.mark.parametrize("rate", [20.0, 500.0])
+def test_error_frames_at_a_rate_are_counted_by_the_ecu_and_the_move_goes_on(rate: float) -> None:
+    from tools.core.nodes import ERROR_FRAME, error_frames
+
+    scenario = Scenario(**{**MOVE.__dict__, "error_frames_per_s": rate, "seed": 7})
+    frames = error_frames(scenario)
+    assert frames == error_frames(Scenario(**{**scenario.__dict__})) != error_frames(
+        Scenario(**{**scenario.__dict__, "seed": 8}))  # from the seed
+    assert abs(len(frames) - rate * 3.5) < 5 * (rate * 3.5) ** 0.5  # a Poisson count of mean rate x 3.5 s
+    result, delivered = run(error_frames_per_s=rate, seed=7)
+    counts = result.ecu.frame_counts()
+    assert counts["error"] == len(frames) == result.plant.valve.error_frames > 0
+    assert sum(1 for _, frame in delivered if frame == ERROR_FRAME) == len(frames)
+    assert {record.outputs.state for record in result.ecu.history[100:]} == {"ACTIVE"}
+    assert counts["dlc"] == counts["crc"] == counts["counter_repeat"] == counts["frames_lost"] == 0
+    clean, _ = run(seed=7)
+    moved = result.trajectory.phi[-1] - result.trajectory.phi[0]
+    assert moved == pytest.approx(clean.trajectory.phi[-1] - clean.trajectory.phi[0], rel=0.01)
+
+
+def test_lost_gyro_frames_at_5_percent_are_counted_as_gaps_and_tolerated() -> None:
+    result, delivered = run(faults=(FrameFault("TipGyro", "loss", FAULT_AT_US, None, 0.05),), seed=4)
+    counts = result.ecu.frame_counts()
+    received = sensor_frames_after(delivered, "TipGyro")
+    sent = (int(MOVE.duration_s * 1e6) - FAULT_AT_US) // CODEC["TipGyro"].cycle_time_us
+    assert 0 < sent - received == counts["frames_lost"]  # a gap of one or two frames: under 16, counted exactly
+    assert {record.outputs.state for record in result.ecu.history[100:]} == {"ACTIVE"}

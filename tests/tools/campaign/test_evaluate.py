@@ -174,3 +174,42 @@ def test_a_bus_fault_runs_the_controlled_move_over_the_lock_step_bus_with_the_mo
     file.write_text(scenario_text(scenario, "silent"), encoding="utf-8")
     assert load_scenario(file)[1].faults == scenario.faults == (FrameFault("TipGyro", "silent", 2_000_000, 2_300_000),)
     assert list(late) == list(silent)
+
+
+BUS_NOISE = """
+name = "bus_noise"
+experiments = ["move"]
+[grid]
+length_m = [40.0]
+controller = ["fixed"]
+bus_fault = ["none", "gyro_loss"]
+jitter_us = [0, 3000]
+error_frames_per_s = [0.0, 100.0]
+[bus_faults.gyro_loss]
+message = "TipGyro"
+kind = "loss"
+start_s = 0.0
+rate = 0.05
+"""
+
+
+def test_a_loss_rate_jitter_and_error_frames_run_the_move_over_the_bus_and_are_reproduced_by_the_file(tmp_path):
+    path = tmp_path / "bus_noise.toml"
+    path.write_text(BUS_NOISE, encoding="utf-8")
+    runs = load_spec(path).runs
+    # none / errors / jitter / jitter+errors / loss / loss+errors / loss+jitter / all three
+    chosen = [runs[0], runs[1], runs[2], runs[4], runs[7]]
+    clean, errors, jitter, loss, every = (evaluate(run) for run in chosen)
+    assert math.isnan(clean["bus.peak_ratio.full"]) and clean["pass.bus.peak_ratio.full"] is None
+    for row in (errors, jitter, loss, every):
+        # 5 % of the gyro frames lost, 3 ms jitter, 100 error frames/s: the damping is kept within the bounds
+        assert row["bus.peak_ratio.full"] == pytest.approx(row["move.peak_ratio.full"], rel=0.1)
+        assert row["pass.bus.peak_ratio.full"] is True and row["pass.bus.residual_m.full"] is True
+    assert len({row["bus.residual_m.full"] for row in (errors, jitter, loss, every)}) == 4  # each changes the run
+    assert json.dumps(every) == json.dumps(evaluate(chosen[-1]))  # deterministic: the seed derives from the key
+    scenario = scenario_of(chosen[-1])
+    assert scenario.jitter_us == 3000 and scenario.error_frames_per_s == 100.0
+    assert scenario.faults == (FrameFault("TipGyro", "loss", 0, None, 0.05),)
+    file = tmp_path / "every.toml"
+    file.write_text(scenario_text(scenario, "every"), encoding="utf-8")
+    assert dataclasses.replace(load_scenario(file)[1], lever=scenario.lever) == scenario

@@ -112,6 +112,29 @@ start_s = {start}
     assert first[1].inputs["uncertainty"] == "fault gyro_stuck"
 
 
+def test_a_loss_rate_jitter_and_error_frames_are_inputs_and_in_the_label(tmp_path):
+    text = """
+name = "bus"
+[grid]
+bus_fault = ["none", "gyro_loss"]
+jitter_us = [0, 2000]
+error_frames_per_s = [0.0, 50.0]
+[bus_faults.gyro_loss]
+message = "TipGyro"
+kind = "loss"
+start_s = 1.0
+rate = {rate}
+"""
+    runs = load_spec(_spec(tmp_path, text.format(rate=0.05), "a.toml")).runs
+    other = load_spec(_spec(tmp_path, text.format(rate=0.1), "b.toml")).runs
+    assert len(runs) == 8 and len({run.key for run in runs}) == 8
+    assert [run.inputs["bus_fault_rate"] for run in runs] == [0.0] * 4 + [0.05] * 4
+    assert [(run.inputs["jitter_us"], run.inputs["error_frames_per_s"]) for run in runs[:4]] == [
+        (0, 0.0), (0, 50.0), (2000, 0.0), (2000, 50.0)]
+    assert [a.key == b.key for a, b in zip(runs, other)] == [True] * 4 + [False] * 4  # the rate is in the key
+    assert runs[7].inputs["uncertainty"] == "bus fault gyro_loss, jitter 2000 us, error frames 50/s"
+
+
 @pytest.mark.parametrize("text, message", [
     ('name = "x"\nbogus = 1\n', "unknown key bogus"),
     ('name = "x"\n[grid]\nlenght_m = [20.0]\n', "did you mean grid.length_m"),
@@ -138,6 +161,15 @@ start_s = {start}
      "bus_faults.b.message = 'Radio' is not allowed"),
     ('name = "x"\n[bus_faults.b]\nmessage = "TipGyro"\nkind = "silent"\nstart_s = 2.0\nend_s = 1.0\n',
      "bus_faults.b.end_s = 1 must be after start_s = 2"),
+    ('name = "x"\n[bus_faults.b]\nmessage = "TipGyro"\nkind = "loss"\nstart_s = 1.0\n', "kind 'loss' needs rate"),
+    ('name = "x"\n[bus_faults.b]\nmessage = "TipGyro"\nkind = "crc"\nstart_s = 1.0\nrate = 0.1\n',
+     "kind 'crc' takes no rate"),
+    ('name = "x"\n[bus_faults.b]\nmessage = "TipGyro"\nkind = "loss"\nstart_s = 1.0\nrate = 1.5\n',
+     "bus_faults.b.rate = 1.5 is out of range"),
+    ('name = "x"\n[grid]\njitter_us = [10000]\n', "grid.jitter_us[0] = 10000 is out of range"),
+    ('name = "x"\n[monte_carlo]\nruns = 2\njitter_us = {distribution = "uniform", low = 0, high = 100}\n',
+     "jitter_us takes whole numbers; its distribution must be 'choice'"),
+    ('name = "x"\n[grid]\nerror_frames_per_s = [-1.0]\n', "grid.error_frames_per_s[0] = -1.0 is out of range"),
     ('name = "x"\n[faults.none]\nsensor = "gyro"\nkind = "stuck"\nstart_s = 1.0\n', "is the name of no fault"),
     ('name = "x"\nexperiments = ["push"]\n', "must include 'move'"),
     ('name = "x"\n[monte_carlo]\nruns = 100000\nlength_m = {distribution = "uniform", low = 20.0, high = 30.0}\n'
