@@ -90,3 +90,11 @@ def test_the_ecu_runs_the_fixed_point_cycle_unless_the_scenario_asks_for_the_des
     assert isinstance(make_controller(Scenario(controller="design"), codec), DesignCycle)
     with pytest.raises(UserError, match="controller 'default' is unknown"):
         make_controller(Scenario(controller="default"), codec)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("rate", [-1.0, 1001.0])
+def test_an_error_frame_rate_out_of_range_is_refused_by_name(rate):
+    from tools.core.scenario import resolve
+
+    with pytest.raises(UserError, match=r"error_frames_per_s = .* must be a number in \[0, 1000\] per s"):
+        resolve(with_changes(SHORT, error_frames_per_s=rate))
