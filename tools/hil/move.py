@@ -29,7 +29,8 @@ from tools.errors import UserError
 
 #: the fields of a scenario that only a bus run uses; the uncontrolled run without a bus
 #: takes their defaults, so that runs differing only in them share one uncontrolled run
-BUS_FIELDS = ("controller", "timing", "jitter_us", "faults", "injected", "ecu_output_delay_us", "bit_timing")
+BUS_FIELDS = ("controller", "timing", "jitter_us", "faults", "injected", "error_frames_per_s", "ecu_output_delay_us",
+              "bit_timing")
 CACHE_FOLDER = "move-figures"
 #: the layout of a cache file (part of the key: another layout is a miss)
 CACHE_FORMAT = 1
