@@ -138,7 +138,8 @@ def error_frames(scenario: Scenario) -> tuple[tuple[int, Frame], ...]:
     if rate <= 0.0:
         return ()
     stream = random.Random(f"ladder-error-frames:{scenario.seed}")
-    end, frames, t_s = end_us(scenario), [], 0.0
+    end, t_s = end_us(scenario), 0.0
+    frames: list[tuple[int, Frame]] = []
     while True:
         t_s += stream.expovariate(rate)
         t_us = int(t_s * 1e6)
