@@ -113,15 +113,18 @@ def load_results(path: Path) -> Results:
         raise UserError(f"campaign results {path}: no runs in it; {hint}")
     rows = sorted(table.to_pylist(), key=lambda row: row["index"])
     verdict_names = [name[len(PASS_PREFIX):] for name in names if name.startswith(PASS_PREFIX)]
-    figures = tuple(name for name in names if "." in name and not name.startswith((PASS_PREFIX, PROVENANCE_PREFIX)))
+    values = {name: np.array([math.nan if row[name] is None else float(row[name]) for row in rows])
+              for name in names if "." in name and not name.startswith((PASS_PREFIX, PROVENANCE_PREFIX))}
+    # the figures some run measured (a campaign without the spectrum or a bus fault has no values there)
+    figures = tuple(name for name, column in values.items() if np.isfinite(column).any() or np.isinf(column).any())
+    verdict_names = [name for name in verdict_names if name in figures or name not in values]
     inputs = tuple(name for name in names if "." not in name and name not in META_COLUMNS)
     unknown = [name for name in verdict_names if name not in figures]
     if unknown:
         raise UserError(f"campaign results {path}: verdict column pass.{unknown[0]} has no figure column {unknown[0]}; "
                         f"{hint}")
     return Results(
-        path, rows, inputs, figures, tuple(verdict_names),
-        {name: np.array([math.nan if row[name] is None else float(row[name]) for row in rows]) for name in figures},
+        path, rows, inputs, figures, tuple(verdict_names), {name: values[name] for name in figures},
         {name: [_verdict(row[column]) for row in rows]
          for name, column in {**{name: PASS_PREFIX + name for name in verdict_names}, "pass": "pass"}.items()},
         {name[len(PROVENANCE_PREFIX):]: tuple(dict.fromkeys(str(row[name]) for row in rows))
@@ -424,9 +427,12 @@ def pass_maps_png(maps: Sequence[PassMap]) -> bytes:
 def histograms_png(results: Results, catalogue: Mapping[str, Figure]) -> bytes:
     """One panel per bounded figure: its values where the bound is defined and where not
     (stacked), the bound as a dashed line (ratios in %)."""
-    names = [name for name in results.bounded if np.isfinite(results.values[name]).any()]  # measured somewhere
-    if not names:
-        names = list(results.bounded)[:1]
+    names = list(results.bounded)
+    if not names:  # no run measured a bounded figure (every run failed to run)
+        figure, axis = plt.subplots(figsize=(5.0, 1.5), layout="constrained")
+        axis.text(0.5, 0.5, "no run measured a bounded figure", ha="center", va="center")
+        axis.set_axis_off()
+        return png_bytes(figure)
     across = min(2, len(names))
     down = math.ceil(len(names) / across)
     figure, axes = plt.subplots(down, across, figsize=(5.0 * across, 2.8 * down), squeeze=False, layout="constrained")
