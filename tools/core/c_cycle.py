@@ -13,6 +13,7 @@ reports. The C twin runs the committed tables (firmware_ref/generated/ladder_tab
 from __future__ import annotations
 
 import ctypes
+import struct
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -42,6 +43,29 @@ def _struct(name: str, entries: Sequence[qformats.QFormat]) -> type[ctypes.Struc
 CInputs = _struct("CInputs", qformats.INPUTS)
 COutputs = _struct("COutputs", qformats.OUTPUTS)
 
+#: struct codes (standard sizes) of the C integer types by (bytes, signed)
+_CODES = {(1, True): "b", (1, False): "B", (2, True): "h", (2, False): "H", (4, True): "i", (4, False): "I",
+          (8, True): "q", (8, False): "Q"}
+
+
+def packing(structure: type[ctypes.Structure]) -> struct.Struct:
+    """The ``struct`` layout of ``structure``'s bytes (the ctypes field offsets, pad bytes
+    between and after them), so that one ``pack_into`` / ``unpack_from`` moves every field;
+    RuntimeError if the two layouts disagree."""
+    layout, end = "=", 0
+    for name, field_type in structure._fields_:
+        offset, size = getattr(structure, name).offset, ctypes.sizeof(field_type)
+        layout += "x" * (offset - end) + _CODES[size, field_type(-1).value < 0]
+        end = offset + size
+    packed = struct.Struct(layout + "x" * (ctypes.sizeof(structure) - end))
+    if packed.size != ctypes.sizeof(structure):
+        raise RuntimeError(f"{structure.__name__}: struct layout {packed.format!r} is {packed.size} bytes, "
+                           f"the ctypes structure {ctypes.sizeof(structure)}")
+    return packed
+
+
+_PACK_INPUTS, _UNPACK_OUTPUTS = packing(CInputs).pack_into, packing(COutputs).unpack_from
+
 
 def default_cache_dir() -> Path:
     return cache_folder(CACHE_FOLDER)
@@ -58,7 +82,8 @@ def load_library(cache_dir: Path | None = None) -> ctypes.CDLL:
     library.ladder_state_size.restype = ctypes.c_size_t
     library.ladder_initial_state.argtypes = (ctypes.c_void_p, ctypes.c_int, ctypes.c_int)
     library.ladder_initial_state.restype = ctypes.c_int
-    library.ladder_step.argtypes = (ctypes.c_void_p, ctypes.POINTER(CInputs), ctypes.POINTER(COutputs))
+    # state, ladder_inputs_t *, ladder_outputs_t *: passed as addresses (CTwinCycle keeps the buffers)
+    library.ladder_step.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p)
     library.ladder_step.restype = None
     return library
 
@@ -79,10 +104,16 @@ class CTwinCycle:
         if self._library.ladder_initial_state(self._state, law, observer) != 0:
             raise ValueError(f"the C twin refuses law {law} or observer {observer}")
         self._inputs, self._outputs = CInputs(), COutputs()
-        self._inputs_pointer, self._outputs_pointer = ctypes.pointer(self._inputs), ctypes.pointer(self._outputs)
+        # the buffers live as long as self: their addresses, prebound, save ctypes' argument conversion
+        self._step = self._library.ladder_step
+        self._addresses = (ctypes.addressof(self._state), ctypes.addressof(self._inputs),
+                           ctypes.addressof(self._outputs))
 
     def __call__(self, inputs: Inputs) -> Outputs:
-        for name, value in zip(Inputs._fields, inputs):
-            setattr(self._inputs, name, value)
-        self._library.ladder_step(self._state, self._inputs_pointer, self._outputs_pointer)
-        return Outputs._make(getattr(self._outputs, name) for name in Outputs._fields)
+        try:
+            _PACK_INPUTS(self._inputs, 0, *inputs)
+        except struct.error:  # a word outside its C type (a tampered input): ctypes truncates it, as C converts
+            for name, value in zip(Inputs._fields, inputs):
+                setattr(self._inputs, name, value)
+        self._step(*self._addresses)
+        return Outputs._make(_UNPACK_OUTPUTS(self._outputs))
