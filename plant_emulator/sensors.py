@@ -97,6 +97,9 @@ class SensorState:
             "length": _Channel(_length_m, 4, noise.length_m, sensors.length_step_m, *RAW_RANGES["length"]),
             "load": _Channel(_load_kg, 5, noise.load_kg, sensors.load_step_kg, *RAW_RANGES["load"]),
         }
+        #: the raw steps of CHANNELS (deg, microstrain, deg/s, m, kg): :func:`sample`'s physical readings
+        self.steps = (sensors.angle_step_deg, sensors.strain_step_microstrain, sensors.gyro_step_deg_s,
+                      sensors.length_step_m, sensors.load_step_kg)
         self._plans: dict[tuple[str, ...], tuple[_Channel, ...]] = {}
         #: perturbations and faults of the raw readings (plant_emulator.sensor_faults; None: none)
         self.perturb: Callable[[int, tuple[str, ...], list[int]], list[int]] | None = None
@@ -179,16 +182,18 @@ def sample_raw(plant: Plant, channels: tuple[str, ...]) -> list[int]:
     return values if state.perturb is None else state.perturb(plant.t_us, channels, values)
 
 
+#: a SensorReadings from a tuple in field order
+_new_readings = tuple.__new__
+
+
 def sample(plant: Plant) -> SensorReadings:
     """Sample all sensors of ``plant`` at its current time (advances its noise streams)."""
-    sensors = plant.params.sensors
-    raw = dict(zip(CHANNELS, sample_raw(plant, CHANNELS)))
-    return SensorReadings(
-        t_us=plant.t_us,
-        angle_rad=math.radians(raw["angle"] * sensors.angle_step_deg),
-        strain_microstrain=raw["strain"] * sensors.strain_step_microstrain,
-        gyro_rad_s=math.radians(raw["gyro"] * sensors.gyro_step_deg_s),
-        length_m=raw["length"] * sensors.length_step_m,
-        payload_kg=raw["load"] * sensors.load_step_kg,
-        raw=raw,
-    )
+    # CHANNELS in order, unpacked and keyed without dict(zip()) and lookups, the tuple made without the
+    # NamedTuple's Python __new__: the loops sample 100 times a simulated second
+    angle_step, strain_step, gyro_step, length_step, load_step = plant.sensor_state.steps
+    angle, strain, gyro, length, load = sample_raw(plant, CHANNELS)
+    return _new_readings(SensorReadings, (
+        plant.t_us, math.radians(angle * angle_step), strain * strain_step, math.radians(gyro * gyro_step),
+        length * length_step, load * load_step,
+        {"angle": angle, "strain": strain, "gyro": gyro, "length": length, "load": load}))
+

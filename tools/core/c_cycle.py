@@ -13,6 +13,7 @@ reports. The C twin runs the committed tables (firmware_ref/generated/ladder_tab
 from __future__ import annotations
 
 import ctypes
+import functools
 import struct
 from collections.abc import Sequence
 from pathlib import Path
@@ -65,6 +66,8 @@ def packing(structure: type[ctypes.Structure]) -> struct.Struct:
 
 
 _PACK_INPUTS, _UNPACK_OUTPUTS = packing(CInputs).pack_into, packing(COutputs).unpack_from
+#: Outputs from a tuple in field order, without the NamedTuple's Python __new__
+_new_tuple = tuple.__new__
 
 
 def default_cache_dir() -> Path:
@@ -72,9 +75,15 @@ def default_cache_dir() -> Path:
 
 
 def load_library(cache_dir: Path | None = None) -> ctypes.CDLL:
-    """The C twin's shared library, built if this build is not in ``cache_dir`` yet;
-    ImplementationError (exit 3) when gcc is missing or fails."""
-    path = cached_c_harness(SOURCE, cache_dir or default_cache_dir(), BUILD_FLAGS)
+    """The C twin's shared library, built if this build is not in ``cache_dir`` yet, loaded once
+    per process and cache folder (finding the build preprocesses the sources with gcc, which costs
+    more than a run); ImplementationError (exit 3) when gcc is missing or fails."""
+    return _load_library(Path(cache_dir or default_cache_dir()))
+
+
+@functools.cache
+def _load_library(cache_dir: Path) -> ctypes.CDLL:
+    path = cached_c_harness(SOURCE, cache_dir, BUILD_FLAGS)
     try:
         library = ctypes.CDLL(str(path))
     except OSError as error:
@@ -116,4 +125,4 @@ class CTwinCycle:
             for name, value in zip(Inputs._fields, inputs):
                 setattr(self._inputs, name, value)
         self._step(*self._addresses)
-        return Outputs._make(_UNPACK_OUTPUTS(self._outputs))
+        return _new_tuple(Outputs, _UNPACK_OUTPUTS(self._outputs))  # the fields checked in __init__

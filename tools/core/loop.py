@@ -13,6 +13,7 @@ with one entry per cycle (truth and controller signals at t_k, SI units).
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -108,15 +109,17 @@ def run_loop(scenario: Scenario, controller: LoopController) -> RunResult:
     freq_hz = plant.modes.freq_hz.copy()
     latency, rest = scenario.latency_us, TS_US - scenario.latency_us
     rows: list[tuple] = []  # one tuple per cycle, columns built at the end
-    append = rows.append
+    # prebound: this loop runs 100 times a simulated second
+    append, lever_at, step, advance, set_command = rows.append, profile.at, controller.step, plant.advance, \
+        plant.set_command
     for k in range(cycles):
-        lever = profile.at(k * TS_US)
+        lever = lever_at(k * TS_US)
         readings = sample(plant)
-        u = controller.step(k, lever, readings)
+        u = step(k, lever, readings)
         append((lever.position, lever.deadman, readings.angle_rad, readings.gyro_rad_s, plant.state_list))
-        plant.advance(latency)
-        plant.set_command(u)
-        plant.advance(rest)
+        advance(latency)
+        set_command(u)
+        advance(rest)
     lever_position, deadman, angle, gyro, state = (np.array(column) for column in zip(*rows))
     n_modes = plant.n_modes
     return controller.result(dict(
@@ -153,6 +156,11 @@ class DesignLoop:
         return RunResult(**truth, **{name: columns[name] for name in _DESIGN_SIGNALS})
 
 
+#: a NamedTuple from a tuple in field order (without its Python __new__), and the sensor words of
+#: ``SensorReadings.raw`` in Inputs' order
+_new_tuple = tuple.__new__
+_sensor_words = operator.itemgetter("angle", "strain", "gyro", "length", "load")
+
 _DESIGN_SIGNALS = ("z_ref", "nu", "reference_at_rest", "u", "u_ff", "u_fb", "v0_hat", "v1_hat", "offset_hat",
                    "strain_deflection")
 
@@ -179,13 +187,13 @@ class FixedLoop:
                                                                                   OBSERVERS[scenario.observer])
         self._valve_lsb = 2.0 ** -fraction("valve")
         self._outputs: list[Outputs] = []
+        self._append = self._outputs.append
 
     def step(self, k: int, lever: LeverState, readings: SensorReadings) -> float:
-        raw = readings.raw
         # the raw words of the lever and the sensors (saturated to RAW_RANGES, the inputs' words): no
         # make_inputs check to fail; every frame fresh
-        inputs = Inputs(lever.raw_position, 1 if lever.deadman else 0, raw["angle"], raw["strain"], raw["gyro"],
-                        raw["length"], raw["load"], 1, 1, 1, 1, 1)
+        inputs = _new_tuple(Inputs, (lever.raw_position, 1 if lever.deadman else 0, *_sensor_words(readings.raw),
+                               1, 1, 1, 1, 1))
         if self._tamper is not None:
             inputs = self._tamper(k, inputs)
         if self._implementation is None:
@@ -194,7 +202,7 @@ class FixedLoop:
             out = self._implementation(inputs)
         if self._observe is not None:
             self._observe(self._state, out)
-        self._outputs.append(out)
+        self._append(out)
         return out.valve * self._valve_lsb
 
     def result(self, truth: dict[str, Any]) -> FixedRunResult:
