@@ -8,6 +8,7 @@ import ctypes
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from can_io.codec import load_codec
@@ -16,7 +17,10 @@ from can_io.nodes.trace import TraceWriter
 from firmware_ref.fixed import state_machine
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools import cli
-from tools.core.c_cycle import CInputs, COutputs
+from firmware_ref.fixed.cycle import LAW_FULL, OBSERVER_MIMO, Inputs
+from plant_emulator.sensor_faults import SensorFault
+from tools.core.c_cycle import CInputs, COutputs, CTwinCycle, packing
+from tools.core.loop import simulate_c, simulate_fixed
 from tools.core.nodes import make_controller, run_hil
 from tools.core.scenario import Scenario
 from tools.errors import UserError
@@ -43,6 +47,41 @@ def mirrored_fields(structure: type[ctypes.Structure]) -> list[tuple[str, int, b
 @pytest.mark.parametrize("structure, struct", [(CInputs, "ladder_inputs_t"), (COutputs, "ladder_outputs_t")])
 def test_the_ctypes_structs_mirror_the_header(structure: type[ctypes.Structure], struct: str) -> None:
     assert mirrored_fields(structure) == declared_fields(struct) != []
+
+
+@pytest.mark.parametrize("structure", [CInputs, COutputs])
+def test_one_pack_moves_every_field_at_its_ctypes_offset(structure: type[ctypes.Structure]) -> None:
+    """packing(): distinct values packed into the ctypes structure's bytes read back field by field,
+    and the fields set one by one unpack to the same values (the C twin's per-cycle marshalling)."""
+    values = [(-1 if kind(-1).value < 0 else 1) * (index + 3) for index, (_, kind) in enumerate(structure._fields_)]
+    packed, filled = structure(), structure()
+    packing(structure).pack_into(packed, 0, *values)
+    for (name, _), value in zip(structure._fields_, values):
+        setattr(filled, name, value)
+    assert [getattr(packed, name) for name, _ in structure._fields_] == values
+    assert list(packing(structure).unpack_from(filled)) == values
+
+
+def test_a_word_outside_its_c_type_is_truncated_as_c_converts_it() -> None:
+    """A tampered input beyond its C type (int16 lever + 2**16) gives the outputs of the truncated word."""
+    require_toolchain("gcc", ("-O2",))
+    words = dict(lever=500, deadman=1, angle=65_000, strain=0, gyro=0, length=53_200, load=3_000, lever_fresh=1,
+                 angle_fresh=1, strain_fresh=1, gyro_fresh=1, length_load_fresh=1)
+    wide, exact = CTwinCycle(LAW_FULL, OBSERVER_MIMO), CTwinCycle(LAW_FULL, OBSERVER_MIMO)
+    for _ in range(3):
+        assert wide(Inputs(**{**words, "lever": words["lever"] + 2**16})) == exact(Inputs(**words))
+
+
+def test_the_c_twin_loop_equals_the_python_cycle_s_loop_bit_for_bit() -> None:
+    """simulate_c and simulate_fixed: every per-cycle array equal to the bit, through sensor faults."""
+    require_toolchain("gcc", ("-O2",))
+    scenario = Scenario(duration_s=4.0, seed=7, sensor_faults=(SensorFault("strain", "stuck", 1.5, 2.5),
+                                                               SensorFault("gyro", "noise_burst", 2.0, 3.0, 0.5)))
+    python, c = simulate_fixed(scenario), simulate_c(scenario)
+    for name, value in vars(python).items():
+        if isinstance(value, np.ndarray):
+            assert value.dtype == getattr(c, name).dtype and value.tobytes() == getattr(c, name).tobytes(), name
+    assert np.any(python.u != 0)
 
 
 def trace(path: Path, **scenario: object) -> tuple[bytes, list[int]]:
