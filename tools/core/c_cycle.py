@@ -8,7 +8,9 @@ The library is built once per distinct build (gcc, the strict flags, -O2 -shared
 and ``ladder_outputs_t`` are mirrored from the Q-format table (``qformats.INPUTS`` and
 ``OUTPUTS``: each word in the smallest C integer type that holds it, in table order, as
 ladder_cycle.h declares them); the state stays opaque, allocated at the size the library
-reports. The C twin runs the committed tables (firmware_ref/generated/ladder_tables.h).
+reports. A cycle moves its inputs and outputs with one ``struct`` pack and unpack each
+(:func:`packing`: the layout from the ctypes field offsets) and calls ``ladder_step`` with the
+buffers' addresses. The C twin runs the committed tables (firmware_ref/generated/ladder_tables.h).
 """
 from __future__ import annotations
 
