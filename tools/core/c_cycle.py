@@ -19,6 +19,7 @@ import functools
 import struct
 from collections.abc import Sequence
 from pathlib import Path
+from typing import cast
 
 from firmware_ref.fixed import qformats
 from firmware_ref.fixed.state import Inputs, Outputs
@@ -56,7 +57,8 @@ def packing(structure: type[ctypes.Structure]) -> struct.Struct:
     between and after them), so that one ``pack_into`` / ``unpack_from`` moves every field;
     RuntimeError if the two layouts disagree."""
     layout, end = "=", 0
-    for name, field_type in structure._fields_:
+    for field in structure._fields_:  # (name, integer type): the structs of _struct
+        name, field_type = field[0], cast("type[ctypes._SimpleCData[int]]", field[1])
         offset, size = getattr(structure, name).offset, ctypes.sizeof(field_type)
         layout += "x" * (offset - end) + _CODES[size, field_type(-1).value < 0]
         end = offset + size
