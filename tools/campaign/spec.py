@@ -23,8 +23,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from can_io.contract import INPUT_NAMES
-from can_io.nodes.plant import FAULT_KINDS as FRAME_FAULT_KINDS
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, flatten, validate
 from plant_emulator.params import load_params
@@ -97,22 +95,19 @@ def axes() -> dict[str, Axis]:
     }
 
 
-def _fault_schema() -> dict[str, Field]:
-    """A named sensor fault's keys: those of a scenario file's ``[[sensor_fault]]``."""
-    item = scenario_schema(load_params())["sensor_fault"].item
+def _file_fault_schema(table: str) -> dict[str, Field]:
+    """The keys of a scenario file's ``[[TABLE]]`` item (``sensor_fault``, ``frame_fault``): a named
+    fault's, so that a spec and a scenario file say a fault alike."""
+    item = scenario_schema(load_params())[table].item
     assert isinstance(item, Mapping)
     return dict(item)
 
 
-#: a named bus fault's keys: the frames of a sensor message sent wrong, not at all or lost at a rate
-#: (kind loss only) over [start_s, end_s)
-_BUS_FAULT_SCHEMA = {
-    "message": Field(str, choices=INPUT_NAMES, required=True),
-    "kind": Field(str, choices=FRAME_FAULT_KINDS, required=True),
-    "start_s": Field(float, min=0.0, max=MAX_DURATION_S, required=True),
-    "end_s": Field(float, min=0.0, max=MAX_DURATION_S),
-    "rate": Field(float, min=0.0, max=1.0),
-}
+def _bus_fault_schema() -> dict[str, Field]:
+    """A named bus fault's keys: the frames of a sensor message sent wrong, not at all or lost at a rate
+    (kind loss only) over [start_s, end_s); those of ``[[frame_fault]]``, its rate without a default
+    (kind loss must give one)."""
+    return {**_file_fault_schema("frame_fault"), "rate": Field(float, min=0.0, max=1.0)}
 
 
 def _named_tables(document: dict[str, Any], table: str, schema: Mapping[str, Field], source: str,
@@ -235,8 +230,8 @@ def load_spec(path: Path) -> Campaign:
 def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Campaign:
     """The campaign of a parsed campaign file (``source``: its name in messages); see :func:`load_spec`."""
     document = dict(document)
-    faults = _named_tables(document, "faults", _fault_schema(), source, "sensor, kind, start_s, end_s, value")
-    bus_faults = _named_tables(document, "bus_faults", _BUS_FAULT_SCHEMA, source, "message, kind, start_s, end_s, rate")
+    faults = _named_tables(document, "faults", _file_fault_schema("sensor_fault"), source, "sensor, kind, start_s, end_s, value")
+    bus_faults = _named_tables(document, "bus_faults", _bus_fault_schema(), source, "message, kind, start_s, end_s, rate")
     _check_rates(bus_faults, source)
     all_axes = axes()
     fields = {name: axis.field for name, axis in all_axes.items()}
