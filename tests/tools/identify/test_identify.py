@@ -1,0 +1,96 @@
+"""Round trips of tools.identify on the emulator: plants whose parameters differ from the
+committed file by up to +-15 % each, recorded with the valve-step experiment, identified
+within 2 % on frequencies and 10 % on damping and gains (issue 16's bounds)."""
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+import pytest
+
+from tools.identify.core import Identification, identify
+from tools.identify.experiment import PlantTruth, perturbed_params, recording_frames, run_open_loop, valve_steps
+from tools.identify.signals import IdentifyError, Recording, recording_from_trace
+from tools.trace.synth import write_candump
+
+LENGTHS_M, LOADS_KG, SEEDS = (53.2, 40.0, 30.0), (0.0, 300.0), (1, 2)
+
+
+@functools.lru_cache(maxsize=None)
+def round_trip(length_m: float, payload_kg: float, seed: int) -> tuple[Recording, PlantTruth, Identification]:
+    recording, truth = run_open_loop(perturbed_params(seed), length_m, payload_kg, 60.0, valve_steps(), seed)
+    return recording, truth, identify(recording)
+
+
+def relative_error(estimate: float, truth: float) -> float:
+    return abs(estimate / truth - 1.0)
+
+
+CASES = [(length, load, seed) for length in LENGTHS_M for load in LOADS_KG for seed in SEEDS]
+
+
+@pytest.mark.parametrize("length_m,payload_kg,seed", CASES)
+def test_modes_within_the_issues_bounds(length_m: float, payload_kg: float, seed: int) -> None:
+    _, truth, found = round_trip(length_m, payload_kg, seed)
+    modes = found.modes
+    for i in range(2):
+        assert relative_error(modes.freq_hz[i].value, truth.freq_hz[i]) < 0.02, ("f", i)
+        assert relative_error(modes.damping[i].value, truth.damping[i]) < 0.10, ("D", i)
+        assert relative_error(modes.gyro_gain[i].value, truth.gyro_gain[i]) < 0.10, ("gyro gain", i)
+    assert relative_error(modes.strain_gain[0].value, truth.strain_gain[0]) < 0.10
+
+
+@pytest.mark.parametrize("length_m,payload_kg,seed", CASES)
+def test_overtone_strain_gain_within_bound_where_determined_else_within_its_interval(
+        length_m: float, payload_kg: float, seed: int) -> None:
+    """The overtone's strain is near the gauge's noise on a short ladder: where the fit says the
+    gain is determined to 10 % it is right to 10 %; elsewhere the truth lies in its interval."""
+    _, truth, found = round_trip(length_m, payload_kg, seed)
+    gain = found.modes.strain_gain[1]
+    if gain.determined(0.1):
+        assert relative_error(gain.value, truth.strain_gain[1]) < 0.10
+    else:
+        assert abs(gain.value - truth.strain_gain[1]) < 4.0 * gain.std
+
+
+@pytest.mark.parametrize("length_m,payload_kg,seed", CASES[::3])
+def test_actuator_and_bias(length_m: float, payload_kg: float, seed: int) -> None:
+    _, truth, found = round_trip(length_m, payload_kg, seed)
+    actuator = found.actuator
+    assert relative_error(actuator.tau_s.value, truth.tau_s) < 0.10
+    for gain, angle in zip(actuator.gains_rad_s, actuator.angles_rad):
+        assert relative_error(gain.value, truth.params.actuator.gain_rad_s(angle)) < 0.02
+    assert abs(found.gyro_bias_rad_s.value - truth.gyro_bias_rad_s) < 4.0 * found.gyro_bias_rad_s.std
+
+
+def test_the_trace_path_reads_what_the_emulator_recorded(tmp_path) -> None:
+    recording, _, found = round_trip(40.0, 300.0, 1)
+    trace = write_candump(tmp_path / "identify.log", recording_frames(recording))
+    read = recording_from_trace(trace)
+    for name in ("valve", "angle_rad", "strain_microstrain", "gyro_rad_s"):
+        assert np.array_equal(getattr(read, name), getattr(recording, name)), name
+    assert (read.ts_s, read.length_m, read.payload_kg) == (recording.ts_s, recording.length_m, recording.payload_kg)
+    assert identify(read).modes.freq_hz == found.modes.freq_hz
+
+
+def test_a_trace_without_the_gyro_says_what_to_record(tmp_path) -> None:
+    recording, _, _ = round_trip(40.0, 300.0, 1)
+    gyro_id = 256
+    frames = (frame for frame in recording_frames(recording) if frame[1] != gyro_id)
+    trace = write_candump(tmp_path / "no_gyro.log", frames)
+    with pytest.raises(IdentifyError, match="tip gyro"):
+        recording_from_trace(trace)
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda r: dataclasses.replace(r, valve=r.valve[:500], angle_rad=r.angle_rad[:500],
+                                   strain_microstrain=r.strain_microstrain[:500], gyro_rad_s=r.gyro_rad_s[:500]),
+     "too short"),
+    (lambda r: dataclasses.replace(r, valve=np.zeros_like(r.valve)), "no excitation"),
+    (lambda r: dataclasses.replace(r, valve=np.roll(r.valve, -150)), "at rest first"),
+])
+def test_bad_recordings_say_what_recording_is_needed(change, message: str) -> None:
+    recording, _, _ = round_trip(40.0, 300.0, 1)
+    with pytest.raises(IdentifyError, match=message):
+        identify(change(recording))

@@ -1,0 +1,14 @@
+"""The estimation core of ``ladder identify`` (issue 16): the ladder's parameters from a
+recording of the valve command, the angle encoder, the strain gauge and the tip gyro.
+
+- :mod:`tools.identify.signals`: a :class:`Recording` (uniform 10 ms samples) from a CAN
+  trace (the DBC signals only, decoded by tools.trace) or from the emulator;
+- :mod:`tools.identify.experiment`: the valve-step experiment and its open-loop run on the
+  emulator (with the plant's true parameters, for the round-trip tests);
+- :mod:`tools.identify.bias`: the gyro bias at rest;
+- :mod:`tools.identify.actuator`: k_A(phi) and tau_A from valve command vs angle encoder;
+- :mod:`tools.identify.modal`: f_i, D_i and the modal gains in strain and gyro, an
+  output-error least-squares fit with confidence intervals from the Jacobian.
+
+Method and why: docs/identify.md.
+"""

@@ -1,0 +1,149 @@
+"""The bending modes from a valve-step recording: f_i, D_i and the modal gains in strain and gyro.
+
+Model (plant_emulator/plant.py, docs/controller.md), driven by the drive's rate r (the
+actuator fit: r' = (k_A u - r) / tau_A, one k_A per step):
+
+    v_i'' = -2 D_i w_i v_i' - w_i^2 v_i + w_i^2 r'          (v_i: mode i per unit kappa_i)
+    strain = sum_i b_i v_i + c_strain                        b_i = strain_per_moment sigma_i kappa_i
+    gyro   = r + sum_i g_i v_i' + bias                       g_i = psi_i kappa_i
+
+An output-error fit: the model is simulated from the recorded valve command (exact ZOH
+discretization per mode, scipy.signal.cont2discrete + lfilter) and its strain and gyro are
+fitted to the readings by scipy.optimize.least_squares, each channel weighted by its
+residual's RMS (two passes), all of f_i, D_i, b_i, g_i, c_strain, bias together. The gains
+enter linearly: for given (f_i, D_i) they are solved by linear least squares, which gives
+the starting point (a grid over f_i around the prior model's frequencies, so that a plant
+15 % off the committed file is not caught in a neighbouring minimum). Standard errors come
+from the Jacobian at the optimum (:func:`tools.identify.actuator.parameter_std`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize, signal
+
+from plant_emulator.beam import modal_set
+from plant_emulator.params import PlantParams, load_params
+from tools.identify.actuator import ActuatorFit, lag_response, parameter_std, step_commands
+from tools.identify.estimate import Estimate
+from tools.identify.signals import Recording
+
+#: the frequency grid searched for the starting point: factors of the prior's frequencies
+FREQUENCY_GRID = np.linspace(0.7, 1.4, 36)
+
+
+@dataclass(frozen=True)
+class ModalFit:
+    """Per mode (mode 0 first): freq_hz (Hz), damping (D_i), strain_gain b_i (microstrain per
+    rad/s^2), gyro_gain g_i (s^2); strain_offset (microstrain), gyro_offset (rad/s: the mean
+    bias over the recording); rms_strain (microstrain) and
+    rms_gyro (rad/s): the residuals' RMS; residual_strain / residual_gyro: the residuals (per
+    sample, microstrain and rad/s). A value the recording barely excites or observes (e.g. the
+    overtone's strain gain on a short ladder: its strain is near the gauge's noise) has a wide
+    interval: :meth:`Estimate.determined` tells."""
+
+    freq_hz: tuple[Estimate, ...]
+    damping: tuple[Estimate, ...]
+    strain_gain: tuple[Estimate, ...]
+    gyro_gain: tuple[Estimate, ...]
+    strain_offset: Estimate
+    gyro_offset: Estimate
+    rms_strain: float
+    rms_gyro: float
+    residual_strain: np.ndarray
+    residual_gyro: np.ndarray
+
+
+def drive_input(recording: Recording, actuator: ActuatorFit, prior: PlantParams) -> np.ndarray:
+    """The drive's commanded rate k_A(phi) u per cycle (rad/s): each step's shaped command
+    (:func:`tools.identify.actuator.step_commands`) times its fitted gain."""
+    pieces = step_commands(recording, prior)[0]
+    return np.sum([piece * gain.value for piece, gain in zip(pieces, actuator.gains_rad_s)], axis=0)
+
+
+def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: float,
+                   ts_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(v, v') of one mode per unit kappa at the sample times, driven by the held rate command
+    ``command`` (rad/s) through the drive's lag ``tau_s``; the state [r, v, v'] discretized exactly."""
+    omega = 2.0 * math.pi * freq_hz
+    a = np.array([[-1.0 / tau_s, 0.0, 0.0],
+                  [0.0, 0.0, 1.0],
+                  [-omega ** 2 / tau_s, -omega ** 2, -2.0 * damping * omega]])
+    b = np.array([[1.0 / tau_s], [0.0], [omega ** 2 / tau_s]])
+    c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    ad, bd, cd, _, _ = signal.cont2discrete((a, b, c, np.zeros((2, 1))), ts_s, method="zoh")
+    numerators, denominator = signal.ss2tf(ad, bd, cd, np.zeros((2, 1)))
+    return (signal.lfilter(numerators[0], denominator, command), signal.lfilter(numerators[1], denominator, command))
+
+
+def prior_frequencies(recording: Recording, prior: PlantParams) -> np.ndarray:
+    """The prior model's modal frequencies (Hz) at the recording's length and load."""
+    beam = prior.beam
+    return modal_set(beam, recording.length_m, beam.cage_mass_kg + recording.payload_kg, beam.mode_count).freq_hz
+
+
+def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | None = None) -> ModalFit:
+    """The modal fit of ``recording`` (see the module docstring) with the drive of ``actuator``;
+    ``prior``: the parameter file whose frequencies and damping start the search (default: the
+    committed file)."""
+    prior = prior if prior is not None else load_params()
+    n = prior.beam.mode_count
+    ts, tau = recording.ts_s, actuator.tau_s.value
+    command = drive_input(recording, actuator, prior)
+    rate = lag_response(command, tau, ts)[1]
+    strain, gyro = recording.strain_microstrain, recording.gyro_rad_s
+    samples = len(strain)
+
+    def columns(dynamics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The strain and gyro regressors of (f_i, D_i): strain [v_i..., 1], gyro [v'_i..., 1]."""
+        responses = [mode_responses(command, tau, dynamics[2 * i], dynamics[2 * i + 1], ts) for i in range(n)]
+        ones = np.ones((samples, 1))
+        return (np.column_stack([v for v, _ in responses] + [ones]),
+                np.column_stack([dv for _, dv in responses] + [ones]))
+
+    def linear_gains(dynamics: np.ndarray, weights: tuple[float, float]) -> tuple[np.ndarray, float]:
+        strain_columns, gyro_columns = columns(dynamics)
+        strain_fit, strain_cost = np.linalg.lstsq(strain_columns, strain, rcond=None)[:2]
+        gyro_fit, gyro_cost = np.linalg.lstsq(gyro_columns, gyro - rate, rcond=None)[:2]
+        cost = float(np.sum(strain_cost)) / weights[0] ** 2 + float(np.sum(gyro_cost)) / weights[1] ** 2
+        return np.concatenate([strain_fit, gyro_fit]), cost
+
+    def residuals(theta: np.ndarray, weights: tuple[float, float]) -> np.ndarray:
+        strain_columns, gyro_columns = columns(theta[: 2 * n])
+        gains = theta[2 * n:]
+        return np.concatenate([(strain_columns @ gains[: n + 1] - strain) / weights[0],
+                               (gyro_columns @ gains[n + 1:] + rate - gyro) / weights[1]])
+
+    weights = (max(float(np.std(strain[: recording.rest_samples()])), 0.01),
+               max(float(np.std(gyro[: recording.rest_samples()])), 1e-5))
+    damping_prior = list(prior.damping.ratios[:n])
+    dynamics = np.ravel([[f, d] for f, d in zip(prior_frequencies(recording, prior), damping_prior)])
+    for i in range(n):  # one mode at a time, the others held: a grid around the prior's frequency
+        trials = []
+        for factor in FREQUENCY_GRID:
+            trial = dynamics.copy()
+            trial[2 * i] = dynamics[2 * i] * factor
+            trials.append((linear_gains(trial, weights)[1], factor))
+        dynamics[2 * i] *= min(trials)[1]
+    start = np.concatenate([dynamics, linear_gains(dynamics, weights)[0]])
+    lower = np.full(len(start), -np.inf)
+    upper = np.full(len(start), np.inf)
+    lower[: 2 * n], upper[1: 2 * n: 2] = 1e-3, 1.0
+    for _ in range(2):  # the second pass weights each channel by its residual's RMS
+        fit = optimize.least_squares(residuals, start, bounds=(lower, upper), x_scale="jac", args=(weights,))
+        fit_strain, fit_gyro = np.split(fit.fun, 2)
+        weights = (weights[0] * float(np.sqrt(np.mean(fit_strain ** 2))),
+                   weights[1] * float(np.sqrt(np.mean(fit_gyro ** 2))))
+        start = fit.x
+    std = parameter_std(fit)
+    values = [Estimate(float(x), float(s)) for x, s in zip(fit.x, std)]
+    strain_residual, gyro_residual = np.split(fit.fun, 2)
+    strain_residual, gyro_residual = strain_residual * weights[0], gyro_residual * weights[1]
+    return ModalFit(
+        freq_hz=tuple(values[0: 2 * n: 2]), damping=tuple(values[1: 2 * n: 2]),
+        strain_gain=tuple(values[2 * n: 3 * n]), strain_offset=values[3 * n],
+        gyro_gain=tuple(values[3 * n + 1: 4 * n + 1]), gyro_offset=values[4 * n + 1],
+        rms_strain=float(np.sqrt(np.mean(strain_residual ** 2))), rms_gyro=float(np.sqrt(np.mean(gyro_residual ** 2))),
+        residual_strain=strain_residual, residual_gyro=gyro_residual)

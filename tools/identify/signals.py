@@ -1,0 +1,115 @@
+"""The signals identification reads, as one uniformly sampled :class:`Recording`.
+
+A recording holds, per ECU cycle k (t_k = k * ts_s): the valve command u_k (-1..1) that the
+valve holds from t_k to t_{k+1}, and the sensor readings sampled at t_k, before u_k acts
+(angle encoder in rad, strain gauge in microstrain, tip gyro in rad/s); the ladder length
+(m) and cage load (kg) as medians. From a CAN trace (:func:`recording_from_trace`) only the
+DBC signals count: ValveCommand.Valve_Command, AngleEncoder, StrainGauge, TipGyro,
+LengthLoad, frames with a good CRC, decoded by tools.trace; each sensor is taken at the
+latest frame before each valve frame (the ECU latches the latest frames before its cycle).
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from tools.errors import UserError
+from tools.trace.analyse import decode_trace
+from tools.trace.signals import Series, seconds_after, trace_signals, trace_span
+
+#: what a trace must hold, by DBC message, for identification
+NEEDED_MESSAGES = {
+    "ValveCommand": "the ECU's valve command (Valve_Command)",
+    "AngleEncoder": "the angle encoder (Encoder_RaiseAngle)",
+    "StrainGauge": "the strain gauge (Strain_BaseStrain)",
+    "TipGyro": "the tip gyro (Gyro_PitchRate)",
+    "LengthLoad": "the ladder length and cage load",
+}
+
+
+#: the rest at the start a recording needs (s): the gyro bias is its mean gyro reading
+MIN_REST_S = 1.0
+
+
+class IdentifyError(UserError):
+    """A recording that cannot be identified: what is missing and what to record instead."""
+
+
+@dataclass(frozen=True, eq=False)
+class Recording:
+    """Uniform samples of one identification experiment (see the module docstring).
+
+    ts_s: sample interval (s); valve: command per cycle (-1..1); angle_rad, strain_microstrain,
+    gyro_rad_s: readings at t_k; length_m, payload_kg: medians; source: where it came from
+    (a trace's sha256 or a description of the emulator run).
+    """
+
+    ts_s: float
+    valve: np.ndarray
+    angle_rad: np.ndarray
+    strain_microstrain: np.ndarray
+    gyro_rad_s: np.ndarray
+    length_m: float
+    payload_kg: float
+    source: str
+
+    @property
+    def duration_s(self) -> float:
+        return len(self.valve) * self.ts_s
+
+    def checked(self, min_duration_s: float = 10.0) -> Recording:
+        """This recording if it can be identified, else IdentifyError saying what to record."""
+        where = f"recording {self.source}"
+        if len(self.valve) < 2 or self.duration_s < min_duration_s:
+            raise IdentifyError(f"{where}: {self.duration_s:.1f} s is too short; record at least "
+                                f"{min_duration_s:g} s (the valve-step experiment: rest, steps, free decays)")
+        if not np.any(np.abs(self.valve) > 0.05):
+            raise IdentifyError(f"{where}: the valve command never leaves rest (|u| <= 0.05): no excitation; "
+                                "record valve steps or a chirp (the identification experiment)")
+        if self.rest_samples() * self.ts_s < MIN_REST_S:
+            raise IdentifyError(f"{where}: the valve is at rest for {self.rest_samples() * self.ts_s:.2f} s at the "
+                                f"start; record at least {MIN_REST_S:g} s at rest first (for the gyro bias)")
+        return self
+
+    def rest_samples(self) -> int:
+        """How many samples at the start have the valve at rest (u = 0)."""
+        moving = np.flatnonzero(self.valve != 0.0)
+        return int(moving[0]) if len(moving) else len(self.valve)
+
+
+def recording_from_trace(path: str | Path) -> Recording:
+    """The recording of a CAN trace (any format tools.trace reads), on the valve frames' cycle.
+    IdentifyError naming the missing messages; TraceError as tools.trace raises it."""
+    name = str(path)
+    columns = decode_trace(path)
+    present = {message for message, decoded in columns.items() if np.any(decoded.crc_ok)}
+    missing = [what for message, what in NEEDED_MESSAGES.items() if message not in present]
+    if missing:
+        raise IdentifyError(f"{name}: the trace has no good frame of {', '.join(missing)}; record the CAN bus "
+                            "with the ECU in the identification experiment (all of these messages on the bus)")
+    span = trace_span(columns, name)
+    signals = trace_signals(columns, name, span)
+    valve_frames = columns["ValveCommand"]
+    good = valve_frames.crc_ok
+    valve = Series(seconds_after(span[0], valve_frames.timestamp[good]),
+                   valve_frames.physical["Valve_Command"][good].astype(np.float64))
+    if len(valve.t) < 2:
+        raise IdentifyError(f"{name}: fewer than two valve frames; record the ECU's ValveCommand frames")
+    ts_s = round(float(np.median(np.diff(valve.t))), 6)  # the trace's time stamps are in whole us
+    cycles = valve.t
+
+    def latched(series: Series | None, scale: float) -> np.ndarray:
+        assert series is not None  # the messages were checked above
+        latest = np.searchsorted(series.t, cycles, side="right") - 1
+        return series.value[np.maximum(latest, 0)] * scale
+
+    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    assert signals.length_m is not None and signals.payload_kg is not None  # LengthLoad was checked above
+    return Recording(
+        ts_s=ts_s, valve=valve.value, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
+        strain_microstrain=latched(signals.strain_microstrain, 1.0), gyro_rad_s=latched(signals.gyro_deg_s, math.pi / 180.0),
+        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"sha256:{digest}")
