@@ -4,7 +4,7 @@ Model (plant_emulator/plant.py): dphi_A/dt = r, dr/dt = (k_A(phi) u - r) / tau_A
 each cycle, the encoder reading phi_A. k_A depends on the angle through the cylinder's lever
 arm: its shape over the angle comes from the prior parameter file's cylinder geometry, taken at
 the encoder's reading each cycle (the steps move the ladder by a degree or two), and each valve
-step is fitted with its own scale: k_A at the step's mean angle. One tau_A is common to all
+step (or burst) is fitted with its own scale: k_A at the step's mean angle. One tau_A is common to all
 steps; by least squares on the encoder (scipy.optimize.least_squares),
 standard errors from the Jacobian at the optimum scaled by the residuals' variance.
 """
@@ -35,12 +35,11 @@ class ActuatorFit:
 
 
 def step_segments(valve: np.ndarray) -> list[tuple[int, int]]:
-    """(first, end) sample of each run of constant non-zero command, plus the rest after it up
-    to the next one (a step's own response)."""
-    changes = np.flatnonzero(np.diff(valve) != 0.0) + 1
-    bounds = [0, *changes.tolist(), len(valve)]
-    starts = [bounds[i] for i in range(len(bounds) - 1) if valve[bounds[i]] != 0.0]
-    return [(start, (starts[j + 1] if j + 1 < len(starts) else len(valve))) for j, start in enumerate(starts)]
+    """(first, end) sample of each excitation: from the valve leaving rest to its next leaving
+    rest (or the end), the rest after it included; a burst of reversals is one excitation."""
+    open_ = valve != 0.0
+    starts = np.flatnonzero(open_ & ~np.concatenate([[False], open_[:-1]])).tolist()
+    return list(zip(starts, [*starts[1:], len(valve)]))
 
 
 def step_commands(recording: Recording, prior: PlantParams) -> tuple[list[np.ndarray], tuple[float, ...]]:

@@ -1,6 +1,6 @@
 """The identification experiment and its open-loop run on the emulator.
 
-:func:`valve_steps`: the valve held at rest (gyro bias), then pairs of opposite valve steps,
+:func:`identification_valve`: valve steps, then a burst at the overtone. :func:`valve_steps`: the valve held at rest (gyro bias), then pairs of opposite valve steps,
 each followed by a free decay; the ladder ends where it started. The amplitude keeps the
 commanded rate k_A(phi) |u| below the flow limit at the angles of the test, so the actuator
 stays linear (the rate clip is not modelled by the fit).
@@ -26,6 +26,7 @@ from plant_emulator.plant import Plant
 from plant_emulator.sensors import sample
 from tools.core.scenario import TS_US
 from tools.trace.synth import DEFAULT_START_US
+from tools.identify.modal import prior_frequencies
 from tools.identify.signals import Recording
 
 #: the parameters :func:`perturbed_params` perturbs (and every damping ratio)
@@ -33,6 +34,30 @@ PERTURBED = ("beam.stiffness_scale", "beam.ladder_mass_kg", "beam.cage_mass_kg",
              "actuator.rate_at_reference_deg_s", "sensors.strain_per_moment_microstrain_per_Nm")
 #: the experiment's default phases (s): rest first, then each step and the free decay after it
 REST_S, STEP_S, DECAY_S = 2.0, 1.0, 8.0
+#: Valve_Command's raw step (dbc/ladder.dbc: Q15) and raw range
+VALVE_STEP, VALVE_RAW = 2.0 ** -15, (-2 ** 15, 2 ** 15 - 1)
+#: the overtone burst's length and the rest after it (s)
+BURST_S, BURST_DECAY_S = 6.0, 3.0
+
+
+def identification_valve(prior: PlantParams, length_m: float, payload_kg: float, angle_deg: float) -> np.ndarray:
+    """The identification experiment at ``length_m`` (m), ``payload_kg`` (kg) from ``angle_deg``:
+    :func:`valve_steps` (mode 0, the drive, the bias), then a :func:`valve_burst` at the prior's
+    overtone (steps barely excite it: the drive's lag and the gauge's small overtone gain), at the
+    largest amplitude whose commanded rate k_A(phi) |u| stays 5 % below the flow limit (prior's
+    geometry at ``angle_deg``); each command on the valve's Q15 step, as the ECU sends it."""
+    actuator = prior.actuator
+    limit = min(1.0, 0.95 * actuator.max_rate_rad_s / actuator.gain_rad_s(math.radians(angle_deg)))
+    pieces = [valve_steps(min(0.5, limit))]
+    frequencies = prior_frequencies(prior, length_m, payload_kg)
+    if len(frequencies) > 1:
+        pieces.append(valve_burst(float(frequencies[1]), limit, BURST_S, BURST_DECAY_S))
+    return valve_words(np.concatenate(pieces)) * VALVE_STEP
+
+
+def valve_words(valve: np.ndarray) -> np.ndarray:
+    """The raw Valve_Command words (int64) of ``valve`` (-1..1): rounded to the Q15 step, saturated."""
+    return np.clip(np.rint(np.asarray(valve) / VALVE_STEP), *VALVE_RAW).astype(np.int64)
 
 
 def valve_steps(amplitude: float = 0.5, pairs: int = 2, rest_s: float = REST_S, step_s: float = STEP_S,
@@ -61,6 +86,15 @@ def perturbed_params(seed: int, spread: float = 0.15) -> PlantParams:
         overrides[key] = getattr(getattr(nominal, section), name) * float(rng.uniform(1 - spread, 1 + spread))
     overrides["damping.ratios"] = [ratio * float(rng.uniform(1 - spread, 1 + spread)) for ratio in nominal.damping.ratios]
     return load_params(None, overrides)
+
+
+def valve_burst(freq_hz: float, amplitude: float = 0.5, burst_s: float = 3.0, decay_s: float = 3.0,
+                ts_s: float = TS_US * 1e-6) -> np.ndarray:
+    """A square wave of the valve at ``freq_hz`` for ``burst_s`` (+-``amplitude``, starting up,
+    ending at rest), then ``decay_s`` at rest: energy at an overtone that steps barely excite."""
+    t = np.arange(int(round(burst_s / ts_s))) * ts_s
+    wave = amplitude * np.where(np.sin(2.0 * math.pi * freq_hz * (t + 0.5 * ts_s)) >= 0.0, 1.0, -1.0)
+    return np.concatenate([wave, np.zeros(int(round(decay_s / ts_s)))])
 
 
 @dataclass(frozen=True)
@@ -121,7 +155,7 @@ def recording_frames(recording: Recording, start_us: int = DEFAULT_START_US) -> 
     steps = recording_steps()
     valve_values = dict.fromkeys(valve.signal_names, 0)
     period_us = int(round(recording.ts_s * 1e6))
-    for k, (u, angle, micro, rate) in enumerate(zip(recording.valve.tolist(), recording.angle_rad.tolist(),
+    for k, (word, angle, micro, rate) in enumerate(zip(valve_words(recording.valve).tolist(), recording.angle_rad.tolist(),
                                                    recording.strain_microstrain.tolist(), recording.gyro_rad_s.tolist())):
         t_us = start_us + k * period_us
         yield t_us, encoder.frame_id, encoder.encode_dict({"Encoder_RaiseAngle": round(math.degrees(angle) / steps["angle"])}, k)
@@ -131,7 +165,7 @@ def recording_frames(recording: Recording, start_us: int = DEFAULT_START_US) -> 
             yield t_us, length_load.frame_id, length_load.encode_dict({
                 "LengthLoad_LadderLength": round(recording.length_m / steps["length"]),
                 "LengthLoad_CageLoad": round(recording.payload_kg / steps["load"])}, k // LENGTH_LOAD_EVERY)
-        valve_values.update(Valve_Command=min(32767, round(u * 32768)), Valve_EcuCycle=k & 0xFFFF)
+        valve_values.update(Valve_Command=word, Valve_EcuCycle=k & 0xFFFF)
         yield t_us + VALVE_DELAY_US, valve.frame_id, valve.encode_dict(valve_values, k)
 
 

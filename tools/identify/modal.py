@@ -78,10 +78,10 @@ def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: f
     return (signal.lfilter(numerators[0], denominator, command), signal.lfilter(numerators[1], denominator, command))
 
 
-def prior_frequencies(recording: Recording, prior: PlantParams) -> np.ndarray:
-    """The prior model's modal frequencies (Hz) at the recording's length and load."""
+def prior_frequencies(prior: PlantParams, length_m: float, payload_kg: float) -> np.ndarray:
+    """The prior model's modal frequencies (Hz) at ``length_m`` (m) and ``payload_kg`` (kg)."""
     beam = prior.beam
-    return modal_set(beam, recording.length_m, beam.cage_mass_kg + recording.payload_kg, beam.mode_count).freq_hz
+    return modal_set(beam, length_m, beam.cage_mass_kg + payload_kg, beam.mode_count).freq_hz
 
 
 def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | None = None) -> ModalFit:
@@ -119,7 +119,7 @@ def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | 
     weights = (max(float(np.std(strain[: recording.rest_samples()])), 0.01),
                max(float(np.std(gyro[: recording.rest_samples()])), 1e-5))
     damping_prior = list(prior.damping.ratios[:n])
-    dynamics = np.ravel([[f, d] for f, d in zip(prior_frequencies(recording, prior), damping_prior)])
+    dynamics = np.ravel([[f, d] for f, d in zip(prior_frequencies(prior, recording.length_m, recording.payload_kg), damping_prior)])
     for i in range(n):  # one mode at a time, the others held: a grid around the prior's frequency
         trials = []
         for factor in FREQUENCY_GRID:

@@ -1,5 +1,5 @@
 """Round trips of tools.identify on the emulator: plants whose parameters differ from the
-committed file by up to +-15 % each, recorded with the valve-step experiment, identified
+committed file by up to +-15 % each, recorded with the identification experiment, identified
 within 2 % on frequencies and 10 % on damping and gains (issue 16's bounds)."""
 from __future__ import annotations
 
@@ -10,16 +10,20 @@ import numpy as np
 import pytest
 
 from tools.identify.core import Identification, identify
-from tools.identify.experiment import PlantTruth, perturbed_params, recording_frames, run_open_loop, valve_steps
+from plant_emulator.params import load_params
+from tools.identify.experiment import (
+    PlantTruth, identification_valve, perturbed_params, recording_frames, run_open_loop,
+)
 from tools.identify.signals import IdentifyError, Recording, recording_from_trace
 from tools.trace.synth import write_candump
 
-LENGTHS_M, LOADS_KG, SEEDS = (53.2, 40.0, 30.0), (0.0, 300.0), (1, 2)
+LENGTHS_M, LOADS_KG, SEEDS, ANGLE_DEG = (53.2, 40.0, 30.0, 20.0), (0.0, 300.0), (1, 2), 60.0
 
 
 @functools.lru_cache(maxsize=None)
 def round_trip(length_m: float, payload_kg: float, seed: int) -> tuple[Recording, PlantTruth, Identification]:
-    recording, truth = run_open_loop(perturbed_params(seed), length_m, payload_kg, 60.0, valve_steps(), seed)
+    valve = identification_valve(load_params(), length_m, payload_kg, ANGLE_DEG)
+    recording, truth = run_open_loop(perturbed_params(seed), length_m, payload_kg, ANGLE_DEG, valve, seed)
     return recording, truth, identify(recording)
 
 
@@ -94,3 +98,11 @@ def test_bad_recordings_say_what_recording_is_needed(change, message: str) -> No
     recording, _, _ = round_trip(40.0, 300.0, 1)
     with pytest.raises(IdentifyError, match=message):
         identify(change(recording))
+
+
+@pytest.mark.parametrize("angle_deg", [30.0, 60.0, 72.0])
+def test_the_experiment_stays_below_the_flow_limit(angle_deg: float) -> None:
+    """The fit does not model the rate clip: the commanded rate k_A(phi) |u| stays below it."""
+    actuator = load_params().actuator
+    valve = identification_valve(load_params(), 40.0, 300.0, angle_deg)
+    assert 0.5 < np.abs(valve).max() * actuator.gain_rad_s(np.radians(angle_deg)) / actuator.max_rate_rad_s < 1.0
