@@ -5,15 +5,17 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tools.identify.core import Identification, identify
-from plant_emulator.params import load_params
+from plant_emulator.params import PlantParams, load_params
 from tools.identify.experiment import (
     PlantTruth, identification_valve, perturbed_params, recording_frames, run_open_loop,
 )
+from tools.identify.params_fit import fit_params, write_params
 from tools.identify.signals import IdentifyError, Recording, recording_from_trace
 from tools.trace.synth import write_candump
 
@@ -68,7 +70,7 @@ def test_actuator_and_bias(length_m: float, payload_kg: float, seed: int) -> Non
     assert abs(found.gyro_bias_rad_s.value - truth.gyro_bias_rad_s) < 4.0 * found.gyro_bias_rad_s.std
 
 
-def test_the_trace_path_reads_what_the_emulator_recorded(tmp_path) -> None:
+def test_the_trace_path_reads_what_the_emulator_recorded(tmp_path: Path) -> None:
     recording, _, found = round_trip(40.0, 300.0, 1)
     trace = write_candump(tmp_path / "identify.log", recording_frames(recording))
     read = recording_from_trace(trace)
@@ -78,7 +80,7 @@ def test_the_trace_path_reads_what_the_emulator_recorded(tmp_path) -> None:
     assert identify(read).modes.freq_hz == found.modes.freq_hz
 
 
-def test_a_trace_without_the_gyro_says_what_to_record(tmp_path) -> None:
+def test_a_trace_without_the_gyro_says_what_to_record(tmp_path: Path) -> None:
     recording, _, _ = round_trip(40.0, 300.0, 1)
     gyro_id = 256
     frames = (frame for frame in recording_frames(recording) if frame[1] != gyro_id)
@@ -106,3 +108,35 @@ def test_the_experiment_stays_below_the_flow_limit(angle_deg: float) -> None:
     actuator = load_params().actuator
     valve = identification_valve(load_params(), 40.0, 300.0, angle_deg)
     assert 0.5 < np.abs(valve).max() * actuator.gain_rad_s(np.radians(angle_deg)) / actuator.max_rate_rad_s < 1.0
+
+
+def fitted_file(seed: int, tmp: Path) -> tuple[PlantParams, PlantParams, dict[str, object]]:
+    """(the perturbed plant's parameters, the file written from its identifications, the overrides)."""
+    truth = perturbed_params(seed)
+    found = []
+    for length_m in LENGTHS_M[:3]:
+        for payload_kg in LOADS_KG:
+            recording, _ = run_open_loop(truth, length_m, payload_kg, ANGLE_DEG,
+                                         identification_valve(load_params(), length_m, payload_kg, ANGLE_DEG), seed)
+            found.append(identify(recording))
+    overrides = fit_params(found, load_params())
+    return truth, write_params(overrides, [f.source for f in found], tmp / f"identified_{seed}.toml"), overrides
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_parameter_file_from_identifications_at_three_lengths_and_two_loads(seed: int, tmp_path: Path) -> None:
+    """The perturbed values come back within 2 % (0.5 % as measured), marked measured; the rest is the prior's."""
+    truth, written, overrides = fitted_file(seed, tmp_path)
+    for key in overrides:
+        section, _, name = key.partition(".")
+        value, true = getattr(getattr(written, section), name), getattr(getattr(truth, section), name)
+        for got, want in zip(np.atleast_1d(value)[:2], np.atleast_1d(true)[:2]):
+            assert relative_error(got, want) < 0.02, key
+        assert written.provenance[key] == "measured"
+    assert written.provenance["beam.ei_base_Nm2"] == load_params().provenance["beam.ei_base_Nm2"]
+
+
+def test_one_load_cannot_tell_stiffness_from_mass() -> None:
+    _, _, found = round_trip(40.0, 300.0, 1)
+    with pytest.raises(IdentifyError, match="two cage loads"):
+        fit_params([found], load_params())
