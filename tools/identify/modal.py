@@ -118,8 +118,8 @@ def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | 
 
     weights = (max(float(np.std(strain[: recording.rest_samples()])), 0.01),
                max(float(np.std(gyro[: recording.rest_samples()])), 1e-5))
-    damping_prior = list(prior.damping.ratios[:n])
-    dynamics = np.ravel([[f, d] for f, d in zip(prior_frequencies(prior, recording.length_m, recording.payload_kg), damping_prior)])
+    dynamics = np.ravel([[f, d] for f, d in zip(prior_frequencies(prior, recording.length_m, recording.payload_kg),
+                                                 prior.damping.ratios[:n])])
     for i in range(n):  # one mode at a time, the others held: a grid around the prior's frequency
         trials = []
         for factor in FREQUENCY_GRID:
@@ -133,17 +133,15 @@ def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | 
     lower[: 2 * n], upper[1: 2 * n: 2] = 1e-3, 1.0
     for _ in range(2):  # the second pass weights each channel by its residual's RMS
         fit = optimize.least_squares(residuals, start, bounds=(lower, upper), x_scale="jac", args=(weights,))
-        fit_strain, fit_gyro = np.split(fit.fun, 2)
-        weights = (weights[0] * float(np.sqrt(np.mean(fit_strain ** 2))),
-                   weights[1] * float(np.sqrt(np.mean(fit_gyro ** 2))))
+        weighted_strain, weighted_gyro = np.split(fit.fun, 2)
+        strain_residual, gyro_residual = weighted_strain * weights[0], weighted_gyro * weights[1]
+        weights = (float(np.sqrt(np.mean(strain_residual ** 2))), float(np.sqrt(np.mean(gyro_residual ** 2))))
         start = fit.x
     std = parameter_std(fit)
     values = [Estimate(float(x), float(s)) for x, s in zip(fit.x, std)]
-    strain_residual, gyro_residual = np.split(fit.fun, 2)
-    strain_residual, gyro_residual = strain_residual * weights[0], gyro_residual * weights[1]
     return ModalFit(
         freq_hz=tuple(values[0: 2 * n: 2]), damping=tuple(values[1: 2 * n: 2]),
         strain_gain=tuple(values[2 * n: 3 * n]), strain_offset=values[3 * n],
         gyro_gain=tuple(values[3 * n + 1: 4 * n + 1]), gyro_offset=values[4 * n + 1],
-        rms_strain=float(np.sqrt(np.mean(strain_residual ** 2))), rms_gyro=float(np.sqrt(np.mean(gyro_residual ** 2))),
+        rms_strain=weights[0], rms_gyro=weights[1],
         residual_strain=strain_residual, residual_gyro=gyro_residual)

@@ -140,3 +140,13 @@ def test_one_load_cannot_tell_stiffness_from_mass() -> None:
     _, _, found = round_trip(40.0, 300.0, 1)
     with pytest.raises(IdentifyError, match="two cage loads"):
         fit_params([found], load_params())
+
+
+def test_the_residuals_are_the_sensors_noise() -> None:
+    """At 40 m the model is right: the residuals' RMS is the gauge's and the gyro's white noise
+    (0.5 microstrain, 0.02 deg/s in the committed file) to 20 %."""
+    _, truth, found = round_trip(40.0, 300.0, 1)
+    modes, noise = found.modes, truth.params.noise
+    assert modes.rms_strain == pytest.approx(float(np.sqrt(np.mean(modes.residual_strain ** 2))))
+    assert modes.rms_strain == pytest.approx(noise.strain_microstrain, rel=0.2)
+    assert modes.rms_gyro == pytest.approx(np.radians(noise.gyro_deg_s), rel=0.2)
