@@ -6,7 +6,8 @@ valve holds from t_k to t_{k+1}, and the sensor readings sampled at t_k, before 
 (m) and cage load (kg) as medians. From a CAN trace (:func:`recording_from_trace`) only the
 DBC signals count: ValveCommand.Valve_Command, AngleEncoder, StrainGauge, TipGyro,
 LengthLoad, frames with a good CRC, decoded by tools.trace; each sensor is taken at the
-latest frame before each valve frame (the ECU latches the latest frames before its cycle).
+latest frame before each cycle's valve frame (the ECU latches the latest frames before its
+cycle), a lost valve frame's cycle on the grid of the others.
 """
 from __future__ import annotations
 
@@ -82,7 +83,8 @@ class Recording:
 
 
 def recording_from_trace(path: str | Path) -> Recording:
-    """The recording of a CAN trace (any format tools.trace reads), on the valve frames' cycle.
+    """The recording of a CAN trace (any format tools.trace reads), on the ECU's cycle (the valve
+    frames' Valve_EcuCycle; a lost valve frame's cycle holds the previous command).
     IdentifyError naming the missing messages; TraceError as tools.trace raises it."""
     name = str(path)
     columns = decode_trace(path)
@@ -95,12 +97,17 @@ def recording_from_trace(path: str | Path) -> Recording:
     signals = trace_signals(columns, name, span)
     valve_frames = columns["ValveCommand"]
     good = valve_frames.crc_ok
-    valve = Series(seconds_after(span[0], valve_frames.timestamp[good]),
-                   valve_frames.physical["Valve_Command"][good].astype(np.float64))
-    if len(valve.t) < 2:
+    if np.count_nonzero(good) < 2:
         raise IdentifyError(f"{name}: fewer than two valve frames; record the ECU's ValveCommand frames")
-    ts_s = round(float(np.median(np.diff(valve.t))), 6)  # the trace's time stamps are in whole us
-    cycles = valve.t
+    sent = seconds_after(span[0], valve_frames.timestamp[good])
+    # the ECU's cycle counter (16 bits) places each valve frame on the cycle grid: a lost frame
+    # leaves its cycle to the previous command (the valve holds it) and the time grid straight
+    counter = valve_frames.raw["Valve_EcuCycle"][good].astype(np.int64)
+    cycle = np.concatenate([[0], np.cumsum(np.diff(counter) % (1 << 16))])
+    ts_s = round(float(np.median(np.diff(sent) / np.maximum(np.diff(cycle), 1))), 6)  # time stamps: whole us
+    held = np.maximum(np.searchsorted(cycle, np.arange(cycle[-1] + 1), side="right") - 1, 0)
+    valve_command = valve_frames.physical["Valve_Command"][good].astype(np.float64)[held]
+    cycles = sent[0] + np.arange(cycle[-1] + 1) * ts_s
 
     def latched(series: Series | None, scale: float) -> np.ndarray:
         assert series is not None  # the messages were checked above
@@ -110,6 +117,6 @@ def recording_from_trace(path: str | Path) -> Recording:
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     assert signals.length_m is not None and signals.payload_kg is not None  # LengthLoad was checked above
     return Recording(
-        ts_s=ts_s, valve=valve.value, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
+        ts_s=ts_s, valve=valve_command, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
         strain_microstrain=latched(signals.strain_microstrain, 1.0), gyro_rad_s=latched(signals.gyro_deg_s, math.pi / 180.0),
         length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"sha256:{digest}")

@@ -150,3 +150,21 @@ def test_the_residuals_are_the_sensors_noise() -> None:
     assert modes.rms_strain == pytest.approx(float(np.sqrt(np.mean(modes.residual_strain ** 2))))
     assert modes.rms_strain == pytest.approx(noise.strain_microstrain, rel=0.2)
     assert modes.rms_gyro == pytest.approx(np.radians(noise.gyro_deg_s), rel=0.2)
+
+
+def test_lost_frames_and_jitter_in_the_trace(tmp_path: Path) -> None:
+    """1 % of every message's frames lost, the sensor frames' time stamps jittered by 0.3 ms:
+    the cycle grid stays (the ECU's cycle counter), the identification stays within the bounds."""
+    recording, truth, _ = round_trip(40.0, 300.0, 1)
+    rng = np.random.default_rng(5)
+    valve_id = 160
+    frames = sorted(((t if frame_id == valve_id else t + int(rng.normal(0.0, 300.0)), frame_id, data)
+                     for t, frame_id, data in recording_frames(recording) if rng.random() >= 0.01),
+                    key=lambda frame: frame[0])
+    read = recording_from_trace(write_candump(tmp_path / "lossy.log", frames))
+    assert read.ts_s == recording.ts_s and len(recording.valve) - 3 <= len(read.valve) <= len(recording.valve)
+    modes = identify(read).modes
+    for i in range(2):
+        assert relative_error(modes.freq_hz[i].value, truth.freq_hz[i]) < 0.02
+        assert relative_error(modes.damping[i].value, truth.damping[i]) < 0.10
+        assert relative_error(modes.gyro_gain[i].value, truth.gyro_gain[i]) < 0.10
