@@ -8,7 +8,11 @@ recording of the valve command, the angle encoder, the strain gauge and the tip 
 - :mod:`tools.identify.bias`: the gyro bias at rest;
 - :mod:`tools.identify.actuator`: k_A(phi) and tau_A from valve command vs angle encoder;
 - :mod:`tools.identify.modal`: f_i, D_i and the modal gains in strain and gyro, an
-  output-error least-squares fit with confidence intervals from the Jacobian.
+  output-error least-squares fit with confidence intervals from the Jacobian;
+- :mod:`tools.identify.core`: :func:`identify`, the three on one recording (values as
+  :class:`tools.identify.estimate.Estimate`: value and standard error);
+- :mod:`tools.identify.params_fit`: the parameter file's values from identifications at
+  several lengths and loads, written as a copy of the prior marked ``measured``.
 
 Method and why: docs/identify.md.
 """
