@@ -1,8 +1,11 @@
 """Plant parameters: frozen dataclasses loaded from a schema-checked TOML file.
 
 The default file is ``plant_emulator/params/dlk55cs.toml``; every value there is marked
-``paper``, ``derived`` (our modelling, not measured) or ``measured`` in its
-``[provenance]`` tables, and ``PlantParams.provenance`` keeps those marks.
+``paper``, ``derived`` (our modelling, not measured), ``measured`` (by hand on the real
+machine) or ``identified`` (estimated from recorded CAN traces by ``ladder identify``) in its
+``[provenance]`` tables, and ``PlantParams.provenance`` keeps those marks. A file with a value
+marked ``identified`` names the recordings it comes from in ``[sources] recordings`` (each
+"FILE sha256:HEX"), kept in ``PlantParams.sources``.
 """
 from __future__ import annotations
 
@@ -18,7 +21,9 @@ from typing import Any
 from plant_emulator.config import ConfigError, Field, load_toml, validate
 
 DEFAULT_PARAMS_PATH = Path(__file__).with_name("params") / "dlk55cs.toml"
-PROVENANCE_KINDS = ("paper", "derived", "measured")
+#: the provenance marks, in the order of trust in the source: a value "identified" names its
+#: recordings in [sources] recordings
+PROVENANCE_KINDS = ("paper", "derived", "measured", "identified")
 MAX_MODES = 3
 
 
@@ -122,7 +127,8 @@ class NoiseParams:
 
 @dataclass(frozen=True)
 class PlantParams:
-    """All plant parameters; ``provenance`` maps each dotted key to paper/derived/measured."""
+    """All plant parameters; ``provenance`` maps each dotted key to one of PROVENANCE_KINDS;
+    ``sources``: the recordings the ``identified`` values come from (each "FILE sha256:HEX")."""
 
     beam: BeamParams
     damping: DampingParams
@@ -130,6 +136,7 @@ class PlantParams:
     sensors: SensorParams
     noise: NoiseParams
     provenance: Mapping[str, str] = dataclasses.field(compare=False, repr=False)
+    sources: tuple[str, ...] = dataclasses.field(default=(), compare=False, repr=False)
 
 
 _POSITIVE: dict[str, Any] = {"min": 0.0, "exclusive_min": True, "required": True}
@@ -175,10 +182,14 @@ VALUE_SCHEMA: dict[str, Field] = {
     "noise.load_kg": Field(float, **_NON_NEGATIVE),
 }
 
-#: The file's schema: every value plus its provenance mark.
+#: The recordings the identified values come from (``ladder identify`` writes them).
+SOURCES_KEY = "sources.recordings"
+
+#: The file's schema: every value plus its provenance mark, and the sources of identified values.
 SCHEMA: dict[str, Field] = {
     **VALUE_SCHEMA,
     **{f"provenance.{key}": Field(str, choices=PROVENANCE_KINDS, required=True) for key in VALUE_SCHEMA},
+    SOURCES_KEY: Field(list, item=Field(str), default=[]),
 }
 
 _SECTIONS = {"beam": BeamParams, "damping": DampingParams, "actuator": ActuatorParams,
@@ -203,7 +214,7 @@ def load_params(path: str | Path | None = None, overrides: Mapping[str, Any] | N
         for name, cls in _SECTIONS.items()
     }
     provenance = {key.partition(".")[2]: mark for key, mark in values.items() if key.startswith("provenance.")}
-    return PlantParams(**sections, provenance=MappingProxyType(provenance))
+    return PlantParams(**sections, provenance=MappingProxyType(provenance), sources=tuple(values[SOURCES_KEY]))
 
 
 def _check_consistency(values: Mapping[str, Any], source: str) -> None:
@@ -212,6 +223,12 @@ def _check_consistency(values: Mapping[str, Any], source: str) -> None:
         if not ok:
             raise ConfigError(f"{source}: {message}")
 
+    identified = sorted(key.partition(".")[2] for key, mark in values.items()
+                        if key.startswith("provenance.") and mark == "identified")
+    require(not identified or values[SOURCES_KEY],
+            f"{identified[0] if identified else ''} is marked identified but the file names no recording: "
+            f"give [sources] recordings = [\"FILE sha256:HEX\", ...] (as `ladder identify` writes it) "
+            "or mark the value measured")
     count, section = values["beam.section_count"], values["beam.section_length_m"]
     require(values["beam.length_min_m"] < values["beam.length_max_m"],
             "beam.length_min_m must be smaller than beam.length_max_m")

@@ -34,6 +34,8 @@ VERBS: dict[str, tuple[str, str]] = {
     "vectors": ("tools.vectors.cli", "generate bit-exact test vectors, verify an implementation against them"),
     "campaign": ("tools.campaign.cli", "run a campaign file: a grid / Monte Carlo of runs on dask, one Parquet row a run, a report"),
     "trace": ("tools.trace.cli", "CAN traces: report (timing, E2E, bus load, control metrics), decode, compare, replay, monitor"),
+    "identify": ("tools.identify.cli", "the ladder's parameters from recorded traces: modes, drive, gyro bias with "
+                 "intervals; a parameter file marked identified"),
 }
 
 

@@ -8,11 +8,13 @@ g_i (those :meth:`Estimate.determined` to 10 %, each weighted by its interval, a
 WEIGHT_FLOOR relative), the known payloads telling stiffness from mass; the damping ratios and
 the drive's bandwidth as the interval-weighted means of D_i and tau_A; the drive's rate at the
 reference angle from each k_A at its angle through the prior's cylinder geometry.
-:func:`write_params` writes them into a copy of the prior's file, marked ``measured``.
+:func:`write_params` writes them into a copy of the prior's file, marked ``identified``, with
+the recordings named in ``[sources] recordings``.
 """
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import re
 from collections.abc import Mapping, Sequence
@@ -21,8 +23,9 @@ from pathlib import Path
 import numpy as np
 from scipy import optimize
 
+from can_io.files import staged_path
 from plant_emulator.beam import modal_set
-from plant_emulator.params import DEFAULT_PARAMS_PATH, PlantParams, load_params
+from plant_emulator.params import DEFAULT_PARAMS_PATH, SOURCES_KEY, PlantParams, load_params
 from tools.identify.core import Identification
 from tools.identify.estimate import Estimate
 from tools.identify.signals import IdentifyError
@@ -94,29 +97,41 @@ def fit_params(identifications: Sequence[Identification], prior: PlantParams) ->
 
 _SECTION = re.compile(r"^\[(?P<name>[a-z_.]+)\]\s*$")
 _ASSIGNMENT = re.compile(r"^(?P<key>[A-Za-z_0-9]+)(?P<equals>\s*=\s*)(?P<value>[^#]*?)(?P<comment>\s*#.*)?$")
+#: the first line of a file :func:`write_params` wrote (left out when such a file is the prior)
+HEADER = "# Written by `ladder identify`"
 
 
 def write_params(overrides: Mapping[str, object], sources: Sequence[str], out: str | Path,
                  prior_path: str | Path | None = None) -> PlantParams:
     """Write the prior's file (default: the committed one) with ``overrides`` in place, each
-    overridden value's provenance ``measured``, and a header naming ``sources`` (the recordings:
-    a trace's sha256); returns the file loaded back (ConfigError if it does not check)."""
+    overridden value's provenance ``identified``, and ``sources`` (the recordings: a trace's
+    "NAME sha256:HEX") after the prior's own in ``[sources] recordings``; atomically (a
+    temporary file beside ``out``, checked by loading it, then renamed: an error or Ctrl-C
+    leaves no half-written file). Returns the file loaded (ConfigError if it does not check)."""
     source = Path(prior_path if prior_path is not None else DEFAULT_PARAMS_PATH)
+    recordings = list(dict.fromkeys([*load_params(source).sources, *sources]))
     lines, section = [], ""
     for line in source.read_text(encoding="utf-8").splitlines():
         header, assignment = _SECTION.match(line), _ASSIGNMENT.match(line)
         if header:
             section = header["name"]
-        elif assignment:
+        if section == SOURCES_KEY.partition(".")[0] or line.startswith(HEADER):
+            continue  # the prior's sources are written again below, with the new ones
+        if assignment and not header:
             value_key = f"{section.removeprefix('provenance.')}.{assignment['key']}"
             if value_key in overrides:
-                value = '"measured"' if section.startswith("provenance.") else _toml_value(overrides[value_key])
+                value = '"identified"' if section.startswith("provenance.") else _toml_value(overrides[value_key])
                 line = f"{assignment['key']}{assignment['equals']}{value}{assignment['comment'] or ''}"
         lines.append(line)
-    header_lines = ["# Identified by tools.identify from: " + ", ".join(sources),
-                    "# (the values marked measured below; the others are the prior's, "
-                    f"{source.name})"]
-    Path(out).write_text("\n".join(header_lines + lines) + "\n", encoding="utf-8")
+    while lines and not lines[-1].strip():
+        lines.pop()
+    table, key = SOURCES_KEY.split(".")
+    text = "\n".join([f"{HEADER} from the recordings in [{table}] (the values marked identified; the others "
+                      f"are {source.name}'s)", *lines, "", f"[{table}]",
+                      f"{key} = [", *(f"    {json.dumps(recording, ensure_ascii=False)}," for recording in recordings), "]", ""])
+    with staged_path(out) as staged:
+        staged.write_text(text, encoding="utf-8")
+        load_params(staged)
     return load_params(out)
 
 

@@ -34,6 +34,15 @@ NEEDED_MESSAGES = {
 
 #: the rest at the start a recording needs (s): the gyro bias is its mean gyro reading
 MIN_REST_S = 1.0
+#: the least travel of the angle encoder over a recording (deg): below it the drive did not
+#: follow the valve
+MIN_ANGLE_TRAVEL_DEG = 0.05
+#: the least ratio of the strain's standard deviation after the rest to its noise at rest:
+#: below it the sway is too small to identify (the experiment gives 23-140 at 12-53.2 m)
+MIN_SWAY_TO_NOISE = 5.0
+#: the largest spread (max - min) of the length (m) and load (kg) readings over a recording:
+#: one recording is one length and one load (the sensors' noise: 0.002 m, 1 kg)
+MAX_LENGTH_SPREAD_M, MAX_LOAD_SPREAD_KG = 0.1, 20.0
 
 
 class IdentifyError(UserError):
@@ -46,7 +55,7 @@ class Recording:
 
     ts_s: sample interval (s); valve: command per cycle (-1..1); angle_rad, strain_microstrain,
     gyro_rad_s: readings at t_k; length_m, payload_kg: medians; source: where it came from
-    (a trace's sha256 or a description of the emulator run).
+    (a trace's file name and sha256, "NAME sha256:HEX", or a description of the emulator run).
     """
 
     ts_s: float
@@ -63,7 +72,9 @@ class Recording:
         return len(self.valve) * self.ts_s
 
     def checked(self, min_duration_s: float = 10.0) -> Recording:
-        """This recording if it can be identified, else IdentifyError saying what to record."""
+        """This recording if it can be identified, else IdentifyError saying what to record: at
+        least ``min_duration_s`` (s) long, the valve moving, MIN_REST_S at rest first, the angle
+        moving MIN_ANGLE_TRAVEL_DEG and the strain MIN_SWAY_TO_NOISE times its noise at rest."""
         where = f"recording {self.source}"
         if len(self.valve) < 2 or self.duration_s < min_duration_s:
             raise IdentifyError(f"{where}: {self.duration_s:.1f} s is too short; record at least "
@@ -71,9 +82,22 @@ class Recording:
         if not np.any(np.abs(self.valve) > 0.05):
             raise IdentifyError(f"{where}: the valve command never leaves rest (|u| <= 0.05): no excitation; "
                                 "record valve steps or a chirp (the identification experiment)")
-        if self.rest_samples() * self.ts_s < MIN_REST_S:
-            raise IdentifyError(f"{where}: the valve is at rest for {self.rest_samples() * self.ts_s:.2f} s at the "
+        rest = self.rest_samples()
+        if rest * self.ts_s < MIN_REST_S:
+            raise IdentifyError(f"{where}: the valve is at rest for {rest * self.ts_s:.2f} s at the "
                                 f"start; record at least {MIN_REST_S:g} s at rest first (for the gyro bias)")
+        travel_deg = math.degrees(float(np.ptp(self.angle_rad)))
+        if travel_deg < MIN_ANGLE_TRAVEL_DEG:
+            raise IdentifyError(f"{where}: the angle encoder moves by {travel_deg:.3f} deg only over the recording: "
+                                "no excitation reached the ladder; record with the drive following the valve "
+                                "(hydraulics on, deadman held: the ECU's identification mode)")
+        noise = float(np.std(self.strain_microstrain[:rest]))
+        sway = float(np.std(self.strain_microstrain[rest:]))
+        if sway < MIN_SWAY_TO_NOISE * noise:
+            raise IdentifyError(f"{where}: the sway is too small: the strain varies by {sway:.2f} microstrain (std) "
+                                f"after the rest, {sway / noise:.1f} times its noise at rest (at least "
+                                f"{MIN_SWAY_TO_NOISE:g} needed); record larger valve steps (the identification "
+                                "experiment's amplitude)")
         return self
 
     def rest_samples(self) -> int:
@@ -114,9 +138,17 @@ def recording_from_trace(path: str | Path) -> Recording:
         latest = np.searchsorted(series.t, cycles, side="right") - 1
         return series.value[np.maximum(latest, 0)] * scale
 
+    assert signals.lengths_m is not None and signals.payloads_kg is not None  # LengthLoad was checked above
+    for readings, spread, unit, what in ((signals.lengths_m, MAX_LENGTH_SPREAD_M, "m", "length"),
+                                         (signals.payloads_kg, MAX_LOAD_SPREAD_KG, "kg", "load")):
+        low, high = float(np.min(readings.value)), float(np.max(readings.value))
+        if high - low > spread:
+            raise IdentifyError(f"{name}: the {what} changes during the recording ({low:g} to {high:g} {unit}, "
+                                f"more than {spread:g} {unit}); record one trace per {what}, with the ladder's "
+                                "length and the cage's load kept constant")
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    assert signals.length_m is not None and signals.payload_kg is not None  # LengthLoad was checked above
+    assert signals.length_m is not None and signals.payload_kg is not None
     return Recording(
         ts_s=ts_s, valve=valve_command, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
         strain_microstrain=latched(signals.strain_microstrain, 1.0), gyro_rad_s=latched(signals.gyro_deg_s, math.pi / 180.0),
-        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"sha256:{digest}")
+        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"{Path(path).name} sha256:{digest}")

@@ -132,7 +132,7 @@ def test_the_parameter_file_from_identifications_at_three_lengths_and_two_loads(
         value, true = getattr(getattr(written, section), name), getattr(getattr(truth, section), name)
         for got, want in zip(np.atleast_1d(value)[:2], np.atleast_1d(true)[:2]):
             assert relative_error(got, want) < 0.02, key
-        assert written.provenance[key] == "measured"
+        assert written.provenance[key] == "identified"
     assert written.provenance["beam.ei_base_Nm2"] == load_params().provenance["beam.ei_base_Nm2"]
 
 
