@@ -1,4 +1,4 @@
-"""The estimation core of ``ladder identify`` (issue 16): the ladder's parameters from a
+"""``ladder identify`` and its estimation core (issue 16): the ladder's parameters from a
 recording of the valve command, the angle encoder, the strain gauge and the tip gyro.
 
 - :mod:`tools.identify.signals`: a :class:`Recording` (uniform 10 ms samples) from a CAN
@@ -12,7 +12,10 @@ recording of the valve command, the angle encoder, the strain gauge and the tip 
 - :mod:`tools.identify.core`: :func:`identify`, the three on one recording (values as
   :class:`tools.identify.estimate.Estimate`: value and standard error);
 - :mod:`tools.identify.params_fit`: the parameter file's values from identifications at
-  several lengths and loads, written as a copy of the prior marked ``measured``.
+  several lengths and loads, written as a copy of the prior marked ``identified``, the
+  recordings named in ``[sources]``;
+- :mod:`tools.identify.plots`: measured vs model response and the spectra, per recording;
+- :mod:`tools.identify.cli`: the ``ladder identify`` verb.
 
 Method and why: docs/identify.md.
 """

@@ -7,7 +7,7 @@ cage load (candump -L .log, ASC, BLF, MF4, TRC, CSV, as `ladder trace` reads the
 signals only: the valve command, angle encoder, strain gauge, tip gyro, length and load).
 For each it prints f0, f1, D0, D1, the modal gains of both modes in strain and gyro, the gyro
 bias, k_A per excitation and tau_A, each with its 95 % interval (values whose interval is
-wider than 10 % are marked "not determined" and the file keeps the prior's value), and the
+wider than 10 % are marked "not determined" and left out of the file's fit), and the
 fit's residual RMS in the sensors' units. Then it fits the parameter file to all recordings
 (at least two cage loads: empty and full) and writes it atomically: a copy of the prior
 (default: the committed plant_emulator/params/dlk55cs.toml) with the fitted values marked
