@@ -107,7 +107,8 @@ def write_params(overrides: Mapping[str, object], sources: Sequence[str], out: s
     overridden value's provenance ``identified``, and ``sources`` (the recordings: a trace's
     "NAME sha256:HEX") after the prior's own in ``[sources] recordings``; atomically (a
     temporary file beside ``out``, checked by loading it, then renamed: an error or Ctrl-C
-    leaves no half-written file). Returns the file loaded (ConfigError if it does not check)."""
+    leaves no half-written file; ``out``'s folders are created). Returns the file loaded
+    (ConfigError if it does not check)."""
     source = Path(prior_path if prior_path is not None else DEFAULT_PARAMS_PATH)
     recordings = list(dict.fromkeys([*load_params(source).sources, *sources]))
     lines, section = [], ""
@@ -129,6 +130,7 @@ def write_params(overrides: Mapping[str, object], sources: Sequence[str], out: s
     text = "\n".join([f"{HEADER} from the recordings in [{table}] (the values marked identified; the others "
                       f"are {source.name}'s)", *lines, "", f"[{table}]",
                       f"{key} = [", *(f"    {json.dumps(recording, ensure_ascii=False)}," for recording in recordings), "]", ""])
+    Path(out).parent.mkdir(parents=True, exist_ok=True)  # as can_io.files.write_files does
     with staged_path(out) as staged:
         staged.write_text(text, encoding="utf-8")
         load_params(staged)

@@ -74,7 +74,7 @@ def identify_seed(tmp_path_factory: pytest.TempPathFactory) -> Callable[[int], I
         if seed not in done:
             folder = tmp_path_factory.mktemp(f"identify{seed}")
             recorded = traces(folder, seed)
-            out, plots = folder / "identified.toml", folder / "plots"
+            out, plots = folder / "params" / "identified.toml", folder / "plots"  # --out's folder made
             stdout = io.StringIO()  # a module fixture cannot use capsys
             with contextlib.redirect_stdout(stdout):
                 code = main(["identify", *(str(path) for path, _ in recorded), "--out", str(out), "--quiet",
@@ -257,7 +257,7 @@ def test_an_unreadable_trace_is_refused(content: bytes, message: str, tmp_path: 
     assert message in capsys.readouterr().err
 
 
-def test_one_load_and_a_trace_given_twice_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_one_load_a_trace_given_twice_and_a_bad_prior_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     recording, _ = emulated(40.0, 300.0, 1)
     trace = recording_trace(tmp_path, "full.log", recording)
     out = str(tmp_path / "out.toml")
@@ -265,6 +265,9 @@ def test_one_load_and_a_trace_given_twice_are_refused(tmp_path: Path, capsys: py
     assert "need recordings at two cage loads at least" in capsys.readouterr().err
     assert main(["identify", str(trace), str(trace), "--out", out, "--quiet"]) == 2
     assert "the same recording as another trace given" in capsys.readouterr().err
+    (tmp_path / "prior.toml").write_text("[beam]\n", encoding="utf-8")
+    assert main(["identify", str(trace), "--out", out, "--prior", str(tmp_path / "prior.toml")]) == 2
+    assert "prior.toml: missing required key" in capsys.readouterr().err
     with pytest.raises(SystemExit) as stopped:
         main(["identify", str(tmp_path / "absent.log"), "--out", out])
     assert stopped.value.code == 2 and "absent.log: no such file" in capsys.readouterr().err
