@@ -11,13 +11,16 @@ standard errors from the Jacobian at the optimum scaled by the residuals' varian
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import optimize, signal
 
 from plant_emulator.params import PlantParams, load_params
 from tools.identify.estimate import Estimate
 from tools.identify.signals import Recording
+
+if TYPE_CHECKING:
+    from scipy import optimize
 
 #: tau_A's starting value (s) and range searched (s)
 TAU_START_S, TAU_BOUNDS_S = 0.05, (1e-3, 1.0)
@@ -62,6 +65,8 @@ def step_commands(recording: Recording, prior: PlantParams) -> tuple[list[np.nda
 def lag_response(valve: np.ndarray, tau_s: float, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(angle, rate) at the sample times of a unit-gain drive under ``valve`` (held per cycle),
     from rest: the rate through the first-order lag tau_s, discretized exactly (ZOH)."""
+    from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
+
     a = np.exp(-ts_s / tau_s)
     # rate[k+1] = a rate[k] + (1 - a) u[k]; angle[k+1] = angle[k] + exact integral of the rate over the cycle
     rate = signal.lfilter([0.0, 1.0 - a], [1.0, -a], valve)
@@ -75,6 +80,8 @@ def lag_response(valve: np.ndarray, tau_s: float, ts_s: float) -> tuple[np.ndarr
 def fit_actuator(recording: Recording, prior: PlantParams | None = None) -> ActuatorFit:
     """k_A per valve step and tau_A from the encoder (see the module docstring); ``prior``: the
     parameter file whose cylinder geometry gives k_A's shape (default: the committed file)."""
+    from scipy import optimize  # only when a recording is fitted
+
     basis_valves, angles = step_commands(recording, prior if prior is not None else load_params())
     measured = recording.angle_rad - recording.angle_rad[0]
 

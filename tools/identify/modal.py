@@ -22,7 +22,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import optimize, signal
 
 from plant_emulator.beam import modal_set
 from plant_emulator.params import PlantParams, load_params
@@ -67,6 +66,8 @@ def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: f
                    ts_s: float) -> tuple[np.ndarray, np.ndarray]:
     """(v, v') of one mode per unit kappa at the sample times, driven by the held rate command
     ``command`` (rad/s) through the drive's lag ``tau_s``; the state [r, v, v'] discretized exactly."""
+    from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
+
     omega = 2.0 * math.pi * freq_hz
     a = np.array([[-1.0 / tau_s, 0.0, 0.0],
                   [0.0, 0.0, 1.0],
@@ -88,6 +89,8 @@ def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | 
     """The modal fit of ``recording`` (see the module docstring) with the drive of ``actuator``;
     ``prior``: the parameter file whose frequencies and damping start the search (default: the
     committed file)."""
+    from scipy import optimize  # only when a recording is fitted
+
     prior = prior if prior is not None else load_params()
     n = prior.beam.mode_count
     ts, tau = recording.ts_s, actuator.tau_s.value

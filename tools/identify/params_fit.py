@@ -21,7 +21,6 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
-from scipy import optimize
 
 from can_io.files import staged_path
 from plant_emulator.beam import modal_set
@@ -49,6 +48,8 @@ def fit_params(identifications: Sequence[Identification], prior: PlantParams) ->
     """The overrides of ``prior`` (dotted key -> value, for plant_emulator.params.load_params)
     that fit ``identifications`` (see the module docstring). IdentifyError when fewer than two
     loads were recorded (stiffness and mass cannot be told apart)."""
+    from scipy import optimize  # only when a file is fitted
+
     if len({round(found.payload_kg, 1) for found in identifications}) < 2:
         raise IdentifyError("the stiffness and the masses need recordings at two cage loads at least "
                             "(e.g. empty and full); record the experiment at each")

@@ -274,11 +274,22 @@ def test_one_load_a_trace_given_twice_and_a_bad_prior_are_refused(tmp_path: Path
     assert not (tmp_path / "out.toml").exists()
 
 
-def test_the_verbs_help_imports_no_scientific_stack() -> None:
-    probe = ("import sys\nfrom tools import cli\ntry:\n    cli.main(['identify', '--help'])\nexcept SystemExit:\n    pass\n"
-             "print(' '.join(sys.modules), file=sys.stderr)")
+def modules_after(code: str) -> tuple[set[str], str]:
+    """(the modules a fresh interpreter has imported after running ``code``, its stdout)."""
+    probe = code + "\nimport sys\nprint(' '.join(sys.modules), file=sys.stderr)"
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=60,
                             env={**os.environ, "PYTHONPATH": str(REPO)}, check=True)
-    modules = set(result.stderr.split())
-    assert "tools.identify.cli" in modules and "usage: ladder identify" in result.stdout
+    return set(result.stderr.split()), result.stdout
+
+
+def test_the_verbs_help_imports_no_scientific_stack() -> None:
+    modules, stdout = modules_after("from tools import cli\ntry:\n    cli.main(['identify', '--help'])\n"
+                                    "except SystemExit:\n    pass")
+    assert "tools.identify.cli" in modules and "usage: ladder identify" in stdout
     assert not {"scipy", "matplotlib", "tools.identify.core", "tools.trace.analyse"} & modules
+
+
+def test_the_estimation_core_imports_scipy_only_to_fit() -> None:
+    """The experiment and the core load without scipy (a verb that only plays the experiment does not pay it)."""
+    modules, _ = modules_after("import tools.identify.experiment, tools.identify.core, tools.identify.params_fit")
+    assert "tools.identify.modal" in modules and not any(module.partition(".")[0] == "scipy" for module in modules)
