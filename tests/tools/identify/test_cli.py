@@ -258,11 +258,15 @@ def test_an_unreadable_trace_is_refused(content: bytes, message: str, tmp_path: 
 
 
 def test_one_load_a_trace_given_twice_and_a_bad_prior_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    recording, _ = emulated(40.0, 300.0, 1)
+    recording, _ = emulated(20.0, 300.0, 1)
     trace = recording_trace(tmp_path, "full.log", recording)
     out = str(tmp_path / "out.toml")
     assert main(["identify", str(trace), "--out", out, "--quiet"]) == 2
-    assert "need recordings at two cage loads at least" in capsys.readouterr().err
+    printed = capsys.readouterr()
+    assert "need recordings at two cage loads at least" in printed.err
+    # the table is printed first; on a 20 m ladder the overtone's strain gain is near the gauge's noise
+    assert table_value(printed.out, trace, "strain gain b1")[1] is False
+    assert table_value(printed.out, trace, "f1")[1] is True
     assert main(["identify", str(trace), str(trace), "--out", out, "--quiet"]) == 2
     assert "the same recording as another trace given" in capsys.readouterr().err
     (tmp_path / "prior.toml").write_text("[beam]\n", encoding="utf-8")
