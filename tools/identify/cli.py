@@ -61,16 +61,22 @@ def main(args: argparse.Namespace) -> int:
     if args.plots is not None:
         check_output_location(args.plots, "--plots", folder=True)
     prior = load_params(args.prior)
+    names = [Path(trace).name for trace in args.traces]
+    if args.plots is not None and len(set(names)) < len(names):
+        twice = next(name for name in names if names.count(name) > 1)
+        raise IdentifyError(f"two traces are named {twice}: --plots names its files after the traces; "
+                            "rename one (or leave --plots out)")
     found: list[Identification] = []
     figures: dict[Path, str | bytes] = {}
+    read: dict[str, Path] = {}  # sha256 -> trace
     with progress.bar(total=len(args.traces), desc="ladder identify", unit="trace",
                       quiet=progress.is_quiet(args)) as shown:
         for trace in args.traces:
             recording = recording_from_trace(trace)
-            same = [earlier for earlier in found if earlier.source == recording.source]
-            if same:
-                raise IdentifyError(f"{trace}: the same recording as another trace given ({recording.source}); "
-                                    "give each trace once")
+            if recording.sha256 in read:
+                raise IdentifyError(f"{trace}: the same recording as {read[recording.sha256]} (sha256 "
+                                    f"{recording.sha256}); give each trace once")
+            read[recording.sha256] = trace
             identification = identify(recording, prior)  # its errors name the trace (recording.source)
             found.append(identification)
             print(identification_table(identification))

@@ -130,7 +130,8 @@ def write_params(overrides: Mapping[str, object], sources: Sequence[str], out: s
     table, key = SOURCES_KEY.split(".")
     text = "\n".join([f"{HEADER} from the recordings in [{table}] (the values marked identified; the others "
                       f"are {source.name}'s)", *lines, "", f"[{table}]",
-                      f"{key} = [", *(f"    {json.dumps(recording, ensure_ascii=False)}," for recording in recordings), "]", ""])
+                      f"{key} = [", *(f"    {json.dumps(recording, ensure_ascii=False)}," for recording in recordings),
+                      "]", ""])
     Path(out).parent.mkdir(parents=True, exist_ok=True)  # as can_io.files.write_files does
     with staged_path(out) as staged:
         staged.write_text(text, encoding="utf-8")

@@ -55,7 +55,8 @@ class Recording:
 
     ts_s: sample interval (s); valve: command per cycle (-1..1); angle_rad, strain_microstrain,
     gyro_rad_s: readings at t_k; length_m, payload_kg: medians; source: where it came from
-    (a trace's file name and sha256, "NAME sha256:HEX", or a description of the emulator run).
+    (a trace's file name and sha256, "NAME sha256:HEX", or a description of the emulator run);
+    sha256: the trace file's SHA-256 (hex; empty for the emulator).
     """
 
     ts_s: float
@@ -66,6 +67,7 @@ class Recording:
     length_m: float
     payload_kg: float
     source: str
+    sha256: str = ""
 
     @property
     def duration_s(self) -> float:
@@ -151,4 +153,4 @@ def recording_from_trace(path: str | Path) -> Recording:
     return Recording(
         ts_s=ts_s, valve=valve_command, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
         strain_microstrain=latched(signals.strain_microstrain, 1.0), gyro_rad_s=latched(signals.gyro_deg_s, math.pi / 180.0),
-        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"{Path(path).name} sha256:{digest}")
+        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"{Path(path).name} sha256:{digest}", sha256=digest)

@@ -142,8 +142,8 @@ def test_the_file_loads_with_the_fitted_values_marked_identified_and_the_traces_
 
 def test_the_plots_are_written_per_trace(seed1: Identified) -> None:
     identified = seed1
-    assert sorted(identified.plots.iterdir()) == sorted(
-        identified.plots / f"{path.name}.{suffix}" for path, _ in identified.traces for suffix in ("response.png", "spectra.png"))
+    assert sorted(identified.plots.iterdir()) == sorted(identified.plots / f"{path.name}.{suffix}" for path, _ in
+                                                        identified.traces for suffix in ("response.png", "spectra.png"))
     for path, _ in identified.traces:
         for suffix in ("response.png", "spectra.png"):
             assert (identified.plots / f"{path.name}.{suffix}").read_bytes().startswith(b"\x89PNG\r\n")
@@ -257,7 +257,8 @@ def test_an_unreadable_trace_is_refused(content: bytes, message: str, tmp_path: 
     assert message in capsys.readouterr().err
 
 
-def test_one_load_a_trace_given_twice_and_a_bad_prior_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_one_load_a_trace_given_twice_clashing_names_and_a_bad_prior_are_refused(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     recording, _ = emulated(20.0, 300.0, 1)
     trace = recording_trace(tmp_path, "full.log", recording)
     out = str(tmp_path / "out.toml")
@@ -267,8 +268,15 @@ def test_one_load_a_trace_given_twice_and_a_bad_prior_are_refused(tmp_path: Path
     # the table is printed first; on a 20 m ladder the overtone's strain gain is near the gauge's noise
     assert table_value(printed.out, trace, "strain gain b1")[1] is False
     assert table_value(printed.out, trace, "f1")[1] is True
-    assert main(["identify", str(trace), str(trace), "--out", out, "--quiet"]) == 2
-    assert "the same recording as another trace given" in capsys.readouterr().err
+    copy = tmp_path / "copy.log"
+    copy.write_bytes(trace.read_bytes())
+    assert main(["identify", str(trace), str(copy), "--out", out, "--quiet"]) == 2
+    assert f"copy.log: the same recording as {trace} (sha256" in capsys.readouterr().err
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "full.log").write_bytes(b"")
+    assert main(["identify", str(trace), str(tmp_path / "other" / "full.log"), "--out", out, "--plots",
+                 str(tmp_path / "plots")]) == 2
+    assert "two traces are named full.log: --plots names its files after the traces" in capsys.readouterr().err
     (tmp_path / "prior.toml").write_text("[beam]\n", encoding="utf-8")
     assert main(["identify", str(trace), "--out", out, "--prior", str(tmp_path / "prior.toml")]) == 2
     assert "prior.toml: missing required key" in capsys.readouterr().err
