@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import NoReturn
 
-from tools.core import MAX_DURATION_S
+from tools.core import MAX_DURATION_S, TABLES
 
 #: Largest seed (a scenario file's ``seed`` has the same bound).
 MAX_SEED = 2**63 - 1
@@ -156,6 +156,22 @@ def existing_file(text: str) -> Path:
     if problem is not None:
         raise argparse.ArgumentTypeError(f"{text}: {problem}")
     return path
+
+
+def tables_choice(text: str) -> str | Path:
+    """A ``type=`` function for ``--tables``: ``params`` or ``committed`` as they are, else an
+    existing parameter file (the controller's tables generated from it, the plant's file apart)."""
+    if text in TABLES:
+        return text
+    try:
+        return existing_file(text)
+    except argparse.ArgumentTypeError as error:
+        raise argparse.ArgumentTypeError(f"{error}; give {' or '.join(TABLES)}, or a plant parameter file (TOML)") from None
+
+
+#: the help of every ``--tables`` option
+TABLES_HELP = ("the controller's tables: generated from --params (params, the default), the committed ones "
+               "(committed), or generated from FILE, a parameter file (e.g. the identified one) apart from the plant's")
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:

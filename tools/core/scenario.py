@@ -7,8 +7,11 @@ timing, faults, injected frames, the ECU's output delay, the bit timing) matter 
 bus; ``latency_us`` only without one.
 
 ``--params FILE`` means one thing everywhere: the plant of FILE and, unless the scenario
-says ``tables = "committed"``, the controller's tables generated from FILE. Without a
-parameter file both are the committed ones. The study factors (stiffness, mass, damping,
+says ``tables = "committed"`` or names another file, the controller's tables generated from
+FILE. ``tables = FILE`` generates the tables from that parameter file whatever the plant's
+(the true ladder against the tables of its identified file: docs/identify.md). Without a
+parameter file both are the committed ones. Generated tables are cached in the process by
+their parameter file's sha256 (a generation takes about 2 s). The study factors (stiffness, mass, damping,
 noise) change the plant only (``plant_emulator.params.scaled_params``), and so do the
 sensors' calibration errors and faults (``plant_emulator.sensor_faults``); the tables stay
 nominal.
@@ -16,12 +19,11 @@ nominal.
 from __future__ import annotations
 
 import dataclasses
-import functools
+import hashlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
@@ -31,9 +33,9 @@ from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
 from firmware_ref.fixed.calibration import Calibration
 from firmware_ref.period import TS_US
-from plant_emulator.config import ConfigError
+from plant_emulator.config import ConfigError, file_problem
 from plant_emulator.lever import LeverProfile, named_profile
-from plant_emulator.params import PlantParams, scaled_params
+from plant_emulator.params import PlantParams, load_params, scaled_params
 from plant_emulator.plant import Disturbance, Plant
 from plant_emulator.sensor_faults import SensorFault, perturbation
 from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES, ControllerKind, Tables
@@ -71,8 +73,8 @@ class Scenario:
     profile's suggestion (or 60 deg) and its duration.
     The controller: controller (``fixed``: the firmware cycle, ``design``: the float
     design controller), mode, observer, fixed_k3 (a design study option); tables:
-    ``params`` (generated from params_path; the committed ones without it) or
-    ``committed``.
+    ``params`` (generated from params_path; the committed ones without it),
+    ``committed``, or a parameter file's Path (generated from it, the plant's file apart).
     Without a bus: latency_us, t_k to the valve's new command (us).
     On a bus: timing (message -> TxTiming; defaults can_io.nodes.plant.DEFAULT_TIMING),
     jitter_us (replaces every sensor message's jitter), faults (frame faults of the
@@ -104,7 +106,7 @@ class Scenario:
     fixed_k3: float | None = None
     latency_us: int = 1000
     params_path: Path | None = None
-    tables: Tables = "params"
+    tables: Tables | Path = "params"
     timing: Mapping[str, TxTiming] = field(default_factory=dict, hash=False)  # hashable, as a cache key
     jitter_us: int | None = None
     faults: tuple[FrameFault, ...] = ()
@@ -114,9 +116,17 @@ class Scenario:
     bit_timing: BitTiming | None = None
 
     @property
+    def tables_path(self) -> Path | None:
+        """The parameter file the controller's tables are generated from: ``tables`` when it is
+        a file, params_path when it is ``params``; None: the committed tables."""
+        if isinstance(self.tables, Path):
+            return self.tables
+        return self.params_path if self.tables == "params" else None
+
+    @property
     def tables_from_params(self) -> bool:
-        """The controller's tables are generated from another parameter file than the default."""
-        return self.params_path is not None and self.tables == "params"
+        """The controller's tables are generated from a parameter file, not the committed ones."""
+        return self.tables_path is not None
 
 
 def with_changes(scenario: Scenario, **changes: Any) -> Scenario:
@@ -136,8 +146,13 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
         fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(MODES)}")
     if scenario.observer not in OBSERVER_VARIANTS:
         fail(f"observer {scenario.observer!r} is unknown; use one of {', '.join(OBSERVER_VARIANTS)}")
-    if scenario.tables not in TABLES:
-        fail(f"tables {scenario.tables!r} is unknown; use one of {', '.join(TABLES)}")
+    if isinstance(scenario.tables, Path):
+        problem = file_problem(scenario.tables)
+        if problem is not None:
+            fail(f"tables = {str(scenario.tables)!r}: {problem}; give a plant parameter file (TOML) or one of "
+                 f"{', '.join(TABLES)}")
+    elif scenario.tables not in TABLES:
+        fail(f"tables {scenario.tables!r} is unknown; use one of {', '.join(TABLES)} or a parameter file")
     if not (isinstance(scenario.latency_us, int) and 0 <= scenario.latency_us < TS_US):
         fail(f"latency_us = {scenario.latency_us!r} must be an integer in [0, {TS_US}) microseconds")
     for name, (low, high) in FACTOR_RANGES.items():
@@ -170,9 +185,10 @@ def plant_params(scenario: Scenario) -> PlantParams:
 
 
 def model_params(scenario: Scenario) -> PlantParams:
-    """The parameters the controller's tables come from: the scenario's file (without
-    the study factors) when its tables are generated from it, else the default file."""
-    return _params(scenario.params_path if scenario.tables_from_params else None)
+    """The parameters the controller's tables come from (without the study factors): the
+    file they are generated from, else the default file."""
+    path = scenario.tables_path
+    return _params(None) if path is None else _generated(path).params
 
 
 def _params(path: Path | None, stiffness_factor: float = 1.0, mass_factor: float = 1.0,
@@ -200,43 +216,59 @@ def make_plant(scenario: Scenario, start_angle_deg: float) -> Plant:
 
 
 def design_schedule(scenario: Scenario) -> Schedule:
-    """The design controller's tables: generated in memory from the parameter file, or the committed ones."""
-    path = _tables_source(scenario)
-    return load_default() if path is None else _schedule(path)
+    """The design controller's tables: generated in memory from the tables' parameter file, or the committed ones."""
+    path = scenario.tables_path
+    return load_default() if path is None else _generated(path).schedule
 
 
 def fixed_calibration(scenario: Scenario) -> Calibration:
     """The fixed-point cycle's calibration: quantized in memory from the design tables of the
-    parameter file (as `ladder tables generate --params` would write them), or the committed one."""
-    path = _tables_source(scenario)
-    return DEFAULT_CALIBRATION if path is None else _calibration(path)
+    tables' parameter file (as `ladder tables generate --params` would write them), or the committed one."""
+    path = scenario.tables_path
+    return DEFAULT_CALIBRATION if path is None else _generated(path).calibration(path)
 
 
-def _tables_source(scenario: Scenario) -> Path | None:
-    """The parameter file the controller's tables come from (None: the committed tables)."""
-    return scenario.params_path if scenario.tables_from_params else None
+class _Generated:
+    """The tables of one parameter file's content: its parameters, its design tables and their
+    Schedule, the fixed-point calibration quantized from them on first use."""
+
+    def __init__(self, path: Path) -> None:
+        from tools.tables import design  # the tables pipeline's in-memory generation
+
+        try:
+            self.params = load_params(path)  # not scaled_params: its cache is by path, this one by content
+        except ConfigError as error:
+            raise UserError(str(error)) from None
+        self.design = design.build(self.params, path.name)
+        self.schedule = Schedule(self.design)
+        self._calibration: Calibration | None = None
+
+    def calibration(self, path: Path) -> Calibration:
+        """The fixed-point calibration (``path``: the file's name in an error); UserError when
+        the tables leave the Q formats' ranges."""
+        if self._calibration is None:
+            from tools.tables import fixed
+
+            try:
+                self._calibration = Calibration.from_tables(fixed.build(self.design, path.name))
+            except ValueError as error:  # a plant whose tables leave the Q formats' ranges
+                raise UserError(f"tables from {path}: {error}") from None
+        return self._calibration
 
 
-@functools.lru_cache(maxsize=4)
-def _design_tables(path: Path) -> ModuleType:
-    from tools.tables import design  # the tables pipeline's in-memory generation
-
-    return design.build(_params(path), path.name)
+#: the generated tables of each parameter file's content, by its sha256 (one process)
+_GENERATED: dict[str, _Generated] = {}
 
 
-@functools.lru_cache(maxsize=4)
-def _schedule(path: Path) -> Schedule:
-    return Schedule(_design_tables(path))
-
-
-@functools.lru_cache(maxsize=4)
-def _calibration(path: Path) -> Calibration:
-    from tools.tables import fixed
-
+def _generated(path: Path) -> _Generated:
+    """The tables of the parameter file at ``path``, generated once per content (sha256)."""
     try:
-        return Calibration.from_tables(fixed.build(_design_tables(path), path.name))
-    except ValueError as error:  # a plant whose tables leave the Q formats' ranges
-        raise UserError(f"--params {path}: {error}") from None
+        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as error:
+        raise UserError(f"tables: cannot read the parameter file {path} ({error.strerror or error}); check the path") from None
+    if digest not in _GENERATED:
+        _GENERATED[digest] = _Generated(path)
+    return _GENERATED[digest]
 
 
 def end_us(scenario: Scenario) -> int:

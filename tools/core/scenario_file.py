@@ -19,7 +19,8 @@ Keys (all optional except where a built-in default would not do)::
     duration_s = 20.0               # default: the lever profile's
     start_angle_deg = 65.0          # default: the lever profile's
     params = "my_ladder.toml"       # plant parameter file, relative to this file
-    tables = "params"               # the controller's tables: generated from params | committed
+    tables = "params"               # the controller's tables: generated from params | committed |
+                                    # a parameter file (relative to this file), e.g. the identified one
     jitter_us = 2000                # on a bus: every sensor message sent 0..jitter_us after sampling (seeded)
     error_frames_per_s = 10.0       # on a bus: error frames of a third node, a Poisson process (seeded)
 
@@ -112,7 +113,7 @@ def scenario_schema(params: PlantParams) -> dict[str, Field]:
         "duration_s": Field(float, min=0.0, max=MAX_DURATION_S, exclusive_min=True),
         "start_angle_deg": Field(float, min=actuator.end_stop_min_deg, max=actuator.end_stop_max_deg),
         "params": Field(str),
-        "tables": Field(str, choices=TABLES),
+        "tables": Field(str),
         "jitter_us": Field(int, min=0, max=MAX_JITTER_US),
         "error_frames_per_s": Field(float, min=0.0, max=MAX_ERROR_FRAMES_PER_S),
         **prefixed("lever", LEVER_SCHEMA),
@@ -153,10 +154,11 @@ _RANGED_BY_PARAMS = ("length_m", "payload_kg", "start_angle_deg")
 
 
 def with_options(scenario: Scenario, options: Mapping[str, tuple[str, Any]], params: Path | None = None,
-                 tables: str | None = None) -> Scenario:
+                 tables: str | Path | None = None) -> Scenario:
     """``scenario`` with the command-line values that override it: ``options`` maps an
     option (``--length``) to (scenario key, value; None: not given), ``params`` is
-    ``--params FILE`` and ``tables`` ``--tables``. A length, payload or start angle
+    ``--params FILE`` and ``tables`` ``--tables`` (``params``, ``committed`` or a parameter
+    file's Path, ``tools.argtypes.tables_choice``). A length, payload or start angle
     outside the range a scenario file allows (that of the parameter file in force) is a
     ConfigError naming the option."""
     given = {option: (key, value) for option, (key, value) in options.items() if value is not None}
@@ -164,7 +166,7 @@ def with_options(scenario: Scenario, options: Mapping[str, tuple[str, Any]], par
     if params is not None:
         changes["params_path"] = params.resolve()
     if tables is not None:
-        changes["tables"] = tables
+        changes["tables"] = tables.resolve() if isinstance(tables, Path) else tables
     schema = _schema(changes.get("params_path", scenario.params_path))
     for option, (key, value) in given.items():
         if key in _RANGED_BY_PARAMS:
@@ -190,12 +192,7 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         named = tomllib.loads(path.read_text(encoding="utf-8")).get("params")
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         named = None
-    params_path = None
-    if isinstance(named, str):
-        params_path = (path.parent / named).resolve()
-        problem = file_problem(params_path)
-        if problem is not None:
-            raise ConfigError(f"{path}: params = {named!r} ({params_path}): {problem}")
+    params_path = None if not isinstance(named, str) else _named_file(path, "params", named)
     values = load_toml(path, _schema(params_path))
     lever = lever_profile_from_config(values, str(path)) if (
         values.get("lever.profile") is not None or values.get("lever.segments") is not None) else None
@@ -238,9 +235,31 @@ def load_scenario(path: str | Path) -> tuple[str, Scenario]:
         duration_s=values.get("duration_s"),
         start_angle_deg=values.get("start_angle_deg"),
         params_path=params_path,
-        tables=_given(values, "tables", defaults.tables),
+        tables=_tables(path, values.get("tables"), defaults.tables),
     )
     return _given(values, "name", path.stem), scenario
+
+
+def _named_file(path: Path, key: str, named: str) -> Path:
+    """The file ``key = named`` of the scenario file at ``path`` names (relative to it); ConfigError
+    when it is no file."""
+    resolved = (path.parent / named).resolve()
+    problem = file_problem(resolved)
+    if problem is not None:
+        raise ConfigError(f"{path}: {key} = {named!r} ({resolved}): {problem}")
+    return resolved
+
+
+def _tables(path: Path, named: str | None, default: str | Path) -> str | Path:
+    """``tables``: one of TABLES as it is, else the parameter file it names (relative to the scenario file)."""
+    if named is None:
+        return default
+    if named in TABLES:
+        return named
+    try:
+        return _named_file(path, "tables", named)
+    except ConfigError as error:
+        raise ConfigError(f"{error}; give {' or '.join(TABLES)}, or a plant parameter file (TOML)") from None
 
 
 def _frame_faults(items, path: Path) -> tuple:

@@ -11,7 +11,7 @@ from can_io.defaults import (
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
 from firmware_ref.period import TS_US
 from tools import argtypes, progress
-from tools.core import CONTROLLER_KINDS, TABLES
+from tools.core import CONTROLLER_KINDS
 
 DEFAULT_REALTIME_S = 60.0
 
@@ -42,8 +42,8 @@ def add_params_arguments(group: argparse._ActionsContainer) -> None:
     group.add_argument("--params", type=argtypes.existing_file, metavar="FILE",
                        help="plant parameter file (TOML): the plant's and, unless --tables committed, the "
                             "controller's tables generated from it")
-    group.add_argument("--tables", choices=TABLES,
-                       help="the controller's tables: generated from --params (default) or the committed ones")
+    group.add_argument("--tables", type=argtypes.tables_choice, metavar="params|committed|FILE",
+                       help=argtypes.TABLES_HELP)
 
 
 def add_ecu_timing_argument(parser: argparse.ArgumentParser) -> None:

@@ -64,7 +64,7 @@ def ecu_argv(args: argparse.Namespace, scenario: Scenario) -> list[str]:
     """The `ladder ecu` command line that runs ``scenario``'s controller, with its tables,
     on the bus of ``args`` (the ECU process of a two-process run)."""
     argv = ["ecu", *bus_argv(args), "--controller", scenario.controller, "--mode", scenario.mode,
-            "--observer", scenario.observer, "--tables", scenario.tables, "--connect-timeout", str(args.connect_timeout)]
+            "--observer", scenario.observer, "--tables", str(scenario.tables), "--connect-timeout", str(args.connect_timeout)]
     if scenario.params_path is not None:
         argv += ["--params", str(scenario.params_path)]
     return argv

@@ -23,7 +23,7 @@ from pathlib import Path
 from can_io.files import check_output_location, staged_folder, write_file, write_files
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from tools import argtypes, progress
-from tools.core import LOOP_CONTROLLERS, TABLES
+from tools.core import LOOP_CONTROLLERS
 from tools.errors import UserError
 
 METRICS_NAME = "metrics.json"
@@ -45,8 +45,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "the CAN bus is always the fixed-point ECU node")
     parser.add_argument("--seed", type=argtypes.seed, metavar="N", help="seed of the sensor noise (default 0)")
     parser.add_argument("--params", type=argtypes.existing_file, metavar="FILE", help="plant parameter file (TOML)")
-    parser.add_argument("--tables", choices=TABLES,
-                        help="the controller's tables: generated from --params (default) or the committed ones")
+    parser.add_argument("--tables", type=argtypes.tables_choice, metavar="params|committed|FILE",
+                        help=argtypes.TABLES_HELP)
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default out/run-L<length>-p<payload>-<profile>-s<seed>)")
     parser.add_argument("--no-plots", action="store_true",

@@ -1,6 +1,7 @@
 """metrics.json of ``ladder run`` (schema ``SCHEMA``): the scenario, every figure keyed by
 its stable id (value, unit, bound as operator and number with where it is defined, status)
-and the run's provenance (parameter file and its SHA-256, the committed tables' hash,
+and the run's provenance (parameter file and its SHA-256, the tables' parameter file and its
+SHA-256 when they are generated, the committed tables' hash,
 the project's version, seed, command line). Keys: docs/controller.md, section 8."""
 from __future__ import annotations
 
@@ -45,10 +46,12 @@ def project_version() -> str:
 
 def provenance(scenario: Scenario, command_line: str) -> dict[str, Any]:
     """Where the run's numbers come from, enough to repeat it."""
-    params = scenario.params_path or DEFAULT_PARAMS_PATH
+    params, tables = scenario.params_path or DEFAULT_PARAMS_PATH, scenario.tables_path
     return {
         "params_file": str(params), "params_sha256": sha256_of(params),
-        "tables": "generated from params_file" if scenario.tables_from_params else "committed",
+        "tables": "committed" if tables is None else "generated from tables_file",
+        "tables_file": None if tables is None else str(tables),
+        "tables_file_sha256": None if tables is None else sha256_of(tables),
         "committed_tables_sha256": tables_sha256(),
         "project_version": project_version(), "seed": scenario.seed, "command_line": command_line,
     }

@@ -2,6 +2,8 @@
 study factors applied once for the loop without a bus and the HIL plant node."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -98,3 +100,57 @@ def test_an_error_frame_rate_out_of_range_is_refused_by_name(rate):
 
     with pytest.raises(UserError, match=r"error_frames_per_s = .* must be a number in \[0, 1000\] per s"):
         resolve(with_changes(SHORT, error_frames_per_s=rate))
+
+
+def test_tables_from_a_file_apart_from_the_plants(heavier, tmp_path):
+    """tables = FILE: the plant stays the scenario's (here the default file's), the tables are FILE's;
+    the same content at another path is generated once (by its sha256), another content again."""
+    apart = with_changes(SHORT, tables=heavier)
+    from_params = with_changes(SHORT, params_path=heavier)
+    assert apart.tables_path == heavier and apart.params_path is None
+    assert design_schedule(apart) is design_schedule(from_params)  # one generation for one content
+    assert fixed_calibration(apart) == fixed_calibration(from_params) != DEFAULT
+    assert model_params(apart).beam.cage_mass_kg == 260.0
+    retuned, nominal, heavy_plant = simulate_fixed(apart), simulate_fixed(SHORT), simulate_fixed(from_params)
+    np.testing.assert_array_equal(retuned.freq_hz, nominal.freq_hz)  # the default plant
+    assert not np.array_equal(heavy_plant.freq_hz, retuned.freq_hz)
+    assert not np.array_equal(retuned.u_fb, nominal.u_fb)  # other tables
+    copy = tmp_path / "copy.toml"
+    copy.write_bytes(heavier.read_bytes())
+    assert design_schedule(with_changes(SHORT, tables=copy)) is design_schedule(apart)
+    copy.write_text(heavier.read_text().replace("cage_mass_kg = 260.0", "cage_mass_kg = 230.0"))
+    changed = design_schedule(with_changes(SHORT, tables=copy))  # changed: generated again, from the new content
+    assert changed is not design_schedule(apart)
+    assert changed.coefficients(30.0, 100.0, "mimo") != design_schedule(apart).coefficients(30.0, 100.0, "mimo")
+
+
+def test_a_scenario_file_names_the_tables_file_relative_to_itself(tmp_path, heavier):
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "mine.toml").write_bytes(heavier.read_bytes())
+    path = tmp_path / "s.toml"
+    path.write_text('tables = "tables/mine.toml"\n')
+    _, scenario = load_scenario(path)
+    assert scenario.tables == (tmp_path / "tables" / "mine.toml").resolve() and scenario.params_path is None
+    path.write_text('tables = "tables"\n')
+    with pytest.raises(ValueError, match=r"tables = 'tables' .*is a folder.*give params or committed, or a plant "
+                                         r"parameter file"):
+        load_scenario(path)
+
+
+def test_a_missing_tables_file_is_refused_by_name(tmp_path):
+    from tools.core.scenario import resolve
+
+    with pytest.raises(UserError, match=r"tables = '.*gone.toml': no such file.*give a plant parameter file"):
+        resolve(with_changes(SHORT, tables=tmp_path / "gone.toml"))
+
+
+def test_ladder_run_refuses_a_missing_tables_file_and_resolves_a_given_one(tmp_path, capsys, monkeypatch, heavier):
+    from tools.core.scenario_file import with_options
+
+    with pytest.raises(SystemExit) as stopped:
+        main(["run", "--tables", str(tmp_path / "gone.toml")])
+    assert stopped.value.code == 2
+    assert "gone.toml: no such file; check the path; give params or committed, or a plant parameter file" in (
+        capsys.readouterr().err)
+    monkeypatch.chdir(heavier.parent)
+    assert with_options(SHORT, {}, None, Path(heavier.name)).tables == heavier.resolve()

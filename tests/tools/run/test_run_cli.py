@@ -1,6 +1,7 @@
 """`ladder run` end to end: its figures, its files, and how it refuses bad input."""
 from __future__ import annotations
 
+import hashlib
 import json
 
 import can
@@ -115,5 +116,8 @@ def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(t
     assert documents["params"]["figures"] != documents["committed"]["figures"]
     provenance = {tables: document["provenance"] for tables, document in documents.items()}
     assert provenance["params"]["params_file"] == str(params.resolve())
-    assert provenance["params"]["tables"] == "generated from params_file"
+    assert provenance["params"]["tables"] == "generated from tables_file"
+    assert provenance["params"]["tables_file"] == str(params.resolve())
+    assert provenance["params"]["tables_file_sha256"] == hashlib.sha256(params.read_bytes()).hexdigest()
+    assert provenance["committed"]["tables_file"] is None
     assert provenance["committed"]["tables"] == "committed"
