@@ -36,6 +36,7 @@ SCENARIOS = {
         TipForce(2_000_000, 200_000, 2000.0), TipForce(7_500_001, 1_000_000, -350.5, "one_minus_cosine"),
         LoadStep(5_000_000, 100.0), Telescope(9_000_000, 30.0, 0.25)), duration_s=12.5, start_angle_deg=50.0),
     "another lever": Scenario(lever="paper_raise_65_71", tables="committed", params_path=DEFAULT_PARAMS_PATH.resolve()),
+    "tables file": Scenario(length_m=40.0, stiffness_factor=0.9, tables=DEFAULT_PARAMS_PATH.resolve()),
     "scripted lever": Scenario(lever=profile_from_seconds("mine", [(0.0, 0.0, False), (0.5, 0.0, True),
                                                                    (1.25, -0.7, True), (3.000001, 0.0, True)],
                                                           9.0, 68.5)),
