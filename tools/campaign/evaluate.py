@@ -24,7 +24,7 @@ from can_io.nodes.plant import FrameFault
 from plant_emulator.disturbances import Disturbance, LoadStep, TipForce
 from plant_emulator.sensor_faults import SensorFault
 from tools.campaign.runs import Run
-from tools.campaign.spec import FAULT_TO_THE_END_S, NO_FAULT
+from tools.campaign.spec import FAULT_TO_THE_END_S, NO_FAULT, tables_of
 from tools.core.loop import SIMULATORS
 from tools.core.scenario import Scenario
 from tools.errors import UserError
@@ -51,7 +51,7 @@ def _us(seconds: float) -> int:
 
 def scenario_of(run: Run) -> Scenario:
     """The run's scenario: its inputs (length, payload, factors, sensor errors, gust, load step,
-    lever, observer, controller, sensor fault, bus fault, jitter, error frames) and its seed."""
+    lever, observer, controller, tables, sensor fault, bus fault, jitter, error frames) and its seed."""
     inputs = run.inputs
     disturbances: list[Disturbance] = []
     if inputs["gust_n"] != 0.0:
@@ -73,6 +73,7 @@ def scenario_of(run: Run) -> Scenario:
     return Scenario(
         length_m=float(inputs["length_m"]), payload_kg=float(inputs["payload_kg"]), lever=str(inputs["lever"]),
         controller=inputs["controller"], observer=inputs["observer"], seed=run.seed,  # type: ignore[arg-type]
+        tables=tables_of(inputs),
         disturbances=tuple(disturbances), stiffness_factor=float(inputs["stiffness_factor"]),
         mass_factor=float(inputs["mass_factor"]), damping_factor=float(inputs["damping_factor"]),
         noise_factor=float(inputs["noise_factor"]), strain_scale=float(inputs["strain_scale"]),
@@ -98,6 +99,7 @@ def evaluate(run: Run) -> Row:
     simulator = SIMULATORS[scenario.controller]
     error = ""
     try:
+        _check_tables(scenario, str(run.inputs["tables_sha256"]))
         move = experiments.lever_move(scenario, simulator=simulator)
         push = experiments.tip_push(scenario, simulator=simulator) if "push" in chosen else None
         observer = experiments.observer_separation(scenario, simulator=simulator) if (
@@ -125,6 +127,17 @@ def evaluate(run: Run) -> Row:
     row["error"] = error
     row.update(provenance())
     return row
+
+
+def _check_tables(scenario: Scenario, expected_sha256: str) -> None:
+    """The tables' parameter file is the one the run's key names (its sha256 at the expansion);
+    UserError when it changed since."""
+    from tools.run.metrics_file import sha256_of
+
+    path = scenario.tables_path
+    if path is not None and path.is_file() and sha256_of(path) != expected_sha256:  # a missing one: resolve()
+        raise UserError(f"tables {path}: its content changed since the campaign was expanded (sha256 "
+                        f"{expected_sha256[:12]}...); rerun the campaign command")
 
 
 def _verdict(status: str, failed_to_run: bool, not_run: bool) -> bool | None:

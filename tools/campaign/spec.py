@@ -6,6 +6,13 @@ faults the ``fault`` axis chooses among (``[faults.NAME]``), the experiments eve
 axes the report's pass maps are grouped by. Every run gets every axis (AXES; one not given keeps its
 default, the paper's scenario), so the inputs of every run have the same names; see :func:`load_spec`.
 
+A grid may also pair axes (``[[grid.cases]]``: each case a table of axis values given together, e.g.
+a stiffness with the tables identified on that stiffness's ladder): the cases are one dimension of the
+product, placed at their first axis. The ``tables`` axis names the controller's tables: ``committed``
+or a parameter file relative to the campaign file (the tables generated from it); a run's inputs carry
+that file's path (relative to the project when inside it) and its sha256, so its key changes with the
+file's content.
+
 The expansion's order: the grid's points with the axes in AXES order, the first axis slowest and the
 last fastest; each grid point takes the Monte Carlo draws 0..runs-1 in turn (run index = point * runs
 + draw). Draw i's values derive from (the campaign's seed, i) only (numpy PCG64 seeded by
@@ -14,6 +21,7 @@ numbers) and a draw does not depend on how many there are.
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import math
@@ -46,6 +54,12 @@ FAULT_TO_THE_END_S = MAX_DURATION_S
 #: the axes that place a run in the report's pass maps, not in its uncertainty label
 MAP_AXES = ("length_m", "payload_kg")
 DISTRIBUTIONS = ("uniform", "normal", "choice")
+#: the grid's array of tables of axes given together
+CASES = "cases"
+#: the ``tables`` value of the committed tables (any other value names a parameter file)
+COMMITTED_TABLES = "committed"
+#: the project's folder: a tables file inside it is named relative to it in a run's inputs
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
 
 @dataclass(frozen=True)
@@ -87,6 +101,7 @@ def axes() -> dict[str, Axis]:
         "lever": Axis(Field(str, choices=LEVERS, default=paper.lever), _named("lever")),
         "observer": Axis(Field(str, choices=OBSERVER_VARIANTS, default=paper.observer), _named("observer")),
         "controller": Axis(Field(str, choices=LOOP_CONTROLLERS, default=paper.controller), _named("controller")),
+        "tables": Axis(Field(str, default=COMMITTED_TABLES), _named("tables")),
         "fault": Axis(Field(str, default=NO_FAULT), _named("fault")),
         "bus_fault": Axis(Field(str, default=NO_FAULT), _named("bus fault")),
         "jitter_us": Axis(Field(int, min=0, max=MAX_JITTER_US, default=0), lambda value: f"jitter {value} us"),
@@ -158,7 +173,46 @@ def _spec_schema(axis_fields: Mapping[str, Field]) -> dict[str, Field]:
     for name, field in axis_fields.items():
         schema[f"grid.{name}"] = Field(list, min=1, max=MAX_RUNS, item=field)
         schema[f"monte_carlo.{name}"] = Field(dict)
+    schema[f"grid.{CASES}"] = Field(list, min=1, max=MAX_RUNS, item={
+        name: dataclasses.replace(field, default=None) for name, field in axis_fields.items()})
     return schema
+
+
+def _cases(source: str, items: list[dict[str, Any]] | None) -> list[dict[str, Scalar]]:
+    """The checked ``[[grid.cases]]``: the axes each case gives (every case the same ones)."""
+    cases = [{name: value for name, value in item.items() if value is not None} for item in items or ()]
+    for index, case in enumerate(cases):
+        if not case:
+            raise ConfigError(f"{source}: grid.{CASES}[{index}] gives no axis; give the axis values of the case")
+        if case.keys() != cases[0].keys():
+            raise ConfigError(f"{source}: grid.{CASES}[{index}] gives {', '.join(case)} but grid.{CASES}[0] gives "
+                              f"{', '.join(cases[0])}; every case must give the same axes")
+    return cases
+
+
+def _tables_inputs(source: str, named: str, digests: dict[str, tuple[str, str]]) -> dict[str, Scalar]:
+    """The ``tables`` of a run as its inputs: ``tables`` (COMMITTED_TABLES, or the parameter file named
+    relative to the campaign file: its path relative to the project when inside it, else absolute) and
+    ``tables_sha256`` (the file's; "" for the committed tables). ``digests`` caches them by name."""
+    if named == COMMITTED_TABLES:
+        return {"tables": COMMITTED_TABLES, "tables_sha256": ""}
+    if named not in digests:
+        path = (Path(source).parent / named).resolve()
+        try:
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError as error:
+            raise ConfigError(f"{source}: tables = {named!r} ({path}): cannot read it ({error.strerror or error}); "
+                              f"give {COMMITTED_TABLES!r} or a plant parameter file relative to the campaign file") from None
+        portable = path.relative_to(PROJECT_ROOT) if path.is_relative_to(PROJECT_ROOT) else path
+        digests[named] = (portable.as_posix(), digest)
+    portable_name, digest = digests[named]
+    return {"tables": portable_name, "tables_sha256": digest}
+
+
+def tables_of(inputs: Mapping[str, Scalar]) -> str | Path:
+    """A run's ``tables`` as a Scenario takes them: COMMITTED_TABLES, or the parameter file's Path."""
+    named = str(inputs["tables"])
+    return named if named == COMMITTED_TABLES else PROJECT_ROOT / named
 
 
 @dataclass(frozen=True)
@@ -240,21 +294,30 @@ def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Camp
     schema = _spec_schema(fields)
     values = validate(flatten(document, schema), schema, source)
     grid = {name: values[f"grid.{name}"] for name in fields if values[f"grid.{name}"] is not None}
+    cases = _cases(source, values[f"grid.{CASES}"])
     drawn = {name: _distribution(source, name, values[f"monte_carlo.{name}"], fields[name])
              for name in fields if values[f"monte_carlo.{name}"] is not None}
     for name in set(grid) & set(drawn):
         raise ConfigError(f"{source}: {name} is both a grid axis and a monte_carlo axis; give it in one of them")
+    case_axes = [name for name in fields if cases and name in cases[0]]
+    for name in case_axes:
+        if name in grid or name in drawn:
+            raise ConfigError(f"{source}: {name} is given by grid.{CASES} and as a "
+                              f"{'grid' if name in grid else 'monte_carlo'} axis; give it in one of them")
+    # the product's dimensions in AXES order: a grid axis's values, the cases at their first axis
+    dimensions = [[{name: value} for value in grid[name]] if name in grid else cases for name in fields
+                  if name in grid or (case_axes and name == case_axes[0])]
     draws = values["monte_carlo.runs"]
     if drawn and draws is None:
         raise ConfigError(f"{source}: monte_carlo.runs is missing: how many draws of the monte_carlo axes")
     draws = draws or 1
-    count = math.prod(len(axis_values) for axis_values in grid.values()) * draws
+    count = math.prod(len(dimension) for dimension in dimensions) * draws
     if count > MAX_RUNS:
         raise ConfigError(f"{source}: the campaign has {count:,} runs, more than {MAX_RUNS:,}; "
                           "give fewer grid values or monte_carlo.runs")
     label_axes = values["uncertainty_axes"]
     if label_axes is None:
-        label_axes = [name for name in grid if name not in MAP_AXES]
+        label_axes = [name for name in fields if (name in grid or name in case_axes) and name not in MAP_AXES]
     if "move" not in values["experiments"]:
         raise ConfigError(f"{source}: experiments = {values['experiments']!r} must include 'move' (the lever move "
                           "every run's main figures come from)")
@@ -262,13 +325,15 @@ def expand(document: Mapping[str, Any], source: str, source_sha256: str) -> Camp
     monte_carlo = any(name not in MAP_AXES for name in drawn)
     defaults = {name: field.default for name, field in fields.items()}
     point_draws = [_draws(drawn, values["monte_carlo.seed"], index) for index in range(draws)] if drawn else [{}]
+    digests: dict[str, tuple[str, str]] = {}
     runs: list[Run] = []
-    for point in itertools.product(*grid.values()):
-        chosen = dict(zip(grid, point))
+    for point in itertools.product(*dimensions):
+        chosen = {name: value for part in point for name, value in part.items()}
         for extra in point_draws:
             inputs: dict[str, Scalar] = {**defaults, **chosen, **extra}
             inputs.update(_fault_inputs(faults.get(str(inputs["fault"]))))
             inputs.update(_bus_fault_inputs(bus_faults.get(str(inputs["bus_fault"]))))
+            inputs.update(_tables_inputs(source, str(inputs["tables"]), digests))
             inputs["experiments"] = experiments
             inputs["uncertainty"] = _label(all_axes, defaults, inputs, label_axes, monte_carlo)
             _check_load_step(source, len(runs), inputs, fields["payload_kg"])

@@ -210,3 +210,77 @@ def test_the_example_of_the_spec_format_loads_as_documented(tmp_path):
     campaign = load_spec(_spec(tmp_path, example))
     assert len(campaign.runs) == math.prod(int(group) for group in counted.groups()[:5]) == int(counted.group(6))
     assert "stiffness x0.90, fault gyro_stuck, monte carlo" in {run.inputs["uncertainty"] for run in campaign.runs}
+
+
+CASES = """
+name = "paired"
+uncertainty_axes = ["stiffness_factor"]
+[grid]
+length_m = [40, 53.2]
+lever = ["paper_raise_65_71", "paper_lower_71_65"]
+[[grid.cases]]
+stiffness_factor = 0.9
+tables = "tables/soft.toml"
+[[grid.cases]]
+stiffness_factor = 1.1
+tables = "tables/stiff.toml"
+[[grid.cases]]
+stiffness_factor = 1.0
+tables = "committed"
+"""
+
+
+def _tables_files(tmp_path: Path) -> dict[str, Path]:
+    from plant_emulator.params import DEFAULT_PARAMS_PATH
+
+    (tmp_path / "tables").mkdir(exist_ok=True)
+    files = {}
+    for name, scale in (("soft", "0.9"), ("stiff", "1.1")):
+        files[name] = tmp_path / "tables" / f"{name}.toml"
+        files[name].write_text(DEFAULT_PARAMS_PATH.read_text().replace("stiffness_scale = 1.0", f"stiffness_scale = {scale}"))
+    return files
+
+
+def test_cases_pair_axes_as_one_dimension_at_their_first_axis(tmp_path):
+    """[[grid.cases]]: each case's axes together (not their product), at the place of its first axis
+    (stiffness: after length, before lever); a case without the tables keeps the committed ones; a
+    tables file's inputs are its absolute path (outside the project) and its sha256."""
+    files = _tables_files(tmp_path)
+    runs = load_spec(_spec(tmp_path, CASES)).runs
+    assert len(runs) == 2 * 3 * 2
+    chosen = [(r.inputs["length_m"], r.inputs["stiffness_factor"], r.inputs["tables"], r.inputs["lever"]) for r in runs]
+    pairs = [(0.9, str(files["soft"].resolve())), (1.1, str(files["stiff"].resolve())), (1.0, "committed")]
+    assert chosen == [(length, stiffness, tables, lever) for length in (40.0, 53.2) for stiffness, tables in pairs
+                      for lever in ("paper_raise_65_71", "paper_lower_71_65")]
+    digests = {r.inputs["tables"]: r.inputs["tables_sha256"] for r in runs}
+    assert digests == {str(files["soft"].resolve()): hashlib.sha256(files["soft"].read_bytes()).hexdigest(),
+                       str(files["stiff"].resolve()): hashlib.sha256(files["stiff"].read_bytes()).hexdigest(),
+                       "committed": ""}
+    assert {r.inputs["uncertainty"] for r in runs} == {"stiffness x0.90", "stiffness x1.10", "nominal"}
+
+
+def test_a_tables_file_in_the_project_is_named_relative_to_it_and_its_content_is_in_the_key(tmp_path):
+    files = _tables_files(tmp_path)
+    keys = {run.inputs["stiffness_factor"]: run.key for run in load_spec(_spec(tmp_path, CASES)).runs}
+    files["soft"].write_text(files["soft"].read_text() + "\n# edited\n")
+    edited = {run.inputs["stiffness_factor"]: run.key for run in load_spec(_spec(tmp_path, CASES)).runs}
+    assert edited[0.9] != keys[0.9] and edited[1.1] == keys[1.1]
+    spec = load_spec(CAMPAIGNS / "acceptance_identified.toml")
+    assert {run.inputs["tables"] for run in spec.runs} >= {"campaigns/identified/stiffness_0.90.toml"}
+
+
+@pytest.mark.parametrize("text, message", [
+    (CASES.replace("[grid]\n", "[grid]\nstiffness_factor = [1.0]\n"),
+     r"stiffness_factor is given by grid.cases and as a grid axis; give it in one of them"),
+    (CASES.replace("stiffness_factor = 1.0\n", "stiffness_factor = 1.0\nseed = 1\n"), r"unknown key grid.cases\[2\].seed"),
+    (CASES.replace('stiffness_factor = 1.1\ntables = "tables/stiff.toml"\n', "stiffness_factor = 1.1\n"),
+     r"grid.cases\[1\] gives stiffness_factor but grid.cases\[0\] gives stiffness_factor, tables; "
+     r"every case must give the same axes"),
+    (CASES.replace("stiffness_factor = 0.9\n", "stiffness_factor = 3.0\n"), r"grid.cases\[0\].stiffness_factor = 3.0 is out of range"),
+    (CASES.replace("tables/soft.toml", "tables/gone.toml"),
+     r"tables = 'tables/gone.toml' \(.*gone.toml\): cannot read it .*give 'committed' or a plant parameter file"),
+])
+def test_a_wrong_case_or_tables_file_is_refused_by_name(tmp_path, text, message):
+    _tables_files(tmp_path)
+    with pytest.raises(ConfigError, match=message):
+        load_spec(_spec(tmp_path, text))
