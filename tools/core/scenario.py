@@ -123,11 +123,6 @@ class Scenario:
             return self.tables
         return self.params_path if self.tables == "params" else None
 
-    @property
-    def tables_from_params(self) -> bool:
-        """The controller's tables are generated from a parameter file, not the committed ones."""
-        return self.tables_path is not None
-
 
 def with_changes(scenario: Scenario, **changes: Any) -> Scenario:
     """A copy of ``scenario`` with fields replaced (e.g. the same run uncontrolled)."""

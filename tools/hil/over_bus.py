@@ -25,11 +25,12 @@ TRACE_NAME = "trace.log"
 
 @dataclass(frozen=True)
 class BusRun:
-    """Figures of the run over the bus: its trace, frames, peak |v| (m), whether its
-    trajectory equals the direct run's to the bit, and the wall time of both runs (s)."""
+    """Figures of the run over the bus: its trace, the parameter file its tables are generated
+    from (None: the committed ones), frames, peak |v| (m), whether its trajectory equals the
+    direct run's to the bit, and the wall time of both runs (s)."""
 
     trace: Path
-    tables_from_params: bool
+    tables_path: Path | None
     frames: int
     peak_m: float
     identical: bool
@@ -49,7 +50,7 @@ def run_over_bus(scenario: Scenario, out: Path) -> BusRun:
             lockstep_trace(trace) as (writer, on_delivery):
         over_bus = run_hil(hil, (plant_side, ecu_side), on_delivery)
     direct = run_hil(hil)
-    return BusRun(trace=trace, tables_from_params=scenario.tables_from_params, frames=writer.frames,
+    return BusRun(trace=trace, tables_path=scenario.tables_path, frames=writer.frames,
                   peak_m=float(np.max(np.abs(over_bus.trajectory.v))),
                   identical=over_bus.trajectory.identical(direct.trajectory), wall_s=time.perf_counter() - start,
                   simulated_s=over_bus.bus.end_us * 1e-6)
@@ -59,7 +60,7 @@ def bus_line(run: BusRun, uncontrolled_peak_m: float) -> str:
     """One line: peak sway against the no-bus uncontrolled run, frames traced, the bit check."""
     verdict = "identical to the direct lock-step run, bit for bit" if run.identical else \
         "DIFFERS from the direct lock-step run"
-    ecu = "fixed-point ECU" + (" on the tables of --params" if run.tables_from_params else "")
+    ecu = "fixed-point ECU" + (f" on the tables of {run.tables_path.name}" if run.tables_path is not None else "")
     return (f"over the CAN bus (lock-step, python-can virtual, {ecu}): peak |v| "
             f"{run.peak_m / uncontrolled_peak_m:.1%} of uncontrolled, {run.frames:,} frames in {run.trace.name}, "
             f"trajectory {verdict} ({run.simulated_s:g} s simulated twice in {run.wall_s:.1f} s)")

@@ -213,3 +213,24 @@ def test_a_loss_rate_jitter_and_error_frames_run_the_move_over_the_bus_and_are_r
     file = tmp_path / "every.toml"
     file.write_text(scenario_text(scenario, "every"), encoding="utf-8")
     assert dataclasses.replace(load_scenario(file)[1], lever=scenario.lever) == scenario
+
+
+def test_a_tables_file_gives_the_runs_tables_apart_from_its_plant_and_a_changed_one_is_refused(tmp_path):
+    """tables = FILE: the scenario's tables are FILE's, its plant the run's (stiffness x0.9); the
+    worst-case file carries them; a file edited after the expansion gives an error row, not a run on it."""
+    from plant_emulator.params import DEFAULT_PARAMS_PATH
+
+    tables = tmp_path / "identified.toml"
+    tables.write_text(DEFAULT_PARAMS_PATH.read_text().replace("stiffness_scale = 1.0", "stiffness_scale = 0.9"))
+    path = tmp_path / "small.toml"
+    path.write_text('name = "t"\nexperiments = ["move"]\n[grid]\nlength_m = [30.0]\n'
+                    'stiffness_factor = [0.9]\ntables = ["identified.toml"]\n', encoding="utf-8")
+    (run,) = load_spec(path).runs
+    scenario = scenario_of(run)
+    assert scenario.tables == tables.resolve() and scenario.params_path is None and scenario.stiffness_factor == 0.9
+    file = tmp_path / "worst.toml"
+    file.write_text(scenario_text(scenario, "worst"), encoding="utf-8")
+    assert dataclasses.replace(load_scenario(file)[1], lever=scenario.lever) == scenario
+    tables.write_text(tables.read_text() + "\n# edited\n")
+    row = evaluate(run)
+    assert "its content changed since the campaign was expanded" in row["error"] and row["pass"] is False

@@ -70,7 +70,7 @@ def test_a_scenario_file_may_ask_for_the_committed_tables(tmp_path, heavier):
     path = tmp_path / "s.toml"
     path.write_text(f'params = "{heavier}"\ntables = "committed"\n')
     _, scenario = load_scenario(path)
-    assert scenario.params_path == heavier and not scenario.tables_from_params
+    assert scenario.params_path == heavier and scenario.tables_path is None
     path.write_text('tables = "mine"\n')
     with pytest.raises(ValueError, match="tables = 'mine'"):
         load_scenario(path)

@@ -109,8 +109,8 @@ def test_another_parameter_file_drives_every_run_and_the_bus_run_names_its_ecu(t
         printed = capsys.readouterr().out
         lines[tables] = next(line for line in printed.splitlines() if line.startswith("over the CAN bus"))
         assert "trajectory identical to the direct lock-step run, bit for bit" in lines[tables]
-    assert "fixed-point ECU on the tables of --params" in lines["params"]
-    assert "fixed-point ECU" in lines["committed"] and "--params" not in lines["committed"]
+    assert "fixed-point ECU on the tables of heavier.toml" in lines["params"]
+    assert "fixed-point ECU" in lines["committed"] and "tables of" not in lines["committed"]
     assert (tmp_path / "params" / "trace.log").read_bytes() != (tmp_path / "committed" / "trace.log").read_bytes()
     documents = {tables: json.loads((tmp_path / tables / "metrics.json").read_text()) for tables in lines}
     assert documents["params"]["figures"] != documents["committed"]["figures"]
