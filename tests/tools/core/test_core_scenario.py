@@ -76,14 +76,18 @@ def test_a_scenario_file_may_ask_for_the_committed_tables(tmp_path, heavier):
         load_scenario(path)
 
 
-def test_ladder_hil_runs_the_fixed_point_ecu_on_the_tables_of_params(heavier, capsys, tmp_path):
+def test_ladder_hil_runs_the_fixed_point_ecu_on_the_tables_of_params_or_of_a_tables_file(heavier, capsys, tmp_path):
     traces = {}
-    for name, extra in (("params", []), ("committed", ["--tables", "committed"])):
+    for name, options in (("params", ["--params", str(heavier)]),
+                          ("committed", ["--params", str(heavier), "--tables", "committed"]),
+                          ("file", ["--tables", str(heavier)]), ("default", [])):
         traces[name] = tmp_path / f"{name}.log"
-        argv = ["hil", "--params", str(heavier), "--duration", "2", "--trace", str(traces[name]), *extra]
+        argv = ["hil", *options, "--duration", "2", "--trace", str(traces[name])]
         assert main(argv) == 0, capsys.readouterr().err
         assert "FixedCycle" in capsys.readouterr().out
     assert traces["params"].read_bytes() != traces["committed"].read_bytes()
+    # the default plant on the heavier file's tables: neither the default run nor the heavier plant's
+    assert len({traces[name].read_bytes() for name in traces}) == 4
 
 
 def test_the_ecu_runs_the_fixed_point_cycle_unless_the_scenario_asks_for_the_design():
