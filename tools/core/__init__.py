@@ -16,7 +16,8 @@ building the parser does not import the controller and the plant.
 """
 from typing import Literal
 
-#: the controller's tables: generated from the scenario's parameter file, or the committed ones
+#: the controller's tables by name: generated from the scenario's parameter file, or the committed
+#: ones (a Scenario's ``tables`` may also be a parameter file's Path: generated from that file)
 Tables = Literal["params", "committed"]
 TABLES: tuple[Tables, ...] = ("params", "committed")
 #: the controller of a run: the fixed-point firmware cycle (in Python, or its C twin built as a
