@@ -137,3 +137,21 @@ def test_the_round_trip_holds_at_the_corners_of_15_percent(corner, length_m, pay
         assert abs(modes.gyro_gain[i].value / truth.gyro_gain[i] - 1.0) < 0.10, ("gyro gain", i)
         if i == 0 or modes.strain_gain[i].determined(0.1):
             assert abs(modes.strain_gain[i].value / truth.strain_gain[i] - 1.0) < 0.10, ("strain gain", i)
+
+
+def test_the_committed_identified_file_is_what_its_module_writes(tmp_path):
+    """campaigns/identified/stiffness_0.90.toml is `python -m tools.campaign.identified`'s output for
+    x0.9 (values to 1e-9: the same fits on another BLAS may differ in the last digits), and its
+    stiffness is the true ladder's within 0.5 %."""
+    from tools.campaign.identified import FOLDER, SEED, file_name
+
+    written = identify_ladder(scaled_params(None, 0.9), tmp_path / "x.toml", SEED)
+    committed = load_params(FOLDER / file_name(0.9))
+    for key in ("beam.stiffness_scale", "beam.ladder_mass_kg", "beam.cage_mass_kg", "damping.ratios",
+                "actuator.bandwidth_hz", "actuator.rate_at_reference_deg_s", "sensors.strain_per_moment_microstrain_per_Nm"):
+        section, _, name = key.partition(".")
+        value = getattr(getattr(committed, section), name)
+        assert getattr(getattr(written, section), name) == pytest.approx(value, rel=1e-9), key
+        assert committed.provenance[key] == "measured"
+    assert committed.provenance == written.provenance
+    assert abs(committed.beam.stiffness_scale / 0.9 - 1.0) < 0.005
