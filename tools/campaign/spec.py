@@ -36,7 +36,7 @@ from plant_emulator.config import ConfigError, Field, flatten, validate
 from plant_emulator.params import load_params
 from tools.argtypes import MAX_SEED
 from tools.campaign.runs import Campaign, Run, Scalar
-from tools.core import LOOP_CONTROLLERS, MAX_DURATION_S
+from tools.core import LOOP_CONTROLLERS, MAX_DURATION_S, Tables
 from tools.core.scenario import FACTOR_RANGES, MAX_ERROR_FRAMES_PER_S, MAX_GYRO_BIAS_RAD_S, Scenario
 from tools.core.scenario_file import MAX_JITTER_US, scenario_schema
 
@@ -57,7 +57,7 @@ DISTRIBUTIONS = ("uniform", "normal", "choice")
 #: the grid's array of tables of axes given together
 CASES = "cases"
 #: the ``tables`` value of the committed tables (any other value names a parameter file)
-COMMITTED_TABLES = "committed"
+COMMITTED_TABLES: Tables = "committed"
 #: the project's folder: a tables file inside it is named relative to it in a run's inputs
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 
@@ -209,10 +209,10 @@ def _tables_inputs(source: str, named: str, digests: dict[str, tuple[str, str]])
     return {"tables": portable_name, "tables_sha256": digest}
 
 
-def tables_of(inputs: Mapping[str, Scalar]) -> str | Path:
+def tables_of(inputs: Mapping[str, Scalar]) -> Tables | Path:
     """A run's ``tables`` as a Scenario takes them: COMMITTED_TABLES, or the parameter file's Path."""
     named = str(inputs["tables"])
-    return named if named == COMMITTED_TABLES else PROJECT_ROOT / named
+    return COMMITTED_TABLES if named == COMMITTED_TABLES else PROJECT_ROOT / named
 
 
 @dataclass(frozen=True)

@@ -78,7 +78,7 @@ from plant_emulator.plant import Disturbance, LoadStep, Telescope, TipForce
 from plant_emulator.sensor_faults import FAULT_KINDS, SensorFault
 from plant_emulator.sensors import CHANNELS
 from tools.argtypes import MAX_SEED
-from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES
+from tools.core import CONTROLLER_KINDS, MAX_DURATION_S, TABLES, Tables
 from tools.core.scenario import FACTOR_RANGES, MAX_ERROR_FRAMES_PER_S, MAX_GYRO_BIAS_RAD_S, Scenario, with_changes
 from tools.errors import UserError
 
@@ -250,12 +250,12 @@ def _named_file(path: Path, key: str, named: str) -> Path:
     return resolved
 
 
-def _tables(path: Path, named: str | None, default: str | Path) -> str | Path:
+def _tables(path: Path, named: str | None, default: Tables | Path) -> Tables | Path:
     """``tables``: one of TABLES as it is, else the parameter file it names (relative to the scenario file)."""
     if named is None:
         return default
     if named in TABLES:
-        return named
+        return TABLES[TABLES.index(named)]  # type: the Literal
     try:
         return _named_file(path, "tables", named)
     except ConfigError as error:
