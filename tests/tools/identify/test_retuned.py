@@ -152,6 +152,6 @@ def test_the_committed_identified_file_is_what_its_module_writes(tmp_path):
         section, _, name = key.partition(".")
         value = getattr(getattr(committed, section), name)
         assert getattr(getattr(written, section), name) == pytest.approx(value, rel=1e-9), key
-        assert committed.provenance[key] == "measured"
+        assert committed.provenance[key] == "identified"
     assert committed.provenance == written.provenance
     assert abs(committed.beam.stiffness_scale / 0.9 - 1.0) < 0.005
