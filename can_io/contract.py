@@ -117,7 +117,7 @@ OUTPUT_SIGNALS: Final = (
     OutputSignal("ValveCommand", "Valve_EcuCycle", "cycle", "", "low bits of cycle k"),
     *(OutputSignal("ValveCommand", f"Valve_Latched{m.tag}Counter", "counter", m.name,
                    f"alive counter of the latched {m.name} frame (0: none yet)") for m in INPUT_MESSAGES),
-    OutputSignal("EcuStatus", "Status_Mode", "mode", "", "control law: 0 off, 1 feedforward, 2 full"),
+    OutputSignal("EcuStatus", "Status_Mode", "mode", "", "control law: 0 off, 1 feedforward, 2 full; 3 identify"),
     OutputSignal("EcuStatus", "Status_State", "state", "", "state machine: 0 INIT, 1 STANDBY, 2 ACTIVE, 3 FAULT"),
     OutputSignal("EcuStatus", "Status_Observer", "observer", "", "observer variant: 0 MIMO, 1 paper"),
     *(OutputSignal("EcuStatus", f"Status_{m.tag}Timeout", "timeout", m.name, f"1 = {m.name} not fresh at the latch")

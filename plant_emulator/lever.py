@@ -17,6 +17,9 @@ Named profiles (``NAMED_PROFILES``; times in s, deadman pressed from 0.5 s unles
 - ``overtone_rich``: ``overtone_burst`` at 1.53 Hz (the 2nd mode at 53.2 m with a full
   cage): two tapered bursts of full-lever reversals, to excite the overtone for
   observer tests; suggested start 40 deg. ``overtone_burst(f1)`` targets any length.
+- ``identify``: for the ECU's identification mode (``--mode identify``): lever at rest, the
+  deadman pressed from 0.5 s for ``IDENTIFY_HOLD_S`` (the experiment and a margin), then
+  released, 1.5 s more; suggested start 60 deg.
 """
 from __future__ import annotations
 
@@ -34,6 +37,9 @@ LEVER_POSITION_STEP = 0.001
 CRUISE_RATE_DEG_S = 2.6
 #: the overtone_rich profile's frequency: f1 at 53.2 m with a full cage (derived)
 OVERTONE_RICH_HZ = 1.53
+#: the identify profile's deadman hold (s): the identification experiment at the ECU's default
+#: phases, 47 s with the overtone burst (firmware_ref.identification), + 2 s margin
+IDENTIFY_HOLD_S = 49.0
 
 
 class LeverState(NamedTuple):
@@ -149,6 +155,13 @@ def _hold() -> LeverProfile:
     return profile_from_seconds("hold", [(0.0, 0.0, True)], 10.0, None, "lever at rest, deadman pressed")
 
 
+def _identify() -> LeverProfile:
+    release_s = 0.5 + IDENTIFY_HOLD_S
+    return profile_from_seconds("identify", [(0.0, 0.0, False), (0.5, 0.0, True), (release_s, 0.0, False)],
+                                release_s + 1.5, 60.0, f"lever at rest, deadman pressed for {IDENTIFY_HOLD_S:g} s "
+                                "(the ECU's identification experiment), then released")
+
+
 def overtone_burst(f1_hz: float, start_angle_deg: float = 40.0, cycles: int = 12, taper: int = 4,
                    bursts: int = 2, gap_s: float = 4.0) -> LeverProfile:
     """Full-lever square wave at ``f1_hz`` (the 2nd mode), rich in the overtone and poor
@@ -184,6 +197,7 @@ NAMED_PROFILES: Mapping[str, Callable[[], LeverProfile]] = {
     "idle": _idle,
     "hold": _hold,
     "overtone_rich": _overtone_rich,
+    "identify": _identify,
 }
 
 

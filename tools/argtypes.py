@@ -178,6 +178,8 @@ PROFILE_SUMMARIES = {
     "idle": "lever at rest, deadman released, 10 s (the ECU stands by)",
     "hold": "lever at rest, deadman pressed, 10 s (the ECU damps)",
     "overtone_rich": "full-lever reversals at 1.53 Hz that excite the 2nd mode (start 40 deg)",
+    "identify": "lever at rest, deadman pressed for 49 s: the ECU's identification experiment with --mode identify, "
+                "51 s (start 60 deg)",
 }
 DEFAULT_PROFILE = "paper_raise_65_71"
 

@@ -19,6 +19,10 @@ The node knows no clock and no bus: the lock-step scheduler, the real-time loop 
 a test calls it. Frames that are not inputs of the ECU (error, remote, 29-bit and FD
 frames, unknown ids, its own frames echoed back) are counted by kind, never fatal, and
 never reach a mailbox; nothing a frame contains can crash the node.
+
+:class:`IdentificationCycle` is the ECU's identification mode (Status_Mode 3,
+``--mode identify``): a controller cycle around another one whose valve command it replaces
+by the identification experiment's (firmware_ref.identification).
 """
 from __future__ import annotations
 
@@ -31,9 +35,10 @@ from can_io.codec import Codec, MessageCodec
 from can_io.contract import DIAGNOSTICS, DIAGNOSTIC_MESSAGES, INPUT_NAMES, dbc_positions, outputs_of
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
-from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs
+from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs, _Scalings
 from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
+from firmware_ref.identification import ExperimentConfig, IdentifyMode, experiment_words
 
 NODE = "ECU"
 #: the values ``run_cycle`` computes per cycle, in this order, by their contract source
@@ -42,6 +47,12 @@ CYCLE_VALUES = (("valve_command", ""), ("cycle", ""), *[("counter", name) for na
                 ("mode", ""), ("state", ""), ("observer", ""), *[("timeout", name) for name in INPUT_NAMES],
                 ("schedule_clamped", ""), ("saturated", ""), ("saturation_count", ""),
                 *[("fault_code", name) for name in FAULT_BITS])
+
+#: Status_Mode of the identification mode (dbc/ladder.dbc: 3 "Identify")
+IDENTIFY_MODE_CODE = 3
+#: the lever counts as at rest within this many raw steps of 0 (0.001 each: 5 % of full lever);
+#: beyond, the operator is moving it and the experiment stops
+LEVER_REST_RAW = 50
 
 
 class Latched(Protocol):
@@ -161,3 +172,50 @@ class EcuNode:
             totals[kind] = sum([getattr(box.errors, kind) for box in boxes])
         totals["stale"] = sum([box.stale_latches for box in boxes])
         return totals
+
+
+class IdentificationCycle:
+    """The identification mode around ``inner``, a controller cycle run with the law off.
+
+    Every cycle ``inner`` runs on the snapshot (its state machine: INIT, STANDBY, ACTIVE,
+    FAULT; its estimators keep tracking), then :class:`~firmware_ref.identification.IdentifyMode`
+    decides the valve word, which replaces ``inner``'s: the experiment runs while ``inner`` is
+    ACTIVE (for the fixed-point cycle: the deadman pressed and no fault; an input timeout is a
+    fault after its stale limit), the latched HandLever frame is fresh with the deadman
+    pressed and the lever within :data:`LEVER_REST_RAW` of rest. The experiment starts at a
+    deadman press, from ``plan(length_m, payload_kg, angle_deg)`` of the latched LengthLoad and
+    AngleEncoder values (m, kg, deg). Its end, or any of these conditions lost, ramps the
+    command to 0 (firmware_ref.identification.RAMP_STEP per cycle) and holds it there until the
+    deadman is released and pressed again. The outputs are ``inner``'s (state, faults,
+    diagnostics) with the valve word and Status_Mode :data:`IDENTIFY_MODE_CODE`.
+    """
+
+    def __init__(self, codec: Codec, inner: ControllerCycle,
+                 plan: Callable[[float, float, float], ExperimentConfig]) -> None:
+        self.inner = inner
+        self.plan = plan
+        self.mode = IdentifyMode()
+        self._scalings = _Scalings(codec)
+        #: the experiment's configuration at its latest start (None before the first)
+        self.config: ExperimentConfig | None = None
+        self.label = f"identification mode around {getattr(inner, 'label', type(inner).__name__)}"
+
+    @property
+    def state(self) -> str:
+        """The inner cycle's state machine state (a key of STATE_CODES)."""
+        return str(getattr(self.inner, "state", "ACTIVE"))
+
+    def step(self, snapshot: Snapshot) -> CycleOutputs:
+        """One cycle: ``inner``'s outputs with the identification mode's valve word."""
+        out = self.inner.step(snapshot)
+        values = snapshot.values
+        deadman = snapshot.fresh["HandLever"] and values.get("Lever_Deadman", 0) == 1
+        go = deadman and out.state == "ACTIVE" and abs(values.get("Lever_Position", 0)) <= LEVER_REST_RAW
+        command = self.mode.step(go, deadman, lambda: self._start(values))
+        return out._replace(valve_command=command, mode=IDENTIFY_MODE_CODE)
+
+    def _start(self, values: dict[str, int]) -> tuple[int, ...]:
+        physical = self._scalings.physical
+        self.config = self.plan(physical(values, "LengthLoad_LadderLength"), physical(values, "LengthLoad_CageLoad"),
+                                physical(values, "Encoder_RaiseAngle"))
+        return experiment_words(self.config)

@@ -610,12 +610,12 @@ bool ladder_dbc_ecu_status_status_alive_counter_is_in_phys_range(double value)
 
 bool ladder_dbc_ecu_status_status_mode_is_in_range(uint8_t value)
 {
-    return (value <= 2u);
+    return (value <= 3u);
 }
 
 bool ladder_dbc_ecu_status_status_mode_is_in_phys_range(double value)
 {
-    return ((value >= 0.0) && (value <= 2.0));
+    return ((value >= 0.0) && (value <= 3.0));
 }
 
 bool ladder_dbc_ecu_status_status_state_is_in_range(uint8_t value)

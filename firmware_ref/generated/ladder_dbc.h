@@ -100,6 +100,7 @@ extern "C" {
 #define LADDER_DBC_ECU_STATUS_STATUS_MODE_OFF_CHOICE (0u)
 #define LADDER_DBC_ECU_STATUS_STATUS_MODE_FEEDFORWARD_CHOICE (1u)
 #define LADDER_DBC_ECU_STATUS_STATUS_MODE_FULL_CHOICE (2u)
+#define LADDER_DBC_ECU_STATUS_STATUS_MODE_IDENTIFY_CHOICE (3u)
 
 #define LADDER_DBC_ECU_STATUS_STATUS_STATE_INIT_CHOICE (0u)
 #define LADDER_DBC_ECU_STATUS_STATUS_STATE_STANDBY_CHOICE (1u)
@@ -500,9 +501,9 @@ struct ladder_dbc_ecu_status_t {
     uint8_t status_alive_counter;
 
     /**
-     * Control law of the ECU (configuration).
+     * Control law of the ECU (configuration), or 3: the identification mode (valve steps and an overtone burst, then a ramp to 0).
      *
-     * Range: 0..2 (0..2 -)
+     * Range: 0..3 (0..3 -)
      * Scale: 1
      * Offset: 0
      */

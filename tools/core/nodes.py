@@ -25,6 +25,7 @@ from can_io.nodes.frames import BitTiming, Frame
 from can_io.nodes.lockstep import BusStats, BusTransport, EcuAtCycles, Node, ScriptedFrames, run_lockstep
 from can_io.nodes.plant import DEFAULT_TIMING, SENT_MESSAGES, PlantNode, PlantTrajectory, TxTiming
 from can_io.nodes.sync import RemoteEcu
+from firmware_ref.design.choices import IDENTIFY
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
 from firmware_ref.fixed.calibration import Calibration
 from tools.core.scenario import (
@@ -49,7 +50,12 @@ class HilResult:
 
 def make_controller(scenario: Scenario, codec: Codec) -> ControllerCycle:
     """The scenario's controller cycle with its tables (UserError when it cannot run them; the
-    ``c-ecu`` controller is a whole node: :func:`make_ecu_node`)."""
+    ``c-ecu`` controller is a whole node: :func:`make_ecu_node`); for the mode identify, the
+    identification mode around it (tools.identify.experiment.identification_cycle)."""
+    if scenario.mode == IDENTIFY:
+        from tools.identify.experiment import identification_cycle  # numpy and the beam model: only here
+
+        return identification_cycle(scenario, codec)
     config = controller_config(scenario)
     if scenario.controller == "design":
         return DesignCycle(codec, config, design_schedule(scenario))
@@ -93,6 +99,9 @@ def c_ecu_node(scenario: Scenario, codec: Codec, keep_history: bool = False) -> 
     when it cannot run the scenario (other tables than the committed ones, a design option, a history)."""
     from tools.core.c_ecu import CEcuNode  # gcc and ctypes: only for this controller
 
+    if scenario.mode == IDENTIFY:
+        raise UserError("scenario: the C ECU node (firmware_ref/c/ecu) has no identification mode; run --mode "
+                        "identify with --controller fixed, c or design (the Python ECU node)")
     c_twin(fixed_calibration(scenario))  # the same committed tables as the C twin's cycle
     if keep_history:
         raise UserError("scenario: the C ECU node keeps no per-cycle history; use --controller fixed or c "

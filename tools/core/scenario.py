@@ -25,7 +25,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
-from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
+from firmware_ref.design.choices import ECU_MODES, OBSERVER_VARIANTS, EcuMode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
@@ -87,7 +87,7 @@ class Scenario:
     payload_kg: float = 300.0
     lever: LeverProfile | str = "paper_raise_65_71"
     controller: ControllerKind = "fixed"
-    mode: Mode = "full"
+    mode: EcuMode = "full"
     observer: ObserverVariant = "mimo"
     seed: int = 0
     disturbances: tuple[Disturbance, ...] = ()
@@ -132,8 +132,8 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
 
     if scenario.controller not in CONTROLLER_KINDS:
         fail(f"controller {scenario.controller!r} is unknown; use one of {', '.join(CONTROLLER_KINDS)}")
-    if scenario.mode not in MODES:
-        fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(MODES)}")
+    if scenario.mode not in ECU_MODES:
+        fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(ECU_MODES)}")
     if scenario.observer not in OBSERVER_VARIANTS:
         fail(f"observer {scenario.observer!r} is unknown; use one of {', '.join(OBSERVER_VARIANTS)}")
     if scenario.tables not in TABLES:

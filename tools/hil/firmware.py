@@ -20,6 +20,7 @@ import subprocess
 from pathlib import Path
 
 from can_io.bus import bus_options_from_args
+from firmware_ref.design.choices import IDENTIFY
 from tools.errors import UserError
 from tools.vectors.targets import C_OPS_DIR, cached_c_harness, makefile_flags
 
@@ -57,6 +58,9 @@ def check_firmware_arguments(args: argparse.Namespace) -> Path:
         "--controller": (args.controller, "the firmware runs its own cycle; leave --controller out"),
         "--trace": (args.trace, f"the firmware writes no trace; record the bus with "
                                 f"`candump -L {channel_of(args)}`"),
+        "--mode identify": (True if getattr(args, "mode", None) == IDENTIFY else None,
+                            "the C ECU firmware has no identification mode; run it with the Python ECU node "
+                            "(leave --firmware out)"),
     }
     for option, (value, reason) in refusals.items():
         if value is not None:

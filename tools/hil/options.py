@@ -8,7 +8,7 @@ from pathlib import Path
 from can_io.defaults import (
     DEFAULT_CONNECT_TIMEOUT_S, DEFAULT_ECU_OUTPUT_DELAY_US, DEFAULT_PRIORITY, STUFFING_CHOICES, TRACE_FORMATS,
 )
-from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS
+from firmware_ref.design.choices import ECU_MODES, OBSERVER_VARIANTS
 from firmware_ref.period import TS_US
 from tools import argtypes, progress
 from tools.core import CONTROLLER_KINDS, TABLES
@@ -60,7 +60,9 @@ def add_controller_arguments(parser: argparse.ArgumentParser) -> argparse._Argum
                             "as a shared library), the whole C ECU node (c-ecu: firmware_ref/c/ecu, frame acceptance, "
                             "E2E and mailboxes in C as well) or the float design controller (default: the "
                             "scenario's, else fixed)")
-    group.add_argument("--mode", choices=MODES, help="control law (default: the scenario's, else full)")
+    group.add_argument("--mode", choices=ECU_MODES,
+                       help="control law, or identify: the identification experiment at each deadman press, "
+                            "for `ladder identify` (docs/hil.md; default: the scenario's, else full)")
     group.add_argument("--observer", choices=OBSERVER_VARIANTS,
                        help="disturbance observer variant (default: the scenario's, else mimo)")
     return group

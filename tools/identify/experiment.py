@@ -1,9 +1,10 @@
 """The identification experiment and its open-loop run on the emulator.
 
-:func:`identification_valve`: valve steps, then a burst at the overtone. :func:`valve_steps`: the valve held at rest (gyro bias), then pairs of opposite valve steps,
-each followed by a free decay; the ladder ends where it started. The amplitude keeps the
-commanded rate k_A(phi) |u| below the flow limit at the angles of the test, so the actuator
-stays linear (the rate clip is not modelled by the fit).
+The experiment is the ECU's (firmware_ref.identification.experiment_words: valve steps, then
+a burst at the overtone, within the flow limit at the start angle); :func:`experiment_config`
+gives it what the ECU takes from the parameter file its tables come from,
+:func:`identification_valve` is it as a valve command per cycle, and
+:func:`identification_cycle` is the ECU's identification mode (Status_Mode 3) for a scenario.
 
 :func:`run_open_loop` plays such a command on an emulated plant: the ECU's identification
 mode without the bus (cycle k: sample the sensors at t_k, then hold u_k for one cycle).
@@ -13,18 +14,20 @@ the bus would carry (to test the trace path: tools.trace.synth.write_candump).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import functools
 import math
+from dataclasses import dataclass
 from collections.abc import Iterator
 
 import numpy as np
 
-from can_io.codec import load_codec
+from can_io.codec import Codec, load_codec
+from can_io.nodes.ecu import IdentificationCycle
+from firmware_ref.identification import VALVE_STEP, ExperimentConfig, experiment_words, valve_words
 from plant_emulator.params import PlantParams, load_params
 from plant_emulator.plant import Plant
 from plant_emulator.sensors import sample
-from tools.core.scenario import TS_US
+from tools.core.scenario import TS_US, Scenario, model_params, with_changes
 from tools.trace.synth import DEFAULT_START_US
 from tools.identify.modal import prior_frequencies
 from tools.identify.signals import Recording
@@ -32,47 +35,34 @@ from tools.identify.signals import Recording
 #: the parameters :func:`perturbed_params` perturbs (and every damping ratio)
 PERTURBED = ("beam.stiffness_scale", "beam.ladder_mass_kg", "beam.cage_mass_kg", "actuator.bandwidth_hz",
              "actuator.rate_at_reference_deg_s", "sensors.strain_per_moment_microstrain_per_Nm")
-#: the experiment's default phases (s): rest first, then each step and the free decay after it
-REST_S, STEP_S, DECAY_S = 2.0, 1.0, 8.0
-#: Valve_Command's raw step (dbc/ladder.dbc: Q15) and raw range
-VALVE_STEP, VALVE_RAW = 2.0 ** -15, (-2 ** 15, 2 ** 15 - 1)
-#: the overtone burst's length and the rest after it (s)
-BURST_S, BURST_DECAY_S = 6.0, 3.0
+
+
+def experiment_config(prior: PlantParams, length_m: float, payload_kg: float, angle_deg: float) -> ExperimentConfig:
+    """What the ECU's identification mode takes at ``length_m`` (m), ``payload_kg`` (kg) from
+    ``angle_deg`` (deg), from the prior's parameter file: k_A at the angle and the flow limit (the
+    prior's cylinder geometry), the overtone's frequency (the prior's beam model; steps barely
+    excite it: the drive's lag and the gauge's small overtone gain), the default phases."""
+    actuator = prior.actuator
+    frequencies = prior_frequencies(prior, length_m, payload_kg)
+    return ExperimentConfig(actuator.gain_rad_s(math.radians(angle_deg)), actuator.max_rate_rad_s,
+                            float(frequencies[1]) if len(frequencies) > 1 else None, TS_US * 1e-6)
 
 
 def identification_valve(prior: PlantParams, length_m: float, payload_kg: float, angle_deg: float) -> np.ndarray:
-    """The identification experiment at ``length_m`` (m), ``payload_kg`` (kg) from ``angle_deg``:
-    :func:`valve_steps` (mode 0, the drive, the bias), then a :func:`valve_burst` at the prior's
-    overtone (steps barely excite it: the drive's lag and the gauge's small overtone gain), at the
-    largest amplitude whose commanded rate k_A(phi) |u| stays 5 % below the flow limit (prior's
-    geometry at ``angle_deg``); each command on the valve's Q15 step, as the ECU sends it."""
-    actuator = prior.actuator
-    limit = min(1.0, 0.95 * actuator.max_rate_rad_s / actuator.gain_rad_s(math.radians(angle_deg)))
-    pieces = [valve_steps(min(0.5, limit))]
-    frequencies = prior_frequencies(prior, length_m, payload_kg)
-    if len(frequencies) > 1:
-        pieces.append(valve_burst(float(frequencies[1]), limit, BURST_S, BURST_DECAY_S))
-    return valve_words(np.concatenate(pieces)) * VALVE_STEP
+    """The identification experiment (firmware_ref.identification.experiment_words of
+    :func:`experiment_config`) as the valve command per cycle (-1..1, on the Q15 step)."""
+    return np.asarray(experiment_words(experiment_config(prior, length_m, payload_kg, angle_deg)),
+                      np.float64) * VALVE_STEP
 
 
-def valve_words(valve: np.ndarray) -> np.ndarray:
-    """The raw Valve_Command words (int64) of ``valve`` (-1..1): rounded to the Q15 step, saturated."""
-    return np.clip(np.rint(np.asarray(valve) / VALVE_STEP), *VALVE_RAW).astype(np.int64)
+def identification_cycle(scenario: Scenario, codec: Codec) -> IdentificationCycle:
+    """The ECU's identification mode for ``scenario``: its controller run with the law off (for
+    its state machine) inside an :class:`~can_io.nodes.ecu.IdentificationCycle` whose experiment
+    comes from the parameter file the controller's tables come from (``model_params``)."""
+    from tools.core.nodes import make_controller  # tools.core.nodes builds this one for --mode identify
 
-
-def valve_steps(amplitude: float = 0.5, pairs: int = 2, rest_s: float = REST_S, step_s: float = STEP_S,
-                decay_s: float = DECAY_S, ts_s: float = TS_US * 1e-6) -> np.ndarray:
-    """The valve command per cycle (-1..1): ``rest_s`` at rest, then ``pairs`` times (+amplitude
-    for ``step_s``, rest for ``decay_s``, -amplitude for ``step_s``, rest for ``decay_s``)."""
-    if not 0.0 < amplitude <= 1.0:
-        raise ValueError(f"amplitude {amplitude!r} must be in (0, 1]")
-    def cycles(seconds: float) -> int:
-        return int(round(seconds / ts_s))
-    pieces = [np.zeros(cycles(rest_s))]
-    for _ in range(pairs):
-        for sign in (1.0, -1.0):
-            pieces += [np.full(cycles(step_s), sign * amplitude), np.zeros(cycles(decay_s))]
-    return np.concatenate(pieces)
+    return IdentificationCycle(codec, make_controller(with_changes(scenario, mode="off"), codec),
+                               functools.partial(experiment_config, model_params(scenario)))
 
 
 def perturbed_params(seed: int, spread: float = 0.15) -> PlantParams:
@@ -86,15 +76,6 @@ def perturbed_params(seed: int, spread: float = 0.15) -> PlantParams:
         overrides[key] = getattr(getattr(nominal, section), name) * float(rng.uniform(1 - spread, 1 + spread))
     overrides["damping.ratios"] = [ratio * float(rng.uniform(1 - spread, 1 + spread)) for ratio in nominal.damping.ratios]
     return load_params(None, overrides)
-
-
-def valve_burst(freq_hz: float, amplitude: float = 0.5, burst_s: float = 3.0, decay_s: float = 3.0,
-                ts_s: float = TS_US * 1e-6) -> np.ndarray:
-    """A square wave of the valve at ``freq_hz`` for ``burst_s`` (+-``amplitude``, starting up,
-    ending at rest), then ``decay_s`` at rest: energy at an overtone that steps barely excite."""
-    t = np.arange(int(round(burst_s / ts_s))) * ts_s
-    wave = amplitude * np.where(np.sin(2.0 * math.pi * freq_hz * (t + 0.5 * ts_s)) >= 0.0, 1.0, -1.0)
-    return np.concatenate([wave, np.zeros(int(round(decay_s / ts_s)))])
 
 
 @dataclass(frozen=True)
@@ -118,8 +99,6 @@ def run_open_loop(params: PlantParams, length_m: float, payload_kg: float, angle
     """Play ``valve`` (one command per 10 ms cycle) on a plant of ``params`` at ``length_m`` (m),
     ``payload_kg`` (kg), from rest at ``angle_deg``; the sensors' noise from ``seed``."""
     plant = Plant(params, length_m, payload_kg, angle_deg, seed)
-    modes, actuator = plant.modes, params.actuator
-    n = plant.n_modes
     rows = []
     for u in valve.tolist():
         readings = sample(plant)
@@ -131,12 +110,18 @@ def run_open_loop(params: PlantParams, length_m: float, payload_kg: float, angle
     recording = Recording(TS_US * 1e-6, np.asarray(valve, np.float64), angle, strain, gyro,
                           float(length_m), float(payload_kg), f"emulator L={length_m:g} m, load={payload_kg:g} kg, "
                           f"{angle_deg:g} deg, seed {seed}")
-    truth = PlantTruth(
-        freq_hz=tuple(modes.freq_hz.tolist()), damping=tuple(params.damping.ratios[:n]),
+    return recording, plant_truth(plant, float(np.mean(bias[:recording.rest_samples()])))
+
+
+def plant_truth(plant: Plant, gyro_bias_rad_s: float) -> PlantTruth:
+    """The true values of ``plant`` (at its length and load) with ``gyro_bias_rad_s`` (rad/s)
+    as the bias's mean over the recording's first rest."""
+    params, modes = plant.params, plant.modes
+    return PlantTruth(
+        freq_hz=tuple(modes.freq_hz.tolist()), damping=tuple(params.damping.ratios[:plant.n_modes]),
         strain_gain=tuple((params.sensors.strain_per_moment_microstrain_per_Nm * modes.sigma * modes.kappa).tolist()),
-        gyro_gain=tuple((modes.psi * modes.kappa).tolist()), tau_s=actuator.tau_s, params=params,
-        gyro_bias_rad_s=float(np.mean(bias[:recording.rest_samples()])))
-    return recording, truth
+        gyro_gain=tuple((modes.psi * modes.kappa).tolist()), tau_s=params.actuator.tau_s, params=params,
+        gyro_bias_rad_s=gyro_bias_rad_s)
 
 
 #: when the ECU sends its valve frame after the sensor frames of its cycle (us)
@@ -155,7 +140,7 @@ def recording_frames(recording: Recording, start_us: int = DEFAULT_START_US) -> 
     steps = recording_steps()
     valve_values = dict.fromkeys(valve.signal_names, 0)
     period_us = int(round(recording.ts_s * 1e6))
-    for k, (word, angle, micro, rate) in enumerate(zip(valve_words(recording.valve).tolist(), recording.angle_rad.tolist(),
+    for k, (word, angle, micro, rate) in enumerate(zip(valve_words(recording.valve.tolist()), recording.angle_rad.tolist(),
                                                    recording.strain_microstrain.tolist(), recording.gyro_rad_s.tolist())):
         t_us = start_us + k * period_us
         yield t_us, encoder.frame_id, encoder.encode_dict({"Encoder_RaiseAngle": round(math.degrees(angle) / steps["angle"])}, k)
