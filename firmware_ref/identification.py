@@ -69,9 +69,9 @@ class ExperimentConfig:
                              f"the cycle's Nyquist frequency {0.5 / self.ts_s:g} Hz")
 
     def amplitude_limit(self) -> float:
-        """The largest command (fraction of full valve, <= 1) whose rate k_A |u| stays within
-        ``rate_margin`` of the flow limit."""
-        return min(1.0, self.rate_margin * self.max_rate_rad_s / self.ka_rad_s)
+        """The largest command (fraction of full valve, <= 1, on the Q15 step) whose rate k_A |u|
+        stays within ``rate_margin`` of the flow limit."""
+        return min(1.0, math.floor(self.rate_margin * self.max_rate_rad_s / self.ka_rad_s / VALVE_STEP) * VALVE_STEP)
 
     def duration_s(self) -> float:
         """The experiment's length (s)."""

@@ -109,7 +109,7 @@ def choices(message: cantools.database.can.Message, signal: str) -> dict[int, st
 
 def test_value_tables_for_law_state_observer_deadman_and_faults(database: cantools.database.can.Database) -> None:
     status = database.get_message_by_name("EcuStatus")
-    assert choices(status, "Status_Mode") == {0: "Off", 1: "Feedforward", 2: "Full"}
+    assert choices(status, "Status_Mode") == {0: "Off", 1: "Feedforward", 2: "Full", 3: "Identify"}
     assert choices(status, "Status_State") == {0: "Init", 1: "Standby", 2: "Active", 3: "Fault"}
     assert [name.title() for name in sm.MODE_NAMES] == [choices(status, "Status_State")[code] for code in range(4)]
     assert choices(status, "Status_Observer") == {0: "Mimo", 1: "Paper"}

@@ -14,7 +14,7 @@ import can
 
 from can_io.bus import bus_options_from_args, open_bus
 from can_io.codec import load_codec
-from can_io.nodes.ecu import EcuNode
+from can_io.nodes.ecu import EcuNode, IdentificationCycle
 from can_io.nodes.frames import Frame
 from can_io.nodes.lockstep import describe_stats
 from can_io.nodes.plant import PlantNode
@@ -22,6 +22,7 @@ from can_io.nodes.realtime import JitterReport
 from can_io.nodes.trace import TraceWriter
 from tools import interrupt, progress
 from tools.core.nodes import HilResult
+from firmware_ref.design.choices import IDENTIFY
 from tools.core.scenario import Scenario, end_us, resolve
 from tools.hil import move
 
@@ -150,7 +151,22 @@ def ecu_lines(ecu: EcuNode) -> list[str]:
     return [
         f"  ECU ({controller}): {ecu.cycle} cycles{f', final state {state}' if state else ''}",
         "  ECU received: " + ", ".join(f"{kind} {count}" for kind, count in counts.items()),
+        *identification_lines(ecu.controller),
     ]
+
+
+def identification_lines(controller: object) -> list[str]:
+    """What the identification mode did (none for another controller): experiments started
+    and run to their end, the latest one's drive gain, flow limit and overtone."""
+    if not isinstance(controller, IdentificationCycle):
+        return []
+    mode, config = controller.mode, controller.config
+    line = f"  ECU identification: {mode.runs} experiment(s) started, {mode.completed} run to their end"
+    if config is not None:
+        overtone = "no overtone burst" if config.overtone_hz is None else f"overtone burst at {config.overtone_hz:.3f} Hz"
+        line += (f"; the latest: k_A {config.ka_rad_s:.5f} rad/s, flow limit {config.max_rate_rad_s:.5f} rad/s, "
+                 f"valve within +-{config.amplitude_limit():.3f}, {overtone}, {config.duration_s():g} s")
+    return [line]
 
 
 def result_lines(result: HilResult, scenario: Scenario) -> list[str]:
@@ -166,9 +182,11 @@ def plant_lines(trajectory: Any, valve_closures: int, scenario: Scenario) -> lis
     if not len(trajectory):
         return ["  plant: nothing recorded"]
     peak = float(max(abs(trajectory.v.min()), abs(trajectory.v.max())))
-    return [f"  plant: peak tip deflection {peak * 1000:.1f} mm, final angle {math.degrees(trajectory.phi[-1]):.3f} deg, "
-            f"valve closed for want of a command {valve_closures} times",
-            move.move_line(trajectory, scenario)]
+    lines = [f"  plant: peak tip deflection {peak * 1000:.1f} mm, final angle {math.degrees(trajectory.phi[-1]):.3f} deg, "
+             f"valve closed for want of a command {valve_closures} times"]
+    if scenario.mode != IDENTIFY:  # the identification experiment is no move to compare with one uncontrolled
+        lines.append(move.move_line(trajectory, scenario))
+    return lines
 
 
 def jitter_lines(*reports: JitterReport) -> list[str]:

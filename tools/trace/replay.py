@@ -44,7 +44,7 @@ from can_io.contract import DIAGNOSTIC_MESSAGES, INPUT_NAMES, outputs_of
 from can_io.e2e import COUNTER_MODULUS
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Snapshot
 from can_io.nodes.controller import MODE_CODES, OBSERVER_CODES, FixedCycle
-from can_io.nodes.ecu import EcuNode
+from can_io.nodes.ecu import IDENTIFY_MODE_CODE, EcuNode
 from can_io.nodes.frames import Frame
 from firmware_ref.design.controller import ControllerConfig, Mode
 from firmware_ref.design.observer import ObserverVariant
@@ -180,8 +180,10 @@ def _run_setting(status: DecodedMessage, status_rows: np.ndarray, signal: str, c
     values = status.raw[signal][status_rows[cycles]]
     first = int(values[0])
     if first not in names:
-        raise TraceError(f"EcuStatus of ECU cycle {cycles[0]} has {signal} {first}, not a value of the DBC "
-                         f"({', '.join(f'{code} {name}' for code, name in names.items())})", path)
+        raise TraceError(f"EcuStatus of ECU cycle {cycles[0]} has {signal} {first}, not one replay runs "
+                         f"({', '.join(f'{code} {name}' for code, name in names.items())})"
+                         + ("; a trace of the identification mode is for `ladder identify`"
+                            if (signal, first) == ("Status_Mode", IDENTIFY_MODE_CODE) else ""), path)
     changed = np.flatnonzero(values != first)
     if changed.size:
         k = int(cycles[changed[0]])
