@@ -161,7 +161,8 @@ class IdentifyMode:
                 self.command = self._words[self._index]
                 self._index += 1
                 return self.command
-            self.completed += self._index >= len(self._words)
+            if self._index >= len(self._words):
+                self.completed += 1
             self.phase = STOPPING
         if self.phase == STOPPING:
             self.command -= max(-RAMP_STEP, min(RAMP_STEP, self.command))

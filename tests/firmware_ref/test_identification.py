@@ -42,7 +42,7 @@ def test_the_burst_switches_at_the_overtone(config: ExperimentConfig) -> None:
     burst = words[start:start + int(round(config.burst_s / config.ts_s))]
     assert np.all(burst != 0)
     switches = np.count_nonzero(np.diff(np.sign(burst)))
-    assert abs(switches - 2 * config.overtone_hz * config.burst_s) <= 2  # two per period
+    assert config.overtone_hz is not None and abs(switches - 2 * config.overtone_hz * config.burst_s) <= 2  # 2 a period
     assert np.abs(burst).max() == round(config.amplitude_limit() / VALVE_STEP) or \
         np.abs(burst).max() == VALVE_RAW[1]  # the largest command within the flow limit
 

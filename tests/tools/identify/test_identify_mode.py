@@ -8,12 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from can_io.nodes.ecu import IDENTIFY_MODE_CODE, IdentificationCycle
+from can_io.nodes.ecu import IDENTIFY_MODE_CODE, EcuNode, IdentificationCycle
 from can_io.nodes.plant import FrameFault
 from firmware_ref.identification import RAMP_STEP
 from plant_emulator.lever import LeverProfile, profile_from_seconds
 from tools import cli
-from tools.core.nodes import run_hil
+from tools.core.nodes import HilResult, run_hil
 from tools.core.scenario import Scenario
 from tools.hil.output import lockstep_trace
 from tools.identify.core import identify
@@ -34,19 +34,27 @@ def test_a_trace_of_the_identification_mode_identifies(tmp_path: Path) -> None:
     modes = identify(recording_from_trace(path)).modes
     assert abs(modes.freq_hz[0].value / truth.freq_hz[0] - 1.0) < 0.02
     assert abs(modes.damping[0].value / truth.damping[0] - 1.0) < 0.10
-    assert isinstance(result.ecu.controller, IdentificationCycle)
-    assert (result.ecu.controller.mode.runs, result.ecu.controller.mode.completed) == (1, 1)
+    cycle = identification_cycle(result)
+    assert (cycle.mode.runs, cycle.mode.completed) == (1, 1)
     status = decode_trace(path)["EcuStatus"]
     assert np.all(status.raw["Status_Mode"] == IDENTIFY_MODE_CODE) and len(status.raw["Status_Mode"]) == 5100
+
+
+def identification_cycle(result: HilResult) -> IdentificationCycle:
+    """The run's ECU node's controller: the identification mode."""
+    assert isinstance(result.ecu, EcuNode) and isinstance(result.ecu.controller, IdentificationCycle)
+    return result.ecu.controller
 
 
 def commands(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, IdentificationCycle]:
     """(cycle times in s, valve words, the mode) of a lock-step run of ``scenario``."""
     result = run_hil(scenario, keep_history=True)
+    cycle = identification_cycle(result)
+    assert isinstance(result.ecu, EcuNode)
     history = result.ecu.history
     assert {record.outputs.mode for record in history} == {IDENTIFY_MODE_CODE}
     return (np.array([record.t_us * 1e-6 for record in history]),
-            np.array([record.outputs.valve_command for record in history]), result.ecu.controller)
+            np.array([record.outputs.valve_command for record in history]), cycle)
 
 
 def profile(points: list[tuple[float, float, bool]]) -> LeverProfile:
