@@ -20,14 +20,14 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from firmware_ref.design.controller import ControlOutput, ControllerConfig, DesignController, Measurements
+from firmware_ref.design.controller import ControlOutput, DesignController, Measurements
 from firmware_ref.fixed import cycle
 from firmware_ref.fixed.cycle import Inputs, Outputs, State
 from firmware_ref.fixed.qformats import fraction
 from plant_emulator.lever import LeverState
 from plant_emulator.sensors import SensorReadings, sample
 from tools.core.scenario import (
-    TS_US, Scenario, design_schedule, fixed_calibration, make_plant, resolve,
+    TS_US, Scenario, controller_config, design_schedule, fixed_calibration, make_plant, resolve,
 )
 from tools.errors import UserError
 
@@ -135,9 +135,7 @@ class DesignLoop:
 
     def __init__(self, scenario: Scenario, state_machine: bool = False) -> None:
         try:
-            self._controller = DesignController(
-                ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3, state_machine),
-                design_schedule(scenario))
+            self._controller = DesignController(controller_config(scenario, state_machine), design_schedule(scenario))
         except ValueError as error:
             raise UserError(f"scenario: {error}") from None
         self._outputs: list[ControlOutput] = []
@@ -178,6 +176,7 @@ class FixedLoop:
         if scenario.fixed_k3 is not None:
             raise UserError("scenario: fixed_k3 is a design-controller study option; the fixed-point cycle uses the "
                             "scheduled gain (leave fixed_k3 unset)")
+        controller_config(scenario)  # a control law (UserError for the ECU node's mode identify)
         self._state = cycle.initial_state(LAWS[scenario.mode], OBSERVERS[scenario.observer],
                                           fixed_calibration(scenario))
         self._tamper, self._observe = tamper, observe

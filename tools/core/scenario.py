@@ -25,7 +25,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
-from firmware_ref.design.choices import ECU_MODES, OBSERVER_VARIANTS, EcuMode, ObserverVariant
+from firmware_ref.design.choices import ECU_MODES, IDENTIFY, OBSERVER_VARIANTS, EcuMode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
@@ -244,9 +244,13 @@ def end_us(scenario: Scenario) -> int:
     return resolve(scenario)[2] * TS_US
 
 
-def controller_config(scenario: Scenario) -> ControllerConfig:
-    """The design controller's configuration (mode, observer, fixed_k3); UserError when it is not one."""
+def controller_config(scenario: Scenario, state_machine: bool = False) -> ControllerConfig:
+    """The design controller's configuration (mode, observer, fixed_k3; ``state_machine``: gated by
+    the firmware's mode logic); UserError when it is not one (the mode identify is the ECU node's)."""
+    if scenario.mode == IDENTIFY:
+        raise UserError("scenario: the mode identify is the ECU node's identification mode (`ladder hil|ecu "
+                        "--mode identify`), not a control law this run can use; give off, feedforward or full")
     try:
-        return ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3)
+        return ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3, state_machine)
     except ValueError as error:
         raise UserError(f"scenario: {error}") from None
