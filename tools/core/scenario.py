@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
-from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
+from firmware_ref.design.choices import ECU_MODES, IDENTIFY, OBSERVER_VARIANTS, EcuMode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
 from firmware_ref.fixed.calibration import DEFAULT as DEFAULT_CALIBRATION
@@ -89,7 +89,7 @@ class Scenario:
     payload_kg: float = 300.0
     lever: LeverProfile | str = "paper_raise_65_71"
     controller: ControllerKind = "fixed"
-    mode: Mode = "full"
+    mode: EcuMode = "full"
     observer: ObserverVariant = "mimo"
     seed: int = 0
     disturbances: tuple[Disturbance, ...] = ()
@@ -137,8 +137,8 @@ def resolve(scenario: Scenario) -> tuple[LeverProfile, float, int]:
 
     if scenario.controller not in CONTROLLER_KINDS:
         fail(f"controller {scenario.controller!r} is unknown; use one of {', '.join(CONTROLLER_KINDS)}")
-    if scenario.mode not in MODES:
-        fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(MODES)}")
+    if scenario.mode not in ECU_MODES:
+        fail(f"mode {scenario.mode!r} is unknown; use one of {', '.join(ECU_MODES)}")
     if scenario.observer not in OBSERVER_VARIANTS:
         fail(f"observer {scenario.observer!r} is unknown; use one of {', '.join(OBSERVER_VARIANTS)}")
     if isinstance(scenario.tables, Path):
@@ -271,9 +271,13 @@ def end_us(scenario: Scenario) -> int:
     return resolve(scenario)[2] * TS_US
 
 
-def controller_config(scenario: Scenario) -> ControllerConfig:
-    """The design controller's configuration (mode, observer, fixed_k3); UserError when it is not one."""
+def controller_config(scenario: Scenario, state_machine: bool = False) -> ControllerConfig:
+    """The design controller's configuration (mode, observer, fixed_k3; ``state_machine``: gated by
+    the firmware's mode logic); UserError when it is not one (the mode identify is the ECU node's)."""
+    if scenario.mode == IDENTIFY:
+        raise UserError("scenario: the mode identify is the ECU node's identification mode (`ladder hil|ecu "
+                        "--mode identify`), not a control law this run can use; give off, feedforward or full")
     try:
-        return ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3)
+        return ControllerConfig(scenario.mode, scenario.observer, scenario.fixed_k3, state_machine)
     except ValueError as error:
         raise UserError(f"scenario: {error}") from None
