@@ -55,6 +55,15 @@ test-pil: $(NATIVE)
 bench: $(NATIVE)
 	$(BIN)/ladder bench
 
+# The identified parameter files of campaigns/acceptance_identified.toml, campaigns/identified/stiffness_*.toml
+# (tools/campaign/identified.py): each stiffness case's emulated ladder recorded in the ECU's identification
+# mode (lock-step `ladder hil --mode identify`, 53.2/40/30 m, empty and full, candump traces), then
+# `ladder identify` on its six traces. Deterministic (the same traces' sha256, the same files); about
+# 1 min (interpreted, one core). IDENTIFIED_ARGS="--traces DIR" keeps the traces.
+.PHONY: identified
+identified: $(NATIVE)
+	$(BIN)/python -m tools.campaign.identified $(IDENTIFIED_ARGS)
+
 # Branch coverage of the C twin by the controller vectors alone (gcc --coverage, gcovr; docs/vectors.md):
 # prints the figures and the branches not taken, fails below 100 % of the reachable branches.
 .PHONY: coverage

@@ -3,9 +3,10 @@ tables miss a bound of campaigns/acceptance.toml, the tables generated from the 
 identified on that ladder meet every bound; and the round trip at the corners of the issue's +-15 %.
 
 The plants are the acceptance campaign's failing cases (stiffness x0.9 and x1.1 at 40-50 m:
-observer under 5x, residual over 5 mm; docs/controller.md section 8). Each is identified from
-emulator recordings (tools.campaign.identified.identify_ladder: the experiment at 53.2, 40 and 30 m,
-empty and full), and the campaign's own runs (tools.campaign.spec: [[grid.cases]] pairing each
+observer under 5x, residual over 5 mm; docs/controller.md section 8). Each is identified as a user
+identifies a ladder (tools.campaign.identified.identify_ladder: candump traces of the ECU's
+identification mode in the lock-step HIL at 53.2, 40 and 30 m, empty and full, then `ladder
+identify`), and the campaign's own runs (tools.campaign.spec: [[grid.cases]] pairing each
 stiffness with the committed tables and with its identified file; tools.campaign.evaluate) judge
 both with the definitions of `ladder run`.
 """
@@ -17,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from plant_emulator.beam import modal_set
 from plant_emulator.params import load_params, scaled_params
 from tools.campaign.evaluate import evaluate
 from tools.campaign.identified import identify_ladder
@@ -33,7 +35,7 @@ SEEDS = (1, 2)
 @functools.lru_cache(maxsize=None)
 def identified_file(stiffness_factor: float, seed: int, folder: Path) -> Path:
     path = folder / f"stiffness_{stiffness_factor:.2f}_seed{seed}.toml"
-    identify_ladder(scaled_params(None, stiffness_factor), path, seed)
+    identify_ladder(stiffness_factor, path, folder / f"traces_seed{seed}", seed)
     return path
 
 
@@ -139,19 +141,41 @@ def test_the_round_trip_holds_at_the_corners_of_15_percent(corner, length_m, pay
             assert abs(modes.strain_gain[i].value / truth.strain_gain[i] - 1.0) < 0.10, ("strain gain", i)
 
 
+@pytest.mark.slow
 def test_the_committed_identified_file_is_what_its_module_writes(tmp_path):
     """campaigns/identified/stiffness_0.90.toml is `python -m tools.campaign.identified`'s output for
-    x0.9 (values to 1e-9: the same fits on another BLAS may differ in the last digits), and its
-    stiffness is the true ladder's within 0.5 %."""
-    from tools.campaign.identified import FOLDER, SEED, file_name
+    x0.9: the same traces (their sha256 in [sources], exact: the lock-step HIL is reproducible to the
+    bit from its seed), the same values marked identified (to 1e-9: the same fits on another BLAS may
+    differ in the last digits); and its model's frequencies are the true ladder's within 2 % at the
+    recorded lengths and loads."""
+    from tools.campaign.identified import FOLDER, LENGTHS_M, PAYLOADS_KG, SEED, file_name, trace_name
 
-    written = identify_ladder(scaled_params(None, 0.9), tmp_path / "x.toml", SEED)
+    written = identify_ladder(0.9, tmp_path / file_name(0.9), tmp_path / "traces", SEED)
     committed = load_params(FOLDER / file_name(0.9))
-    for key in ("beam.stiffness_scale", "beam.ladder_mass_kg", "beam.cage_mass_kg", "damping.ratios",
-                "actuator.bandwidth_hz", "actuator.rate_at_reference_deg_s", "sensors.strain_per_moment_microstrain_per_Nm"):
+    assert committed.sources == written.sources
+    assert [source.split()[0] for source in committed.sources] == [
+        trace_name(0.9, length_m, payload_kg) for length_m in LENGTHS_M for payload_kg in PAYLOADS_KG]
+    assert committed.provenance == written.provenance
+    identified = [key for key, kind in committed.provenance.items() if kind == "identified"]
+    assert len(identified) >= 7
+    for key in identified:
         section, _, name = key.partition(".")
         value = getattr(getattr(committed, section), name)
         assert getattr(getattr(written, section), name) == pytest.approx(value, rel=1e-9), key
-        assert committed.provenance[key] == "identified"
-    assert committed.provenance == written.provenance
-    assert abs(committed.beam.stiffness_scale / 0.9 - 1.0) < 0.005
+    truth = scaled_params(None, 0.9)
+    for length_m in LENGTHS_M:
+        for payload_kg in PAYLOADS_KG:
+            true_hz, model_hz = (modal_set(params.beam, length_m, params.beam.cage_mass_kg + payload_kg, 2).freq_hz
+                                 for params in (truth, committed))
+            assert model_hz == pytest.approx(true_hz, rel=0.02), (length_m, payload_kg)
+
+
+def test_a_recording_that_fails_names_its_command_line(capsys):
+    """A verb the module runs that fails (here a length the ladder cannot reach) stops it with the
+    verb's own one-line error and the command line that failed."""
+    from tools.campaign.identified import ladder
+    from tools.errors import UserError
+
+    with pytest.raises(UserError, match=r"^`ladder hil --length 99 --duration 0\.1 --quiet` failed with exit code 2"):
+        ladder(["hil", "--length", "99", "--duration", "0.1", "--quiet"], report=False)
+    assert "ladder hil: error: --length" in capsys.readouterr().err
