@@ -1,7 +1,8 @@
 """The raising drive from valve command vs angle encoder: k_A(phi) and tau_A.
 
 Model (plant_emulator/plant.py): dphi_A/dt = r, dr/dt = (k_A(phi) u - r) / tau_A, u held over
-each cycle, the encoder reading phi_A. k_A depends on the angle through the cylinder's lever
+each cycle, the encoder reading phi_A at its delay before the command takes effect
+(:class:`~tools.identify.signals.Recording`). k_A depends on the angle through the cylinder's lever
 arm: its shape over the angle comes from the prior parameter file's cylinder geometry, taken at
 the encoder's reading each cycle (the steps move the ladder by a degree or two), and each valve
 step (or burst) is fitted with its own scale: k_A at the step's mean angle. One tau_A is common to all
@@ -62,19 +63,36 @@ def step_commands(recording: Recording, prior: PlantParams) -> tuple[list[np.nda
     return pieces, tuple(angles)
 
 
-def lag_response(valve: np.ndarray, tau_s: float, ts_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """(angle, rate) at the sample times of a unit-gain drive under ``valve`` (held per cycle),
-    from rest: the rate through the first-order lag tau_s, discretized exactly (ZOH)."""
+def lag_response(valve: np.ndarray, tau_s: float, ts_s: float, angle_delay_s: float = 0.0,
+                 rate_delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(angle, rate) of a unit-gain drive under ``valve`` (held per cycle from t_k), from rest: the
+    rate through the first-order lag tau_s, discretized exactly (ZOH); the angle sampled at
+    t_k - ``angle_delay_s``, the rate at t_k - ``rate_delay_s`` (s, each in [0, ts_s): a
+    sensor's delay to the command taking effect, :class:`~tools.identify.signals.Recording`)."""
     from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
 
     a = np.exp(-ts_s / tau_s)
     # rate[k+1] = a rate[k] + (1 - a) u[k]; angle[k+1] = angle[k] + exact integral of the rate over the cycle
     rate = signal.lfilter([0.0, 1.0 - a], [1.0, -a], valve)
-    gain_from_u = ts_s - tau_s * (1.0 - a)  # integral of (1 - e^(-t/tau)) over one cycle
-    gain_from_rate = tau_s * (1.0 - a)
-    increments = gain_from_rate * rate + gain_from_u * valve
-    angle = np.concatenate([[0.0], np.cumsum(increments)[:-1]])
-    return angle, rate
+    angle = np.concatenate([[0.0], np.cumsum(_lag_advance(rate, valve, tau_s, ts_s)[0])[:-1]])
+
+    def sampled(delay_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """(angle, rate) at t_k - delay_s: ts_s - delay_s after t_{k-1} (0 at k = 0, from rest)."""
+        if delay_s == 0.0:
+            return angle, rate
+        increment, later_rate = _lag_advance(rate, valve, tau_s, ts_s - delay_s)
+        return (np.concatenate([[0.0], (angle + increment)[:-1]]), np.concatenate([[0.0], later_rate[:-1]]))
+
+    return sampled(angle_delay_s)[0], sampled(rate_delay_s)[1]
+
+
+def _lag_advance(rate: np.ndarray, valve: np.ndarray, tau_s: float, h_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(the angle's increment, the rate) ``h_s`` (s) after each sample time of a unit-gain drive
+    at ``rate`` (rad/s) holding ``valve`` over that time (exact: the first-order lag's step)."""
+    decay = np.exp(-h_s / tau_s)
+    gain_from_rate = tau_s * (1.0 - decay)  # integral of e^(-t/tau) over h
+    gain_from_u = h_s - gain_from_rate  # integral of (1 - e^(-t/tau)) over h
+    return gain_from_rate * rate + gain_from_u * valve, decay * rate + (1.0 - decay) * valve
 
 
 def fit_actuator(recording: Recording, prior: PlantParams | None = None) -> ActuatorFit:
@@ -87,8 +105,8 @@ def fit_actuator(recording: Recording, prior: PlantParams | None = None) -> Actu
 
     def residuals(theta: np.ndarray) -> np.ndarray:
         tau, gains = theta[0], theta[1:]
-        model = np.sum([gain * lag_response(piece, tau, recording.ts_s)[0] for gain, piece in zip(gains, basis_valves)],
-                       axis=0)
+        model = np.sum([gain * lag_response(piece, tau, recording.ts_s, recording.angle_delay_s)[0]
+                        for gain, piece in zip(gains, basis_valves)], axis=0)
         return model - measured
 
     nominal_rate = np.abs(np.diff(measured)).max() / recording.ts_s / np.abs(recording.valve).max()

@@ -8,7 +8,8 @@ actuator fit: r' = (k_A u - r) / tau_A, one k_A per step):
     gyro   = r + sum_i g_i v_i' + bias                       g_i = psi_i kappa_i
 
 An output-error fit: the model is simulated from the recorded valve command (exact ZOH
-discretization per mode, scipy.signal.cont2discrete + lfilter) and its strain and gyro are
+discretization per mode, scipy.signal.cont2discrete + lfilter, each sensor sampled at its
+delay before the command takes effect: :class:`~tools.identify.signals.Recording`) and its strain and gyro are
 fitted to the readings by scipy.optimize.least_squares, each channel weighted by its
 residual's RMS (two passes), all of f_i, D_i, b_i, g_i, c_strain, bias together. The gains
 enter linearly: for given (f_i, D_i) they are solved by linear least squares, which gives
@@ -62,21 +63,42 @@ def drive_input(recording: Recording, actuator: ActuatorFit, prior: PlantParams)
     return np.sum([piece * gain.value for piece, gain in zip(pieces, actuator.gains_rad_s)], axis=0)
 
 
-def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: float,
-                   ts_s: float) -> tuple[np.ndarray, np.ndarray]:
-    """(v, v') of one mode per unit kappa at the sample times, driven by the held rate command
-    ``command`` (rad/s) through the drive's lag ``tau_s``; the state [r, v, v'] discretized exactly."""
-    from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
-
+def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: float, ts_s: float,
+                   strain_delay_s: float = 0.0, gyro_delay_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """(v, v') of one mode per unit kappa, driven by the held rate command ``command`` (rad/s, from
+    t_k) through the drive's lag ``tau_s``; the state [r, v, v'] discretized exactly; v sampled
+    at t_k - ``strain_delay_s``, v' at t_k - ``gyro_delay_s`` (s, each in [0, ts_s))."""
     omega = 2.0 * math.pi * freq_hz
     a = np.array([[-1.0 / tau_s, 0.0, 0.0],
                   [0.0, 0.0, 1.0],
                   [-omega ** 2 / tau_s, -omega ** 2, -2.0 * damping * omega]])
     b = np.array([[1.0 / tau_s], [0.0], [omega ** 2 / tau_s]])
     c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    ad, bd, cd, _, _ = signal.cont2discrete((a, b, c, np.zeros((2, 1))), ts_s, method="zoh")
-    numerators, denominator = signal.ss2tf(ad, bd, cd, np.zeros((2, 1)))
-    return (signal.lfilter(numerators[0], denominator, command), signal.lfilter(numerators[1], denominator, command))
+    if strain_delay_s == gyro_delay_s:
+        v, dv = held_input_response(a, b, c, ts_s, strain_delay_s, command)
+        return v, dv
+    return (held_input_response(a, b, c[:1], ts_s, strain_delay_s, command)[0],
+            held_input_response(a, b, c[1:], ts_s, gyro_delay_s, command)[0])
+
+
+def held_input_response(a: np.ndarray, b: np.ndarray, c: np.ndarray, ts_s: float, delay_s: float,
+                        command: np.ndarray) -> list[np.ndarray]:
+    """The outputs y = c x of x' = a x + b u, from rest, under ``command`` held from each t_k
+    to t_{k+1} (ts_s apart), sampled at t_k - ``delay_s`` (s, in [0, ts_s)); exact (ZOH): with
+    x_k = x(t_k), x_k = A x_{k-1} + B u_{k-1} (the cycle's discretization) and
+    y(t_k - delay) = c (A_h x_{k-1} + B_h u_{k-1}) (the discretization over h = ts_s - delay),
+    a state space in x_{k-1} driven by u_{k-1} (scipy.signal.cont2discrete, ss2tf, lfilter)."""
+    from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
+
+    no_feedthrough = np.zeros((len(c), 1))
+    ad, bd, _, _, _ = signal.cont2discrete((a, b, c, no_feedthrough), ts_s, method="zoh")
+    if delay_s == 0.0:
+        numerators, denominator = signal.ss2tf(ad, bd, c, no_feedthrough)
+        return [signal.lfilter(numerator, denominator, command) for numerator in numerators]
+    ah, bh, _, _, _ = signal.cont2discrete((a, b, c, no_feedthrough), ts_s - delay_s, method="zoh")
+    numerators, denominator = signal.ss2tf(ad, bd, c @ ah, c @ bh)
+    previous = np.concatenate([[0.0], command[:-1]])  # u_{k-1}; at rest before the recording
+    return [signal.lfilter(numerator, denominator, previous) for numerator in numerators]
 
 
 def prior_frequencies(prior: PlantParams, length_m: float, payload_kg: float) -> np.ndarray:
@@ -94,14 +116,16 @@ def fit_modes(recording: Recording, actuator: ActuatorFit, prior: PlantParams | 
     prior = prior if prior is not None else load_params()
     n = prior.beam.mode_count
     ts, tau = recording.ts_s, actuator.tau_s.value
+    delays = (recording.strain_delay_s, recording.gyro_delay_s)
     command = drive_input(recording, actuator, prior)
-    rate = lag_response(command, tau, ts)[1]
+    rate = lag_response(command, tau, ts, rate_delay_s=recording.gyro_delay_s)[1]
     strain, gyro = recording.strain_microstrain, recording.gyro_rad_s
     samples = len(strain)
 
     def columns(dynamics: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The strain and gyro regressors of (f_i, D_i): strain [v_i..., 1], gyro [v'_i..., 1]."""
-        responses = [mode_responses(command, tau, dynamics[2 * i], dynamics[2 * i + 1], ts) for i in range(n)]
+        responses = [mode_responses(command, tau, dynamics[2 * i], dynamics[2 * i + 1], ts, *delays)
+                     for i in range(n)]
         ones = np.ones((samples, 1))
         return (np.column_stack([v for v, _ in responses] + [ones]),
                 np.column_stack([dv for _, dv in responses] + [ones]))

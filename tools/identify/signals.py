@@ -1,13 +1,18 @@
 """The signals identification reads, as one uniformly sampled :class:`Recording`.
 
 A recording holds, per ECU cycle k (t_k = k * ts_s): the valve command u_k (-1..1) that the
-valve holds from t_k to t_{k+1}, and the sensor readings sampled at t_k, before u_k acts
-(angle encoder in rad, strain gauge in microstrain, tip gyro in rad/s); the ladder length
-(m) and cage load (kg) as medians. From a CAN trace (:func:`recording_from_trace`) only the
-DBC signals count: ValveCommand.Valve_Command, AngleEncoder, StrainGauge, TipGyro,
-LengthLoad, frames with a good CRC, decoded by tools.trace; each sensor is taken at the
-latest frame before each cycle's valve frame (the ECU latches the latest frames before its
-cycle), a lost valve frame's cycle on the grid of the others.
+valve holds from t_k to t_{k+1}, and the sensor readings (angle encoder in rad, strain gauge
+in microstrain, tip gyro in rad/s), each sampled its own delay (s) before u_k takes effect,
+at t_k - delay (0 <= delay < ts_s: the emulator's in-memory run samples at t_k, delay 0); the
+ladder length (m) and cage load (kg) as medians. From a CAN trace
+(:func:`recording_from_trace`) only the DBC signals count: ValveCommand.Valve_Command,
+AngleEncoder, StrainGauge, TipGyro, LengthLoad, frames with a good CRC, decoded by
+tools.trace; each sensor is taken at the latest frame before each cycle's valve frame (the
+ECU latches the latest frames before its cycle), a lost valve frame's cycle on the grid of
+the others, and its delay is measured from the time stamps: the median, over the valve
+frames, of the valve frame's time stamp less that of the sensor frame taken for its cycle
+(the valve acts when its frame arrives; the sensor sampled before its frame arrived, so the
+bus time of the sensor frame, about 0.2 ms a frame at 500 kbit/s, is not seen).
 """
 from __future__ import annotations
 
@@ -54,9 +59,11 @@ class Recording:
     """Uniform samples of one identification experiment (see the module docstring).
 
     ts_s: sample interval (s); valve: command per cycle (-1..1); angle_rad, strain_microstrain,
-    gyro_rad_s: readings at t_k; length_m, payload_kg: medians; source: where it came from
-    (a trace's file name and sha256, "NAME sha256:HEX", or a description of the emulator run);
-    sha256: the trace file's SHA-256 (hex; empty for the emulator).
+    gyro_rad_s: readings at t_k - their delay; length_m, payload_kg: medians; source: where it
+    came from (a trace's file name and sha256, "NAME sha256:HEX", or a description of the
+    emulator run); sha256: the trace file's SHA-256 (hex; empty for the emulator);
+    angle_delay_s, strain_delay_s, gyro_delay_s: each sensor's delay (s) from its sample to
+    the valve command taking effect, in [0, ts_s) (ValueError otherwise).
     """
 
     ts_s: float
@@ -68,6 +75,15 @@ class Recording:
     payload_kg: float
     source: str
     sha256: str = ""
+    angle_delay_s: float = 0.0
+    strain_delay_s: float = 0.0
+    gyro_delay_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("angle_delay_s", "strain_delay_s", "gyro_delay_s"):
+            delay = getattr(self, name)
+            if not 0.0 <= delay < self.ts_s:
+                raise ValueError(f"recording {self.source}: {name} = {delay!r} s is not within [0, {self.ts_s:g}) s")
 
     @property
     def duration_s(self) -> float:
@@ -133,12 +149,24 @@ def recording_from_trace(path: str | Path) -> Recording:
     ts_s = round(float(np.median(np.diff(sent) / np.maximum(np.diff(cycle), 1))), 6)  # time stamps: whole us
     held = np.maximum(np.searchsorted(cycle, np.arange(cycle[-1] + 1), side="right") - 1, 0)
     valve_command = valve_frames.physical["Valve_Command"][good].astype(np.float64)[held]
-    cycles = sent[0] + np.arange(cycle[-1] + 1) * ts_s
+    cycles = np.rint((sent[0] + np.arange(cycle[-1] + 1) * ts_s) * 1e6) / 1e6  # whole us, as the time stamps
 
     def latched(series: Series | None, scale: float) -> np.ndarray:
         assert series is not None  # the messages were checked above
         latest = np.searchsorted(series.t, cycles, side="right") - 1
         return series.value[np.maximum(latest, 0)] * scale
+
+    def delay(series: Series | None, what: str) -> float:
+        """The median time (s, whole us) from the sensor frame taken for a cycle to its valve frame."""
+        assert series is not None
+        latest = np.searchsorted(series.t, sent, side="right") - 1
+        ages = sent[latest >= 0] - series.t[latest[latest >= 0]]
+        median = round(float(np.median(ages)), 6) if len(ages) else math.inf
+        if not median < ts_s:
+            raise IdentifyError(f"{name}: the {what} frames come {median * 1e3:.1f} ms before the valve frames, "
+                                f"more than the ECU's cycle of {ts_s * 1e3:g} ms; record the bus with the sensors "
+                                "sending every ECU cycle (the DBC's cycle times) and the ECU's valve frames")
+        return median
 
     assert signals.lengths_m is not None and signals.payloads_kg is not None  # LengthLoad was checked above
     for readings, spread, unit, what in ((signals.lengths_m, MAX_LENGTH_SPREAD_M, "m", "length"),
@@ -153,4 +181,6 @@ def recording_from_trace(path: str | Path) -> Recording:
     return Recording(
         ts_s=ts_s, valve=valve_command, angle_rad=latched(signals.angle_deg, math.pi / 180.0),
         strain_microstrain=latched(signals.strain_microstrain, 1.0), gyro_rad_s=latched(signals.gyro_deg_s, math.pi / 180.0),
-        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"{Path(path).name} sha256:{digest}", sha256=digest)
+        length_m=signals.length_m, payload_kg=signals.payload_kg, source=f"{Path(path).name} sha256:{digest}", sha256=digest,
+        angle_delay_s=delay(signals.angle_deg, "angle encoder"), strain_delay_s=delay(signals.strain_microstrain, "strain gauge"),
+        gyro_delay_s=delay(signals.gyro_deg_s, "tip gyro"))
