@@ -132,20 +132,24 @@ LENGTH_LOAD_EVERY = 10
 
 def recording_frames(recording: Recording, start_us: int = DEFAULT_START_US) -> Iterator[tuple[int, int, bytes]]:
     """(time us, frame id, payload) of ``recording`` as the bus carries it (dbc/ladder.dbc): per
-    cycle k at start_us + k 10 ms the AngleEncoder, StrainGauge and TipGyro frames, every
-    LENGTH_LOAD_EVERY cycles a LengthLoad frame, VALVE_DELAY_US later the ValveCommand of k."""
+    cycle k at start_us + k 10 ms every LENGTH_LOAD_EVERY cycles a LengthLoad frame,
+    VALVE_DELAY_US later the ValveCommand of k, and the AngleEncoder, StrainGauge and TipGyro
+    frames each its recording's delay before it (the emulator's: 0, with the valve frame, so
+    that the trace reads back as the recording: tools.identify.signals.recording_from_trace)."""
     codec = load_codec()
     encoder, strain, gyro, length_load, valve = (codec[name] for name in (
         "AngleEncoder", "StrainGauge", "TipGyro", "LengthLoad", "ValveCommand"))
     steps = recording_steps()
     valve_values = dict.fromkeys(valve.signal_names, 0)
     period_us = int(round(recording.ts_s * 1e6))
+    angle_us, strain_us, gyro_us = (VALVE_DELAY_US - int(round(delay * 1e6)) for delay in (
+        recording.angle_delay_s, recording.strain_delay_s, recording.gyro_delay_s))
     for k, (word, angle, micro, rate) in enumerate(zip(valve_words(recording.valve.tolist()), recording.angle_rad.tolist(),
                                                    recording.strain_microstrain.tolist(), recording.gyro_rad_s.tolist())):
         t_us = start_us + k * period_us
-        yield t_us, encoder.frame_id, encoder.encode_dict({"Encoder_RaiseAngle": round(math.degrees(angle) / steps["angle"])}, k)
-        yield t_us, strain.frame_id, strain.encode_dict({"Strain_BaseStrain": round(micro / steps["strain"])}, k)
-        yield t_us, gyro.frame_id, gyro.encode_dict({"Gyro_PitchRate": round(math.degrees(rate) / steps["gyro"])}, k)
+        yield t_us + angle_us, encoder.frame_id, encoder.encode_dict({"Encoder_RaiseAngle": round(math.degrees(angle) / steps["angle"])}, k)
+        yield t_us + strain_us, strain.frame_id, strain.encode_dict({"Strain_BaseStrain": round(micro / steps["strain"])}, k)
+        yield t_us + gyro_us, gyro.frame_id, gyro.encode_dict({"Gyro_PitchRate": round(math.degrees(rate) / steps["gyro"])}, k)
         if k % LENGTH_LOAD_EVERY == 0:
             yield t_us, length_load.frame_id, length_load.encode_dict({
                 "LengthLoad_LadderLength": round(recording.length_m / steps["length"]),
