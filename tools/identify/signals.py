@@ -164,7 +164,7 @@ def recording_from_trace(path: str | Path) -> Recording:
         median = round(float(np.median(ages)), 6) if len(ages) else math.inf
         if not median < ts_s:
             raise IdentifyError(f"{name}: the {what} frames come {median * 1e3:.1f} ms before the valve frames, "
-                                f"more than the ECU's cycle of {ts_s * 1e3:g} ms; record the bus with the sensors "
+                                f"not within the ECU's cycle of {ts_s * 1e3:g} ms; record the bus with the sensors "
                                 "sending every ECU cycle (the DBC's cycle times) and the ECU's valve frames")
         return median
 

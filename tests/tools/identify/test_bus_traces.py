@@ -10,14 +10,18 @@ from pathlib import Path
 
 import pytest
 
+from can_io.codec import load_codec
 from plant_emulator.params import load_params
 from tools.core.nodes import run_hil
 from tools.core.scenario import TS_US, Scenario
 from tools.hil.output import lockstep_trace
 from tools.identify.core import Identification, identify
-from tools.identify.experiment import PERTURBED, PlantTruth, perturbed_params, plant_truth
+from tools.identify.experiment import (
+    PERTURBED, PlantTruth, identification_valve, perturbed_params, plant_truth, recording_frames, run_open_loop,
+)
 from tools.identify.params_fit import write_params
-from tools.identify.signals import Recording, recording_from_trace
+from tools.identify.signals import IdentifyError, Recording, recording_from_trace
+from tools.trace.synth import write_candump
 
 LENGTHS_M, LOADS_KG, SEEDS = (53.2, 40.0, 30.0), (0.0, 300.0), (1, 2)
 CASES = [(length, load, seed) for length in LENGTHS_M for load in LOADS_KG for seed in SEEDS]
@@ -83,3 +87,20 @@ def test_the_delays_are_measured_from_the_time_stamps(folder: Path) -> None:
     recording = bus_round_trip(folder, 40.0, 0.0, 1)[0]
     delays = (recording.gyro_delay_s, recording.strain_delay_s, recording.angle_delay_s)
     assert 1e-3 < delays[2] < delays[1] < delays[0] < 2e-3 < TS_US * 1e-6
+
+
+def test_a_sensor_slower_than_the_ecus_cycle_says_what_to_record(tmp_path: Path) -> None:
+    """A tip gyro sending every third cycle only: its frames come a cycle or more before most
+    valve frames, so its readings are not the cycle's: refused, saying what to record."""
+    recording = run_open_loop(load_params(), 40.0, 0.0, 60.0, identification_valve(load_params(), 40.0, 0.0, 60.0))[0]
+    gyro_id, every = load_codec()["TipGyro"].frame_id, 3
+    counts: dict[int, int] = {}
+
+    def keep(frame_id: int) -> bool:
+        counts[frame_id] = counts.get(frame_id, -1) + 1
+        return frame_id != gyro_id or counts[frame_id] % every == 0
+
+    trace = write_candump(tmp_path / "slow_gyro.log", (frame for frame in recording_frames(recording) if keep(frame[1])))
+    with pytest.raises(IdentifyError, match=r"the tip gyro frames come 1\d\.\d ms before the valve frames, not within the "
+                                            "ECU's cycle of 10 ms; record the bus with the sensors sending every ECU cycle"):
+        recording_from_trace(trace)
