@@ -20,6 +20,7 @@ from the Jacobian at the optimum (:func:`tools.identify.actuator.parameter_std`)
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -74,31 +75,37 @@ def mode_responses(command: np.ndarray, tau_s: float, freq_hz: float, damping: f
                   [-omega ** 2 / tau_s, -omega ** 2, -2.0 * damping * omega]])
     b = np.array([[1.0 / tau_s], [0.0], [omega ** 2 / tau_s]])
     c = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
-    if strain_delay_s == gyro_delay_s:
-        v, dv = held_input_response(a, b, c, ts_s, strain_delay_s, command)
-        return v, dv
-    return (held_input_response(a, b, c[:1], ts_s, strain_delay_s, command)[0],
-            held_input_response(a, b, c[1:], ts_s, gyro_delay_s, command)[0])
+    v, dv = held_input_response(a, b, c, ts_s, (strain_delay_s, gyro_delay_s), command)
+    return v, dv
 
 
-def held_input_response(a: np.ndarray, b: np.ndarray, c: np.ndarray, ts_s: float, delay_s: float,
+def held_input_response(a: np.ndarray, b: np.ndarray, c: np.ndarray, ts_s: float, delays_s: Sequence[float],
                         command: np.ndarray) -> list[np.ndarray]:
-    """The outputs y = c x of x' = a x + b u, from rest, under ``command`` held from each t_k
-    to t_{k+1} (ts_s apart), sampled at t_k - ``delay_s`` (s, in [0, ts_s)); exact (ZOH): with
-    x_k = x(t_k), x_k = A x_{k-1} + B u_{k-1} (the cycle's discretization) and
-    y(t_k - delay) = c (A_h x_{k-1} + B_h u_{k-1}) (the discretization over h = ts_s - delay),
+    """The outputs y_i = c_i x of x' = a x + b u, from rest, under ``command`` held from each t_k
+    to t_{k+1} (ts_s apart), y_i sampled at t_k - ``delays_s[i]`` (s, in [0, ts_s)); exact (ZOH):
+    with x_k = x(t_k), x_k = A x_{k-1} + B u_{k-1} (the cycle's discretization) and
+    y_i(t_k - delay) = c_i (A_h x_{k-1} + B_h u_{k-1}) (the discretization over h = ts_s - delay),
     a state space in x_{k-1} driven by u_{k-1} (scipy.signal.cont2discrete, ss2tf, lfilter)."""
     from scipy import signal  # only when a recording is fitted: not paid by `ladder identify --help`
 
-    no_feedthrough = np.zeros((len(c), 1))
-    ad, bd, _, _, _ = signal.cont2discrete((a, b, c, no_feedthrough), ts_s, method="zoh")
-    if delay_s == 0.0:
-        numerators, denominator = signal.ss2tf(ad, bd, c, no_feedthrough)
-        return [signal.lfilter(numerator, denominator, command) for numerator in numerators]
-    ah, bh, _, _, _ = signal.cont2discrete((a, b, c, no_feedthrough), ts_s - delay_s, method="zoh")
-    numerators, denominator = signal.ss2tf(ad, bd, c @ ah, c @ bh)
+    def discretized(h_s: float) -> tuple[np.ndarray, np.ndarray]:
+        ad, bd, _, _, _ = signal.cont2discrete((a, b, c, np.zeros((len(c), 1))), h_s, method="zoh")
+        return ad, bd
+
+    cycle = discretized(ts_s)
+    within = {delay: discretized(ts_s - delay) for delay in set(delays_s) if delay != 0.0}
     previous = np.concatenate([[0.0], command[:-1]])  # u_{k-1}; at rest before the recording
-    return [signal.lfilter(numerator, denominator, previous) for numerator in numerators]
+    outputs = []
+    for row, delay in zip(c, delays_s):
+        row = row[np.newaxis, :]
+        if delay == 0.0:
+            numerators, denominator = signal.ss2tf(*cycle, row, np.zeros((1, 1)))
+            outputs.append(signal.lfilter(numerators[0], denominator, command))
+        else:
+            ah, bh = within[delay]
+            numerators, denominator = signal.ss2tf(*cycle, row @ ah, row @ bh)
+            outputs.append(signal.lfilter(numerators[0], denominator, previous))
+    return outputs
 
 
 def prior_frequencies(prior: PlantParams, length_m: float, payload_kg: float) -> np.ndarray:
