@@ -42,7 +42,8 @@ def model_response(recording: Recording, found: Identification, prior: PlantPara
     recording's valve command: the angle through the fitted drive (its k_A per excitation, its
     tau_A); strain and gyro the readings plus the fit's residuals (model - reading)."""
     command = drive_input(recording, found.actuator, prior)
-    angle = recording.angle_rad[0] + lag_response(command, found.actuator.tau_s.value, recording.ts_s)[0]
+    angle = recording.angle_rad[0] + lag_response(command, found.actuator.tau_s.value, recording.ts_s,
+                                                  recording.angle_delay_s)[0]
     return ModelResponse(angle, recording.strain_microstrain + found.modes.residual_strain,
                          recording.gyro_rad_s + found.modes.residual_gyro)
 
