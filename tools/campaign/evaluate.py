@@ -6,7 +6,7 @@ separation where ``ladder run`` runs it, the valve step's spectrum; those the ca
 ``experiments`` input names) with the run's controller (:data:`SIMULATORS`), takes every figure of
 ``tools.run.acceptance.run_figures`` and judges it with ``tools.run.table.judge``: the same
 definitions as ``ladder run``, no second copy. A run with a bus fault, jitter or error frames
-(:func:`on_bus`) also runs its controlled move over the lock-step bus (``experiments.bus_move``, figures ``acceptance.bus_figures``). The row (:func:`evaluate`) is a flat dict whose
+(``experiments.on_bus``) also runs its controlled move over the lock-step bus (``experiments.bus_move``, figures ``acceptance.bus_figures``). The row (:func:`evaluate`) is a flat dict whose
 columns depend only on the campaign: ``index``, ``key``, ``seed``, every input, every figure by its
 id (float, NaN where not run), ``pass.<id>`` for every bounded figure (True / False, None where the
 bound is not defined), ``pass``, ``error`` (the UserError of a run that could not be evaluated, else
@@ -82,12 +82,6 @@ def scenario_of(run: Run) -> Scenario:
         error_frames_per_s=float(inputs["error_frames_per_s"]))
 
 
-def on_bus(scenario: Scenario) -> bool:
-    """The scenario has what only a bus has: frame faults, jitter or error frames (its move also
-    runs over the lock-step bus)."""
-    return bool(scenario.faults or scenario.jitter_us or scenario.error_frames_per_s)
-
-
 def evaluate(run: Run) -> Row:
     """The row of ``run`` (the module doc): pure and deterministic, the same dict bit for bit in any
     process of one checkout; prints nothing."""
@@ -105,7 +99,7 @@ def evaluate(run: Run) -> Row:
         observer = experiments.observer_separation(scenario, simulator=simulator) if (
             "observer" in chosen and scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M) else None
         spectrum = experiments.step_spectrum(scenario) if "spectrum" in chosen else None
-        bus = experiments.bus_move(scenario) if on_bus(scenario) else None
+        bus = experiments.bus_move(scenario) if experiments.on_bus(scenario) else None
         rows = [judge(figure, scenario.length_m, scenario.payload_kg)
                 for figure in [*acceptance.run_figures(move, push, observer, spectrum, scenario.observer),
                                *acceptance.bus_figures(move, bus)]]
@@ -115,7 +109,7 @@ def evaluate(run: Run) -> Row:
     row: Row = {"index": run.index, "key": run.key, "seed": run.seed, **run.inputs}
     row.update((figure_row.figure.key, float(figure_row.figure.value)) for figure_row in rows)
     skipped = tuple(f"{name}." for name in ("push", "observer", "spectrum") if name not in chosen)
-    if not on_bus(scenario):
+    if not experiments.on_bus(scenario):
         skipped += ("bus.",)
     if scenario.length_m < acceptance.OBSERVER_MIN_LENGTH_M:  # as ladder run: not run there
         skipped += ("observer.",)

@@ -9,6 +9,9 @@ section 8) and one line of the bus run. Writes into the output folder it names
 metrics.json, trace.log and (unless --no-plots) PNG plots like the paper's Fig. 2, 6, 7
 and 8, the trace's report and report.html, one page with all of them. With --check the
 exit code is 1 when a figure misses its bound or the bus run differs from the direct one.
+A scenario with bus faults (``[[frame_fault]]``, ``jitter_us``, ``error_frames_per_s``) also
+runs its controlled move over the lock-step bus with them, by the run's controller, and its
+table gets the campaign's figures ``bus.peak_ratio.full`` and ``bus.residual_m.full``.
 
 Everything is written into a hidden folder beside the output folder, which replaces it
 (an earlier run's) only when the run is complete: a run that fails or is stopped
@@ -110,12 +113,15 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
     """The experiments, figures and bus run of ``main``, written into ``staging``
     (renamed to ``out`` when it returns)."""
     from tools.core.loop import SIMULATORS
+    from tools.core.scenario import with_changes
     from tools.hil.over_bus import bus_line, run_over_bus
     from tools.run import acceptance, experiments, metrics_file
     from tools.run.table import judge, table_text
 
     with_observer = scenario.length_m >= acceptance.OBSERVER_MIN_LENGTH_M
-    steps = 3 + 2 + (2 if with_observer else 0) + 1 + 1  # move, push, observer, step response, bus
+    with_bus_faults = experiments.on_bus(scenario)
+    # move, push, observer, step response, the move over the bus with its faults, bus
+    steps = 3 + 2 + (2 if with_observer else 0) + 1 + (1 if with_bus_faults else 0) + 1
     with progress.bar(total=steps, desc="ladder run", unit="run", quiet=progress.is_quiet(args)) as shown:
         steps_done = _Steps(shown)
         simulator = SIMULATORS[args.controller or "design"]
@@ -124,11 +130,16 @@ def _run(args: argparse.Namespace, name: str, scenario, staging: Path, out: Path
         observer = (experiments.observer_separation(scenario, progress=steps_done, simulator=simulator)
                     if with_observer else None)
         spectrum = experiments.step_spectrum(scenario, progress=steps_done)
+        # the campaign's bus figures (its frame faults, jitter, error frames), by this run's controller
+        faulted = (experiments.bus_move(with_changes(scenario, controller=args.controller or "design"),
+                                        progress=steps_done) if with_bus_faults else None)
         steps_done("the controlled move over the CAN bus")
         bus = run_over_bus(scenario, staging)
         shown.update(1)
-    rows = [judge(figure, scenario.length_m, scenario.payload_kg)
-            for figure in acceptance.run_figures(move, push, observer, spectrum, scenario.observer)]
+    figures = acceptance.run_figures(move, push, observer, spectrum, scenario.observer)
+    if faulted is not None:
+        figures += acceptance.bus_figures(move, faulted)
+    rows = [judge(figure, scenario.length_m, scenario.payload_kg) for figure in figures]
     table = table_text(rows)
     summary = _summary(name, scenario, move)
     print(summary + "\n\n" + table)

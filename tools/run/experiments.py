@@ -87,6 +87,12 @@ class BusMoveFigures:
     v: np.ndarray
 
 
+def on_bus(scenario: Scenario) -> bool:
+    """The scenario has what only a bus has: frame faults, jitter or error frames (its controlled
+    move also runs over the lock-step bus: :func:`bus_move`)."""
+    return bool(scenario.faults or scenario.jitter_us or scenario.error_frames_per_s)
+
+
 def bus_move(base: Scenario, progress: Progress = _quiet) -> BusMoveFigures:
     """Run ``base`` fully controlled by its controller's ECU node over the lock-step bus (its frame
     faults, jitter and injected frames apply there)."""
