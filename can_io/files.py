@@ -1,4 +1,5 @@
-"""The project's one atomic file writer, and the check of an output location.
+"""The project's one atomic file writer, the check of an output location, and the one file hash
+(:func:`sha256_of`: traces, parameter files and tables are named by it).
 
 Every file a command writes (traces, reports, plots, metrics, generated tables, build
 manifests) goes through :class:`StagedFile`: it is written to a hidden temporary file
@@ -13,6 +14,7 @@ It lives in ``can_io`` (the lowest layer that writes files: the trace writer) so
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import os
 import shutil
 import tempfile
@@ -206,3 +208,8 @@ def check_output_location(path: str | os.PathLike[str], option: str, folder: boo
     if not os.access(ancestor if ancestor.exists() else Path.cwd(), os.W_OK | os.X_OK):
         raise OutputError(f"{where}: folder {ancestor} is not writable; choose a writable folder")
     return path
+
+
+def sha256_of(path: str | os.PathLike[str]) -> str:
+    """Hex SHA-256 of a file's bytes (OSError as reading raises it)."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

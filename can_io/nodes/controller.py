@@ -91,7 +91,7 @@ def to_raw(value: float, scale: float, low: int, high: int) -> int:
     return min(high, max(low, math.floor(value / scale + 0.5)))
 
 
-class _Scalings:
+class Scalings:
     """DBC factor, offset and raw range of every signal (raw <-> physical)."""
 
     def __init__(self, codec: Codec) -> None:
@@ -116,7 +116,7 @@ class DesignCycle:
     def __init__(self, codec: Codec, config: ControllerConfig = ControllerConfig(),
                  schedule: Schedule | None = None) -> None:
         self.config = config
-        self._scalings = _Scalings(codec)
+        self._scalings = Scalings(codec)
         self._controller = DesignController(config, schedule)
         self._schedule = self._controller.schedule
         self._ramp_step_raw = math.floor(OFF_RAMP_PER_S * self._schedule.ts_s * VALVE_FULL_RAW)

@@ -35,7 +35,7 @@ from can_io.codec import Codec, MessageCodec
 from can_io.contract import DIAGNOSTICS, DIAGNOSTIC_MESSAGES, INPUT_NAMES, dbc_positions, outputs_of
 from can_io.e2e import COUNTER_MODULUS, E2EStatus
 from can_io.mailbox import DEFAULT_TIMEOUT_CYCLES, Mailboxes, Snapshot
-from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs, _Scalings
+from can_io.nodes.controller import STATE_CODES, VALVE_RAW_RANGE, ControllerCycle, CycleOutputs, Scalings
 from can_io.nodes.frames import Frame, base_frame
 from firmware_ref.fixed.state_machine import FAULT_BITS
 from firmware_ref.identification import ExperimentConfig, IdentifyMode, experiment_words
@@ -195,7 +195,7 @@ class IdentificationCycle:
         self.inner = inner
         self.plan = plan
         self.mode = IdentifyMode()
-        self._scalings = _Scalings(codec)
+        self._scalings = Scalings(codec)
         #: the experiment's configuration at its latest start (None before the first)
         self.config: ExperimentConfig | None = None
         self.label = f"identification mode around {getattr(inner, 'label', type(inner).__name__)}"

@@ -126,7 +126,7 @@ def evaluate(run: Run) -> Row:
 def _check_tables(scenario: Scenario, expected_sha256: str) -> None:
     """The tables' parameter file is the one the run's key names (its sha256 at the expansion);
     UserError when it changed since."""
-    from tools.run.metrics_file import sha256_of
+    from can_io.files import sha256_of
 
     path = scenario.tables_path
     if path is not None and path.is_file() and sha256_of(path) != expected_sha256:  # a missing one: resolve()
@@ -168,7 +168,8 @@ def provenance() -> dict[str, str]:
     sha256 of the code (CODE_FOLDERS' .py, .c and .h files: path, NUL, bytes), of the committed tables
     (as in metrics.json) and of the default parameter file."""
     from plant_emulator.params import DEFAULT_PARAMS_PATH
-    from tools.run.metrics_file import project_version, sha256_of, tables_sha256
+    from can_io.files import sha256_of
+    from tools.run.metrics_file import project_version, tables_sha256
 
     digest = hashlib.sha256()
     for folder in CODE_FOLDERS:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from can_io.files import sha256_of
 from firmware_ref.design.choices import OBSERVER_VARIANTS
 from plant_emulator.config import ConfigError, Field, flatten, validate
 from plant_emulator.params import load_params
@@ -199,7 +200,7 @@ def _tables_inputs(source: str, named: str, digests: dict[str, tuple[str, str]])
     if named not in digests:
         path = (Path(source).parent / named).resolve()
         try:
-            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+            digest = sha256_of(path)
         except OSError as error:
             raise ConfigError(f"{source}: tables = {named!r} ({path}): cannot read it ({error.strerror or error}); "
                               f"give {COMMITTED_TABLES!r} or a plant parameter file relative to the campaign file") from None

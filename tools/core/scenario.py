@@ -19,7 +19,6 @@ nominal.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -27,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from can_io.defaults import DEFAULT_ECU_OUTPUT_DELAY_US
+from can_io.files import sha256_of
 from firmware_ref.design.choices import ECU_MODES, IDENTIFY, OBSERVER_VARIANTS, EcuMode, ObserverVariant
 from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import Schedule, load_default
@@ -258,7 +258,7 @@ _GENERATED: dict[str, _Generated] = {}
 def _generated(path: Path) -> _Generated:
     """The tables of the parameter file at ``path``, generated once per content (sha256)."""
     try:
-        digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        digest = sha256_of(path)
     except OSError as error:
         raise UserError(f"tables: cannot read the parameter file {path} ({error.strerror or error}); check the path") from None
     if digest not in _GENERATED:

@@ -16,13 +16,13 @@ bus time of the sensor frame, about 0.2 ms a frame at 500 kbit/s, is not seen).
 """
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from can_io.files import sha256_of
 from tools.errors import UserError
 from tools.trace.analyse import decode_trace
 from tools.trace.signals import Series, seconds_after, trace_signals, trace_span
@@ -176,7 +176,7 @@ def recording_from_trace(path: str | Path) -> Recording:
             raise IdentifyError(f"{name}: the {what} changes during the recording ({low:g} to {high:g} {unit}, "
                                 f"more than {spread:g} {unit}); record one trace per {what}, with the ladder's "
                                 "length and the cage's load kept constant")
-    digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    digest = sha256_of(path)
     assert signals.length_m is not None and signals.payload_kg is not None
     return Recording(
         ts_s=ts_s, valve=valve_command, angle_rad=latched(signals.angle_deg, math.pi / 180.0),

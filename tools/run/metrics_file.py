@@ -12,6 +12,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from can_io.files import sha256_of
 from plant_emulator.params import DEFAULT_PARAMS_PATH
 from tools.core.scenario import Scenario
 from tools.run.table import Row, row_json
@@ -20,11 +21,6 @@ SCHEMA = "ladder.run.metrics/2"
 #: the committed tables (``ladder tables generate`` writes them)
 GENERATED_TABLES = Path(__file__).resolve().parents[2] / "firmware_ref" / "generated"
 PROJECT = "ladder-ecu"
-
-
-def sha256_of(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def tables_sha256(folder: Path = GENERATED_TABLES) -> str:
