@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
+from firmware_ref.design.adaptation import StrainGainEstimator
 from firmware_ref.design.flatness import feedforward_rate, reference_base_angle
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.modes import ModeLogic, ModeName
@@ -60,12 +61,17 @@ class Measurements(NamedTuple):
 class ControllerConfig:
     """mode: off | feedforward | full; observer: mimo | paper; fixed_k3 (1/s^2):
     replaces the scheduled feedback gain (for studies), None = scheduled;
-    state_machine: gate the lever and the valve by the firmware's mode logic (modes.py)."""
+    state_machine: gate the lever and the valve by the firmware's mode logic (modes.py);
+    adapt_strain_gain: divide the strain gauge by its on-line sensitivity estimate g
+    (adaptation.py, a design study, off by default); adapt_schedule: with it, take g for the
+    stiffness factor and scale 1/w0^2 and kappa0 by 1/g (feedforward and feedback)."""
 
     mode: Mode = "full"
     observer: ObserverVariant = "mimo"
     fixed_k3: float | None = None
     state_machine: bool = False
+    adapt_strain_gain: bool = False
+    adapt_schedule: bool = False
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -74,6 +80,8 @@ class ControllerConfig:
             raise ValueError(f"observer {self.observer!r} is unknown: use one of {', '.join(OBSERVER_VARIANTS)}")
         if self.fixed_k3 is not None and not (math.isfinite(self.fixed_k3) and self.fixed_k3 > 0.0):
             raise ValueError(f"fixed_k3 = {self.fixed_k3!r} must be a finite gain > 0 (1/s^2), or None")
+        if self.adapt_schedule and not self.adapt_strain_gain:
+            raise ValueError("adapt_schedule scales the schedule by the strain gain estimate: set adapt_strain_gain too")
 
 
 class ControlOutput(NamedTuple):
@@ -81,8 +89,10 @@ class ControlOutput(NamedTuple):
     feedback parts before the limit (valve units; 0 where the mode does not apply
     them); z_ref (rad, rad/s, rad/s^2, rad/s^3), nu (rad/s^4); observer estimates
     v0_hat, v1_hat (m) and offset_hat (m/s); strain_deflection: the strain gauge
-    converted to deflection (m, the observer's first input); reference_at_rest; state:
-    the cycle's mode with ``state_machine`` (INIT, STANDBY, ACTIVE), else None."""
+    converted to deflection by the tables (m; the observer's first input, divided by
+    strain_gain with ``adapt_strain_gain``); reference_at_rest; state:
+    the cycle's mode with ``state_machine`` (INIT, STANDBY, ACTIVE), else None;
+    strain_gain: the on-line sensitivity estimate (1.0 without ``adapt_strain_gain``)."""
 
     u: float
     z_ref: tuple[float, float, float, float]
@@ -95,6 +105,7 @@ class ControlOutput(NamedTuple):
     strain_deflection: float
     reference_at_rest: bool
     state: ModeName | None = None
+    strain_gain: float = 1.0
 
 
 class DesignController:
@@ -121,6 +132,7 @@ class DesignController:
         self._modes = ModeLogic() if config.state_machine else None
         self._reset_reference = False
         self._u = 0.0
+        self._strain_gain = StrainGainEstimator(sched.ts_s) if config.adapt_strain_gain else None
 
     def step(self, measurements: Measurements) -> ControlOutput:
         """One control cycle: sensors sampled at t_k -> valve command u_k."""
@@ -161,13 +173,25 @@ class DesignController:
         # observer correction (current estimator)
         x0, x1, x2, x3, x4 = self._x
         strain_deflection = m.strain * strain_to_deflection
-        r1 = strain_deflection - (x0 + c_sigma * x2)
-        r2 = (m.gyro_rad_s - dphi_m) * gyro_to_rate - (x1 + c_psi * x3 + x4)
+        rate_deflection = (m.gyro_rad_s - dphi_m) * gyro_to_rate
+        estimator = self._strain_gain
+        gain = 1.0 if estimator is None else estimator.gain
+        r1 = strain_deflection / gain - (x0 + c_sigma * x2)
+        r2 = rate_deflection - (x1 + c_psi * x3 + x4)
         x0 += m00 * r1 + m01 * r2
         x1 += m10 * r1 + m11 * r2
         x2 += m20 * r1 + m21 * r2
         x3 += m30 * r1 + m31 * r2
         x4 += m40 * r1 + m41 * r2
+        if estimator is not None:  # raw sensors: the band-pass keeps mode 0
+            f1_rad = math.acos(0.5 * (ad22 + ad33) / math.sqrt(ad22 * ad33 - ad23 * ad32)) / self._ts
+            estimator.tune(1.0 / (2.0 * math.pi * math.sqrt(inv_w0_sq)), f1_rad / (2.0 * math.pi))
+            estimator.update(strain_deflection,
+                             m.gyro_rad_s * gyro_to_rate, m.angle_rad * gyro_to_rate)
+
+        if self.config.adapt_schedule:  # the stiffness factor g: w0^2 and 1/kappa0 scale with it
+            inv_w0_sq /= gain
+            kappa0 /= gain
 
         # laws and limits
         ka_measured = self.schedule.ka_at(m.angle_rad)
@@ -212,5 +236,6 @@ class DesignController:
         return ControlOutput(
             u=u, z_ref=z, nu=nu, v0_hat=x0, v1_hat=x2, offset_hat=x4, u_ff=u_ff, u_fb=u_fb,
             strain_deflection=strain_deflection, reference_at_rest=reference.at_rest, state=state,
+            strain_gain=gain,
         )
 

@@ -1,0 +1,76 @@
+"""The on-line strain-gain study (docs/controller.md section 5, "On-line adaptation (study)").
+
+Runs ``campaigns/acceptance.toml``'s runs with ``controller = "design"`` through
+``tools.campaign.evaluate`` (the figures and bounds of ``ladder run``), with the committed design
+controller (``off``) and with the adaptation options of ``ControllerConfig`` (:data:`VARIANTS`), for ``--replicas`` seeds a run
+(the seed from the run's key and its replica number), and prints one line a run and the failures.
+
+    PYTHONPATH=. python docs/studies/online_adaptation.py [--min-length 40] [--replicas 1] [--workers 2]
+        [--variants off,strain,schedule]
+"""
+from __future__ import annotations
+
+import argparse
+import functools
+import math
+import multiprocessing
+from pathlib import Path
+
+FIGURES = ("move.peak_ratio.full", "move.residual_ratio.full", "move.residual_m.full", "push.settle_periods",
+           "observer.improvement.mimo")
+
+
+#: the variants: name -> ControllerConfig's adaptation options
+VARIANTS = {"off": {}, "strain": {"adapt_strain_gain": True},
+            "schedule": {"adapt_strain_gain": True, "adapt_schedule": True}}
+
+
+def _evaluate(item: tuple[str, object]) -> dict:
+    adapt, run = item
+    import tools.core.loop as loop
+    from firmware_ref.design.controller import ControllerConfig
+    from tools.campaign.evaluate import evaluate
+
+    loop.ControllerConfig = functools.partial(ControllerConfig, **VARIANTS[adapt])  # type: ignore[misc]
+    row = evaluate(run)  # type: ignore[arg-type]
+    row["adapt"] = adapt
+    return row
+
+
+def _print(row: dict) -> None:
+    values = " ".join("nan" if math.isnan(row[f]) else f"{row[f]:.4g}" for f in FIGURES)
+    print(f"{row['adapt']} {row['length_m']} {row['payload_kg']:.0f} {row['stiffness_factor']} "
+          f"{row['lever'][6:11]} {row['replica']} {values} {'PASS' if row['pass'] else 'FAIL'}", flush=True)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--min-length", type=float, default=40.0)
+    parser.add_argument("--replicas", type=int, default=1)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--variants", default="off,strain,schedule")
+    args = parser.parse_args()
+    from tools.campaign.runs import Run
+    from tools.campaign.spec import load_spec
+
+    campaign = load_spec(Path(__file__).resolve().parents[2] / "campaigns" / "acceptance.toml")
+    runs = [Run.of(run.index * args.replicas + replica, {**run.inputs, "controller": "design", "replica": replica})
+            for run in campaign.runs if float(run.inputs["length_m"]) >= args.min_length
+            for replica in range(args.replicas)]
+    items = [(adapt, run) for adapt in args.variants.split(",") for run in runs]
+    with multiprocessing.Pool(args.workers) as pool:
+        rows = []
+        print("adapt L payload k lever replica " + " ".join(FIGURES) + " pass", flush=True)
+        for row in pool.imap(_evaluate, items, chunksize=1):
+            rows.append(row)
+            _print(row)
+    for adapt in args.variants.split(","):
+        mine = [row for row in rows if row["adapt"] == adapt]
+        failing = [f"{row['length_m']}m/{row['payload_kg']:.0f}/{row['stiffness_factor']}/{row['lever'][6:11]}/"
+                   f"{row['replica']}:" + ",".join(k[5:] for k, v in row.items() if k.startswith("pass.") and v is False)
+                   for row in mine if not row["pass"]]
+        print(f"adapt={adapt}: {len(mine) - len(failing)} pass / {len(failing)} fail: {' '.join(failing)}")
+
+
+if __name__ == "__main__":
+    main()
