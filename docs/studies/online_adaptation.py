@@ -27,11 +27,16 @@ VARIANTS = {"off": {}, "strain": {"adapt_strain_gain": True},
 
 def _evaluate(item: tuple[str, object]) -> dict:
     adapt, run = item
-    import tools.core.loop as loop
+    import tools.core.scenario as scenario
     from firmware_ref.design.controller import ControllerConfig
-    from tools.campaign.evaluate import evaluate
+    from tools.campaign.evaluate import evaluate, scenario_of
 
-    loop.ControllerConfig = functools.partial(ControllerConfig, **VARIANTS[adapt])  # type: ignore[misc]
+    # the one place the loops make their ControllerConfig (tools.core.scenario.controller_config);
+    # checked, since patching a name the loops no longer use would run the committed controller
+    scenario.ControllerConfig = functools.partial(ControllerConfig, **VARIANTS[adapt])  # type: ignore[misc]
+    config = scenario.controller_config(scenario_of(run))  # type: ignore[arg-type]
+    if config.adapt_strain_gain != VARIANTS[adapt].get("adapt_strain_gain", False):
+        raise RuntimeError("the ControllerConfig patch did not reach the loops: update _evaluate")
     row = evaluate(run)  # type: ignore[arg-type]
     row["adapt"] = adapt
     return row

@@ -30,7 +30,7 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from firmware_ref.design.adaptation import StrainGainEstimator
+from firmware_ref.design.adaptation import StrainGainEstimator, stiffened
 from firmware_ref.design.flatness import feedforward_rate, reference_base_angle
 from firmware_ref.design.choices import MODES, OBSERVER_VARIANTS, Mode, ObserverVariant
 from firmware_ref.design.modes import ModeLogic, ModeName
@@ -64,7 +64,8 @@ class ControllerConfig:
     state_machine: gate the lever and the valve by the firmware's mode logic (modes.py);
     adapt_strain_gain: divide the strain gauge by its on-line sensitivity estimate g
     (adaptation.py, a design study, off by default); adapt_schedule: with it, take g for the
-    stiffness factor and scale 1/w0^2 and kappa0 by 1/g (feedforward and feedback)."""
+    stiffness factor: scale 1/w0^2 and kappa0 by 1/g (feedforward and feedback) and the observer's
+    modes to w^2 g (adaptation.stiffened)."""
 
     mode: Mode = "full"
     observer: ObserverVariant = "mimo"
@@ -133,6 +134,7 @@ class DesignController:
         self._reset_reference = False
         self._u = 0.0
         self._strain_gain = StrainGainEstimator(sched.ts_s) if config.adapt_strain_gain else None
+        self._overtone = (0.0, 0.0)  # mode 1 driven by the actuator model's acceleration, uncorrected (m, m/s)
 
     def step(self, measurements: Measurements) -> ControlOutput:
         """One control cycle: sensors sampled at t_k -> valve command u_k."""
@@ -186,12 +188,15 @@ class DesignController:
         if estimator is not None:  # raw sensors: the band-pass keeps mode 0
             f1_rad = math.acos(0.5 * (ad22 + ad33) / math.sqrt(ad22 * ad33 - ad23 * ad32)) / self._ts
             estimator.tune(1.0 / (2.0 * math.pi * math.sqrt(inv_w0_sq)), f1_rad / (2.0 * math.pi))
-            estimator.update(strain_deflection,
-                             m.gyro_rad_s * gyro_to_rate, m.angle_rad * gyro_to_rate)
+            v1_model, dv1_model = self._overtone  # its part at f0: forced, not resonant, weighed -2 / +4
+            estimator.update(strain_deflection - c_sigma * v1_model,
+                             m.gyro_rad_s * gyro_to_rate - c_psi * dv1_model, m.angle_rad * gyro_to_rate)
 
         if self.config.adapt_schedule:  # the stiffness factor g: w0^2 and 1/kappa0 scale with it
             inv_w0_sq /= gain
             kappa0 /= gain
+            ad00, ad10 = stiffened(ad00, ad10, gain)  # the observer's modes at w^2 g
+            ad22, ad32 = stiffened(ad22, ad32, gain)
 
         # laws and limits
         ka_measured = self.schedule.ka_at(m.angle_rad)
@@ -226,6 +231,10 @@ class DesignController:
         self._phi_m = phi_m + self._coupling * dphi_m + (self._ts - self._coupling) * rate_command
         accel = (dphi_next - dphi_m) / self._ts
         self._dphi_m = dphi_next
+        if estimator is not None:
+            v1_model, dv1_model = self._overtone
+            self._overtone = (ad22 * v1_model + ad23 * dv1_model + bd2 * accel,
+                              ad32 * v1_model + ad33 * dv1_model + bd3 * accel)
         self._x = [
             ad00 * x0 + ad01 * x1 + bd0 * accel,
             ad10 * x0 + ad11 * x1 + bd1 * accel,

@@ -3,20 +3,24 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
+from scipy.linalg import expm
 
-from firmware_ref.design.adaptation import GAIN_RANGE, StrainGainEstimator
+from firmware_ref.design.adaptation import GAIN_RANGE, RESET_F0, StrainGainEstimator, stiffened
 from firmware_ref.design.controller import ControllerConfig
 
 TS = 0.01
 F0, F1 = 0.5, 3.0
 
 
-def _converged_gain(sensitivity: float, overtone_m: float = 0.0, seconds: float = 30.0) -> float:
+def _converged_gain(sensitivity: float, overtone_m: float = 0.0, seconds: float = 30.0,
+                    estimator: StrainGainEstimator | None = None) -> float:
     """Sway at F0 (0.05 m), an overtone at F1 weighed -2 by the strain gauge and 4 by the gyro, the
     ladder turning at 0.01 rad/s plus an offset of the gyro; returns the estimate at the end."""
-    estimator = StrainGainEstimator(TS)
-    estimator.tune(F0, F1)
+    if estimator is None:
+        estimator = StrainGainEstimator(TS)
+        estimator.tune(F0, F1)
     w0, w1 = 2 * math.pi * F0, 2 * math.pi * F1
     for k in range(int(seconds / TS)):
         t = k * TS
@@ -37,6 +41,39 @@ def test_an_overtone_biases_it_little() -> None:
     assert _converged_gain(1.1, overtone_m=0.005) == pytest.approx(1.1, rel=1e-2)
 
 
+def _gain_after_onset(sway_m: float, seconds: float, sensitivity: float = 0.9) -> float:
+    """A sway at F0 growing from rest to sway_m over 1 s, the ladder at rest; the estimate after ``seconds``."""
+    estimator = StrainGainEstimator(TS)
+    estimator.tune(F0, F1)
+    w0 = 2 * math.pi * F0
+    for k in range(int(seconds / TS)):
+        t = k * TS
+        ramp, slope = min(1.0, t), (1.0 if t < 1.0 else 0.0)
+        v0 = sway_m * ramp * math.sin(w0 * t)
+        dv0 = sway_m * (slope * math.sin(w0 * t) + ramp * w0 * math.cos(w0 * t))
+        estimator.update(sensitivity * v0, dv0, 0.0)
+    return estimator.gain
+
+
+def test_the_prior_holds_a_weak_sway_near_one_and_yields_to_a_strong_one() -> None:
+    """The same 4 s of onset at 0.9: 6 mm of sway moves the estimate less than 50 mm (the prior's
+    weight is fixed, the sums grow with the square of the sway); 50 mm is within 1 % of 0.9."""
+    weak, strong = _gain_after_onset(0.006, 4.0), _gain_after_onset(0.05, 4.0)
+    assert 0.9 < strong < weak < 1.0
+    assert strong == pytest.approx(0.9, rel=1e-2)
+
+
+def test_a_new_length_resets_it_to_one_a_small_change_does_not() -> None:
+    estimator = StrainGainEstimator(TS)
+    estimator.tune(F0, F1)
+    assert _converged_gain(0.9, estimator=estimator) == pytest.approx(0.9, rel=2e-3)
+    estimator.tune(F0 * (1.0 + 0.5 * RESET_F0), F1)  # the length sensor's noise, a small load change
+    assert estimator.gain == pytest.approx(0.9, rel=2e-3)
+    estimator.tune(F0 * (1.0 + 2.0 * RESET_F0), F1)  # a new length
+    assert estimator.gain == 1.0
+    assert estimator.update(0.0, 0.0, 0.0) == 1.0  # its sums went too: no excitation left
+
+
 def test_it_is_one_until_there_is_sway_and_clipped_beyond() -> None:
     assert StrainGainEstimator(TS).gain == 1.0
     assert _converged_gain(2.0) == GAIN_RANGE[1]
@@ -45,3 +82,26 @@ def test_it_is_one_until_there_is_sway_and_clipped_beyond() -> None:
 def test_the_schedule_adaptation_needs_the_strain_gain() -> None:
     with pytest.raises(ValueError, match="adapt_strain_gain"):
         ControllerConfig(adapt_schedule=True)
+
+
+def _zoh_block(freq_hz: float, damping: float) -> np.ndarray:
+    omega = 2 * math.pi * freq_hz
+    return expm(np.array([[0.0, 1.0], [-omega * omega, -2.0 * damping * omega]]) * TS)
+
+
+def _frequency_hz(block: np.ndarray) -> float:
+    return float(abs(np.angle(np.linalg.eigvals(block)[0]))) / (2 * math.pi * TS)
+
+
+@pytest.mark.parametrize("freq_hz, damping, tolerance", [(0.5, 0.02, 1e-3), (3.0, 0.08, 1e-2), (10.0, 0.08, 5e-2)])
+@pytest.mark.parametrize("gain", [0.9, 1.1])
+def test_a_stiffened_block_moves_the_frequency_by_the_square_root(freq_hz: float, damping: float, tolerance: float,
+                                                                   gain: float) -> None:
+    """Against the exact ZOH block at sqrt(gain) f: the frequency within ``tolerance`` of its shift
+    (f0 at 53.2 m, f1 at 40 m, the overtone clamp's 10 Hz)."""
+    block = _zoh_block(freq_hz, damping)
+    exact = _frequency_hz(_zoh_block(freq_hz * math.sqrt(gain), damping))
+    approximate = block.copy()
+    approximate[0, 0], approximate[1, 0] = stiffened(block[0, 0], block[1, 0], gain)
+    assert abs(_frequency_hz(approximate) - exact) < tolerance * abs(exact - _frequency_hz(block))
+    assert stiffened(block[0, 0], block[1, 0], 1.0) == (block[0, 0], block[1, 0])
