@@ -1,24 +1,29 @@
-"""On-line estimate of the strain gauge's sensitivity (a design study, issue 15; docs/controller.md
-section 5, "On-line adaptation (study)").
+"""On-line estimate of the strain gauge's sensitivity, and the schedule scaled by it (issue 15;
+docs/controller.md section 5, "On-line adaptation").
 
 A stiffness factor k moves the strain gauge's sensitivity by k (base moment per tip deflection) and
 leaves the gyro's alone, so the strain gauge's mode-0 content, differentiated, over the gyro's
-(both in deflection units: m and m/s) is k. Both signals, with the overtone's forced part taken out
-by the caller (``c_sigma v1`` of the strain, ``c_psi dv1`` of the gyro, v1 from the mode-1 model
-driven by the actuator model's acceleration without correction: not the observer's estimate, which
-depends on the gain), go through the same filter around the model's f0 (a notch at the model's f1,
-a Butterworth high-pass, 2nd order, whose double zero at DC also removes the gyro's offset, and a
-4th-order low-pass; bilinear with prewarping). The strain's is differentiated
-(backward difference over Ts), the gyro's averaged over the same two samples (both at t - Ts/2),
-less the encoder angle's difference (the ladder's own rate: the actuator model's rate is 30 % of
-the sway's rate off in that band, measured at 40 m).
-The gain is their least-squares ratio with an exponential forgetting of FORGETTING_S, regularized
-towards 1 by a prior of PRIOR_S seconds of the minimum excitation (``(sum(ab) + w) / (sum(bb) + w)``,
-w = MIN_RATE_RMS_M_S^2 PRIOR_S / Ts: the first seconds of a sway, whose band-passed ratio was
-measured 0.75-0.96 on the nominal plant at 40 m, move it little; a sway of 0.1 m/s RMS in the band
-sums to 120 w, biased by under 1 % of its distance to 1); it is 1 until the gyro's
-band-passed RMS reaches MIN_RATE_RMS_M_S, and clipped to GAIN_RANGE. A change of the model's f0 by
-more than RESET_F0 (a new length or load) resets it to 1 and its sums to 0.
+(both in deflection units: m/s) is k. Per cycle, on the raw sensors converted by the tables:
+
+- a = the backward difference over Ts of ``strain - c_sigma v1`` (m/s), b = the mean of the last two
+  ``gyro * gyro_to_rate - c_psi dv1`` (m/s) less the encoder angle's backward difference over Ts in
+  the same units (the ladder's own rate) and less the first cycle's gyro (its offset's start): both
+  at t - Ts/2, and both less the overtone's forced part (v1, dv1 from the mode-1 model driven by the
+  actuator model's acceleration, without correction: the observer's estimate would depend on g);
+- each through the same filter around the model's f0: a notch at the model's f1 (quality
+  NOTCH_Q), a Butterworth high-pass at BAND[0] f0 (2nd order) and two Butterworth low-pass sections
+  at BAND[1] f0 (4th order); bilinear with prewarping, coefficients per schedule node
+  (:func:`band_coefficients`, interpolated like the other coefficients);
+- g = (sum(a b) + w) / (sum(b b) + w), the sums with an exponential forgetting of FORGETTING_S, w
+  a prior towards g = 1 worth PRIOR_S seconds of the minimum excitation (MIN_RATE_RMS_M_S^2 PRIOR_S
+  / Ts); g stays 1 until sum(b b) reaches MIN_RATE_RMS_M_S^2 / (1 - forgetting factor) (the
+  band-passed rate's RMS over the forgetting time), and is clipped to GAIN_RANGE;
+- a scheduled 1/w0^2 more than RESET_INV_W0_SQ off the one of the last reset (a new length or
+  load) resets g to 1 and the sums to 0; the filters keep their state.
+
+The controller divides the strain gauge by g and takes g for the stiffness factor: 1/w0^2 and
+kappa0 times 1/g, the observer's two modes at w^2 g (:func:`stiffened`). The fixed-point cycle
+(``firmware_ref/fixed/cycle.py``) computes the same in integers.
 """
 from __future__ import annotations
 
@@ -32,12 +37,56 @@ NOTCH_Q = 1.0
 FORGETTING_S = 3.0
 #: weight of the prior g = 1, in seconds of the minimum excitation MIN_RATE_RMS_M_S (s)
 PRIOR_S = 10.0
-#: relative change of the model's f0 that resets the estimate (a new length or load)
-RESET_F0 = 0.02
-#: the gain stays 1 until the band-passed gyro (deflection rate) has this RMS over the forgetting time (m/s)
+#: relative change of the scheduled 1/w0^2 that resets the estimate (a new length or load: 2 % of f0)
+RESET_INV_W0_SQ = 0.04
+#: the gain stays 1 until the band-passed rate has this RMS over the forgetting time (m/s)
 MIN_RATE_RMS_M_S = 0.005
 #: the estimate's clip (strain sensitivity over the model's)
 GAIN_RANGE = (0.8, 1.25)
+
+#: the filter sections in chain order, and the coefficients of each (b2 = b0 for all three)
+SECTIONS = ("notch", "high", "low")
+SECTION_COEFFICIENTS = ("b0", "b1", "p1", "p2")
+#: the schedule's names of the band filter's coefficients (schedule.SHARED_COEFFICIENTS)
+BAND_COEFFICIENTS = tuple(f"band_{section}_{name}" for section in SECTIONS for name in SECTION_COEFFICIENTS)
+#: the chain: the notch, the high-pass and the low-pass twice (indices into SECTIONS)
+CHAIN = (0, 1, 2, 2)
+
+
+def forgetting_factor(ts_s: float) -> float:
+    """exp(-Ts / FORGETTING_S): the sums' weight per cycle."""
+    return math.exp(-ts_s / FORGETTING_S)
+
+
+def prior_weight(ts_s: float) -> float:
+    """w = MIN_RATE_RMS_M_S^2 PRIOR_S / Ts ((m/s)^2): the prior's weight in both sums."""
+    return MIN_RATE_RMS_M_S ** 2 * PRIOR_S / ts_s
+
+
+def excitation_threshold(ts_s: float) -> float:
+    """The sum(b b) ((m/s)^2) from which g leaves 1."""
+    return MIN_RATE_RMS_M_S ** 2 / (1.0 - forgetting_factor(ts_s))
+
+
+def band_coefficients(w0_rad_s: float, w1_rad_s: float, ts_s: float) -> dict[str, float]:
+    """The band filter's sections at one schedule node: {BAND_COEFFICIENTS name: value}. Each
+    section y = b0 x + s1, s1' = b1 x + p1 y + s2, s2' = b0 x + p2 y (p1 = -a1, p2 = -a2);
+    w0, w1: the model's mode frequencies (rad/s; w1 the observer's, clamped), ts_s: Ts (s)."""
+    values: dict[str, float] = {}
+    w = w1_rad_s * ts_s
+    alpha = math.sin(w) / (2.0 * NOTCH_Q)
+    norm = 1.0 / (1.0 + alpha)
+    sections = {"notch": (norm, -2.0 * math.cos(w) * norm, 2.0 * math.cos(w) * norm, -(1.0 - alpha) * norm)}
+    for section, corner, high in (("high", BAND[0], True), ("low", BAND[1], False)):
+        k = math.tan(0.5 * corner * w0_rad_s * ts_s)
+        norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
+        b0 = norm if high else k * k * norm
+        sections[section] = (b0, -2.0 * b0 if high else 2.0 * b0, -2.0 * (k * k - 1.0) * norm,
+                             -(1.0 - math.sqrt(2.0) * k + k * k) * norm)
+    for section in SECTIONS:
+        values.update({f"band_{section}_{name}": value
+                       for name, value in zip(SECTION_COEFFICIENTS, sections[section])})
+    return values
 
 
 def stiffened(ad_00: float, ad_10: float, gain: float) -> tuple[float, float]:
@@ -48,95 +97,56 @@ def stiffened(ad_00: float, ad_10: float, gain: float) -> tuple[float, float]:
     return 1.0 - gain * (1.0 - ad_00), gain * ad_10
 
 
-class _Biquad:
-    """One 2nd-order section, direct form II transposed; ``design`` keeps the state."""
-
-    def __init__(self) -> None:
-        self._b = self._a = (0.0, 0.0, 0.0)
-        self._s1 = self._s2 = 0.0
-
-    def design(self, corner_hz: float, ts_s: float, high: bool) -> None:
-        """Butterworth (Q = 1/sqrt(2)) low- or high-pass at corner_hz (Hz), sample time ts_s (s)."""
-        k = math.tan(math.pi * corner_hz * ts_s)
-        norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
-        b0 = norm if high else k * k * norm
-        self._b = (b0, -2.0 * b0 if high else 2.0 * b0, b0)
-        self._a = (1.0, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm)
-
-    def design_notch(self, centre_hz: float, ts_s: float) -> None:
-        """Notch at centre_hz (Hz), quality NOTCH_Q, sample time ts_s (s)."""
-        w = 2.0 * math.pi * centre_hz * ts_s
-        alpha = math.sin(w) / (2.0 * NOTCH_Q)
-        norm = 1.0 / (1.0 + alpha)
-        self._b = (norm, -2.0 * math.cos(w) * norm, norm)
-        self._a = (1.0, -2.0 * math.cos(w) * norm, (1.0 - alpha) * norm)
-
-    def step(self, x: float) -> float:
-        b0, b1, b2 = self._b
-        _, a1, a2 = self._a
-        y = b0 * x + self._s1
-        self._s1 = b1 * x - a1 * y + self._s2
-        self._s2 = b2 * x - a2 * y
-        return y
-
-
 class StrainGainEstimator:
     """The strain gauge's sensitivity relative to the tables' (dimensionless), once per cycle."""
 
     def __init__(self, ts_s: float) -> None:
         self._ts = ts_s
-        self._forget = math.exp(-ts_s / FORGETTING_S)
-        self._strain = (_Biquad(), _Biquad(), _Biquad(), _Biquad())
-        self._rate = (_Biquad(), _Biquad(), _Biquad(), _Biquad())
-        self._angle = (_Biquad(), _Biquad(), _Biquad(), _Biquad())
-        self._tuned: tuple[float, float] | None = None
-        self._f0_at_reset = 0.0
-        self._last_strain = self._last_rate = self._last_angle = 0.0
-        self._first: tuple[float, float, float] | None = None
+        self._forget = forgetting_factor(ts_s)
+        self._prior = prior_weight(ts_s)
+        self._threshold = excitation_threshold(ts_s)
+        self._a_states = [0.0] * (2 * len(CHAIN))
+        self._b_states = [0.0] * (2 * len(CHAIN))
+        self._inv_w0_sq_at_reset = 0.0
+        self._primed = False
+        self._strain = self._gyro = self._gyro_first = self._angle = 0.0
         self._sab = self._sbb = 0.0
-        self._prior = MIN_RATE_RMS_M_S ** 2 * PRIOR_S / ts_s
         self.gain = 1.0
 
-    def tune(self, f0_hz: float, f1_hz: float) -> None:
-        """Band-pass around the model's f0 (Hz), notch at its f1 (Hz); the filters keep their state.
-        An f0 more than RESET_F0 off the one of the last reset (or the first) resets the gain to 1."""
-        if (f0_hz, f1_hz) == self._tuned:
-            return
-        self._tuned = (f0_hz, f1_hz)
-        if abs(f0_hz - self._f0_at_reset) > RESET_F0 * f0_hz:
-            self._f0_at_reset = f0_hz
+    def update(self, strain_m: float, gyro_m_s: float, angle_m: float, inv_w0_sq: float,
+               band: list[float]) -> float:
+        """strain_m: the strain gauge by the tables less c_sigma v1 (m); gyro_m_s: the gyro in
+        deflection units less c_psi dv1 (m/s, the ladder's rate not taken out); angle_m: the encoder
+        angle in the same units (m); inv_w0_sq: the scheduled 1/w0^2 (s^2); band: the scheduled
+        BAND_COEFFICIENTS. Returns the new gain. The first call only takes the samples."""
+        if abs(inv_w0_sq - self._inv_w0_sq_at_reset) > RESET_INV_W0_SQ * self._inv_w0_sq_at_reset:
+            self._inv_w0_sq_at_reset = inv_w0_sq
             self._sab = self._sbb = 0.0
             self.gain = 1.0
-        for notch, high_pass, *low_passes in (self._strain, self._rate, self._angle):
-            notch.design_notch(f1_hz, self._ts)
-            high_pass.design(BAND[0] * f0_hz, self._ts, True)
-            for low_pass in low_passes:
-                low_pass.design(BAND[1] * f0_hz, self._ts, False)
-
-    def update(self, strain_m: float, gyro_m_s: float, angle_m: float) -> float:
-        """strain_m: the strain gauge's mode-0 deflection by the tables (m); gyro_m_s: the gyro's
-        mode-0 rate in deflection units (m/s, the ladder's rate not taken out); angle_m: the encoder
-        angle in the same units (m; its difference is the ladder's rate, without the actuator model's
-        error). Returns the new gain. The first cycle's values are the filters' rest (no start-up
-        transient of the static deflection or the angle)."""
-        if self._first is None:
-            self._first = (strain_m, gyro_m_s, angle_m)
-        strain0, gyro0, angle0 = self._first
-        strain = self._filtered(self._strain, strain_m - strain0)
-        rate = self._filtered(self._rate, gyro_m_s - gyro0)
-        angle = self._filtered(self._angle, angle_m - angle0)
-        a = (strain - self._last_strain) / self._ts
-        b = 0.5 * (rate + self._last_rate) - (angle - self._last_angle) / self._ts
-        self._last_strain, self._last_rate, self._last_angle = strain, rate, angle
+        if not self._primed:
+            self._primed = True
+            self._strain, self._gyro, self._gyro_first, self._angle = strain_m, gyro_m_s, gyro_m_s, angle_m
+            return self.gain
+        a_in = (strain_m - self._strain) / self._ts
+        b_in = 0.5 * (gyro_m_s + self._gyro) - (angle_m - self._angle) / self._ts - self._gyro_first
+        self._strain, self._gyro, self._angle = strain_m, gyro_m_s, angle_m
+        a = _filtered(self._a_states, band, a_in)
+        b = _filtered(self._b_states, band, b_in)
         self._sab = self._forget * self._sab + a * b
         self._sbb = self._forget * self._sbb + b * b
-        if self._sbb * (1.0 - self._forget) >= MIN_RATE_RMS_M_S ** 2:
+        if self._sbb >= self._threshold:
             ratio = (self._sab + self._prior) / (self._sbb + self._prior)
             self.gain = max(GAIN_RANGE[0], min(GAIN_RANGE[1], ratio))
         return self.gain
 
-    @staticmethod
-    def _filtered(sections: tuple[_Biquad, ...], x: float) -> float:
-        for section in sections:
-            x = section.step(x)
-        return x
+
+def _filtered(states: list[float], band: list[float], x: float) -> float:
+    """x through the CHAIN's sections (direct form II transposed; ``states`` two a section)."""
+    for index, section in enumerate(CHAIN):
+        b0, b1, p1, p2 = band[4 * section:4 * section + 4]
+        s1, s2 = states[2 * index], states[2 * index + 1]
+        y = b0 * x + s1
+        states[2 * index] = b1 * x + p1 * y + s2
+        states[2 * index + 1] = b0 * x + p2 * y
+        x = y
+    return x

@@ -62,17 +62,16 @@ class ControllerConfig:
     """mode: off | feedforward | full; observer: mimo | paper; fixed_k3 (1/s^2):
     replaces the scheduled feedback gain (for studies), None = scheduled;
     state_machine: gate the lever and the valve by the firmware's mode logic (modes.py);
-    adapt_strain_gain: divide the strain gauge by its on-line sensitivity estimate g
-    (adaptation.py, a design study, off by default); adapt_schedule: with it, take g for the
-    stiffness factor: scale 1/w0^2 and kappa0 by 1/g (feedforward and feedback) and the observer's
-    modes to w^2 g (adaptation.stiffened)."""
+    adaptation: estimate the strain gauge's sensitivity g on line (adaptation.py), divide the
+    strain gauge by it and take it for the stiffness factor: 1/w0^2 and kappa0 times 1/g
+    (feedforward and feedback), the observer's modes at w^2 g (adaptation.stiffened), as the
+    fixed-point cycle does; False: the tables' values as they are (for studies)."""
 
     mode: Mode = "full"
     observer: ObserverVariant = "mimo"
     fixed_k3: float | None = None
     state_machine: bool = False
-    adapt_strain_gain: bool = False
-    adapt_schedule: bool = False
+    adaptation: bool = True
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
@@ -81,8 +80,6 @@ class ControllerConfig:
             raise ValueError(f"observer {self.observer!r} is unknown: use one of {', '.join(OBSERVER_VARIANTS)}")
         if self.fixed_k3 is not None and not (math.isfinite(self.fixed_k3) and self.fixed_k3 > 0.0):
             raise ValueError(f"fixed_k3 = {self.fixed_k3!r} must be a finite gain > 0 (1/s^2), or None")
-        if self.adapt_schedule and not self.adapt_strain_gain:
-            raise ValueError("adapt_schedule scales the schedule by the strain gain estimate: set adapt_strain_gain too")
 
 
 class ControlOutput(NamedTuple):
@@ -91,9 +88,9 @@ class ControlOutput(NamedTuple):
     them); z_ref (rad, rad/s, rad/s^2, rad/s^3), nu (rad/s^4); observer estimates
     v0_hat, v1_hat (m) and offset_hat (m/s); strain_deflection: the strain gauge
     converted to deflection by the tables (m; the observer's first input, divided by
-    strain_gain with ``adapt_strain_gain``); reference_at_rest; state:
-    the cycle's mode with ``state_machine`` (INIT, STANDBY, ACTIVE), else None;
-    strain_gain: the on-line sensitivity estimate (1.0 without ``adapt_strain_gain``)."""
+    strain_gain); reference_at_rest; state: the cycle's mode with ``state_machine``
+    (INIT, STANDBY, ACTIVE), else None; strain_gain: the on-line sensitivity estimate g used
+    in this cycle (1.0 without ``adaptation``)."""
 
     u: float
     z_ref: tuple[float, float, float, float]
@@ -133,7 +130,7 @@ class DesignController:
         self._modes = ModeLogic() if config.state_machine else None
         self._reset_reference = False
         self._u = 0.0
-        self._strain_gain = StrainGainEstimator(sched.ts_s) if config.adapt_strain_gain else None
+        self._strain_gain = StrainGainEstimator(sched.ts_s) if config.adaptation else None
         self._overtone = (0.0, 0.0)  # mode 1 driven by the actuator model's acceleration, uncorrected (m, m/s)
 
     def step(self, measurements: Measurements) -> ControlOutput:
@@ -146,7 +143,7 @@ class DesignController:
             self._coefficients = self.schedule.coefficients(m.length_m, m.payload_kg, self.config.observer)
             self._key = key
         (inv_w0_sq, kappa0, inv_l_eff, k3, strain_to_deflection, gyro_to_rate,
-         ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3,
+         ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3, *band,
          c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41) = self._coefficients
         if self.config.fixed_k3 is not None:
             k3 = self.config.fixed_k3
@@ -186,14 +183,10 @@ class DesignController:
         x3 += m30 * r1 + m31 * r2
         x4 += m40 * r1 + m41 * r2
         if estimator is not None:  # raw sensors: the band-pass keeps mode 0
-            f1_rad = math.acos(0.5 * (ad22 + ad33) / math.sqrt(ad22 * ad33 - ad23 * ad32)) / self._ts
-            estimator.tune(1.0 / (2.0 * math.pi * math.sqrt(inv_w0_sq)), f1_rad / (2.0 * math.pi))
             v1_model, dv1_model = self._overtone  # its part at f0: forced, not resonant, weighed -2 / +4
-            estimator.update(strain_deflection - c_sigma * v1_model,
-                             m.gyro_rad_s * gyro_to_rate - c_psi * dv1_model, m.angle_rad * gyro_to_rate)
-
-        if self.config.adapt_schedule:  # the stiffness factor g: w0^2 and 1/kappa0 scale with it
-            inv_w0_sq /= gain
+            estimator.update(strain_deflection - c_sigma * v1_model, m.gyro_rad_s * gyro_to_rate - c_psi * dv1_model,
+                             m.angle_rad * gyro_to_rate, inv_w0_sq, band)
+            inv_w0_sq /= gain  # the stiffness factor g: w0^2 and 1/kappa0 scale with it
             kappa0 /= gain
             ad00, ad10 = stiffened(ad00, ad10, gain)  # the observer's modes at w^2 g
             ad22, ad32 = stiffened(ad22, ad32, gain)

@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 from types import ModuleType
 
+from firmware_ref.design.adaptation import BAND_COEFFICIENTS, band_coefficients
 from firmware_ref.design.flatness import design_k3
 from firmware_ref.design.choices import OBSERVER_VARIANTS, ObserverVariant
 from firmware_ref.design.observer import ModalNumbers, design_discrete_observer
@@ -51,6 +52,7 @@ SHARED_COEFFICIENTS = (
     "ad00", "ad01", "ad10", "ad11",  # ZOH mode-0 block (1, s, 1/s, 1)
     "ad22", "ad23", "ad32", "ad33",  # ZOH mode-1 block
     "bd0", "bd1", "bd2", "bd3",      # ZOH input column (m, m/s per rad/s^2)
+    *BAND_COEFFICIENTS,              # the strain-gain estimate's band filter (adaptation.py; 1)
 )
 #: coefficients of one observer variant, in table order
 VARIANT_COEFFICIENTS = (
@@ -117,6 +119,7 @@ def design_node(inputs: NodeInputs, tau_s: float, strain_per_moment: float, ts_s
         "k3": design_k3(w0, tau_s),
         "strain_to_deflection": 1.0 / (strain_per_moment * inputs.sigma[0]),
         "gyro_to_rate": 1.0 / inputs.psi[0],
+        **band_coefficients(w0, numbers.omega[1], ts_s),
     }
     for variant in OBSERVER_VARIANTS:
         observer = design_discrete_observer(numbers, variant, ts_s)

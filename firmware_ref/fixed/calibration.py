@@ -86,6 +86,12 @@ class Calibration:
     limit_numerator: int
     off_rate_per_step: int
     off_ramp: int
+    cycles_per_s: int
+    adapt_forgetting: int
+    adapt_prior: int
+    adapt_threshold: int
+    strain_gain_min: int
+    strain_gain_max: int
     # derived in from_tables: the grid's last breakpoints (raw), the angle axis in Q8 mdeg,
     # idle commands until the reference is exactly at rest, negated limits
     length_last: int
@@ -114,6 +120,7 @@ class Calibration:
         (lever_full,) = _ints(tables, "LEVER_FULL", 1)
         constants: dict[str, Any] = {entry.name: _constant(tables, entry) for entry in CONSTANTS}
         window_lo, window_hi = constants.pop("angle_window")
+        strain_gain_min, strain_gain_max = constants.pop("strain_gain_range")
         _check(source, len(constants["ka"]) == len(constants["cruise"]) == angle_points,  # interp_table: axis = table
                "KA and CRUISE must have one entry per ANGLE_AXIS point")
         nodes: Nodes = _value(tables, "NODES")
@@ -133,7 +140,8 @@ class Calibration:
             source=source, nodes=nodes, length_origin=length_origin, length_shift=length_shift,
             length_points=length_points, load_origin=load_origin, load_shift=load_shift, load_points=load_points,
             angle_origin=angle_origin, angle_shift=angle_shift, angle_points=angle_points,
-            n1=n1, n2=n2, n3=n3, lever_full=lever_full, window_lo=window_lo, window_hi=window_hi, **constants,
+            n1=n1, n2=n2, n3=n3, lever_full=lever_full, window_lo=window_lo, window_hi=window_hi,
+            strain_gain_min=strain_gain_min, strain_gain_max=strain_gain_max, **constants,
             length_last=length_origin + ((length_points - 1) << length_shift),
             load_last=load_origin + ((load_points - 1) << load_shift),
             angle_origin_q8=angle_origin << ANGLE_Q, angle_shift_q8=angle_shift + ANGLE_Q,

@@ -32,13 +32,15 @@ from typing import Final
 
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.calibration import Calibration
-from firmware_ref.fixed.ops import (INT32_MAX, INT32_MIN, SatCounter, add_sat, clamp, div_trunc, dot2_requant,
+from firmware_ref.fixed.ops import (INT32_MAX, INT32_MIN, SatCounter, abs_sat, add_sat, clamp, div_trunc, dot2_requant,
                                     dot3_requant, interp2, interp_table, locate_breakpoint, mac, mac2, mac3,
                                     mul_requant, neg_sat, requant, sat, shr_floor, shr_round, sub_sat)
-from firmware_ref.fixed.qformats import (ACCEL_Q, ANGLE_Q, COEFFICIENTS, COMMAND_Q, DEFLECTION_Q, INPUTS,
-                                         NODE_COEFFICIENTS, OUTPUTS, RATE_Q, RING_SIZE, VALVE_Q, fraction)
-from firmware_ref.fixed.state import (LAW_FEEDFORWARD, LAW_FULL, LAW_OFF, OBSERVER_MIMO, OBSERVER_PAPER, Inputs,
-                                      Outputs, State, initial_state, make_inputs, state_values)
+from firmware_ref.fixed.qformats import (ACCEL_Q, ANGLE_Q, BAND_Q, COEFFICIENTS, COMMAND_Q, DEFLECTION_Q, INPUTS,
+                                         NODE_COEFFICIENTS, OUTPUTS, RATE_Q, RING_SIZE, STRAIN_GAIN_Q, SUM_Q, VALVE_Q,
+                                         fraction)
+from firmware_ref.fixed.state import (BAND_STATES, LAW_FEEDFORWARD, LAW_FULL, LAW_OFF, OBSERVER_MIMO, OBSERVER_PAPER,
+                                      STRAIN_GAIN_ONE, Inputs, Outputs, State, initial_state, make_inputs,
+                                      state_values)
 
 __all__ = ["LAW_OFF", "LAW_FEEDFORWARD", "LAW_FULL", "OBSERVER_MIMO", "OBSERVER_PAPER", "State", "Inputs",
            "Outputs", "initial_state", "make_inputs", "step", "state_values", "schedule_coefficients"]
@@ -52,6 +54,7 @@ def _require(condition: bool, problem: str) -> None:
 # --- shift counts from the Q-format table (the table values: the state's calibration) -------
 # (module constants: read faster per cycle than the attributes of the modules they come from)
 ACTIVE: Final = sm.ACTIVE
+FAULT: Final = sm.FAULT
 RESTART_ESTIMATORS: Final = sm.RESTART_ESTIMATORS
 STALE_CAP: Final = sm.STALE_CAP
 N_NODE: Final = len(NODE_COEFFICIENTS)
@@ -128,6 +131,22 @@ AD0_Q: Final = fraction("ad00")
 AD1_Q: Final = fraction("ad10")
 AD2_Q: Final = fraction("ad22")
 AD3_Q: Final = fraction("ad32")
+AD0_ONE: Final = 1 << AD0_Q
+AD2_ONE: Final = 1 << AD2_Q
+
+# strain-gain estimate (firmware_ref/design/adaptation.py): phases, band filter, sums
+ADAPT_RESTARTED: Final = 0
+ADAPT_HOLDING: Final = 1
+ADAPT_RUNNING: Final = 2
+I_BAND: Final = NODE_COEFFICIENTS.index("band_notch_b0")
+N_BAND: Final = 12
+BAND_CHAIN: Final = (0, 1, 2, 2)  # adaptation.CHAIN: the notch, the high-pass, the low-pass twice
+BAND_ONE: Final = 1 << BAND_Q
+GYRO_INPUT_SHIFT: Final = fraction("gyro_to_rate") - DEFLECTION_Q  # raw mdeg/s -> Q26 m/s
+PRODUCT_SHIFT: Final = 2 * DEFLECTION_Q - SUM_Q
+FORGETTING_Q: Final = fraction("adapt_forgetting")
+STRAIN_GAIN_SQ: Final = STRAIN_GAIN_ONE << STRAIN_GAIN_Q  # 1 in Q60: its quotient by g is 1/g in Q30
+RESET_FRACTION: Final = 25  # a reset when 25 |1/w0^2 - the last reset's| > the last reset's (4 %)
 
 _require(all(fraction(f"m{row}0") == fraction(f"m{row}1") for row in range(5))
          and all(fraction(a) == fraction(b) == fraction(c) + ACCEL_Q - DEFLECTION_Q
@@ -140,6 +159,11 @@ _require(all(fraction(f"m{row}0") == fraction(f"m{row}1") for row in range(5))
          and fraction("ts_minus_coupling") == fraction("coupling")
          and fraction("limit_numerator") - KA_Q == VALVE_Q and fraction("max_rate") == RATE_Q
          and fraction("cruise") == fraction("cruise_fraction")
+         and all(fraction(name) == BAND_Q for name in NODE_COEFFICIENTS[I_BAND:I_BAND + N_BAND])
+         and all(name.startswith("band_") for name in NODE_COEFFICIENTS[I_BAND:I_BAND + N_BAND])
+         and len(BAND_CHAIN) * 2 == BAND_STATES
+         and fraction("sum_ab") == fraction("sum_bb") == fraction("adapt_prior") == fraction("adapt_threshold")
+         and fraction("strain_gain") == fraction("strain_gain_range") == STRAIN_GAIN_Q
          and RING_SIZE & RING_MASK == 0,
          "the Q formats of qformats.py do not line up for the cycle's MAC chains")
 _require(Inputs._fields == tuple(entry.name for entry in INPUTS)
@@ -199,9 +223,10 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
         s.coef = schedule_coefficients(st, length, load, s.observer, c)
         s.schedule_clamped = 1 if length < c.length_origin or length > c.length_last or load > c.load_last else 0
         s.sched_length, s.sched_load = length, load
+    coef = s.coef
     (inv_w0_sq, kappa0, _inv_l_eff, _k3, strain_to_deflection, gyro_to_rate,
-     ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3,
-     c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41, fb_gain) = s.coef
+     ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3) = coef[:I_BAND]
+    (c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41, fb_gain) = coef[I_BAND + N_BAND:]
     angle_q8 = mac(0, angle, ANGLE_ONE)  # |angle| < 2^19: fits int32
     if s.pending:
         if s.pending & RESTART_ESTIMATORS:
@@ -268,11 +293,14 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
     s.jerk = add_sat(st, jerk, snap_count, 32)
     s.ref_angle = z1_ref
 
-    # 4b. observer correction (current estimator): residuals of both sensors, x += M r
+    # 4b. observer correction (current estimator): residuals of both sensors, x += M r; the strain
+    # gauge divided by the strain-gain estimate g of the previous cycle
     v0, dv0, v1, dv1, offset = s.v0, s.dv0, s.v1, s.dv1, s.offset
+    gain, inv_gain = s.strain_gain, s.inv_strain_gain
     strain_deflection = mul_requant(st, s.strain, strain_to_deflection, SD_SHIFT, 32)
     strain_prediction = dot2_requant(st, v0, C_SIGMA_ONE, c_sigma, v1, C_SIGMA_Q, 32)
-    strain_residual = sub_sat(st, strain_deflection, strain_prediction, 32)
+    strain_residual = sub_sat(st, mul_requant(st, strain_deflection, inv_gain, STRAIN_GAIN_Q, 32), strain_prediction,
+                              32)
     gyro_rate = mul_requant(st, sub_sat(st, mac(0, s.gyro, GYRO_ONE), dphi_m, 32), gyro_to_rate,
                             GYRO_RATE_SHIFT, 32)
     gyro_prediction = dot3_requant(st, dv0, C_PSI_ONE, c_psi, dv1, offset, C_PSI_ONE, C_PSI_Q, 32)
@@ -282,6 +310,20 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
     v1 = dot3_requant(st, v1, M2_ONE, m20, strain_residual, m21, gyro_residual, M2_Q, 32)
     dv1 = dot3_requant(st, dv1, M3_ONE, m30, strain_residual, m31, gyro_residual, M3_Q, 32)
     offset = dot3_requant(st, offset, M4_ONE, m40, strain_residual, m41, gyro_residual, M4_Q, 32)
+
+    # 4c. strain-gain estimate on the raw sensors (held while one of them is stale or in FAULT), and
+    # g taken for the stiffness factor: 1/w0^2 and kappa0 times 1/g, the observer's modes at w^2 g
+    if s.strain_stale or s.gyro_stale or s.angle_stale or mode == FAULT:
+        if s.adapt_phase == ADAPT_RUNNING:
+            s.adapt_phase = ADAPT_HOLDING
+    else:
+        _estimate_strain_gain(s, st, strain_deflection, c_sigma, c_psi, gyro_to_rate, inv_w0_sq)
+    inv_w0_sq = mul_requant(st, inv_w0_sq, inv_gain, STRAIN_GAIN_Q, 32)
+    kappa0 = mul_requant(st, kappa0, inv_gain, STRAIN_GAIN_Q, 32)
+    ad00 = sub_sat(st, AD0_ONE, mul_requant(st, gain, sub_sat(st, AD0_ONE, ad00, 32), STRAIN_GAIN_Q, 32), 32)
+    ad10 = mul_requant(st, ad10, gain, STRAIN_GAIN_Q, 32)
+    ad22 = sub_sat(st, AD2_ONE, mul_requant(st, gain, sub_sat(st, AD2_ONE, ad22, 32), STRAIN_GAIN_Q, 32), 32)
+    ad32 = mul_requant(st, ad32, gain, STRAIN_GAIN_Q, 32)
 
     # 5. feedforward and 6. feedback: rates at mid-cycle / on the v0 error, divided by k_A
     ka_measured = interp_table(st, c.ka, angle, c.angle_origin, c.angle_shift)
@@ -337,6 +379,9 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
     s.v1 = dot3_requant(st, ad22, v1, ad23, dv1, bd2, accel_input, AD2_Q, 32)
     s.dv1 = dot3_requant(st, ad32, v1, ad33, dv1, bd3, accel_input, AD3_Q, 32)
     s.offset = offset
+    overtone_v1, overtone_dv1 = s.overtone_v1, s.overtone_dv1  # the mode-1 model, without correction
+    s.overtone_v1 = dot3_requant(st, ad22, overtone_v1, ad23, overtone_dv1, bd2, accel_input, AD2_Q, 32)
+    s.overtone_dv1 = dot3_requant(st, ad32, overtone_v1, ad33, overtone_dv1, bd3, accel_input, AD3_Q, 32)
 
     # 8. state machine
     causes = sm.fault_causes(st, s)
@@ -358,11 +403,74 @@ def _stale_cycles(fresh: int, stale: int) -> int:
     return stale
 
 
+def _estimate_strain_gain(s: State, st: SatCounter, strain_deflection: int, c_sigma: int, c_psi: int,
+                          gyro_to_rate: int, inv_w0_sq: int) -> None:
+    """One update of the strain-gain estimate (adaptation.StrainGainEstimator.update): a reset on a
+    new 1/w0^2, the samples taken at the first update after a restart or a hold, else a and b through
+    the band filter, the sums and g = (sum(a b) + w) / (sum(b b) + w), clipped, and 1/g."""
+    c = s.calibration
+    reference = s.reset_inv_w0_sq
+    if mac(0, abs_sat(st, sub_sat(st, inv_w0_sq, reference, 32), 32), RESET_FRACTION) > reference:
+        s.reset_inv_w0_sq = inv_w0_sq
+        s.sum_ab = s.sum_bb = 0
+        s.strain_gain = s.inv_strain_gain = STRAIN_GAIN_ONE
+    strain_input = sub_sat(st, strain_deflection, mul_requant(st, c_sigma, s.overtone_v1, C_SIGMA_Q, 32), 32)
+    gyro_input = sub_sat(st, mul_requant(st, s.gyro, gyro_to_rate, GYRO_INPUT_SHIFT, 32),
+                         mul_requant(st, c_psi, s.overtone_dv1, C_PSI_Q, 32), 32)
+    angle = s.angle
+    if s.adapt_phase != ADAPT_RUNNING:
+        if s.adapt_phase == ADAPT_RESTARTED:
+            s.adapt_gyro_first = gyro_input
+        s.adapt_strain, s.adapt_gyro, s.adapt_angle = strain_input, gyro_input, angle
+        s.adapt_phase = ADAPT_RUNNING
+        return
+    a_in = sat(st, mac(0, sub_sat(st, strain_input, s.adapt_strain, 32), c.cycles_per_s), 32)
+    angle_rate = mul_requant(st, sat(st, mac(0, sub_sat(st, angle, s.adapt_angle, 32), c.cycles_per_s), 32),
+                             gyro_to_rate, GYRO_INPUT_SHIFT, 32)
+    b_in = requant(st, mac2(mac(gyro_input, s.adapt_gyro, 1), angle_rate, -2, s.adapt_gyro_first, -2), 1, 32)
+    s.adapt_strain, s.adapt_gyro, s.adapt_angle = strain_input, gyro_input, angle
+    band = s.coef[I_BAND:I_BAND + N_BAND]
+    band_a = _band_filtered(st, s.band_a_states, band, a_in)
+    band_b = _band_filtered(st, s.band_b_states, band, b_in)
+    forgetting = c.adapt_forgetting
+    s.sum_ab = add_sat(st, mul_requant(st, forgetting, s.sum_ab, FORGETTING_Q, 32),
+                       mul_requant(st, band_a, band_b, PRODUCT_SHIFT, 32), 32)
+    sum_bb = add_sat(st, mul_requant(st, forgetting, s.sum_bb, FORGETTING_Q, 32),
+                     mul_requant(st, band_b, band_b, PRODUCT_SHIFT, 32), 32)
+    s.sum_bb = sum_bb
+    if sum_bb >= c.adapt_threshold:
+        prior = c.adapt_prior
+        gain = clamp(div_trunc(st, mac(0, add_sat(st, s.sum_ab, prior, 32), STRAIN_GAIN_ONE),
+                               add_sat(st, sum_bb, prior, 32), 32), c.strain_gain_min, c.strain_gain_max)
+        s.strain_gain = gain
+        s.inv_strain_gain = div_trunc(st, STRAIN_GAIN_SQ, gain, 32)
+
+
+def _band_filtered(st: SatCounter, states: list[int], band: list[int], x: int) -> int:
+    """x (Q26 m/s) through the band filter's chain, its section states in ``states`` (Q26, two a
+    section, direct form II transposed: y = b0 x + s1, s1 = b1 x + p1 y + s2, s2 = b0 x + p2 y)."""
+    for index in range(len(BAND_CHAIN)):
+        first = 4 * BAND_CHAIN[index]
+        b0, b1, p1, p2 = band[first], band[first + 1], band[first + 2], band[first + 3]
+        y = dot2_requant(st, b0, x, states[2 * index], BAND_ONE, BAND_Q, 32)
+        states[2 * index] = dot3_requant(st, b1, x, p1, y, states[2 * index + 1], BAND_ONE, BAND_Q, 32)
+        states[2 * index + 1] = dot2_requant(st, b0, x, p2, y, BAND_Q, 32)
+        x = y
+    return x
+
+
 def _restart_estimators(s: State, angle_q8: int) -> None:
-    """Actuator model at the encoder angle and at rest, observer at zero, jump checks
-    against this cycle's values (power-up state)."""
+    """Actuator model at the encoder angle and at rest, observer and the strain-gain estimate at
+    zero (g = 1), jump checks against this cycle's values (power-up state)."""
     s.phi_m, s.dphi_m = angle_q8, 0
     s.v0 = s.dv0 = s.v1 = s.dv1 = s.offset = 0
+    s.overtone_v1 = s.overtone_dv1 = 0
+    s.adapt_phase = ADAPT_RESTARTED
+    s.adapt_strain = s.adapt_gyro = s.adapt_gyro_first = s.adapt_angle = 0
+    for k in range(BAND_STATES):
+        s.band_a_states[k] = s.band_b_states[k] = 0
+    s.sum_ab = s.sum_bb = s.reset_inv_w0_sq = 0
+    s.strain_gain = s.inv_strain_gain = STRAIN_GAIN_ONE
     s.u_off = 0
     s.prev_angle, s.prev_length, s.prev_load = s.angle, s.length, s.load
 

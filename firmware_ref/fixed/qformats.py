@@ -114,6 +114,9 @@ DEFLECTION_Q = 26    # m and m/s: +-32 word, 1.5e-8 LSB
 COMMAND_Q = 28       # valve units before the output stage: +-8 word
 VALVE_Q = 15         # valve word on the bus: 1 = full valve
 RING_SIZE = 512      # trajectory history: power of two, indices wrap with a mask
+BAND_Q = 29          # the band filter's coefficients: +-4 word (|p1| < 2, |b1| < 2)
+SUM_Q = 24           # the strain-gain estimate's sums, (m/s)^2: +-128 word
+STRAIN_GAIN_Q = 30   # the strain-gain estimate g and 1/g: +-2 word
 
 # --- inputs: raw bus integers (ranges: plausible, derived) ---------------------------------
 INPUTS = _table(INPUT, (
@@ -191,6 +194,12 @@ SIGNALS = _table(SIGNAL, (
     ("strain_residual", 32, DEFLECTION_Q, "m", "strain_deflection - strain_prediction", (-8, 8)),
     ("gyro_residual", 32, DEFLECTION_Q, "m/s", "gyro_rate - gyro_prediction", (-24, 24)),
     ("k3_inv_l_eff", 32, 25, "1/(s^2 m)", "k3 inv_l_eff at schedule update"),
+    ("strain_input", 32, DEFLECTION_Q, "m", "strain-gain estimate: strain_deflection - c_sigma v1 (model)",
+     (-8, 8)),
+    ("gyro_input", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: gyro gyro_to_rate - c_psi dv1 (model)",
+     (-24, 24)),
+    ("band_a", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: band-passed strain rate a", (-8, 8)),
+    ("band_b", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: band-passed sway rate b", (-8, 8)),
 ))
 
 # --- coefficients: gain-schedule tables over (length, load), interpolated bilinearly ---------
@@ -208,6 +217,9 @@ _NODE_COEFFICIENT_SPECS = (
     ("ad32", 24, "1/s", "ZOH mode-1 block, row 3"), ("ad33", 24, "1", "ZOH mode-1 block, row 3"),
     ("bd0", 44, "m s^2/mdeg", "ZOH input column, row 0"), ("bd1", 43, "m s/mdeg", "ZOH input column, row 1"),
     ("bd2", 44, "m s^2/mdeg", "ZOH input column, row 2"), ("bd3", 38, "m s/mdeg", "ZOH input column, row 3"),
+    *((f"band_{section}_{name}", BAND_Q, "1", f"strain-gain estimate's band filter, {title} section: {role}")
+      for section, title in (("notch", "notch at f1"), ("high", "high-pass at 0.7 f0"), ("low", "low-pass at 1.3 f0"))
+      for name, role in (("b0", "b0 = b2"), ("b1", "b1"), ("p1", "p1 = -a1"), ("p2", "p2 = -a2"))),
     ("c_sigma", 27, "1", "strain row of C: v0 + c_sigma v1"),
     ("c_psi", 26, "1", "gyro row of C: dv0 + c_psi dv1 + offset"),
     ("m00", 29, "1", "observer gain, row 0 (strain)"), ("m01", 29, "s", "observer gain, row 0 (gyro)"),
@@ -258,6 +270,11 @@ CONSTANTS = _table(CONSTANT, (
     ("limit_numerator", 64, 32, "mdeg/s", "max rate, divided by k_A for the command limit"),
     ("off_rate_per_step", 32, RATE_Q, "mdeg/s", "mode off: rate per velocity-command step"),
     ("off_ramp", 32, VALVE_Q, "full valve", "mode off: valve ramp per cycle"),
+    ("cycles_per_s", 32, 0, "1/s", "1/Ts: a per-cycle difference as a rate"),
+    ("adapt_forgetting", 32, 30, "1", "strain-gain estimate: the sums' forgetting factor exp(-Ts / 3 s)"),
+    ("adapt_prior", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: the prior's weight w in both sums"),
+    ("adapt_threshold", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(b b) from which g leaves 1"),
+    ("strain_gain_range", 32, STRAIN_GAIN_Q, "1", "strain-gain estimate: its clip (low, high)", {"count": 2}),
 ))
 
 # --- states: the flat record cycle.State --------------------------------------------------------
@@ -319,6 +336,24 @@ STATES = _table(STATE, (
      (-20000, 90000)),
     _kept(OUTPUTS, "valve", description="valve command of the previous cycle"),
     ("u_off", 32, VALVE_Q, "full valve", "mode off: ramped command", (-1, 1)),
+    ("overtone_v1", 32, DEFLECTION_Q, "m", "strain-gain estimate: mode-1 model v1, uncorrected", (-2, 2)),
+    ("overtone_dv1", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: mode-1 model dv1, uncorrected", (-8, 8)),
+    ("adapt_phase", 2, 0, "1", "strain-gain estimate: 0 after a restart, 1 holding (a stale sensor or FAULT), "
+     "2 running", (0, 2), {"signed": False}),
+    ("adapt_strain", 32, DEFLECTION_Q, "m", "strain-gain estimate: strain_input of the last update", (-8, 8)),
+    ("adapt_gyro", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: gyro_input of the last update", (-24, 24)),
+    ("adapt_gyro_first", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: gyro_input of the first update",
+     (-24, 24)),
+    _kept(INPUTS, "angle", name="adapt_angle", description="strain-gain estimate: latched angle of the last update"),
+    ("band_a_states", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: the strain chain's sections, s1 s2 each",
+     (-16, 16), {"count": 8}),
+    ("band_b_states", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: the sway-rate chain's sections, s1 s2 each",
+     (-16, 16), {"count": 8}),
+    ("sum_ab", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(a b), forgotten", (-64, 64)),
+    ("sum_bb", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(b b), forgotten", (0, 64)),
+    ("strain_gain", 32, STRAIN_GAIN_Q, "1", "strain-gain estimate g (the strain gauge's sensitivity / the model's)"),
+    ("inv_strain_gain", 32, STRAIN_GAIN_Q, "1", "1/g"),
+    ("reset_inv_w0_sq", 32, 31, "s^2", "strain-gain estimate: the scheduled 1/w0^2 of the last reset"),
     _kept(OUTPUTS, "saturations"),
     _kept(OUTPUTS, "div_by_zero"),
 ))

@@ -12,7 +12,7 @@ from typing import Final, NamedTuple
 
 from firmware_ref.fixed.calibration import DEFAULT, Calibration
 from firmware_ref.fixed.ops import SatCounter
-from firmware_ref.fixed.qformats import COEFFICIENTS, INPUTS, RING_SIZE, STATES
+from firmware_ref.fixed.qformats import COEFFICIENTS, INPUTS, QFORMATS, RING_SIZE, STATES, STRAIN_GAIN_Q
 from firmware_ref.fixed.state_machine import INIT, RESTART_ESTIMATORS, STALE_CAP
 
 __all__ = ["LAW_OFF", "LAW_FEEDFORWARD", "LAW_FULL", "OBSERVER_MIMO", "OBSERVER_PAPER", "State", "Inputs",
@@ -24,6 +24,9 @@ LAW_FEEDFORWARD: Final = 1
 LAW_FULL: Final = 2
 OBSERVER_MIMO: Final = 0
 OBSERVER_PAPER: Final = 1
+#: the strain-gain estimate: g = 1, and the words of one band-filter chain's states
+STRAIN_GAIN_ONE: Final = 1 << STRAIN_GAIN_Q
+BAND_STATES: Final = QFORMATS["band_a_states"].count
 
 
 @dataclass(slots=True)
@@ -80,6 +83,20 @@ class State:
     ref_angle: int = 0
     valve: int = 0
     u_off: int = 0
+    overtone_v1: int = 0
+    overtone_dv1: int = 0
+    adapt_phase: int = 0
+    adapt_strain: int = 0
+    adapt_gyro: int = 0
+    adapt_gyro_first: int = 0
+    adapt_angle: int = 0
+    band_a_states: list[int] = field(default_factory=lambda: [0] * BAND_STATES)
+    band_b_states: list[int] = field(default_factory=lambda: [0] * BAND_STATES)
+    sum_ab: int = 0
+    sum_bb: int = 0
+    strain_gain: int = STRAIN_GAIN_ONE
+    inv_strain_gain: int = STRAIN_GAIN_ONE
+    reset_inv_w0_sq: int = 0
     counter: SatCounter = field(default_factory=SatCounter)
 
 

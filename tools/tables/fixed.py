@@ -16,6 +16,7 @@ import math
 import types
 from fractions import Fraction
 
+from firmware_ref.design import adaptation
 from firmware_ref.design.controller import OFF_RAMP_PER_S
 from firmware_ref.design.observer import OBSERVER_VARIANTS
 from firmware_ref.design.trajectory import LEVER_FULL_RAW, TS_S, WINDOWS
@@ -85,6 +86,8 @@ def constants(design: types.ModuleType) -> dict[str, float | tuple[float, ...]]:
         "half_ts": ts / 2.0, "tau_mdeg": tau * MDEG_PER_RAD,
         "max_rate": max_rate, "limit_numerator": max_rate,
         "off_rate_per_step": max_rate / LEVER_FULL_RAW, "off_ramp": OFF_RAMP_PER_S * ts,
+        "cycles_per_s": 1.0 / ts, "adapt_forgetting": adaptation.forgetting_factor(ts), "adapt_prior": adaptation.prior_weight(ts),
+        "adapt_threshold": adaptation.excitation_threshold(ts), "strain_gain_range": adaptation.GAIN_RANGE,
     }
 
 
