@@ -6,8 +6,8 @@ leaves the gyro's alone, so the strain gauge's mode-0 content, differentiated, o
 (both in deflection units: m/s) is k. Per cycle, on the raw sensors converted by the tables:
 
 - a = the backward difference over Ts of ``strain - c_sigma v1`` (m/s), b = the mean of the last two
-  ``gyro * gyro_to_rate - c_psi dv1`` (m/s) less the encoder angle's backward difference over Ts in
-  the same units (the ladder's own rate) and less the first cycle's gyro (its offset's start): both
+  ``gyro * gyro_to_rate - c_psi dv1`` (m/s) less the encoder angle's backward difference over Ts
+  times gyro_to_rate (the ladder's own rate) and less the first cycle's gyro (its offset's start): both
   at t - Ts/2, and both less the overtone's forced part (v1, dv1 from the mode-1 model driven by the
   actuator model's acceleration, without correction: the observer's estimate would depend on g);
 - each through the same filter around the model's f0: a notch at the model's f1 (quality
@@ -113,23 +113,25 @@ class StrainGainEstimator:
         self._sab = self._sbb = 0.0
         self.gain = 1.0
 
-    def update(self, strain_m: float, gyro_m_s: float, angle_m: float, inv_w0_sq: float,
+    def update(self, strain_m: float, gyro_m_s: float, angle_rad: float, gyro_to_rate: float, inv_w0_sq: float,
                band: list[float]) -> float:
         """strain_m: the strain gauge by the tables less c_sigma v1 (m); gyro_m_s: the gyro in
-        deflection units less c_psi dv1 (m/s, the ladder's rate not taken out); angle_m: the encoder
-        angle in the same units (m); inv_w0_sq: the scheduled 1/w0^2 (s^2); band: the scheduled
-        BAND_COEFFICIENTS. Returns the new gain. The first call only takes the samples."""
+        deflection units less c_psi dv1 (m/s, the ladder's rate not taken out); angle_rad: the encoder
+        angle (rad), its difference converted by gyro_to_rate (m/rad: the scheduled coefficient moves
+        with the length reading's noise, so the difference is converted, not the angle);
+        inv_w0_sq: the scheduled 1/w0^2 (s^2); band: the scheduled BAND_COEFFICIENTS. Returns the new
+        gain. The first call only takes the samples."""
         if abs(inv_w0_sq - self._inv_w0_sq_at_reset) > RESET_INV_W0_SQ * self._inv_w0_sq_at_reset:
             self._inv_w0_sq_at_reset = inv_w0_sq
             self._sab = self._sbb = 0.0
             self.gain = 1.0
         if not self._primed:
             self._primed = True
-            self._strain, self._gyro, self._gyro_first, self._angle = strain_m, gyro_m_s, gyro_m_s, angle_m
+            self._strain, self._gyro, self._gyro_first, self._angle = strain_m, gyro_m_s, gyro_m_s, angle_rad
             return self.gain
         a_in = (strain_m - self._strain) / self._ts
-        b_in = 0.5 * (gyro_m_s + self._gyro) - (angle_m - self._angle) / self._ts - self._gyro_first
-        self._strain, self._gyro, self._angle = strain_m, gyro_m_s, angle_m
+        b_in = 0.5 * (gyro_m_s + self._gyro) - (angle_rad - self._angle) * gyro_to_rate / self._ts - self._gyro_first
+        self._strain, self._gyro, self._angle = strain_m, gyro_m_s, angle_rad
         a = _filtered(self._a_states, band, a_in)
         b = _filtered(self._b_states, band, b_in)
         self._sab = self._forget * self._sab + a * b

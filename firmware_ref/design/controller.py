@@ -185,7 +185,7 @@ class DesignController:
         if estimator is not None:  # raw sensors: the band-pass keeps mode 0
             v1_model, dv1_model = self._overtone  # its part at f0: forced, not resonant, weighed -2 / +4
             estimator.update(strain_deflection - c_sigma * v1_model, m.gyro_rad_s * gyro_to_rate - c_psi * dv1_model,
-                             m.angle_rad * gyro_to_rate, inv_w0_sq, band)
+                             m.angle_rad, gyro_to_rate, inv_w0_sq, band)
             inv_w0_sq /= gain  # the stiffness factor g: w0^2 and 1/kappa0 scale with it
             kappa0 /= gain
             ad00, ad10 = stiffened(ad00, ad10, gain)  # the observer's modes at w^2 g

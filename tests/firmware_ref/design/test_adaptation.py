@@ -1,4 +1,4 @@
-"""The on-line strain-gain estimate (firmware_ref/design/adaptation.py, a design study)."""
+"""The on-line strain-gain estimate (firmware_ref/design/adaptation.py)."""
 from __future__ import annotations
 
 import math
@@ -7,11 +7,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from firmware_ref.design.adaptation import GAIN_RANGE, RESET_F0, StrainGainEstimator, stiffened
-from firmware_ref.design.controller import ControllerConfig
+from firmware_ref.design.adaptation import (BAND_COEFFICIENTS, GAIN_RANGE, RESET_INV_W0_SQ, StrainGainEstimator,
+                                            band_coefficients, stiffened)
 
 TS = 0.01
 F0, F1 = 0.5, 3.0
+W0, W1 = 2 * math.pi * F0, 2 * math.pi * F1
+INV_W0_SQ = 1.0 / W0**2
+BAND = [band_coefficients(W0, W1, TS)[name] for name in BAND_COEFFICIENTS]
 
 
 def _converged_gain(sensitivity: float, overtone_m: float = 0.0, seconds: float = 30.0,
@@ -20,14 +23,14 @@ def _converged_gain(sensitivity: float, overtone_m: float = 0.0, seconds: float 
     ladder turning at 0.01 rad/s plus an offset of the gyro; returns the estimate at the end."""
     if estimator is None:
         estimator = StrainGainEstimator(TS)
-        estimator.tune(F0, F1)
-    w0, w1 = 2 * math.pi * F0, 2 * math.pi * F1
+    w0, w1 = W0, W1
     for k in range(int(seconds / TS)):
         t = k * TS
         v0, dv0 = 0.05 * math.sin(w0 * t), 0.05 * w0 * math.cos(w0 * t)
         v1, dv1 = overtone_m * math.sin(w1 * t), overtone_m * w1 * math.cos(w1 * t)
-        angle_m, rate_m_s = 30.0 * (1.0 + 0.01 * t), 30.0 * 0.01
-        estimator.update(sensitivity * (0.3 + v0 - 2.0 * v1), rate_m_s + dv0 + 4.0 * dv1 + 0.1, angle_m)
+        angle_rad, rate_m_s = 1.0 + 0.01 * t, 30.0 * 0.01  # 30 m/rad: the gyro_to_rate
+        estimator.update(sensitivity * (0.3 + v0 - 2.0 * v1), rate_m_s + dv0 + 4.0 * dv1 + 0.1, angle_rad, 30.0,
+                         INV_W0_SQ, BAND)
     return estimator.gain
 
 
@@ -44,14 +47,13 @@ def test_an_overtone_biases_it_little() -> None:
 def _gain_after_onset(sway_m: float, seconds: float, sensitivity: float = 0.9) -> float:
     """A sway at F0 growing from rest to sway_m over 1 s, the ladder at rest; the estimate after ``seconds``."""
     estimator = StrainGainEstimator(TS)
-    estimator.tune(F0, F1)
-    w0 = 2 * math.pi * F0
+    w0 = W0
     for k in range(int(seconds / TS)):
         t = k * TS
         ramp, slope = min(1.0, t), (1.0 if t < 1.0 else 0.0)
         v0 = sway_m * ramp * math.sin(w0 * t)
         dv0 = sway_m * (slope * math.sin(w0 * t) + ramp * w0 * math.cos(w0 * t))
-        estimator.update(sensitivity * v0, dv0, 0.0)
+        estimator.update(sensitivity * v0, dv0, 0.0, 30.0, INV_W0_SQ, BAND)
     return estimator.gain
 
 
@@ -65,13 +67,13 @@ def test_the_prior_holds_a_weak_sway_near_one_and_yields_to_a_strong_one() -> No
 
 def test_a_new_length_resets_it_to_one_a_small_change_does_not() -> None:
     estimator = StrainGainEstimator(TS)
-    estimator.tune(F0, F1)
     assert _converged_gain(0.9, estimator=estimator) == pytest.approx(0.9, rel=2e-3)
-    estimator.tune(F0 * (1.0 + 0.5 * RESET_F0), F1)  # the length sensor's noise, a small load change
-    assert estimator.gain == pytest.approx(0.9, rel=2e-3)
-    estimator.tune(F0 * (1.0 + 2.0 * RESET_F0), F1)  # a new length
-    assert estimator.gain == 1.0
-    assert estimator.update(0.0, 0.0, 0.0) == 1.0  # its sums went too: no excitation left
+    # the length sensor's noise, a small load change: the gain stays (no excitation: it holds)
+    assert estimator.update(0.0, 0.0, 0.0, 30.0, INV_W0_SQ * (1.0 + 0.5 * RESET_INV_W0_SQ), BAND) == \
+        pytest.approx(0.9, rel=2e-3)
+    # a new length: back to 1, and its sums went too (no excitation left to move it)
+    assert estimator.update(0.0, 0.0, 0.0, 30.0, INV_W0_SQ * (1.0 + 2.0 * RESET_INV_W0_SQ), BAND) == 1.0
+    assert estimator.update(0.0, 0.0, 0.0, 30.0, INV_W0_SQ * (1.0 + 2.0 * RESET_INV_W0_SQ), BAND) == 1.0
 
 
 def test_it_is_one_until_there_is_sway_and_clipped_beyond() -> None:
@@ -79,9 +81,19 @@ def test_it_is_one_until_there_is_sway_and_clipped_beyond() -> None:
     assert _converged_gain(2.0) == GAIN_RANGE[1]
 
 
-def test_the_schedule_adaptation_needs_the_strain_gain() -> None:
-    with pytest.raises(ValueError, match="adapt_strain_gain"):
-        ControllerConfig(adapt_schedule=True)
+def test_the_band_filter_passes_f0_and_stops_the_overtone_the_ladders_turn_and_dc() -> None:
+    """The chain's gain (adaptation.CHAIN of band_coefficients) at f0 over 0.5 (0.66 measured), at f1 and at
+    0.05 f0 (a slow turn) under 2 %, at DC 0."""
+    def gain_at(freq_hz: float) -> float:
+        z = np.exp(1j * 2 * math.pi * freq_hz * TS)
+        total = 1.0
+        for section in (0, 1, 2, 2):
+            b0, b1, p1, p2 = BAND[4 * section:4 * section + 4]
+            total *= (b0 + b1 / z + b0 / z**2) / (1.0 - p1 / z - p2 / z**2)
+        return abs(total)
+
+    assert 0.5 < gain_at(F0) <= 1.0
+    assert gain_at(F1) < 0.02 and gain_at(0.05 * F0) < 0.02 and gain_at(1e-9) < 1e-9
 
 
 def _zoh_block(freq_hz: float, damping: float) -> np.ndarray:
