@@ -1,12 +1,12 @@
-"""The on-line strain-gain study (docs/controller.md section 5, "On-line adaptation (study)").
+"""The on-line strain-gain study (docs/controller.md section 5, "On-line adaptation").
 
 Runs ``campaigns/acceptance.toml``'s runs with ``controller = "design"`` through
-``tools.campaign.evaluate`` (the figures and bounds of ``ladder run``), with the committed design
-controller (``off``) and with the adaptation options of ``ControllerConfig`` (:data:`VARIANTS`), for ``--replicas`` seeds a run
+``tools.campaign.evaluate`` (the figures and bounds of ``ladder run``), without the estimate
+(``off``: ``ControllerConfig.adaptation`` False) and with it (``on``, the default; :data:`VARIANTS`), for ``--replicas`` seeds a run
 (the seed from the run's key and its replica number), and prints one line a run and the failures.
 
     PYTHONPATH=. python docs/studies/online_adaptation.py [--min-length 40] [--replicas 1] [--workers 2]
-        [--variants off,strain,schedule]
+        [--variants off,on]
 """
 from __future__ import annotations
 
@@ -21,8 +21,7 @@ FIGURES = ("move.peak_ratio.full", "move.residual_ratio.full", "move.residual_m.
 
 
 #: the variants: name -> ControllerConfig's adaptation options
-VARIANTS = {"off": {}, "strain": {"adapt_strain_gain": True},
-            "schedule": {"adapt_strain_gain": True, "adapt_schedule": True}}
+VARIANTS = {"off": {"adaptation": False}, "on": {"adaptation": True}}
 
 
 def _evaluate(item: tuple[str, object]) -> dict:
@@ -35,7 +34,7 @@ def _evaluate(item: tuple[str, object]) -> dict:
     # checked, since patching a name the loops no longer use would run the committed controller
     scenario.ControllerConfig = functools.partial(ControllerConfig, **VARIANTS[adapt])  # type: ignore[misc]
     config = scenario.controller_config(scenario_of(run))  # type: ignore[arg-type]
-    if config.adapt_strain_gain != VARIANTS[adapt].get("adapt_strain_gain", False):
+    if config.adaptation != VARIANTS[adapt]["adaptation"]:
         raise RuntimeError("the ControllerConfig patch did not reach the loops: update _evaluate")
     row = evaluate(run)  # type: ignore[arg-type]
     row["adapt"] = adapt
@@ -53,7 +52,7 @@ def main() -> None:
     parser.add_argument("--min-length", type=float, default=40.0)
     parser.add_argument("--replicas", type=int, default=1)
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--variants", default="off,strain,schedule")
+    parser.add_argument("--variants", default="off,on")
     args = parser.parse_args()
     from tools.campaign.runs import Run
     from tools.campaign.spec import load_spec

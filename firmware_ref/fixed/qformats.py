@@ -115,7 +115,7 @@ COMMAND_Q = 28       # valve units before the output stage: +-8 word
 VALVE_Q = 15         # valve word on the bus: 1 = full valve
 RING_SIZE = 512      # trajectory history: power of two, indices wrap with a mask
 BAND_Q = 29          # the band filter's coefficients: +-4 word (|p1| < 2, |b1| < 2)
-SUM_Q = 24           # the strain-gain estimate's sums, (m/s)^2: +-128 word
+SUM_Q = 20           # the strain-gain estimate's sums, (m/s)^2: +-2048 word
 STRAIN_GAIN_Q = 30   # the strain-gain estimate g and 1/g: +-2 word
 
 # --- inputs: raw bus integers (ranges: plausible, derived) ---------------------------------
@@ -349,8 +349,8 @@ STATES = _table(STATE, (
      (-16, 16), {"count": 8}),
     ("band_b_states", 32, DEFLECTION_Q, "m/s", "strain-gain estimate: the sway-rate chain's sections, s1 s2 each",
      (-16, 16), {"count": 8}),
-    ("sum_ab", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(a b), forgotten", (-64, 64)),
-    ("sum_bb", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(b b), forgotten", (0, 64)),
+    ("sum_ab", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(a b), forgotten", (-1024, 1024)),
+    ("sum_bb", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(b b), forgotten", (0, 1024)),
     ("strain_gain", 32, STRAIN_GAIN_Q, "1", "strain-gain estimate g (the strain gauge's sensitivity / the model's)"),
     ("inv_strain_gain", 32, STRAIN_GAIN_Q, "1", "1/g"),
     ("reset_inv_w0_sq", 32, 31, "s^2", "strain-gain estimate: the scheduled 1/w0^2 of the last reset"),

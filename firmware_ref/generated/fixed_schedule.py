@@ -44,8 +44,8 @@ OFF_RATE_PER_STEP = 98304  # int32 Q15 mdeg/s
 OFF_RAMP = 1638  # int32 Q15 full valve
 CYCLES_PER_S = 100  # int32 Q0 1/s
 ADAPT_FORGETTING = 1070168643  # int32 Q30 1
-ADAPT_PRIOR = 419430  # int32 Q24 (m/s)^2
-ADAPT_THRESHOLD = 126039  # int32 Q24 (m/s)^2
+ADAPT_PRIOR = 26214  # int32 Q20 (m/s)^2
+ADAPT_THRESHOLD = 7877  # int32 Q20 (m/s)^2
 STRAIN_GAIN_RANGE: tuple[int, ...] = (858993459, 1342177280)  # int32 Q30 1
 NODES: tuple[tuple[tuple[tuple[int, ...], ...], ...], ...] = (  # [observer][length][load][coefficient]
     (  # mimo

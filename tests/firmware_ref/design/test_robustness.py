@@ -1,6 +1,7 @@
 """The MIMO observer under a stiffness error of +-10 % (docs/controller.md, section 5,
-"Stiffness error"): where the 5x bound of `ladder run` holds with the committed tables,
-and why it does not at 40 m. Figures printed: run with ``-rP``.
+"Stiffness error"): where the 5x bound of `ladder run` holds with the tables' strain
+sensitivity, why it does not at 40 m, and that the on-line strain-gain estimate (the
+controller's ``adaptation``, on by default) restores it. Figures printed: run with ``-rP``.
 
 The experiment is `ladder run`'s (tools.run.experiments.observer_separation: the lever
 as a square wave at the model's f1, uncontrolled; raw-strain RMS error / v0_hat RMS
@@ -10,14 +11,16 @@ gauge's sigma (base moment per tip deflection) moves by k.
 """
 from __future__ import annotations
 
+import functools
 import tomllib
 from pathlib import Path
 
 import pytest
 
+from firmware_ref.design.controller import ControllerConfig
 from firmware_ref.design.schedule import SHARED_COEFFICIENTS, Schedule
 from plant_emulator.params import DEFAULT_PARAMS_PATH, load_params, scaled_params
-from tools.core import loop
+from tools.core import loop, scenario as scenario_module
 from tools.core.scenario import Scenario
 from tools.run import experiments
 from tools.tables import design as tables
@@ -68,20 +71,25 @@ def frequencies_only(stiffness: float) -> Schedule:
 @pytest.mark.slow
 @pytest.mark.parametrize("stiffness", STIFFNESS)
 @pytest.mark.parametrize("payload_kg", [0.0, 300.0])
-def test_at_40_m_the_strain_gauge_sensitivity_is_the_limit(tmp_path, monkeypatch, payload_kg, stiffness):
-    """At 40 m the committed tables miss 5x under +-10 % stiffness (the limit stated in
-    docs/controller.md: if this assertion fails, the limit is gone and the docs are stale);
-    tables of the identified stiffness (`ladder tables generate --params`) restore it;
-    correcting the model's frequencies alone does not: the strain gauge's sensitivity is
-    what the observer lacks."""
+def test_at_40_m_the_strain_gauge_sensitivity_is_the_limit_the_estimate_lifts(tmp_path, monkeypatch, payload_kg,
+                                                                             stiffness):
+    """At 40 m the committed tables without the on-line estimate miss 5x under +-10 % stiffness
+    (docs/controller.md section 5); tables of the identified stiffness (`ladder tables generate
+    --params`) restore it, and so does the estimate (the controller as committed); correcting the
+    model's frequencies alone does not: the strain gauge's sensitivity is what the observer lacks."""
     plant = Scenario(length_m=40.0, payload_kg=payload_kg, stiffness_factor=stiffness)
+    adapted = improvement(plant)
+    monkeypatch.setattr(scenario_module, "ControllerConfig", functools.partial(ControllerConfig, adaptation=False))
+    assert scenario_module.controller_config(plant).adaptation is False  # the patch reaches the loops
     committed = improvement(plant)
     identified = improvement(Scenario(length_m=40.0, payload_kg=payload_kg,
                                       params_path=identified_params(tmp_path, stiffness)))
     schedule = frequencies_only(stiffness)
     monkeypatch.setattr(loop, "design_schedule", lambda scenario: schedule)
     frequencies = improvement(plant)
-    print(f"  committed {committed:.2f}x, identified stiffness {identified:.2f}x, frequencies only {frequencies:.2f}x")
+    print(f"  adapted {adapted:.2f}x; without the estimate: committed tables {committed:.2f}x, identified "
+          f"stiffness {identified:.2f}x, frequencies only {frequencies:.2f}x")
+    assert adapted >= REQUIRED
     assert identified >= REQUIRED
     assert committed < REQUIRED
     assert frequencies < REQUIRED
