@@ -142,7 +142,7 @@ class DesignController:
         if key != self._key:  # same raw inputs give the same interpolation: reuse it
             self._coefficients = self.schedule.coefficients(m.length_m, m.payload_kg, self.config.observer)
             self._key = key
-        (inv_w0_sq, kappa0, inv_l_eff, k3, strain_to_deflection, gyro_to_rate,
+        (inv_w0_sq, kappa0, inv_l_eff, k3, strain_to_deflection, gyro_to_rate, ff_damping,
          ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3, *band,
          c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41) = self._coefficients
         if self.config.fixed_k3 is not None:
@@ -207,7 +207,7 @@ class DesignController:
             mid = reference.z_mid  # the held command is exact to 2nd order at mid-cycle
             ka_reference = self.schedule.ka_at(reference_base_angle(mid, inv_w0_sq))
             tau = self._tau
-            u_ff = feedforward_rate(mid, nu, tau, inv_w0_sq) / ka_reference
+            u_ff = feedforward_rate(mid, nu, tau, inv_w0_sq, ff_damping) / ka_reference
             u_fb = 0.0
             if mode == "full":
                 u_fb = k3 * tau * inv_l_eff * (x0 - kappa0 * z[2]) / ka_reference

@@ -1,12 +1,17 @@
 """Flatness-based feedforward and the z3 feedback gain (notes section 2).
 
-Design model (paper eq. 4, d_v = 0) written with the fundamental's modal numbers:
+Design model (paper eq. 4) written with the fundamental's modal numbers:
 ``L_eff = -kappa0 w0^2`` (m), flat output ``y~ = phi_A + v0/L_eff`` (rad),
 ``z = (y~, dy~, ddy~, dddy~)``, ``z3 = -w0^2 v0 / L_eff`` so ``v0 = kappa0 z3``.
 
-Feedforward (paper eq. 8 on the reference), as an angular rate (rad/s)::
+Feedforward (paper eq. 8 on the reference, with the mode's damping D0: the paper's is for
+d_v = 0), as an angular rate (rad/s)::
 
-    k_A(phi_ref) u_ff = z2 + tau z3 + (z4 + tau nu) / w0^2,  phi_ref = z1 + z3 / w0^2
+    k_A(phi_ref) u_ff = z2 + tau z3 + (z4 + tau nu) / w0^2 + (2 D0 / w0) (z3 + tau z4),
+    phi_ref = z1 + z3 / w0^2
+
+(with damping, v0 = kappa0 z3 asks ``ddphi = z3 + (2 D0 / w0) z4 + nu / w0^2``; the k_A look-up
+angle phi_ref leaves out the damping's (2 D0 / w0) z2, under 0.05 deg).
 
 Feedback on the z3 error only, in deflection units (rad/s)::
 
@@ -33,9 +38,11 @@ import numpy as np
 K3_TARGET_DAMPING = 0.55
 
 
-def feedforward_rate(z: tuple[float, float, float, float], nu: float, tau_s: float, inv_w0_sq: float) -> float:
-    """k_A u_ff (rad/s) for reference z (rad, rad/s, rad/s^2, rad/s^3), snap nu (rad/s^4)."""
-    return z[1] + tau_s * z[2] + (z[3] + tau_s * nu) * inv_w0_sq
+def feedforward_rate(z: tuple[float, float, float, float], nu: float, tau_s: float, inv_w0_sq: float,
+                     damping_s: float = 0.0) -> float:
+    """k_A u_ff (rad/s) for reference z (rad, rad/s, rad/s^2, rad/s^3), snap nu (rad/s^4);
+    damping_s: 2 D0 / w0 (s), 0 for the paper's undamped eq. 8."""
+    return z[1] + tau_s * z[2] + (z[3] + tau_s * nu) * inv_w0_sq + damping_s * (z[2] + tau_s * z[3])
 
 
 def reference_base_angle(z: tuple[float, float, float, float], inv_w0_sq: float) -> float:

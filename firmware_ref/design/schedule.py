@@ -49,6 +49,7 @@ SHARED_COEFFICIENTS = (
     "k3",                    # feedback gain on the z3 error (1/s^2)
     "strain_to_deflection",  # m of v0 per unit of the strain signal
     "gyro_to_rate",          # 1/psi0: m/s of dv0 per rad/s of gyro-minus-dphi (m/rad)
+    "ff_damping",            # 2 D0 / w0: the feedforward's damping term (s; flatness.feedforward_rate)
     "ad00", "ad01", "ad10", "ad11",  # ZOH mode-0 block (1, s, 1/s, 1)
     "ad22", "ad23", "ad32", "ad33",  # ZOH mode-1 block
     "bd0", "bd1", "bd2", "bd3",      # ZOH input column (m, m/s per rad/s^2)
@@ -119,6 +120,7 @@ def design_node(inputs: NodeInputs, tau_s: float, strain_per_moment: float, ts_s
         "k3": design_k3(w0, tau_s),
         "strain_to_deflection": 1.0 / (strain_per_moment * inputs.sigma[0]),
         "gyro_to_rate": 1.0 / inputs.psi[0],
+        "ff_damping": 2.0 * inputs.damping[0] / w0,
         **band_coefficients(w0, numbers.omega[1], ts_s),
     }
     for variant in OBSERVER_VARIANTS:

@@ -80,6 +80,9 @@ class Calibration:
     ff_jerk: int
     ff_snap: int
     ff_jerk_snap: int
+    ff_damping_acc: int
+    ff_damping_jerk: int
+    ff_damping_snap: int
     half_ts: int
     tau_mdeg: int
     max_rate: int

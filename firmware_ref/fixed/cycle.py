@@ -83,6 +83,7 @@ STEPS_SHIFT: Final = fraction("steps_per_angle")
 # feedforward (one MAC chain over the reference counts) and the k_A lookup angle
 FF_MID_JERK_SHIFT: Final = fraction("ff_jerk_snap") - ACCEL_Q
 FF_SHIFT: Final = fraction("ff_vel") - RATE_Q
+FF_DAMPING_SHIFT: Final = fraction("ff_damping_acc") - ACCEL_Q
 PHI_REF_SHIFT: Final = fraction("inv_w0_sq") + ACCEL_Q - ANGLE_Q
 KA_Q: Final = fraction("ka")
 RATE_TO_COMMAND: Final = 1 << (COMMAND_Q + KA_Q - RATE_Q)  # rate / k_A -> Q28 command
@@ -153,7 +154,8 @@ _require(all(fraction(f"m{row}0") == fraction(f"m{row}1") for row in range(5))
                  for a, b, c in (("ad00", "ad01", "bd0"), ("ad10", "ad11", "bd1"),
                                  ("ad22", "ad23", "bd2"), ("ad32", "ad33", "bd3")))
          and all(fraction(name) == fraction("ff_vel") for name in ("ff_acc", "ff_jerk", "ff_snap"))
-         and fraction("inv_w0_sq") + ACCEL_Q == fraction("ff_vel")
+         and fraction("inv_w0_sq") + ACCEL_Q == fraction("ff_damping") + ACCEL_Q == fraction("ff_vel")
+         and fraction("ff_damping_acc") == fraction("ff_damping_jerk") == fraction("ff_damping_snap")
          and fraction("jerk_scale") == fraction("ff_jerk_snap")
          and fraction("half_ts") + RATE_Q == fraction("inv_w0_sq") + ACCEL_Q
          and fraction("ts_minus_coupling") == fraction("coupling")
@@ -224,7 +226,7 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
         s.schedule_clamped = 1 if length < c.length_origin or length > c.length_last or load > c.load_last else 0
         s.sched_length, s.sched_load = length, load
     coef = s.coef
-    (inv_w0_sq, kappa0, _inv_l_eff, _k3, strain_to_deflection, gyro_to_rate,
+    (inv_w0_sq, kappa0, _inv_l_eff, _k3, strain_to_deflection, gyro_to_rate, ff_damping,
      ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3) = coef[:I_BAND]
     (c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41, fb_gain) = coef[I_BAND + N_BAND:]
     angle_q8 = mac(0, angle, ANGLE_ONE)  # |angle| < 2^19: fits int32
@@ -339,8 +341,11 @@ def step(s: State, inputs: Inputs) -> tuple[State, Outputs]:
         valve_target = clamp(u_off, VALVE_MIN, VALVE_MAX)
     else:
         ff_mid_jerk = dot2_requant(st, jerk, c.jerk_scale, snap_count, c.ff_jerk_snap, FF_MID_JERK_SHIFT, 32)
-        ff_rate = requant(st, mac2(mac3(0, vel, c.ff_vel, accel, c.ff_acc, jerk, c.ff_jerk),
-                                   snap_count, c.ff_snap, inv_w0_sq, ff_mid_jerk), FF_SHIFT, 32)
+        ff_damping_accel = requant(st, mac3(0, accel, c.ff_damping_acc, jerk, c.ff_damping_jerk, snap_count,
+                                            c.ff_damping_snap), FF_DAMPING_SHIFT, 32)
+        ff_rate = requant(st, mac(mac2(mac3(0, vel, c.ff_vel, accel, c.ff_acc, jerk, c.ff_jerk),
+                                       snap_count, c.ff_snap, inv_w0_sq, ff_mid_jerk), ff_damping, ff_damping_accel),
+                          FF_SHIFT, 32)
         z3_mid = mul_requant(st, mac2(snap_count, 4, accel, 4, jerk), c.acc_scale, Z3_MID_SHIFT, 32)
         phi_ref = add_sat(st, z1_ref, dot2_requant(st, inv_w0_sq, z3_mid, z2_ref, c.half_ts, PHI_REF_SHIFT, 32), 32)
         ka_reference = interp_table(st, c.ka, phi_ref, c.angle_origin_q8, c.angle_shift_q8)

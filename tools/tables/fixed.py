@@ -83,6 +83,7 @@ def constants(design: types.ModuleType) -> dict[str, float | tuple[float, ...]]:
         "angle_window": tuple(angle * MDEG_PER_RAD for angle in design.ANGLE_WINDOW_RAD),
         "ff_vel": vel, "ff_acc": 1.5 * vel + tau * acc, "ff_jerk": 0.75 * vel + tau * acc,
         "ff_snap": vel / 8.0 + tau * acc / 4.0, "ff_jerk_snap": jerk / 2.0 + tau * snap,
+        "ff_damping_acc": acc, "ff_damping_jerk": acc + tau * jerk, "ff_damping_snap": acc / 4.0 + tau * jerk / 2.0,
         "half_ts": ts / 2.0, "tau_mdeg": tau * MDEG_PER_RAD,
         "max_rate": max_rate, "limit_numerator": max_rate,
         "off_rate_per_step": max_rate / LEVER_FULL_RAW, "off_ramp": OFF_RAMP_PER_S * ts,
