@@ -5,8 +5,11 @@ Runs ``campaigns/acceptance.toml``'s runs with ``controller = "design"`` through
 (``off``: ``ControllerConfig.adaptation`` False) and with it (``on``, the default; :data:`VARIANTS`), for ``--replicas`` seeds a run
 (the seed from the run's key and its replica number), and prints one line a run and the failures.
 
-    PYTHONPATH=. python docs/studies/online_adaptation.py [--min-length 40] [--replicas 1] [--workers 2]
-        [--variants off,on]
+    PYTHONPATH=. python docs/studies/online_adaptation.py [--min-length 40 | --lengths 12,40,50]
+        [--replicas 1] [--first-replica 0] [--workers 2] [--variants off,on] [--controller design|fixed]
+
+``--controller fixed`` runs the fixed-point cycle, which always estimates (variant ``on`` only):
+the acceptance grid on other seeds (docs/controller.md section 8).
 """
 from __future__ import annotations
 
@@ -52,15 +55,23 @@ def main() -> None:
     parser.add_argument("--min-length", type=float, default=40.0)
     parser.add_argument("--replicas", type=int, default=1)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--lengths", default=None, help="comma-separated lengths (m) instead of --min-length")
+    parser.add_argument("--first-replica", type=int, default=0)
     parser.add_argument("--variants", default="off,on")
+    parser.add_argument("--controller", choices=("design", "fixed"), default="design")
     args = parser.parse_args()
+    if args.controller == "fixed" and args.variants != "on":
+        parser.error("the fixed-point cycle always estimates the strain gain: use --variants on with --controller fixed")
+    lengths = None if args.lengths is None else {float(length) for length in args.lengths.split(",")}
     from tools.campaign.runs import Run
     from tools.campaign.spec import load_spec
 
     campaign = load_spec(Path(__file__).resolve().parents[2] / "campaigns" / "acceptance.toml")
-    runs = [Run.of(run.index * args.replicas + replica, {**run.inputs, "controller": "design", "replica": replica})
-            for run in campaign.runs if float(run.inputs["length_m"]) >= args.min_length
-            for replica in range(args.replicas)]
+    replicas = range(args.first_replica, args.first_replica + args.replicas)
+    runs = [Run.of(run.index * len(replicas) + number, {**run.inputs, "controller": args.controller, "replica": replica})
+            for run in campaign.runs
+            if (float(run.inputs["length_m"]) in lengths if lengths else float(run.inputs["length_m"]) >= args.min_length)
+            for number, replica in enumerate(replicas)]
     items = [(adapt, run) for adapt in args.variants.split(",") for run in runs]
     with multiprocessing.Pool(args.workers) as pool:
         rows = []

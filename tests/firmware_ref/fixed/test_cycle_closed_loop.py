@@ -1,7 +1,7 @@
 """The fixed-point cycle in closed loop against the float design controller (issue 3, §2).
 
 Same scenarios, plant, seed and timing (tools/core/loop.py: one loop, two controller adapters):
-the tip deflection and the observer's v0 estimate stay within fixed_vs_float.gap_bound_m of
+the tip deflection and the observer's v0 estimate stay within fixed_vs_float's bounds (Gap.within) of
 the design run gated by the firmware's mode logic (both feed back from the same cycle),
 and the acceptance figures of tools/core/metrics.py and tools/run/experiments.py agree. The
 fixed cycle only moves the ladder with the deadman pressed (STANDBY otherwise), so
@@ -22,7 +22,7 @@ from plant_emulator.lever import LeverPoint, LeverProfile, overtone_burst
 from plant_emulator.params import load_params
 from tools.bench import fixed_cycle as bench_fixed_cycle
 from tools.core import fixed_vs_float, metrics
-from tools.core.fixed_vs_float import GAP_BOUND_M, gap_bound_m, gap_of, largest_gap
+from tools.core.fixed_vs_float import GAP_BOUND_M, gap_of, largest_gap
 from tools.core.loop import simulate, simulate_fixed
 from tools.core.scenario import Scenario, with_changes
 from tools.run import experiments
@@ -68,7 +68,7 @@ def test_deflection_and_estimate_stay_within_the_bound_of_the_gated_design_run(n
           f"({found.peak_mode}), |v0_hat - design| <= {found.estimate_m * 1e3:.4f} mm, "
           f"peak {metrics.peak(fixed):.4f} m (design {metrics.peak(design):.4f} m), "
           f"largest valve step {np.max(np.abs(np.diff(fixed.valve)))} LSB")
-    assert found.deflection_m <= gap_bound_m(scenario) and found.estimate_m <= gap_bound_m(scenario)
+    assert found.within(scenario)
     assert fixed.saturations[-1] == 0 and fixed.div_by_zero[-1] == 0
     assert sm.FAULT not in fixed.mode and sm.ACTIVE in fixed.mode
     assert np.max(np.abs(np.diff(fixed.valve))) < sm.SLEW_ACTIVE  # the rate limit never bends the design law
@@ -79,7 +79,7 @@ def test_the_gap_stays_within_the_bound_over_20_seeds_of_the_paper_move() -> Non
     deflection, estimate = largest_gap(PAPER, range(20))
     print(f"paper move, seeds 0..19: deflection gap {deflection.deflection_m * 1e3:.4f} mm at {deflection.peak_s:.2f} s "
           f"({deflection.peak_mode}), estimate gap {estimate.estimate_m * 1e3:.4f} mm")
-    assert deflection.deflection_m <= GAP_BOUND_M and estimate.estimate_m <= GAP_BOUND_M
+    assert deflection.within(PAPER) and estimate.within(PAPER)
     assert deflection.peak_mode == "ACTIVE"  # no longer the start-up
 
 

@@ -4,7 +4,7 @@ Closed loop over a grid of ladder length x cage mass x start angle x lever profi
 (plus a stiffness +-10 % pair): the saturation and division-by-zero counts stay 0, no
 int64 accumulator overflows (ops.mac would raise), no fault cause after INIT, every
 state and output stays inside the range qformats.py declares for it, and the tip
-deflection and v0 estimate stay within fixed_vs_float.GAP_BOUND_M of the design run
+deflection and v0 estimate stay within fixed_vs_float's bounds (Gap.within) of the design run
 gated by the firmware's mode logic (seed 0; `python -m tools.core.fixed_vs_float` runs
 the grid over 20 seeds). The counter's
 positive case (saturation provoked on purpose) is in test_cycle_steps.py and
@@ -17,7 +17,7 @@ import pytest
 from firmware_ref.fixed import state_machine as sm
 from firmware_ref.fixed.cycle import Outputs, State, state_values
 from firmware_ref.fixed.qformats import OUTPUTS, STATES
-from tools.core.fixed_vs_float import GAP_BOUND_M, WORKSPACE, gap_of, scenario_name
+from tools.core.fixed_vs_float import WORKSPACE, gap_of, scenario_name
 from tools.core.loop import simulate, simulate_fixed
 from tools.core.scenario import Scenario
 
@@ -68,4 +68,4 @@ def test_no_saturation_every_word_inside_its_declared_range_and_the_gap_bounded(
     assert active.any() and not (run.mode == sm.FAULT).any()
     assert not run.causes[sm.INIT_CYCLES:].any()
     assert tracker.outside() == []
-    assert found.deflection_m <= GAP_BOUND_M and found.estimate_m <= GAP_BOUND_M
+    assert found.within(scenario)
