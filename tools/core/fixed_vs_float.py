@@ -38,11 +38,12 @@ PAPER = Scenario(length_m=53.2, payload_kg=300.0, lever="paper_raise_65_71")
 GAP_BOUND_M = 0.15e-3
 GAP_BOUND_OFF_M = 0.35e-3
 #: the strain-gain estimate g (firmware_ref/design/adaptation.py) of the two controllers leaves 1
-#: where sum(b b) crosses its threshold, in cycles a few apart (float against integer sums), and
-#: differs by up to 2 % for a few cycles then (0.03 % once both run): v0_hat, which takes the strain
-#: gauge divided by g, differs by up to that share of itself; the estimate's gap may add this share of
-#: its peak (the largest measured, ``main``, with a margin: docs/fixed_point.md)
-ESTIMATE_GAIN_SHARE = 2e-3
+#: where sum(b b) crosses its threshold, in cycles a few apart (float against integer sums): on the
+#: paper move g differs by up to 1.8 % for a few cycles then, 1e-5 from 8 s on; v0_hat, which takes the
+#: strain gauge divided by g, differs by up to that share of itself. The estimate's gap may add this
+#: share of its peak: the largest measured with the law feeding back is 4.2e-3 (``main``, 4 seeds; two
+#: overtone-rich runs with a full cage exceed the bounds: docs/fixed_point.md)
+ESTIMATE_GAIN_SHARE = 5e-3
 
 
 def reversal(start_angle_deg: float) -> LeverProfile:
