@@ -18,6 +18,9 @@
 /* --- the cycle ----------------------------------------------------------------------- */
 
 static uint8_t stale_cycles(uint8_t fresh, uint8_t stale);
+static void estimate_strain_gain(ladder_state_t *s, fxp_counter_t *st, int32_t strain_deflection, int32_t c_sigma,
+                                 int32_t c_psi, int32_t gyro_to_rate, int32_t inv_w0_sq);
+static int32_t band_filtered(fxp_counter_t *st, int32_t states[BAND_STATES], const int32_t band[N_BAND], int32_t x);
 static void restart_estimators(ladder_state_t *s, int32_t angle_q8);
 static void reset_reference(ladder_state_t *s, int32_t angle_q8);
 static void anchor(ladder_state_t *s, fxp_counter_t *st, int32_t angle_q8);
@@ -28,7 +31,8 @@ int ladder_initial_state(ladder_state_t *s, int law, int observer)
     static const ladder_state_t power_up = {
         .mode = INIT, .pending = RESTART_ESTIMATORS, .lever_stale = STALE_CAP, .angle_stale = STALE_CAP,
         .strain_stale = STALE_CAP, .gyro_stale = STALE_CAP, .length_load_stale = STALE_CAP,
-        .sched_length = -1, .sched_load = -1, .idle_cycles = AT_REST_CYCLES};
+        .sched_length = -1, .sched_load = -1, .idle_cycles = AT_REST_CYCLES, .strain_gain = STRAIN_GAIN_ONE,
+        .inv_strain_gain = STRAIN_GAIN_ONE};
     if (law != LADDER_LAW_OFF && law != LADDER_LAW_FEEDFORWARD && law != LADDER_LAW_FULL) {
         return -1;
     }
@@ -82,6 +86,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     uint16_t causes;
     int32_t strain_to_deflection, gyro_to_rate, c_sigma, c_psi, m00, m01, m10, m11, m20, m21, m30, m31, m40, m41;
     int32_t ad00, ad01, ad10, ad11, ad22, ad23, ad32, ad33, bd0, bd1, bd2, bd3;
+    int32_t gain, inv_gain, inv_w0_sq, kappa0, overtone_v1, overtone_dv1;
 
     /* 1. latch inputs: a fresh frame's values are taken, a stale one's held */
     if (inputs->lever_fresh) {
@@ -122,7 +127,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         s->sched_length = length;
         s->sched_load = load;
     }
-    /* cycle.py unpacks s.coef here; C reads each coefficient in the step that uses it (4b, 5, 6,
+    /* cycle.py unpacks s.coef here; C reads each coefficient in the step that uses it (4b, 4c, 6,
      * 7b): the same values (s->coef is not written after this point), fewer registers spilled */
     angle_q8 = (int32_t)fxp_mac(st, 0, angle, ANGLE_ONE); /* |angle| < 2^19: fits int32 */
     if (s->pending) {
@@ -202,7 +207,8 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->jerk = fxp_add_sat(st, jerk, snap_count, 32);
     s->ref_angle = z1_ref;
 
-    /* 4b. observer correction (current estimator): residuals of both sensors, x += M r */
+    /* 4b. observer correction (current estimator): residuals of both sensors, x += M r; the strain
+     * gauge divided by the strain-gain estimate g of the previous cycle */
     strain_to_deflection = s->coef[LADDER_COEF_STRAIN_TO_DEFLECTION];
     c_sigma = s->coef[LADDER_COEF_C_SIGMA];
     gyro_to_rate = s->coef[LADDER_COEF_GYRO_TO_RATE];
@@ -222,9 +228,12 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     v1 = s->v1;
     dv1 = s->dv1;
     offset = s->offset;
+    gain = s->strain_gain;
+    inv_gain = s->inv_strain_gain;
     strain_deflection = fxp_mul_requant(st, s->strain, strain_to_deflection, SD_SHIFT, 32);
     strain_prediction = fxp_dot2_requant(st, v0, C_SIGMA_ONE, c_sigma, v1, C_SIGMA_Q, 32);
-    strain_residual = fxp_sub_sat(st, strain_deflection, strain_prediction, 32);
+    strain_residual = fxp_sub_sat(st, fxp_mul_requant(st, strain_deflection, inv_gain, STRAIN_GAIN_Q, 32),
+                                  strain_prediction, 32);
     gyro_rate = fxp_mul_requant(st, fxp_sub_sat(st, (int32_t)fxp_mac(st, 0, s->gyro, GYRO_ONE), /* int16 x 2^15 */
                                                 dphi_m, 32), gyro_to_rate, GYRO_RATE_SHIFT, 32);
     gyro_prediction = fxp_dot3_requant(st, dv0, C_PSI_ONE, c_psi, dv1, offset, C_PSI_ONE, C_PSI_Q, 32);
@@ -234,6 +243,30 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     v1 = fxp_dot3_requant(st, v1, M2_ONE, m20, strain_residual, m21, gyro_residual, M2_Q, 32);
     dv1 = fxp_dot3_requant(st, dv1, M3_ONE, m30, strain_residual, m31, gyro_residual, M3_Q, 32);
     offset = fxp_dot3_requant(st, offset, M4_ONE, m40, strain_residual, m41, gyro_residual, M4_Q, 32);
+
+    /* 4c. strain-gain estimate on the raw sensors (held while one of them is stale or in FAULT), and
+     * g taken for the stiffness factor: 1/w0^2 and kappa0 times 1/g, the observer's modes at w^2 g */
+    inv_w0_sq = s->coef[LADDER_COEF_INV_W0_SQ];
+    kappa0 = s->coef[LADDER_COEF_KAPPA0];
+    ad00 = s->coef[LADDER_COEF_AD00];
+    ad10 = s->coef[LADDER_COEF_AD10];
+    ad22 = s->coef[LADDER_COEF_AD22];
+    ad32 = s->coef[LADDER_COEF_AD32];
+    if (s->strain_stale || s->gyro_stale || s->angle_stale || mode == FAULT) {
+        if (s->adapt_phase == ADAPT_RUNNING) {
+            s->adapt_phase = ADAPT_HOLDING;
+        }
+    } else {
+        estimate_strain_gain(s, st, strain_deflection, c_sigma, c_psi, gyro_to_rate, inv_w0_sq);
+    }
+    inv_w0_sq = fxp_mul_requant(st, inv_w0_sq, inv_gain, STRAIN_GAIN_Q, 32);
+    kappa0 = fxp_mul_requant(st, kappa0, inv_gain, STRAIN_GAIN_Q, 32);
+    ad00 = fxp_sub_sat(st, AD0_ONE, fxp_mul_requant(st, gain, fxp_sub_sat(st, AD0_ONE, ad00, 32), STRAIN_GAIN_Q, 32),
+                       32);
+    ad10 = fxp_mul_requant(st, ad10, gain, STRAIN_GAIN_Q, 32);
+    ad22 = fxp_sub_sat(st, AD2_ONE, fxp_mul_requant(st, gain, fxp_sub_sat(st, AD2_ONE, ad22, 32), STRAIN_GAIN_Q, 32),
+                       32);
+    ad32 = fxp_mul_requant(st, ad32, gain, STRAIN_GAIN_Q, 32);
 
     /* 5. feedforward and 6. feedback: rates at mid-cycle / on the v0 error, divided by k_A */
     ka_measured = fxp_interp_table(st, KA, ANGLE_POINTS, angle, ANGLE_ORIGIN, ANGLE_SHIFT);
@@ -251,7 +284,6 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         s->u_off = u_off;
         valve_target = (int32_t)fxp_clamp(u_off, VALVE_MIN, VALVE_MAX);
     } else {
-        const int32_t inv_w0_sq = s->coef[LADDER_COEF_INV_W0_SQ];
         int32_t ff_mid_jerk, ff_rate, z3_mid, phi_ref, ka_reference;
         ff_mid_jerk = fxp_dot2_requant(st, jerk, JERK_SCALE, snap_count, FF_JERK_SNAP, FF_MID_JERK_SHIFT, 32);
         ff_rate = fxp_requant(st, fxp_mac2(st, fxp_mac3(st, 0, vel, FF_VEL, accel, FF_ACC, jerk, FF_JERK),
@@ -263,7 +295,7 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         ka_reference = fxp_interp_table(st, KA, ANGLE_POINTS, phi_ref, ANGLE_ORIGIN_Q8, ANGLE_SHIFT_Q8);
         u_ff = fxp_div_trunc(st, fxp_mac(st, 0, ff_rate, RATE_TO_COMMAND), ka_reference, 32);
         if (law == LADDER_LAW_FULL) {
-            const int32_t kappa0 = s->coef[LADDER_COEF_KAPPA0], fb_gain = s->coef[LADDER_COEF_FB_GAIN];
+            const int32_t fb_gain = s->coef[LADDER_COEF_FB_GAIN];
             const int32_t v0_ref = fxp_mul_requant(st, kappa0, z3_ref, V0_REF_SHIFT, 32);
             const int32_t fb_rate = fxp_mul_requant(st, fb_gain, fxp_sub_sat(st, v0, v0_ref, 32), FB_SHIFT, 32);
             u_fb = fxp_div_trunc(st, fxp_mac(st, 0, fb_rate, RATE_TO_COMMAND), ka_reference, 32);
@@ -303,13 +335,9 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->dphi_m = fxp_dot2_requant(st, dphi_m, DECAY_ONE, ONE_MINUS_DECAY, rate_error, DECAY_Q, 32);
     s->phi_m = fxp_add_sat(st, phi_m, fxp_dot2_requant(st, COUPLING, dphi_m, TS_MINUS_COUPLING, rate_command,
                                                        PHI_STEP_SHIFT, 32), 32);
-    ad00 = s->coef[LADDER_COEF_AD00];
     ad01 = s->coef[LADDER_COEF_AD01];
-    ad10 = s->coef[LADDER_COEF_AD10];
     ad11 = s->coef[LADDER_COEF_AD11];
-    ad22 = s->coef[LADDER_COEF_AD22];
     ad23 = s->coef[LADDER_COEF_AD23];
-    ad32 = s->coef[LADDER_COEF_AD32];
     ad33 = s->coef[LADDER_COEF_AD33];
     bd0 = s->coef[LADDER_COEF_BD0];
     bd1 = s->coef[LADDER_COEF_BD1];
@@ -320,6 +348,10 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
     s->v1 = fxp_dot3_requant(st, ad22, v1, ad23, dv1, bd2, accel_input, AD2_Q, 32);
     s->dv1 = fxp_dot3_requant(st, ad32, v1, ad33, dv1, bd3, accel_input, AD3_Q, 32);
     s->offset = offset;
+    overtone_v1 = s->overtone_v1; /* the mode-1 model, without correction */
+    overtone_dv1 = s->overtone_dv1;
+    s->overtone_v1 = fxp_dot3_requant(st, ad22, overtone_v1, ad23, overtone_dv1, bd2, accel_input, AD2_Q, 32);
+    s->overtone_dv1 = fxp_dot3_requant(st, ad32, overtone_v1, ad33, overtone_dv1, bd3, accel_input, AD3_Q, 32);
 
     /* 8. state machine */
     causes = ladder_fault_causes(st, s);
@@ -345,13 +377,98 @@ static uint8_t stale_cycles(uint8_t fresh, uint8_t stale)
     return stale;
 }
 
-/* Actuator model at the encoder angle and at rest, observer at zero, jump checks
- * against this cycle's values (power-up state). */
+/* One update of the strain-gain estimate (adaptation.StrainGainEstimator.update): a reset on a
+ * new 1/w0^2 (Q31 s^2), the samples taken at the first update after a restart or a hold, else a and
+ * b (Q26 m/s) through the band filter, the sums (Q24 (m/s)^2) and g = (sum(a b) + w) / (sum(b b) + w)
+ * (Q30), clipped, and 1/g (Q30). strain_deflection Q26 m; c_sigma, c_psi, gyro_to_rate: this cycle's
+ * coefficients. */
+static void estimate_strain_gain(ladder_state_t *s, fxp_counter_t *st, int32_t strain_deflection, int32_t c_sigma,
+                                 int32_t c_psi, int32_t gyro_to_rate, int32_t inv_w0_sq)
+{
+    const int32_t reference = s->reset_inv_w0_sq;
+    int32_t strain_input, gyro_input, angle, a_in, angle_rate, b_in, band_a, band_b, sum_bb;
+    const int32_t *band;
+    if (fxp_mac(st, 0, fxp_abs_sat(st, fxp_sub_sat(st, inv_w0_sq, reference, 32), 32), RESET_FRACTION) > reference) {
+        s->reset_inv_w0_sq = inv_w0_sq;
+        s->sum_ab = s->sum_bb = 0;
+        s->strain_gain = s->inv_strain_gain = STRAIN_GAIN_ONE;
+    }
+    strain_input = fxp_sub_sat(st, strain_deflection, fxp_mul_requant(st, c_sigma, s->overtone_v1, C_SIGMA_Q, 32), 32);
+    gyro_input = fxp_sub_sat(st, fxp_mul_requant(st, s->gyro, gyro_to_rate, GYRO_INPUT_SHIFT, 32),
+                             fxp_mul_requant(st, c_psi, s->overtone_dv1, C_PSI_Q, 32), 32);
+    angle = s->angle;
+    if (s->adapt_phase != ADAPT_RUNNING) {
+        if (s->adapt_phase == ADAPT_RESTARTED) {
+            s->adapt_gyro_first = gyro_input;
+        }
+        s->adapt_strain = strain_input;
+        s->adapt_gyro = gyro_input;
+        s->adapt_angle = angle;
+        s->adapt_phase = ADAPT_RUNNING;
+        return;
+    }
+    a_in = fxp_sat(st, fxp_mac(st, 0, fxp_sub_sat(st, strain_input, s->adapt_strain, 32), CYCLES_PER_S), 32);
+    angle_rate = fxp_mul_requant(st, fxp_sat(st, fxp_mac(st, 0, fxp_sub_sat(st, angle, s->adapt_angle, 32),
+                                                         CYCLES_PER_S), 32), gyro_to_rate, GYRO_INPUT_SHIFT, 32);
+    b_in = fxp_requant(st, fxp_mac2(st, fxp_mac(st, gyro_input, s->adapt_gyro, 1), angle_rate, -2,
+                                    s->adapt_gyro_first, -2), 1, 32);
+    s->adapt_strain = strain_input;
+    s->adapt_gyro = gyro_input;
+    s->adapt_angle = angle;
+    band = &s->coef[I_BAND];
+    band_a = band_filtered(st, s->band_a_states, band, a_in);
+    band_b = band_filtered(st, s->band_b_states, band, b_in);
+    s->sum_ab = fxp_add_sat(st, fxp_mul_requant(st, ADAPT_FORGETTING, s->sum_ab, FORGETTING_Q, 32),
+                            fxp_mul_requant(st, band_a, band_b, PRODUCT_SHIFT, 32), 32);
+    sum_bb = fxp_add_sat(st, fxp_mul_requant(st, ADAPT_FORGETTING, s->sum_bb, FORGETTING_Q, 32),
+                         fxp_mul_requant(st, band_b, band_b, PRODUCT_SHIFT, 32), 32);
+    s->sum_bb = sum_bb;
+    if (sum_bb >= ADAPT_THRESHOLD) {
+        const int32_t prior = ADAPT_PRIOR;
+        const int32_t gain = (int32_t)fxp_clamp(fxp_div_trunc(st, fxp_mac(st, 0, fxp_add_sat(st, s->sum_ab, prior, 32),
+                                                                          STRAIN_GAIN_ONE),
+                                                              fxp_add_sat(st, sum_bb, prior, 32), 32),
+                                                STRAIN_GAIN_MIN, STRAIN_GAIN_MAX);
+        s->strain_gain = gain;
+        s->inv_strain_gain = fxp_div_trunc(st, STRAIN_GAIN_SQ, gain, 32);
+    }
+}
+
+/* x (Q26 m/s) through the band filter's chain, its section states in states (Q26, two a
+ * section, direct form II transposed: y = b0 x + s1, s1 = b1 x + p1 y + s2, s2 = b0 x + p2 y);
+ * band: the 12 coefficients (Q29), b0 b1 p1 p2 of the notch, the high-pass, the low-pass. */
+static int32_t band_filtered(fxp_counter_t *st, int32_t states[BAND_STATES], const int32_t band[N_BAND], int32_t x)
+{
+    /* adaptation.CHAIN: the notch, the high-pass, the low-pass twice */
+    static const int BAND_CHAIN[BAND_CHAIN_LENGTH] = {0, 1, 2, 2};
+    int index;
+    for (index = 0; index < BAND_CHAIN_LENGTH; ++index) {
+        const int first = 4 * BAND_CHAIN[index];
+        const int32_t b0 = band[first], b1 = band[first + 1], p1 = band[first + 2], p2 = band[first + 3];
+        const int32_t y = fxp_dot2_requant(st, b0, x, states[2 * index], BAND_ONE, BAND_Q, 32);
+        states[2 * index] = fxp_dot3_requant(st, b1, x, p1, y, states[2 * index + 1], BAND_ONE, BAND_Q, 32);
+        states[2 * index + 1] = fxp_dot2_requant(st, b0, x, p2, y, BAND_Q, 32);
+        x = y;
+    }
+    return x;
+}
+
+/* Actuator model at the encoder angle and at rest, observer and the strain-gain estimate at
+ * zero (g = 1), jump checks against this cycle's values (power-up state). */
 static void restart_estimators(ladder_state_t *s, int32_t angle_q8)
 {
+    int k;
     s->phi_m = angle_q8;
     s->dphi_m = 0;
     s->v0 = s->dv0 = s->v1 = s->dv1 = s->offset = 0;
+    s->overtone_v1 = s->overtone_dv1 = 0;
+    s->adapt_phase = ADAPT_RESTARTED;
+    s->adapt_strain = s->adapt_gyro = s->adapt_gyro_first = s->adapt_angle = 0;
+    for (k = 0; k < BAND_STATES; ++k) {
+        s->band_a_states[k] = s->band_b_states[k] = 0;
+    }
+    s->sum_ab = s->sum_bb = s->reset_inv_w0_sq = 0;
+    s->strain_gain = s->inv_strain_gain = STRAIN_GAIN_ONE;
     s->u_off = 0;
     s->prev_angle = s->angle;
     s->prev_length = s->length;

@@ -26,6 +26,9 @@
 #define LADDER_OBSERVER_MIMO 0
 #define LADDER_OBSERVER_PAPER 1
 
+/* the words of one band-filter chain's states (qformats.STATES band_a_states, band_b_states) */
+#define LADDER_BAND_STATES 8
+
 /* One cycle's raw bus integers and freshness flags (qformats.INPUTS). Values outside
  * the plausible ranges are allowed (the cycle flags them); each must fit its word. */
 typedef struct {
@@ -117,6 +120,20 @@ typedef struct {
     int32_t ref_angle;          /* Q8 mdeg */
     int16_t valve;              /* Q15 */
     int32_t u_off;              /* Q15 */
+    int32_t overtone_v1;        /* strain-gain estimate: the mode-1 model, uncorrected, Q26 m and m/s */
+    int32_t overtone_dv1;
+    uint8_t adapt_phase;        /* 0 after a restart, 1 holding (a stale sensor or FAULT), 2 running */
+    int32_t adapt_strain;       /* strain_input of the last update, Q26 m */
+    int32_t adapt_gyro;         /* gyro_input of the last update, Q26 m/s */
+    int32_t adapt_gyro_first;   /* gyro_input of the first update, Q26 m/s */
+    int32_t adapt_angle;        /* int20 mdeg: the latched angle of the last update */
+    int32_t band_a_states[LADDER_BAND_STATES]; /* band filter chains' sections, s1 s2 each, Q26 m/s */
+    int32_t band_b_states[LADDER_BAND_STATES];
+    int32_t sum_ab;             /* Q24 (m/s)^2: sum(a b), sum(b b), forgotten */
+    int32_t sum_bb;
+    int32_t strain_gain;        /* Q30: g and 1/g */
+    int32_t inv_strain_gain;
+    int32_t reset_inv_w0_sq;    /* Q31 s^2: the scheduled 1/w0^2 of the last reset */
     fxp_counter_t counter;      /* saturations, div_by_zero (and acc_overflow: see below) */
 } ladder_state_t;
 

@@ -54,12 +54,22 @@
     C(X, strain_to_deflection, STRAIN_TO_DEFLECTION) C(X, gyro_to_rate, GYRO_TO_RATE) \
     C(X, ad00, AD00) C(X, ad01, AD01) C(X, ad10, AD10) C(X, ad11, AD11) C(X, ad22, AD22) C(X, ad23, AD23) \
     C(X, ad32, AD32) C(X, ad33, AD33) C(X, bd0, BD0) C(X, bd1, BD1) C(X, bd2, BD2) C(X, bd3, BD3) \
+    C(X, band_notch_b0, BAND_NOTCH_B0) C(X, band_notch_b1, BAND_NOTCH_B1) C(X, band_notch_p1, BAND_NOTCH_P1) \
+    C(X, band_notch_p2, BAND_NOTCH_P2) C(X, band_high_b0, BAND_HIGH_B0) C(X, band_high_b1, BAND_HIGH_B1) \
+    C(X, band_high_p1, BAND_HIGH_P1) C(X, band_high_p2, BAND_HIGH_P2) C(X, band_low_b0, BAND_LOW_B0) \
+    C(X, band_low_b1, BAND_LOW_B1) C(X, band_low_p1, BAND_LOW_P1) C(X, band_low_p2, BAND_LOW_P2) \
     C(X, c_sigma, C_SIGMA) C(X, c_psi, C_PSI) \
     C(X, m00, M00) C(X, m01, M01) C(X, m10, M10) C(X, m11, M11) C(X, m20, M20) C(X, m21, M21) C(X, m30, M30) \
     C(X, m31, M31) C(X, m40, M40) C(X, m41, M41) C(X, fb_gain, FB_GAIN)
 
 /* a scheduled coefficient's column: state word sched_<name>, the cycle's coef entry */
 #define SCHED_COLUMN(X, name, NAME) X(sched_##name, 32, 1, s->coef[LADDER_COEF_##NAME])
+
+/* a band filter chain's LADDER_BAND_STATES state words: columns <name>_0 .. <name>_7 */
+#define BAND_STATE_COLUMNS(X, name) \
+    X(name##_0, 32, 1, s->name[0]) X(name##_1, 32, 1, s->name[1]) X(name##_2, 32, 1, s->name[2]) \
+    X(name##_3, 32, 1, s->name[3]) X(name##_4, 32, 1, s->name[4]) X(name##_5, 32, 1, s->name[5]) \
+    X(name##_6, 32, 1, s->name[6]) X(name##_7, 32, 1, s->name[7])
 
 #define OUTPUT_COLUMNS(X) \
     X(valve, 16, 1, o->valve) X(mode, 2, 0, o->mode) X(fault_code, 16, 0, o->fault_code) \
@@ -86,7 +96,14 @@
     X(idle_cycles, 16, 0, s->idle_cycles) X(jerk, 32, 1, s->jerk) X(accel, 32, 1, s->accel) \
     X(vel, 32, 1, s->vel) X(pos, 64, 1, s->pos) X(committed, 32, 1, s->committed) \
     X(committed_lo, 32, 1, s->committed_lo) X(committed_hi, 32, 1, s->committed_hi) \
-    X(anchor, 32, 1, s->anchor) X(ref_angle, 32, 1, s->ref_angle) X(u_off, 32, 1, s->u_off)
+    X(anchor, 32, 1, s->anchor) X(ref_angle, 32, 1, s->ref_angle) X(u_off, 32, 1, s->u_off) \
+    X(overtone_v1, 32, 1, s->overtone_v1) X(overtone_dv1, 32, 1, s->overtone_dv1) \
+    X(adapt_phase, 2, 0, s->adapt_phase) X(adapt_strain, 32, 1, s->adapt_strain) \
+    X(adapt_gyro, 32, 1, s->adapt_gyro) X(adapt_gyro_first, 32, 1, s->adapt_gyro_first) \
+    X(adapt_angle, 20, 1, s->adapt_angle) BAND_STATE_COLUMNS(X, band_a_states) \
+    BAND_STATE_COLUMNS(X, band_b_states) X(sum_ab, 32, 1, s->sum_ab) X(sum_bb, 32, 1, s->sum_bb) \
+    X(strain_gain, 32, 1, s->strain_gain) X(inv_strain_gain, 32, 1, s->inv_strain_gain) \
+    X(reset_inv_w0_sq, 32, 1, s->reset_inv_w0_sq)
 
 #define COLUMN_ENTRY(name, bits, is_signed, value) {#name, bits, is_signed},
 #define COUNT_ENTRY(name, bits, is_signed, value) +1

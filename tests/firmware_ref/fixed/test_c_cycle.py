@@ -101,10 +101,15 @@ def test_the_harness_columns_are_the_targets() -> None:
     bits, sign = re.search(r"#define SCHED_COLUMN\(X, name, NAME\) X\(sched_##name, (\d+), ([01]),", source).groups()
     sched_columns = " ".join(f"X(sched_{name}, {bits}, {sign}, _)"
                              for name in re.findall(r"C\(X, (\w+), \w+\)", coefficients))
+    band_words = re.search(r"#define BAND_STATE_COLUMNS\(X, name\)(.*?)\n\n", source, re.S).group(1)
+
+    def band_columns(match: re.Match[str]) -> str:  # as BAND_STATE_COLUMNS expands it
+        return re.sub(r"X\(name##(_\d+)", lambda word: f"X({match.group(1)}{word.group(1)}", band_words)
 
     def table(macro: str) -> list[tuple[str, int, bool]]:
         body = re.search(rf"#define {macro}\(X\)(.*?)\n\n", source, re.S).group(1)
         body = body.replace("COEFFICIENTS(SCHED_COLUMN, X)", sched_columns)  # as SCHED_COLUMN expands it
+        body = re.sub(r"BAND_STATE_COLUMNS\(X, (\w+)\)", band_columns, body)
         return [(name, int(bits), sign == "1") for name, bits, sign in re.findall(r"X\((\w+), (\d+), ([01]),", body)]
 
     for macro, columns in (("PARAM_COLUMNS", SPEC.parameters), ("INPUT_COLUMNS", SPEC.inputs),

@@ -297,6 +297,42 @@ def _rate_limit_quotient() -> _Run:
                 (*_held_angle(100, 140, 72_821), Event(100, 139, set_to(strain=300_000))))
 
 
+def _strain_gain_stiff() -> _Run:
+    """The strain-gain estimate on a plant twice as stiff as the tables (the strain gauge's
+    sensitivity x2): moves either way drive sum(b b) past the threshold and g to its upper clip
+    (1.25); the gyro frame stale for 2 cycles mid-move (the estimate held, then its samples taken
+    again); the strain frame stale for 5 cycles (FAULT: held; STANDBY after the release: restarted,
+    g = 1); then a move while the ladder extends 40 -> 46 m at 1 m/s (the scheduled 1/w0^2 moves
+    by more than 4 %, about 2 % of f0, every few tenths of a second: resets)."""
+    from plant_emulator.disturbances import Telescope
+
+    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (3.0, -1.0, True), (5.0, 0.0, True),
+                         (6.0, 0.0, False), (8.0, 0.0, True), (8.5, 1.0, True), (11.0, -1.0, True),
+                         (13.5, 0.0, True), (15.0, 0.0, True)])
+    return _Run("strain_gain_stiff", "plant stiffness x2: the strain-gain estimate past its threshold and at its "
+                "upper clip; a gyro frame stale 2 cycles (held, samples taken again), a strain frame stale 5 "
+                "(FAULT: held; STANDBY: restarted); moves while the ladder extends 40 -> 46 m (resets)",
+                dict(length_m=40.0, payload_kg=100.0, start_angle_deg=40.0, stiffness_factor=2.0, duration_s=15.0,
+                     lever=lever_profile(points, "strain_gain_stiff"),
+                     disturbances=(Telescope(8_500_000, 46.0, 1.0),)),
+                (Event(350, 351, set_to(gyro_fresh=0)), Event(540, 544, set_to(strain_fresh=0))))
+
+
+def _strain_gain_soft() -> _Run:
+    """The strain-gain estimate on a plant half as stiff as the tables: g at its lower clip (0.8)
+    during moves either way; the encoder frame stale for 3 cycles (held); a gyro word beyond its
+    plausible range for 2 cycles with every frame fresh (FAULT: held), STANDBY after the release
+    (restarted) and a last move."""
+    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (3.0, -1.0, True), (5.0, 0.0, True),
+                         (6.0, 0.0, False), (8.0, 0.0, True), (8.5, 1.0, True), (10.0, 0.0, True), (11.0, 0.0, True)])
+    return _Run("strain_gain_soft", "plant stiffness x0.5: the strain-gain estimate at its lower clip; the encoder "
+                "frame stale 3 cycles (held); a gyro word out of range with every frame fresh (FAULT: held), "
+                "STANDBY (restarted) and a last move",
+                dict(length_m=30.0, payload_kg=200.0, start_angle_deg=30.0, stiffness_factor=0.5, duration_s=11.0,
+                     lever=lever_profile(points, "strain_gain_soft")),
+                (Event(250, 252, set_to(angle_fresh=0)), Event(550, 551, set_to(gyro=30_001))))
+
+
 def _runs() -> list[_Run]:
     from plant_emulator.disturbances import LoadStep, Telescope
 
@@ -363,6 +399,8 @@ def _runs() -> list[_Run]:
         _law_off_encoder_low(),
         _cruise_rounding(),
         _rate_limit_quotient(),
+        _strain_gain_stiff(),
+        _strain_gain_soft(),
     ]
 
 

@@ -26,8 +26,18 @@ def _column(entry: QFormat, name: str | None = None) -> Column:
 _OUTPUT_NAMES = {entry.name for entry in OUTPUTS}
 _STATE_ENTRIES = tuple(entry for entry in STATES
                        if entry.name not in _OUTPUT_NAMES and entry.name not in ("law", "observer"))
-_STATE_COLUMNS = tuple(_column(entry, HISTORY_NEWEST if entry.name == "history" else None)
-                       for entry in _STATE_ENTRIES)
+
+
+def _state_columns(entry: QFormat) -> tuple[Column, ...]:
+    """A state's columns: ``history_newest`` for the ring, ``<name>_<k>`` for word k of another array."""
+    if entry.name == "history":
+        return (_column(entry, HISTORY_NEWEST),)
+    if entry.count > 1:
+        return tuple(_column(entry, f"{entry.name}_{index}") for index in range(entry.count))
+    return (_column(entry),)
+
+
+_STATE_COLUMNS = tuple(column for entry in _STATE_ENTRIES for column in _state_columns(entry))
 
 SPEC = CycleSpec(
     parameters=(
@@ -52,16 +62,19 @@ def _state_reader() -> Callable[[State], tuple[int, ...]]:
     """state -> the values of the state columns, in their order."""
     coef_index = {f"sched_{entry.name}": index for index, entry in enumerate(COEFFICIENTS)}
 
-    def getter(name: str) -> Callable[[State], int]:
+    def getters(entry: QFormat) -> tuple[Callable[[State], int], ...]:
+        name = entry.name
         if name in coef_index:
             index = coef_index[name]
-            return lambda state: state.coef[index]
+            return (lambda state: state.coef[index],)
         if name == "history":
-            return lambda state: state.history[state.head]
-        return operator.attrgetter(name)
+            return (lambda state: state.history[state.head],)
+        if entry.count > 1:
+            return tuple(lambda state, words=operator.attrgetter(name), k=k: words(state)[k] for k in range(entry.count))
+        return (operator.attrgetter(name),)
 
-    getters = tuple(getter(entry.name) for entry in _STATE_ENTRIES)
-    return lambda state: tuple(get(state) for get in getters)
+    readers = tuple(get for entry in _STATE_ENTRIES for get in getters(entry))
+    return lambda state: tuple(get(state) for get in readers)
 
 
 class ControllerCycle:
