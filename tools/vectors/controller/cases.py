@@ -333,6 +333,17 @@ def _strain_gain_soft() -> _Run:
                 (Event(250, 252, set_to(angle_fresh=0)), Event(550, 551, set_to(gyro=30_001))))
 
 
+def _strain_gain_reset_edge() -> _Run:
+    """The load word stepped 1251 -> 763 (125.1 -> 76.3 kg) at 42.7 m in STANDBY: the scheduled
+    1/w0^2 falls from 260125539 to 249720517 (Q31 s^2), so 25 |change| is 11 LSB above the last
+    reset's value: the reset test at its edge (a test on |change| - 1 misses it). Found by searching
+    every load step within the jump limit at every 100 mm of length (29 such steps from 30 to 45 m)."""
+    return _Run("strain_gain_reset_edge", "the load stepped 125.1 -> 76.3 kg at 42.7 m in STANDBY: the "
+                "scheduled 1/w0^2 moves by 11 LSB more than 1/25 of the last reset's (the reset test's edge)",
+                dict(length_m=42.7, payload_kg=125.1, start_angle_deg=40.0, duration_s=2.0),
+                (Event(0, 99, set_to(length=42_700, load=1251)), Event(100, 199, set_to(length=42_700, load=763))))
+
+
 def _runs() -> list[_Run]:
     from plant_emulator.disturbances import LoadStep, Telescope
 
@@ -401,6 +412,7 @@ def _runs() -> list[_Run]:
         _rate_limit_quotient(),
         _strain_gain_stiff(),
         _strain_gain_soft(),
+        _strain_gain_reset_edge(),
     ]
 
 
