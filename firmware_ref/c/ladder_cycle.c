@@ -379,7 +379,7 @@ static uint8_t stale_cycles(uint8_t fresh, uint8_t stale)
 
 /* One update of the strain-gain estimate (adaptation.StrainGainEstimator.update): a reset on a
  * new 1/w0^2 (Q31 s^2), the samples taken at the first update after a restart or a hold, else a and
- * b (Q26 m/s) through the band filter, the sums (Q24 (m/s)^2) and g = (sum(a b) + w) / (sum(b b) + w)
+ * b (Q26 m/s) through the band filter, the sums (Q20 (m/s)^2) and g = (sum(a b) + w) / (sum(b b) + w)
  * (Q30), clipped, and 1/g (Q30). strain_deflection Q26 m; c_sigma, c_psi, gyro_to_rate: this cycle's
  * coefficients. */
 static void estimate_strain_gain(ladder_state_t *s, fxp_counter_t *st, int32_t strain_deflection, int32_t c_sigma,

@@ -129,7 +129,7 @@ typedef struct {
     int32_t adapt_angle;        /* int20 mdeg: the latched angle of the last update */
     int32_t band_a_states[LADDER_BAND_STATES]; /* band filter chains' sections, s1 s2 each, Q26 m/s */
     int32_t band_b_states[LADDER_BAND_STATES];
-    int32_t sum_ab;             /* Q24 (m/s)^2: sum(a b), sum(b b), forgotten */
+    int32_t sum_ab;             /* Q20 (m/s)^2: sum(a b), sum(b b), forgotten */
     int32_t sum_bb;
     int32_t strain_gain;        /* Q30: g and 1/g */
     int32_t inv_strain_gain;
