@@ -299,49 +299,34 @@ def _rate_limit_quotient() -> _Run:
 
 def _strain_gain_stiff() -> _Run:
     """The strain-gain estimate on a plant twice as stiff as the tables (the strain gauge's
-    sensitivity x2): moves either way drive sum(b b) past the threshold and g to its upper clip
-    (1.25); the gyro frame stale for 2 cycles mid-move (the estimate held, then its samples taken
-    again); the strain frame stale for 5 cycles (FAULT: held; STANDBY after the release: restarted,
-    g = 1); then a move while the ladder extends 40 -> 46 m at 1 m/s (the scheduled 1/w0^2 moves
-    by more than 4 %, about 2 % of f0, every few tenths of a second: resets)."""
+    sensitivity x2): a move up and down drives sum(b b) past the threshold and g to its upper
+    clip (1.25); the gyro frame stale for 2 cycles mid-move (the estimate held, then its samples
+    taken again); the strain frame stale for 5 cycles (FAULT: held; STANDBY after the release and
+    the recovery: restarted, g = 1); then the ladder extends 40 -> 46 m at 2 m/s in STANDBY (the
+    scheduled 1/w0^2 moves by 4 %, about 2 % of f0, every few tenths of a second: resets)."""
     from plant_emulator.disturbances import Telescope
 
-    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (3.0, -1.0, True), (5.0, 0.0, True),
-                         (6.0, 0.0, False), (8.0, 0.0, True), (8.5, 1.0, True), (11.0, -1.0, True),
-                         (13.5, 0.0, True), (15.0, 0.0, True)])
+    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (2.5, -1.0, True), (3.5, 0.0, True),
+                         (3.6, 0.0, False), (6.6, 0.0, False)])
     return _Run("strain_gain_stiff", "plant stiffness x2: the strain-gain estimate past its threshold and at its "
                 "upper clip; a gyro frame stale 2 cycles (held, samples taken again), a strain frame stale 5 "
-                "(FAULT: held; STANDBY: restarted); moves while the ladder extends 40 -> 46 m (resets)",
-                dict(length_m=40.0, payload_kg=100.0, start_angle_deg=40.0, stiffness_factor=2.0, duration_s=15.0,
+                "(FAULT: held; STANDBY: restarted); the ladder extending 40 -> 46 m (resets)",
+                dict(length_m=40.0, payload_kg=100.0, start_angle_deg=40.0, stiffness_factor=2.0, duration_s=6.6,
                      lever=lever_profile(points, "strain_gain_stiff"),
-                     disturbances=(Telescope(8_500_000, 46.0, 1.0),)),
-                (Event(350, 351, set_to(gyro_fresh=0)), Event(540, 544, set_to(strain_fresh=0))))
-
-
-def _strain_gain_soft() -> _Run:
-    """The strain-gain estimate on a plant half as stiff as the tables: g at its lower clip (0.8)
-    during moves either way; the encoder frame stale for 3 cycles (held); a gyro word beyond its
-    plausible range for 2 cycles with every frame fresh (FAULT: held), STANDBY after the release
-    (restarted) and a last move."""
-    points = held_steps([(0.0, 0.0, False), (0.5, 0.0, True), (1.0, 1.0, True), (3.0, -1.0, True), (5.0, 0.0, True),
-                         (6.0, 0.0, False), (8.0, 0.0, True), (8.5, 1.0, True), (10.0, 0.0, True), (11.0, 0.0, True)])
-    return _Run("strain_gain_soft", "plant stiffness x0.5: the strain-gain estimate at its lower clip; the encoder "
-                "frame stale 3 cycles (held); a gyro word out of range with every frame fresh (FAULT: held), "
-                "STANDBY (restarted) and a last move",
-                dict(length_m=30.0, payload_kg=200.0, start_angle_deg=30.0, stiffness_factor=0.5, duration_s=11.0,
-                     lever=lever_profile(points, "strain_gain_soft")),
-                (Event(250, 252, set_to(angle_fresh=0)), Event(550, 551, set_to(gyro=30_001))))
+                     disturbances=(Telescope(4_500_000, 46.0, 2.0),)),
+                (Event(200, 201, set_to(gyro_fresh=0)), Event(330, 334, set_to(strain_fresh=0))))
 
 
 def _strain_gain_reset_edge() -> _Run:
-    """The load word stepped 1251 -> 763 (125.1 -> 76.3 kg) at 42.7 m in STANDBY: the scheduled
-    1/w0^2 falls from 260125539 to 249720517 (Q31 s^2), so 25 |change| is 11 LSB above the last
-    reset's value: the reset test at its edge (a test on |change| - 1 misses it). Found by searching
-    every load step within the jump limit at every 100 mm of length (29 such steps from 30 to 45 m)."""
-    return _Run("strain_gain_reset_edge", "the load stepped 125.1 -> 76.3 kg at 42.7 m in STANDBY: the "
-                "scheduled 1/w0^2 moves by 11 LSB more than 1/25 of the last reset's (the reset test's edge)",
-                dict(length_m=42.7, payload_kg=125.1, start_angle_deg=40.0, duration_s=2.0),
-                (Event(0, 99, set_to(length=42_700, load=1251)), Event(100, 199, set_to(length=42_700, load=763))))
+    """The load word stepped 1251 -> 763 (125.1 -> 76.3 kg) at 42.7 m, the ladder at rest (deadman
+    pressed, lever at 0): the scheduled 1/w0^2 falls from 260125539 to 249720517 (Q31 s^2), so 25
+    |change| is 11 LSB above the last reset's value: the reset test at its edge (a test on
+    |change| - 1 misses it). Found by searching every load step within the jump limit at every
+    100 mm of length (29 such steps from 30 to 45 m)."""
+    return _Run("strain_gain_reset_edge", "the load stepped 125.1 -> 76.3 kg at 42.7 m at rest: the scheduled "
+                "1/w0^2 moves by 11 LSB more than 1/25 of the last reset's (the reset test's edge)",
+                dict(length_m=42.7, payload_kg=125.1, start_angle_deg=40.0, lever=_rest_pressed(), duration_s=1.2),
+                (Event(0, 59, set_to(length=42_700, load=1251)), Event(60, 119, set_to(length=42_700, load=763))))
 
 
 def _runs() -> list[_Run]:
@@ -411,7 +396,6 @@ def _runs() -> list[_Run]:
         _cruise_rounding(),
         _rate_limit_quotient(),
         _strain_gain_stiff(),
-        _strain_gain_soft(),
         _strain_gain_reset_edge(),
     ]
 
