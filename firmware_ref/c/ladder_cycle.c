@@ -284,10 +284,14 @@ void ladder_step(ladder_state_t *s, const ladder_inputs_t *inputs, ladder_output
         s->u_off = u_off;
         valve_target = (int32_t)fxp_clamp(u_off, VALVE_MIN, VALVE_MAX);
     } else {
-        int32_t ff_mid_jerk, ff_rate, z3_mid, phi_ref, ka_reference;
+        const int32_t ff_damping = s->coef[LADDER_COEF_FF_DAMPING];
+        int32_t ff_mid_jerk, ff_damping_accel, ff_rate, z3_mid, phi_ref, ka_reference;
         ff_mid_jerk = fxp_dot2_requant(st, jerk, JERK_SCALE, snap_count, FF_JERK_SNAP, FF_MID_JERK_SHIFT, 32);
-        ff_rate = fxp_requant(st, fxp_mac2(st, fxp_mac3(st, 0, vel, FF_VEL, accel, FF_ACC, jerk, FF_JERK),
-                                           snap_count, FF_SNAP, inv_w0_sq, ff_mid_jerk), FF_SHIFT, 32);
+        ff_damping_accel = fxp_requant(st, fxp_mac3(st, 0, accel, FF_DAMPING_ACC, jerk, FF_DAMPING_JERK, snap_count,
+                                                    FF_DAMPING_SNAP), FF_DAMPING_SHIFT, 32);
+        ff_rate = fxp_requant(st, fxp_mac(st, fxp_mac2(st, fxp_mac3(st, 0, vel, FF_VEL, accel, FF_ACC, jerk, FF_JERK),
+                                                       snap_count, FF_SNAP, inv_w0_sq, ff_mid_jerk),
+                                          ff_damping, ff_damping_accel), FF_SHIFT, 32);
         z3_mid = fxp_mul_requant(st, (int32_t)fxp_mac2(st, snap_count, 4, accel, 4, jerk), /* bounded */
                                  ACC_SCALE, Z3_MID_SHIFT, 32);
         phi_ref = fxp_add_sat(st, z1_ref, fxp_dot2_requant(st, inv_w0_sq, z3_mid, z2_ref, HALF_TS, PHI_REF_SHIFT, 32),

@@ -51,7 +51,7 @@
 /* the scheduled coefficients in LADDER_COEF_ order (qformats.COEFFICIENTS): C(X, name, NAME) */
 #define COEFFICIENTS(C, X) \
     C(X, inv_w0_sq, INV_W0_SQ) C(X, kappa0, KAPPA0) C(X, inv_l_eff, INV_L_EFF) C(X, k3, K3) \
-    C(X, strain_to_deflection, STRAIN_TO_DEFLECTION) C(X, gyro_to_rate, GYRO_TO_RATE) \
+    C(X, strain_to_deflection, STRAIN_TO_DEFLECTION) C(X, gyro_to_rate, GYRO_TO_RATE) C(X, ff_damping, FF_DAMPING) \
     C(X, ad00, AD00) C(X, ad01, AD01) C(X, ad10, AD10) C(X, ad11, AD11) C(X, ad22, AD22) C(X, ad23, AD23) \
     C(X, ad32, AD32) C(X, ad33, AD33) C(X, bd0, BD0) C(X, bd1, BD1) C(X, bd2, BD2) C(X, bd3, BD3) \
     C(X, band_notch_b0, BAND_NOTCH_B0) C(X, band_notch_b1, BAND_NOTCH_B1) C(X, band_notch_p1, BAND_NOTCH_P1) \
