@@ -30,7 +30,8 @@ def test_the_worst_case_command_reproduces_the_row(tmp_path: Path, capsys: pytes
     spec = tmp_path / "one.toml"
     spec.write_text(SPEC, encoding="utf-8")
     out = tmp_path / "campaign"
-    assert main(["campaign", str(spec), "--out", str(out), "--serial", "--quiet"]) == 1  # the observer bound fails
+    # 0: every bound holds at 40 m, x0.9 (the strain-gain estimate; before it the observer's failed)
+    assert main(["campaign", str(spec), "--out", str(out), "--serial", "--quiet"]) == 0
     row = pq.read_table(out / "runs.parquet").to_pylist()[0]
     commands = [line.strip() for line in (out / "summary.txt").read_text(encoding="utf-8").splitlines()
                 if line.strip().startswith("ladder run --scenario")]

@@ -1,9 +1,11 @@
-"""The retuned acceptance (issue 16): on emulated ladders off the committed file where the committed
-tables miss a bound of campaigns/acceptance.toml, the tables generated from the parameter file
-identified on that ladder meet every bound; and the round trip at the corners of the issue's +-15 %.
+"""The retuned acceptance (issue 16): on emulated ladders off the committed file, the tables generated
+from the parameter file identified on that ladder meet every bound of campaigns/acceptance.toml, and
+every bound the committed tables miss; and the round trip at the corners of the issue's +-15 %.
 
-The plants are the acceptance campaign's failing cases (stiffness x0.9 and x1.1 at 40-50 m:
-observer under 5x, residual over 5 mm; docs/controller.md section 8). Each is identified as a user
+The plants are the acceptance campaign's cases that failed before the controller estimated the
+strain gauge's sensitivity on line (stiffness x0.9 and x1.1 at 40-50 m: observer under 5x, residual
+over 5 mm; docs/controller.md section 8); with the estimate (issue 15) the committed tables meet
+those bounds too, so the tests compare the two where both are judged. Each is identified as a user
 identifies a ladder (tools.campaign.identified.identify_ladder: candump traces of the ECU's
 identification mode in the lock-step HIL at 53.2, 40 and 30 m, empty and full, then `ladder
 identify`), and the campaign's own runs (tools.campaign.spec: [[grid.cases]] pairing each
@@ -80,26 +82,25 @@ def check_retuned(rows: dict) -> int:
 
 @pytest.mark.slow
 def test_the_identified_tables_meet_the_bounds_the_committed_ones_miss(tmp_path_factory):
-    """40 and 45 m, both loads, the raise, both stiffness errors: the committed tables miss the
-    observer's bound at 40 m (and 45 m empty) and the residual's at 45 m full, x1.1; the identified
-    files (seed 1) meet every bound."""
+    """40 and 45 m, both loads, the raise, both stiffness errors: the identified files (seed 1) meet
+    every bound and every one the committed tables miss (none since the on-line estimate); at 40 m
+    empty both give the observer over 5x (1.46-1.50x committed before the estimate)."""
     folder = tmp_path_factory.mktemp("retuned")
     rows = campaign_rows(folder, 'length_m = [40.0, 45.0]\npayload_kg = [0.0, 300.0]\n'
                                  'lever = ["paper_raise_65_71"]\n', SEEDS[0])
-    assert check_retuned(rows) >= 6  # 40 m x both loads x both stiffnesses, 45 m empty x both (observer), ...
+    assert check_retuned(rows) == 0  # the committed tables with the estimate miss none of them
     observer = {key: row["observer.improvement.mimo"] for key, row in rows.items() if key[:2] == (40.0, 0.0)}
-    assert max(value for key, value in observer.items() if key[-1] == "committed") < 2.0
-    assert min(value for key, value in observer.items() if key[-1] == "identified") > 5.0
+    assert min(observer.values()) > 5.0
 
 
 @pytest.mark.slow
 def test_another_identification_seed_retunes_the_worst_case_too(tmp_path_factory):
-    """40 m, empty cage, raise and lower (the observer's worst case, 1.46-1.50x committed), identified
-    with seed 2: its noise, its file."""
+    """40 m, empty cage, raise and lower (the observer's worst case: 1.46-1.50x committed before the
+    on-line estimate, 6.2x with it), identified with seed 2: its noise, its file, every bound met."""
     folder = tmp_path_factory.mktemp("retuned")
     rows = campaign_rows(folder, 'length_m = [40.0]\npayload_kg = [0.0]\n'
                                  'lever = ["paper_raise_65_71", "paper_lower_71_65"]\n', SEEDS[1])
-    assert check_retuned(rows) >= 2
+    assert check_retuned(rows) == 0
 
 
 #: the corners of the issue's +-15 %: every perturbed value and damping ratio at one end, and the
