@@ -159,7 +159,7 @@
 #define PRODUCT_SHIFT (2 * LADDER_DEFLECTION_Q - LADDER_Q_SUM_AB)
 #define FORGETTING_Q LADDER_Q_ADAPT_FORGETTING
 #define STRAIN_GAIN_SQ (INT64_C(1) << (2 * STRAIN_GAIN_Q)) /* 1 in Q60: its quotient by g is 1/g in Q30 */
-#define RESET_FRACTION 25 /* a reset when 25 |1/w0^2 - the last reset's| > the last reset's (4 %) */
+#define RESET_FRACTION LADDER_ADAPT_RESET_FRACTION /* a reset when it times |1/w0^2 - the last reset's| > the last reset's */
 #define CYCLES_PER_S LADDER_CYCLES_PER_S
 #define ADAPT_FORGETTING LADDER_ADAPT_FORGETTING
 #define ADAPT_PRIOR LADDER_ADAPT_PRIOR

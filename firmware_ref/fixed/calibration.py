@@ -93,6 +93,7 @@ class Calibration:
     adapt_forgetting: int
     adapt_prior: int
     adapt_threshold: int
+    adapt_reset_fraction: int
     strain_gain_min: int
     strain_gain_max: int
     # derived in from_tables: the grid's last breakpoints (raw), the angle axis in Q8 mdeg,

@@ -140,14 +140,13 @@ ADAPT_RESTARTED: Final = 0
 ADAPT_HOLDING: Final = 1
 ADAPT_RUNNING: Final = 2
 I_BAND: Final = NODE_COEFFICIENTS.index("band_notch_b0")
-N_BAND: Final = 12
+N_BAND: Final = sum(1 for name in NODE_COEFFICIENTS if name.startswith("band_"))
 BAND_CHAIN: Final = (0, 1, 2, 2)  # adaptation.CHAIN: the notch, the high-pass, the low-pass twice
 BAND_ONE: Final = 1 << BAND_Q
 GYRO_INPUT_SHIFT: Final = fraction("gyro_to_rate") - DEFLECTION_Q  # raw mdeg/s -> Q26 m/s
 PRODUCT_SHIFT: Final = 2 * DEFLECTION_Q - SUM_Q
 FORGETTING_Q: Final = fraction("adapt_forgetting")
 STRAIN_GAIN_SQ: Final = STRAIN_GAIN_ONE << STRAIN_GAIN_Q  # 1 in Q60: its quotient by g is 1/g in Q30
-RESET_FRACTION: Final = 25  # a reset when 25 |1/w0^2 - the last reset's| > the last reset's (4 %)
 
 _require(all(fraction(f"m{row}0") == fraction(f"m{row}1") for row in range(5))
          and all(fraction(a) == fraction(b) == fraction(c) + ACCEL_Q - DEFLECTION_Q
@@ -415,7 +414,7 @@ def _estimate_strain_gain(s: State, st: SatCounter, strain_deflection: int, c_si
     the band filter, the sums and g = (sum(a b) + w) / (sum(b b) + w), clipped, and 1/g."""
     c = s.calibration
     reference = s.reset_inv_w0_sq
-    if mac(0, abs_sat(st, sub_sat(st, inv_w0_sq, reference, 32), 32), RESET_FRACTION) > reference:
+    if mac(0, abs_sat(st, sub_sat(st, inv_w0_sq, reference, 32), 32), c.adapt_reset_fraction) > reference:
         s.reset_inv_w0_sq = inv_w0_sq
         s.sum_ab = s.sum_bb = 0
         s.strain_gain = s.inv_strain_gain = STRAIN_GAIN_ONE

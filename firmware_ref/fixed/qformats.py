@@ -279,6 +279,8 @@ CONSTANTS = _table(CONSTANT, (
     ("adapt_forgetting", 32, 30, "1", "strain-gain estimate: the sums' forgetting factor exp(-Ts / 3 s)"),
     ("adapt_prior", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: the prior's weight w in both sums"),
     ("adapt_threshold", 32, SUM_Q, "(m/s)^2", "strain-gain estimate: sum(b b) from which g leaves 1"),
+    ("adapt_reset_fraction", 32, 0, "1", "strain-gain estimate: a reset when this times |1/w0^2 - the last "
+     "reset's| exceeds the last reset's (1 / the relative change)"),
     ("strain_gain_range", 32, STRAIN_GAIN_Q, "1", "strain-gain estimate: its clip (low, high)", {"count": 2}),
 ))
 

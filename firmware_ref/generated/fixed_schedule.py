@@ -50,6 +50,7 @@ ADAPT_FORGETTING = 1070168643  # int32 Q30 1
 ADAPT_PRIOR = 26214  # int32 Q20 (m/s)^2
 ADAPT_THRESHOLD = 7877  # int32 Q20 (m/s)^2
 STRAIN_GAIN_RANGE: tuple[int, ...] = (858993459, 1342177280)  # int32 Q30 1
+ADAPT_RESET_FRACTION = 25  # int32 Q0 1
 NODES: tuple[tuple[tuple[tuple[int, ...], ...], ...], ...] = (  # [observer][length][load][coefficient]
     (  # mimo
         (  # L = 12000 mm

@@ -89,6 +89,7 @@ def constants(design: types.ModuleType) -> dict[str, float | tuple[float, ...]]:
         "off_rate_per_step": max_rate / LEVER_FULL_RAW, "off_ramp": OFF_RAMP_PER_S * ts,
         "cycles_per_s": 1.0 / ts, "adapt_forgetting": adaptation.forgetting_factor(ts), "adapt_prior": adaptation.prior_weight(ts),
         "adapt_threshold": adaptation.excitation_threshold(ts), "strain_gain_range": adaptation.GAIN_RANGE,
+        "adapt_reset_fraction": 1.0 / adaptation.RESET_INV_W0_SQ,
     }
 
 

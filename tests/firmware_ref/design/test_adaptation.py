@@ -117,3 +117,14 @@ def test_a_stiffened_block_moves_the_frequency_by_the_square_root(freq_hz: float
     approximate[0, 0], approximate[1, 0] = stiffened(block[0, 0], block[1, 0], gain)
     assert abs(_frequency_hz(approximate) - exact) < tolerance * abs(exact - _frequency_hz(block))
     assert stiffened(block[0, 0], block[1, 0], 1.0) == (block[0, 0], block[1, 0])
+
+
+def test_the_fixed_point_cycle_runs_the_design_models_chain() -> None:
+    """The fixed-point cycle (and through its vectors the C twin) filters with the same sections in
+    the same order, and its calibration resets at the design's relative change of 1/w0^2."""
+    from firmware_ref.design.adaptation import CHAIN
+    from firmware_ref.fixed import cycle
+    from firmware_ref.fixed.calibration import DEFAULT
+
+    assert cycle.BAND_CHAIN == CHAIN and cycle.N_BAND == len(BAND_COEFFICIENTS)
+    assert DEFAULT.adapt_reset_fraction == round(1.0 / RESET_INV_W0_SQ)
